@@ -1,0 +1,187 @@
+"""The machine: geometry, inertias and actuator of the 6-6 platform, with their defaults.
+
+The defaults describe the paper's machine (section 4: 74 kg payload, 200 W servo, 25 mm lead)
+on an assumed geometry: base joints on r = 0.40 m, platform joints on r = 0.25 m, in pairs
+20 deg apart, neutral height 0.55 m, strokes 0.51-0.71 m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from shared.config._layout import paired_hexapod_joints
+from shared.config._schema import param, section
+from shared.errors import Problem
+
+_BASE, _PLATFORM = paired_hexapod_joints()
+
+# Moving mass: a 15 kg aluminium plate (disc r 0.25 m, 0.03 m thick, below O_u's plane) plus
+# the paper's 74 kg payload (solid cylinder r 0.20 m, h 0.30 m standing on the plate).
+_PLATFORM_COM_Z_M = 0.1222
+_PLATFORM_INERTIA = np.diag([1.870, 1.870, 1.949])
+
+
+def _fmt(a: np.ndarray) -> str:
+    return np.array2string(np.asarray(a), precision=4, separator=", ")
+
+
+@dataclass(frozen=True, eq=False)
+class Geometry:
+    """Joint coordinates and leg strokes."""
+
+    base_joints_m: np.ndarray = param(_BASE, "m", "base joint centres, base frame, z up", shape=(6, 3))
+    platform_joints_m: np.ndarray = param(
+        _PLATFORM, "m", "platform joint centres, platform frame at O_u", shape=(6, 3))
+    neutral_height_m: float = param(0.55, "m", "height of O_u above the base frame at neutral", gt=0)
+    leg_length_min_m: float = param(0.51, "m", "shortest leg (joint centre to joint centre)", gt=0)
+    leg_length_max_m: float = param(0.71, "m", "longest leg (joint centre to joint centre)", gt=0)
+
+    def neutral_leg_lengths_m(self) -> np.ndarray:
+        """Leg lengths at the neutral pose, shape (6,), m."""
+        top = self.platform_joints_m + np.array([0.0, 0.0, self.neutral_height_m])
+        return np.linalg.norm(top - self.base_joints_m, axis=1)
+
+    def _check(self) -> list[Problem]:
+        problems = []
+        for name in ("base_joints_m", "platform_joints_m"):
+            pts = getattr(self, name)
+            d = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=2)
+            i, j = np.triu_indices(6, 1)
+            k = int(np.argmin(d[i, j]))
+            if d[i[k], j[k]] < 1e-3:
+                problems.append(Problem(
+                    name, f"joints {i[k] + 1} and {j[k] + 1} {d[i[k], j[k]] * 1e3:.3g} mm apart",
+                    "six distinct joints (at least 1 mm apart)"))
+        if self.leg_length_min_m >= self.leg_length_max_m:
+            problems.append(Problem("leg_length_min_m", f"{self.leg_length_min_m:g} m",
+                                    f"less than leg_length_max_m = {self.leg_length_max_m:g} m"))
+        lengths = self.neutral_leg_lengths_m()
+        outside = [i for i, length in enumerate(lengths)
+                   if not self.leg_length_min_m < length < self.leg_length_max_m]
+        if outside:
+            found = ", ".join(f"leg {i + 1} {lengths[i]:.6g} m" for i in outside)
+            problems.append(Problem(
+                "neutral_height_m", f"neutral leg lengths {found}",
+                f"strictly between leg_length_min_m = {self.leg_length_min_m:g} m and "
+                f"leg_length_max_m = {self.leg_length_max_m:g} m"))
+        if not problems:
+            # The neutral pose must not be a singular configuration: rows [n_i, a_i x n_i].
+            top = self.platform_joints_m + np.array([0.0, 0.0, self.neutral_height_m])
+            n = (top - self.base_joints_m) / lengths[:, None]
+            jac = np.hstack([n, np.cross(self.platform_joints_m, n)])
+            cond = np.linalg.cond(jac)
+            if not cond < 1e6:
+                problems.append(Problem("base_joints_m, platform_joints_m",
+                                        f"a singular neutral pose (Jacobian condition {cond:.3g})",
+                                        "a layout whose neutral Jacobian has full rank"))
+        return problems
+
+
+def _check_inertia(key: str, inertia: np.ndarray) -> list[Problem]:
+    """A physically possible inertia tensor: symmetric, positive definite, triangle inequality."""
+    scale = max(float(np.max(np.abs(inertia))), 1e-12)
+    if np.max(np.abs(inertia - inertia.T)) > 1e-9 * scale:
+        return [Problem(key, _fmt(inertia), "a symmetric 3x3 matrix")]
+    eig = np.linalg.eigvalsh(inertia)
+    if eig[0] <= 0:
+        return [Problem(key, f"eigenvalues {_fmt(eig)}", "a positive definite matrix")]
+    if eig[0] + eig[1] < eig[2] * (1 - 1e-9):
+        return [Problem(key, f"principal moments {_fmt(eig)}",
+                        "principal moments that satisfy I1 + I2 >= I3 (a real body)")]
+    return []
+
+
+@dataclass(frozen=True, eq=False)
+class Platform:
+    """The moving platform with its payload, as one rigid body."""
+
+    mass_kg: float = param(89.0, "kg", "plate plus payload", gt=0)
+    com_m: np.ndarray = param([0.0, 0.0, _PLATFORM_COM_Z_M], "m", "COM from O_u, platform frame",
+                              shape=(3,))
+    inertia_kgm2: np.ndarray = param(_PLATFORM_INERTIA, "kg m^2", "about the COM, platform axes",
+                                     shape=(3, 3))
+
+    def _check(self) -> list[Problem]:
+        return _check_inertia("inertia_kgm2", self.inertia_kgm2)
+
+
+@dataclass(frozen=True, eq=False)
+class Cylinder:
+    """The leg's outer body, on a universal joint at the base (it does not spin about its axis)."""
+
+    mass_kg: float = param(3.0, "kg", ge=0)
+    com_from_base_joint_m: float = param(0.15, "m", "along the leg from the base joint", ge=0)
+    # A steel tube of ~0.04 m radius and 0.30 m length.
+    inertia_axial_kgm2: float = param(0.0024, "kg m^2", "about the leg axis, at the COM", ge=0)
+    inertia_transverse_kgm2: float = param(0.0237, "kg m^2", "about a normal to the axis, at the COM",
+                                           ge=0)
+
+
+@dataclass(frozen=True, eq=False)
+class Rod:
+    """The leg's inner body, sliding in the cylinder, spherical joint at the platform."""
+
+    mass_kg: float = param(1.5, "kg", ge=0)
+    com_from_platform_joint_m: float = param(0.15, "m", "along the leg from the platform joint",
+                                             ge=0)
+    # A steel rod of ~0.015 m radius and 0.30 m length.
+    inertia_axial_kgm2: float = param(0.000169, "kg m^2", "about the leg axis, at the COM", ge=0)
+    inertia_transverse_kgm2: float = param(0.01183, "kg m^2",
+                                           "about a normal to the axis, at the COM", ge=0)
+
+
+@dataclass(frozen=True, eq=False)
+class Leg:
+    """Each of the six legs (all alike)."""
+
+    cylinder: Cylinder = section(Cylinder)
+    rod: Rod = section(Rod)
+
+
+@dataclass(frozen=True, eq=False)
+class Actuator:
+    """Ball-screw actuator of eq. (5): u_a = m_a l_dd + c l_d, plus its drive's ratings."""
+
+    # Rotor (~0.14e-4 kg m^2 for a 200 W servo) + coupling + screw, about 0.30e-4 kg m^2 in
+    # all, reflected through the 25 mm lead: J (2 pi / lead)^2 = 1.9 kg.
+    reflected_inertia_kg: float = param(1.9, "kg", "m_a: rotating parts seen along the leg", ge=0)
+    # Screw, nut and bearing viscous friction: 24 N at 0.3 m/s, a tenth of the rated force.
+    damping_ns_per_m: float = param(80.0, "N s/m", "c: viscous friction along the leg", ge=0)
+    lead_m: float = param(0.025, "m", "ball-screw lead (travel per motor revolution)", gt=0)
+    encoder_counts_per_rev: int = param(12000, "counts/rev", "3000 pulses x 4 (quadrature)", gt=0)
+    force_rated_n: float = param(240.0, "N", "continuous force", gt=0)
+    force_peak_n: float = param(720.0, "N", "peak force (amplifier saturation)", gt=0)
+
+    @property
+    def metres_per_count(self) -> float:
+        """Leg travel of one encoder count, m (2.083 um for the defaults)."""
+        return self.lead_m / self.encoder_counts_per_rev
+
+    def _check(self) -> list[Problem]:
+        if self.force_peak_n < self.force_rated_n:
+            return [Problem("force_peak_n", f"{self.force_peak_n:g} N",
+                            f"at least force_rated_n = {self.force_rated_n:g} N")]
+        return []
+
+
+@dataclass(frozen=True, eq=False)
+class World:
+    """The surroundings."""
+
+    gravity_mps2: float = param(9.80665, "m/s^2", "acceleration of gravity, along -z", ge=0)
+
+
+@dataclass(frozen=True, eq=False)
+class Machine:
+    """Everything physical about one machine (nominal for the controller, true for the plant)."""
+
+    geometry: Geometry
+    platform: Platform
+    leg: Leg
+    actuator: Actuator
+    world: World
+
+
+MACHINE_SECTIONS: tuple[str, ...] = ("geometry", "platform", "leg", "actuator", "world")

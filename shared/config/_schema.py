@@ -1,0 +1,202 @@
+"""A small declarative schema: typed, unit-carrying, range-checked frozen sections.
+
+A section is a frozen dataclass whose fields are made with :func:`param` (a value) or
+:func:`section` (a nested section). :func:`build` turns a nested ``dict`` (from TOML) into
+instances, collecting *every* problem with its full key path instead of stopping at the
+first; :func:`to_plain` goes back to plain Python for printing and layering. A section class
+may define ``_check(self) -> list[Problem]`` for rules that span fields; its keys are
+relative to the section.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from shared.errors import Problem
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What a parameter is: its unit, meaning and allowed values."""
+
+    unit: str = ""
+    doc: str = ""
+    ge: float | None = None
+    gt: float | None = None
+    le: float | None = None
+    lt: float | None = None
+    shape: tuple[int, ...] | None = None
+    choices: tuple[Any, ...] | None = None
+
+    def expected(self, kind: str) -> str:
+        parts = [kind]
+        if self.shape:
+            parts.append("of shape " + "x".join(map(str, self.shape)))
+        bounds = [
+            f"{op} {v:g}"
+            for op, v in ((">=", self.ge), (">", self.gt), ("<=", self.le), ("<", self.lt))
+            if v is not None
+        ]
+        if bounds:
+            parts.append(" and ".join(bounds))
+        if self.choices:
+            parts.append("one of " + ", ".join(map(repr, self.choices)))
+        if self.unit:
+            parts.append(f"[{self.unit}]")
+        return " ".join(parts)
+
+
+def frozen_array(value: Any) -> np.ndarray:
+    """A float64 copy of ``value`` that cannot be written to."""
+    arr = np.array(value, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+def param(default: Any, unit: str = "", doc: str = "", **limits: Any) -> Any:
+    """A parameter field with a default, a unit, a description and limits (see Spec)."""
+    spec = Spec(unit=unit, doc=doc, **limits)
+    if isinstance(default, (list, tuple, np.ndarray)):
+        arr = frozen_array(default)
+        return field(default_factory=lambda: arr, metadata={"spec": spec})
+    return field(default=default, metadata={"spec": spec})
+
+
+def section(cls: type, doc: str = "") -> Any:
+    """A nested section field, defaulting to the section's own defaults."""
+    return field(default_factory=cls, metadata={"section": True, "doc": doc})
+
+
+def _type_name(tp: Any) -> str:
+    return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}.get(
+        tp, "an array of numbers"
+    )
+
+
+def _convert(tp: Any, value: Any, spec: Spec, key: str, problems: list[Problem]) -> Any:
+    """Check one value against its type and spec; return it converted, or None (problem noted)."""
+    expected = spec.expected(_type_name(tp))
+    found = repr(value)
+    if tp is bool:
+        if not isinstance(value, bool):
+            problems.append(Problem(key, found, expected))
+            return None
+        return value
+    if tp is str:
+        if not isinstance(value, str) or (spec.choices and value not in spec.choices):
+            problems.append(Problem(key, found, expected))
+            return None
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            problems.append(Problem(key, found, expected))
+            return None
+        arr = np.array([float(value)])
+    elif tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            problems.append(Problem(key, found, expected))
+            return None
+        arr = np.array([float(value)])
+    else:  # numpy array
+        try:
+            arr = np.array(value, dtype=float)
+        except (TypeError, ValueError):
+            problems.append(Problem(key, found, expected))
+            return None
+        if spec.shape and arr.shape != spec.shape:
+            shape = "x".join(map(str, arr.shape)) or "scalar"
+            problems.append(Problem(key, f"shape {shape}", expected))
+            return None
+    if not np.all(np.isfinite(arr)):
+        problems.append(Problem(key, found, expected + " (finite)"))
+        return None
+    bad = np.zeros(arr.shape, dtype=bool)
+    for bound, cmp in ((spec.ge, np.less), (spec.gt, np.less_equal),
+                       (spec.le, np.greater), (spec.lt, np.greater_equal)):
+        if bound is not None:
+            bad |= cmp(arr, bound)
+    if np.any(bad):
+        problems.append(Problem(key, found, expected))
+        return None
+    if tp is int:
+        return int(value)
+    if tp is float:
+        return float(value)
+    return frozen_array(arr)
+
+
+def build(cls: type, raw: Any, path: str, problems: list[Problem]) -> Any:
+    """Build section ``cls`` from ``raw`` (a dict), appending problems; None if any were found.
+
+    Keys missing from ``raw`` take the section's defaults; unknown keys are problems.
+    """
+    if not isinstance(raw, dict):
+        problems.append(Problem(path, repr(raw), f"a table [{path}]"))
+        return None
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    before = len(problems)
+    for key in raw:
+        if key not in fields:
+            problems.append(Problem(_join(path, key), "an unknown key",
+                                    "one of: " + ", ".join(fields)))
+    values: dict[str, Any] = {}
+    for name, f in fields.items():
+        key = _join(path, name)
+        if f.metadata.get("section"):
+            values[name] = build(hints[name], raw.get(name, {}), key, problems)
+        elif name in raw:
+            values[name] = _convert(hints[name], raw[name], f.metadata["spec"], key, problems)
+    if len(problems) > before:
+        return None
+    obj = cls(**values)
+    check = getattr(obj, "_check", None)
+    if check is not None:
+        for p in check():
+            problems.append(Problem(_join(path, p.key), p.found, p.expected))
+    return None if len(problems) > before else obj
+
+
+def to_plain(obj: Any) -> dict[str, Any]:
+    """The section as nested dicts of plain Python values (lists for arrays)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        if not f.init or not (f.metadata.get("section") or "spec" in f.metadata):
+            continue
+        value = getattr(obj, f.name)
+        if f.metadata.get("section"):
+            out[f.name] = to_plain(value)
+        elif isinstance(value, np.ndarray):
+            out[f.name] = value.tolist()
+        else:
+            out[f.name] = value
+    return out
+
+
+def describe(cls: type, path: str = "") -> list[tuple[str, Spec]]:
+    """Every parameter of section ``cls`` with its full key and spec, in declaration order."""
+    rows: list[tuple[str, Spec]] = []
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if f.metadata.get("section"):
+            rows += describe(hints[f.name], _join(path, f.name))
+        elif "spec" in f.metadata:
+            rows.append((_join(path, f.name), f.metadata["spec"]))
+    return rows
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def format_float(x: float) -> str:
+    """Shortest round-tripping TOML float."""
+    if math.isfinite(x) and x == int(x) and abs(x) < 1e15:
+        return f"{x:.1f}"
+    return repr(float(x))

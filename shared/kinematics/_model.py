@@ -1,0 +1,124 @@
+"""The platform's kinematics as a model object over its geometry (no state, no clock)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from shared.config import Geometry
+from shared.kinematics import _kernels as k
+
+
+def _poses(x: np.ndarray) -> tuple[np.ndarray, bool]:
+    """(N,6) contiguous float64 view of a (6,) or (N,6) input, and whether it was one pose."""
+    a = np.ascontiguousarray(x, dtype=float)
+    if a.shape == (6,):
+        return a[None, :], True
+    if a.ndim != 2 or a.shape[1] != 6:
+        raise ValueError(f"pose array: found shape {a.shape}, expected (6,) or (N, 6)")
+    return a, False
+
+
+class Kinematics:
+    """Inverse kinematics, Jacobians and velocity forward kinematics of one geometry.
+
+    Poses are X = [x, y, z, alpha, beta, gamma] (m, rad) of O_u relative to neutral; leg
+    lengths are joint centre to joint centre (m). Methods accept one pose (6,) or N poses
+    (N, 6) and answer in the same form.
+    """
+
+    def __init__(self, geometry: Geometry):
+        self.geometry = geometry
+        self.base = np.ascontiguousarray(geometry.base_joints_m, dtype=float)
+        self.plat = np.ascontiguousarray(geometry.platform_joints_m, dtype=float)
+        self.z0 = float(geometry.neutral_height_m)
+        self.stroke_m = (float(geometry.leg_length_min_m), float(geometry.leg_length_max_m))
+
+    def leg_lengths(self, pose: np.ndarray) -> np.ndarray:
+        """Closed-form inverse kinematics: lengths (6,) or (N, 6), m."""
+        poses, single = _poses(pose)
+        out = np.empty((poses.shape[0], 6))
+        k.lengths_batch(poses, self.base, self.plat, self.z0, out)
+        return out[0] if single else out
+
+    def leg_motion(self, pose, rate, acc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(l, l_dot, l_ddot), each (6,) or (N, 6), from pose, pose rate and acceleration."""
+        poses, single = _poses(pose)
+        rates, _ = _poses(rate)
+        accs, _ = _poses(acc)
+        if not poses.shape == rates.shape == accs.shape:
+            raise ValueError(f"leg_motion: shapes {poses.shape}, {rates.shape}, {accs.shape} "
+                             "differ, expected the same (N, 6)")
+        l, ld, ldd = (np.empty_like(poses) for _ in range(3))
+        k.leg_motion_batch(poses, rates, accs, self.base, self.plat, self.z0, l, ld, ldd)
+        return (l[0], ld[0], ldd[0]) if single else (l, ld, ldd)
+
+    def legs(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Leg geometry of one pose: R (3,3), r_i = R a_i (6,3), unit n_i (6,3), l (6,)."""
+        p = np.ascontiguousarray(pose, dtype=float)
+        rot, r, n, l = np.empty((3, 3)), np.empty((6, 3)), np.empty((6, 3)), np.empty(6)
+        k.legs_into(p, self.base, self.plat, self.z0, rot, r, n, l)
+        return rot, r, n, l
+
+    def jacobian(self, pose: np.ndarray) -> np.ndarray:
+        """J (6,6) with l_dot = J X_dot for pose rates [x_d, y_d, z_d, alpha_d, beta_d, gamma_d]."""
+        jac, _ = self.jacobian_and_dot(pose, np.zeros(6))
+        return jac
+
+    def jacobian_dot(self, pose: np.ndarray, rate: np.ndarray) -> np.ndarray:
+        """dJ/dt (6,6) along pose rate ``rate``: l_ddot = J X_ddot + J_dot X_dot."""
+        return self.jacobian_and_dot(pose, rate)[1]
+
+    def jacobian_and_dot(self, pose, rate) -> tuple[np.ndarray, np.ndarray]:
+        """(J, J_dot), each (6,6), at one pose and pose rate."""
+        p = np.ascontiguousarray(pose, dtype=float)
+        v = np.ascontiguousarray(rate, dtype=float)
+        jac, jdot, scratch = np.empty((6, 6)), np.empty((6, 6)), np.empty((3, 6))
+        k.leg_motion_into(p, v, np.zeros(6), self.base, self.plat, self.z0,
+                          scratch[0], scratch[1], scratch[2], jac, jdot)
+        return jac, jdot
+
+    def twist_jacobian(self, pose: np.ndarray) -> np.ndarray:
+        """J_t (6,6) with l_dot = J_t [v; omega], v of O_u and omega in the base frame."""
+        _, r, n, _ = self.legs(pose)
+        return np.hstack([n, np.cross(r, n)])
+
+    def pose_rate(self, pose: np.ndarray, leg_rates: np.ndarray) -> np.ndarray:
+        """Velocity forward kinematics X_dot = J^-1 l_dot (6,), at one pose.
+
+        Raises numpy.linalg.LinAlgError at an exactly singular pose; use outside the 1 ms path.
+        """
+        return np.linalg.solve(self.jacobian(pose), np.asarray(leg_rates, dtype=float))
+
+    def condition(self, pose: np.ndarray) -> float:
+        """2-norm condition number of J at one pose (the worst-conditioning measure of checks)."""
+        return float(np.linalg.cond(self.jacobian(pose)))
+
+
+def rotation_matrix(alpha: float, beta: float, gamma: float) -> np.ndarray:
+    """R = Rz(gamma) Ry(beta) Rx(alpha), (3,3)."""
+    out = np.empty((3, 3))
+    k.rotation_into(float(alpha), float(beta), float(gamma), out)
+    return out
+
+
+def euler_rate_matrix(beta: float, gamma: float) -> np.ndarray:
+    """E (3,3) with omega = E [alpha_d, beta_d, gamma_d] in the base frame (alpha plays no part)."""
+    out = np.empty((3, 3))
+    k.euler_rate_into(float(beta), float(gamma), out)
+    return out
+
+
+def universal_joint_axes(geometry: Geometry) -> np.ndarray:
+    """First (base-fixed) hinge axis of each leg's universal joint, (6, 3) unit vectors.
+
+    Convention shared by the dynamics model and the simulated plant: at neutral the cylinder's
+    axis is the neutral leg direction n0_i; the first hinge axis a1_i = e_z x n0_i / |e_z x n0_i|
+    (horizontal, normal to the leg), fixed in the base; the second hinge axis is n0_i x a1_i at
+    neutral, carried by the first hinge. The cylinder cannot spin about its axis relative to
+    this joint, so its axial angular velocity is theta1_d (a1_i . n_i), zero only at neutral.
+    """
+    top = geometry.platform_joints_m + np.array([0.0, 0.0, geometry.neutral_height_m])
+    n0 = top - geometry.base_joints_m
+    n0 /= np.linalg.norm(n0, axis=1, keepdims=True)
+    a1 = np.cross(np.array([0.0, 0.0, 1.0]), n0)
+    return a1 / np.linalg.norm(a1, axis=1, keepdims=True)
