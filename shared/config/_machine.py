@@ -153,6 +153,12 @@ class Actuator:
     encoder_counts_per_rev: int = param(12000, "counts/rev", "3000 pulses x 4 (quadrature)", gt=0)
     force_rated_n: float = param(240.0, "N", "continuous force", gt=0)
     force_peak_n: float = param(720.0, "N", "peak force (amplifier saturation)", gt=0)
+    # 3000 rpm (the 200 W servo's rated speed) times the 25 mm lead.
+    speed_max_mps: float = param(1.25, "m/s", "highest leg speed the drive is rated for", gt=0)
+    # Peak force over the moving mass a leg carries at neutral (89 kg / 6 + rod + m_a) is
+    # about 35 m/s^2 less gravity; 20 m/s^2 leaves margin for the control action.
+    acceleration_max_mps2: float = param(20.0, "m/s^2", "highest leg acceleration planned for",
+                                         gt=0)
 
     @property
     def metres_per_count(self) -> float:

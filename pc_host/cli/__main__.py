@@ -1,0 +1,5 @@
+import sys
+
+from pc_host.cli import main
+
+sys.exit(main())

@@ -1,0 +1,88 @@
+"""``spm ik`` and ``spm fk``: kinematics of whole trajectories, file to file."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from pc_host.cli._common import POSE_NAMES, config_from_args, leg_names, write_csv
+from pc_host.csv_table import CsvSchema, read_csv_file
+from pc_host.trajectory import load_trajectory, sample_uniform
+from shared.kinematics import FkStatus, ForwardKinematics, Kinematics
+
+LEG_SCHEMA = CsvSchema(required=("t", *leg_names("l")),
+                       groups=(tuple(leg_names("ld")), tuple(leg_names("ldd"))))
+
+
+def add_parser(subparsers, parents) -> None:
+    ik = subparsers.add_parser(
+        "ik", parents=parents, help="inverse kinematics of a trajectory to a legs CSV",
+        description="Leg lengths, rates and accelerations of a trajectory: "
+                    "t,l1..l6,ld1..ld6,ldd1..ldd6 (s, m, m/s, m/s^2).")
+    ik.add_argument("trajectory", metavar="TRAJ",
+                    help="paper | paper-smooth | FILE.csv | ptp:x=20mm,T=2 ...")
+    ik.add_argument("-o", "--output", default="-", help="output CSV (default: standard output)")
+    ik.add_argument("--rate-hz", type=float, default=1000.0, help="sample rate (default 1000)")
+    ik.set_defaults(run=run_ik)
+
+    fk = subparsers.add_parser(
+        "fk", parents=parents, help="forward kinematics of a legs CSV to a poses CSV",
+        description="Newton-Raphson forward kinematics, warm-started along the file: "
+                    "t,x,y,z,alpha,beta,gamma,iterations,residual_m,status. "
+                    "Exit 1 if any row does not converge.")
+    fk.add_argument("legs", metavar="LEGS_CSV",
+                    help="CSV with columns t,l1..l6 (ld*, ldd* allowed and ignored)")
+    fk.add_argument("-o", "--output", default="-", help="output CSV (default: standard output)")
+    fk.set_defaults(run=run_fk)
+
+
+def run_ik(args: argparse.Namespace) -> int:
+    config = config_from_args(args)
+    sample = sample_uniform(load_trajectory(args.trajectory), args.rate_hz)
+    l, ld, ldd = Kinematics(config.geometry).leg_motion(sample.pose, sample.pose_rate,
+                                                        sample.pose_acc)
+    header = ["t", *leg_names("l"), *leg_names("ld"), *leg_names("ldd")]
+    write_csv(args.output, header, [sample.t_s, *l.T, *ld.T, *ldd.T])
+    lo, hi = config.geometry.leg_length_min_m, config.geometry.leg_length_max_m
+    outside = (l < lo) | (l > hi)
+    if outside.any():
+        k, leg = np.argwhere(outside)[0]
+        print(f"spm ik: warning: {int(outside.any(axis=1).sum())} sample(s) outside the stroke, "
+              f"first at t = {sample.t_s[k]:.4f} s, leg {leg + 1}: {l[k, leg]:.6f} m, "
+              f"stroke {lo:g}..{hi:g} m (see spm check)", file=sys.stderr)
+    return 0
+
+
+def run_fk(args: argparse.Namespace) -> int:
+    config = config_from_args(args)
+    table = read_csv_file(args.legs, LEG_SCHEMA)
+    table.check_increasing("t")
+    lengths = table.stack(leg_names("l"))
+    solver = ForwardKinematics(config.geometry, config.kinematics)
+    n = len(table.lines)
+    poses = np.empty((n, 6))
+    iterations = np.empty(n, dtype=int)
+    residual = np.empty(n)
+    status = np.empty(n, dtype=object)
+    for i in range(n):
+        result = solver.solve(lengths[i])
+        poses[i], iterations[i], residual[i] = result.pose, result.iterations, result.residual_m
+        status[i] = result.status.name.lower()
+    write_csv(args.output, ["t", *POSE_NAMES, "iterations", "residual_m", "status"],
+              [table.columns["t"], *poses.T, iterations, residual, status],
+              ["%.17g"] * 7 + ["%d", "%.3e", "%s"])
+    converged = status == FkStatus.CONVERGED.name.lower()
+    failed = np.flatnonzero(~converged)
+    worst = f"{residual[converged].max():.2e} m" if converged.any() else "none"
+    print(f"spm fk: {n} rows; iterations median {np.median(iterations):g}, "
+          f"p99 {np.percentile(iterations, 99):g}, max {iterations.max()}; "
+          f"largest converged residual {worst}", file=sys.stderr)
+    if failed.size:
+        i = int(failed[0])
+        print(f"spm fk: {failed.size} row(s) did not converge; first: row {table.lines[i]} "
+              f"(t = {table.columns['t'][i]:g} s): {status[i]}, residual {residual[i]:.3e} m",
+              file=sys.stderr)
+        return 1
+    return 0
