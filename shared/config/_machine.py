@@ -60,7 +60,7 @@ class Geometry:
         lengths = self.neutral_leg_lengths_m()
         outside = [i for i, length in enumerate(lengths)
                    if not self.leg_length_min_m < length < self.leg_length_max_m]
-        if outside:
+        if outside and not problems:  # an empty stroke says it all
             found = ", ".join(f"leg {i + 1} {lengths[i]:.6g} m" for i in outside)
             problems.append(Problem(
                 "neutral_height_m", f"neutral leg lengths {found}",

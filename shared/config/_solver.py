@@ -15,7 +15,8 @@ class KinematicsSettings:
                                   gt=0, lt=1e-3)
     fk_max_iterations: int = param(12, "", "Newton steps before giving up (iteration limit)",
                                    ge=1, le=100)
-    fk_divergence_limit_m: float = param(0.05, "m", "a leg residual above this means diverged",
-                                         gt=0)
+    # Longer than the default stroke (0.20 m): no converging step lands that far off.
+    fk_divergence_limit_m: float = param(0.25, "m", "a Newton step leaving a leg residual above "
+                                         "this means diverged", gt=0)
     fk_condition_limit: float = param(1e3, "", "Jacobian 1-norm condition number above this "
                                       "means singular", gt=1)

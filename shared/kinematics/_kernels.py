@@ -224,7 +224,8 @@ def forward_into(la, guess, base, plat, z0, lmin, lmax, tol, max_iter, div_limit
 
     la (6,) measured lengths (m); guess (6,) start pose; pose (6,) <- the solution (or the
     last iterate on failure). diag (3,) <- [iterations, residual_m, condition]. Returns a
-    status code (CONVERGED ... INVALID_INPUT). J is the derivative of l with respect to X
+    status code (CONVERGED ... INVALID_INPUT); DIVERGED when a step leaves a residual above
+    div_limit or anything is not finite. J is the derivative of l with respect to X
     itself (angles included), so each step is a true Newton step: convergence is quadratic.
     """
     for k in range(6):
@@ -251,7 +252,8 @@ def forward_into(la, guess, base, plat, z0, lmin, lmax, tol, max_iter, div_limit
             res = max(res, abs(l[i] - la[i]))
         diag[0] = it
         diag[1] = res
-        if not np.isfinite(res) or res > div_limit:
+        # A bad start may be far off; only a Newton step that lands further away diverges.
+        if not np.isfinite(res) or (it > 0 and res > div_limit):
             return DIVERGED
         if res < tol:
             return CONVERGED
