@@ -56,18 +56,15 @@ class CsvTable:
 
     def check_increasing(self, name: str = "t") -> None:
         """Column ``name`` starts at >= 0 and strictly increases, or CsvError names the row."""
-        t, lines = self.columns[name], self.lines
+        t, lines = self.columns[name].tolist(), self.lines
+        where = f"{self.source}: row {{}}, column {name!r}"
         if t[0] < 0.0:
-            raise CsvError(f"{self.source}: row {lines[0]}, column {name!r}: found {t[0]!r}, "
-                           "expected a time >= 0 s")
-        bad = np.flatnonzero(np.diff(t) <= 0.0)
-        if bad.size:
-            k = int(bad[0])
-            raise CsvError(
-                f"{self.source}: row {lines[k + 1]}, column {name!r}: found {t[k + 1]!r}, "
-                f"expected a time after {t[k]!r} s of row {lines[k]} (times must strictly "
-                "increase)")
-
+            raise CsvError(f"{where.format(lines[0])}: found {t[0]!r}, expected a time >= 0 s")
+        for k in range(len(t) - 1):
+            if not t[k + 1] > t[k]:
+                raise CsvError(f"{where.format(lines[k + 1])}: found {t[k + 1]!r}, expected a "
+                               f"time after {t[k]!r} s of row {lines[k]} (times must strictly "
+                               "increase)")
 
 def read_csv_text(text: str, schema: CsvSchema, source: str = "<string>") -> CsvTable:
     """Parse CSV ``text`` against ``schema``; ``source`` prefixes every error message."""
