@@ -1,4 +1,10 @@
-"""Configuration of the board (HAL backend) and of the simulated board's plant."""
+"""Configuration of the board (HAL backend) and of the simulated board's plant.
+
+``[hal.*]`` holds what any board needs (backend name, scaling, watchdog, homing) and the
+simulated board's numerical settings (``[hal.sim]``); ``[plant.*]`` holds the physical truth
+the simulated board simulates: overrides of the machine's own keys plus what the nominal model
+lacks (friction, amplifier, encoder power-up, ADC noise, disturbances, faults).
+"""
 
 from __future__ import annotations
 
@@ -6,14 +12,158 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from shared.config._schema import param
+from shared.config._schema import param, section
+
+
+# ---- [hal] -------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class ScalingConfig:
+    """Device-logic scaling above the raw port (the same for every board)."""
+
+    # Amplifiers in force (torque) mode, +-10 V = +-peak force (720 N / 10 V).
+    force_per_volt_n_per_v: float = param(72.0, "N/V", "leg force commanded per DAC volt", gt=0)
+    # Current monitor of a 200 W drive: +-10 V = +-8 A.
+    current_per_volt_a_per_v: float = param(0.8, "A/V", "motor current per ADC monitor volt",
+                                            gt=0)
+
+
+@dataclass(frozen=True, eq=False)
+class WatchdogConfig:
+    """The board's DAC watchdog: outputs forced to 0 V when not refreshed in time."""
+
+    timeout_s: float = param(0.005, "s", "DACs go to 0 V this long after the last write",
+                             gt=0, le=1.0)
+
+
+@dataclass(frozen=True, eq=False)
+class EncoderConfig:
+    """Plausibility of the unwrapped counts (an encoder jump shows as a fault bit)."""
+
+    max_speed_mps: float = param(1.5, "m/s", "a count change faster than this is a fault", gt=0)
+
+
+@dataclass(frozen=True, eq=False)
+class HomingConfig:
+    """Where the zero offsets of the counters come from."""
+
+    reference_pose: np.ndarray = param([0.0] * 6, "m, rad",
+                                       "pose of the machine when the board is configured",
+                                       shape=(6,))
+
+
+@dataclass(frozen=True, eq=False)
+class SimConfig:
+    """Numerical settings of the simulated board (not physics: see [plant])."""
+
+    mode: str = param("lockstep", "", "lockstep: one period per write; realtime: the time "
+                      "elapsed since the last write", choices=("lockstep", "realtime"))
+    timestep_s: float = param(0.00025, "s", "longest plant substep", gt=0, le=0.0005)
+    integrator: str = param("euler", "", "MuJoCo integrator",
+                            choices=("euler", "implicitfast", "rk4"))
+    max_catchup_s: float = param(0.2, "s", "longest gap simulated in one call (realtime)",
+                                 gt=0, le=10.0)
+    closure_timeconst_steps: float = param(2.0, "steps", "loop-closure solref time constant",
+                                           ge=2.0)
+    closure_impedance: float = param(0.99, "", "loop-closure solimp d0 = dwidth", gt=0, lt=1)
+    initial_pose: np.ndarray = param([0.0] * 6, "m, rad", "plant pose at power-up", shape=(6,))
+    timer_hz: int = param(1_000_000, "Hz", "rate of the 18-bit board timer", gt=0)
+    seed: int = param(1, "", "seed of the power-up counts and the ADC noise", ge=0)
 
 
 @dataclass(frozen=True, eq=False)
 class HalConfig:
-    """Which board the DSP talks to."""
+    """Which board the DSP talks to, and how its raw values are scaled."""
 
     board: str = param("sim", "", "backend name: built-in 'sim' or an installed plugin's name")
+    scaling: ScalingConfig = section(ScalingConfig, "force/volt/current scaling")
+    watchdog: WatchdogConfig = section(WatchdogConfig, "DAC watchdog")
+    encoder: EncoderConfig = section(EncoderConfig, "encoder plausibility")
+    homing: HomingConfig = section(HomingConfig, "zero offsets of the counters")
+    sim: SimConfig = section(SimConfig, "simulated board (numerics)")
+
+
+# ---- [plant] -----------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class AmplifierConfig:
+    """The servo amplifiers of the simulated board (true values)."""
+
+    force_per_volt_n_per_v: float = param(72.0, "N/V", "true force per DAC volt", gt=0)
+    lag_s: float = param(0.0, "s", "first-order lag of the force (0: none)", ge=0)
+    force_per_amp_n_per_a: float = param(160.0, "N/A", "leg force per motor ampere (monitor)",
+                                         gt=0)
+
+
+@dataclass(frozen=True, eq=False)
+class AdcConfig:
+    """The simulated ADC inputs."""
+
+    noise_rms_v: float = param(0.005, "V", "white noise on every ADC input (1 LSB = 4.9 mV)",
+                               ge=0)
+
+
+@dataclass(frozen=True, eq=False)
+class DisturbanceConfig:
+    """An external wrench on the platform at its COM (base axes): a step plus a sine, on
+    from ``start_s`` for ``duration_s`` of plant time (duration 0: never)."""
+
+    force_n: np.ndarray = param([0.0] * 3, "N", "constant force", shape=(3,))
+    torque_nm: np.ndarray = param([0.0] * 3, "N m", "constant torque", shape=(3,))
+    sine_force_n: np.ndarray = param([0.0] * 3, "N", "amplitude of a sinusoidal force",
+                                     shape=(3,))
+    sine_frequency_hz: float = param(1.0, "Hz", ge=0)
+    start_s: float = param(0.0, "s", "plant time it starts", ge=0)
+    duration_s: float = param(0.0, "s", "how long it lasts (0: never on)", ge=0)
+
+
+@dataclass(frozen=True, eq=False)
+class EncoderJumpFault:
+    """Counter of ``leg`` jumps by ``counts`` at ``at_s`` (lost or spurious pulses)."""
+
+    enabled: bool = param(False, "", "inject it")
+    leg: int = param(1, "", "leg 1..6", ge=1, le=6)
+    counts: int = param(1000, "counts", "size of the jump")
+    at_s: float = param(0.0, "s", "plant time", ge=0)
+
+
+@dataclass(frozen=True, eq=False)
+class EncoderFreezeFault:
+    """Counter of ``leg`` stops counting from ``at_s`` (cable off)."""
+
+    enabled: bool = param(False, "", "inject it")
+    leg: int = param(1, "", "leg 1..6", ge=1, le=6)
+    at_s: float = param(0.0, "s", "plant time", ge=0)
+
+
+@dataclass(frozen=True, eq=False)
+class DacStuckFault:
+    """DAC ``channel`` holds ``volts`` from ``at_s``, whatever is written (watchdog too)."""
+
+    enabled: bool = param(False, "", "inject it")
+    channel: int = param(0, "", "DAC channel 0..7", ge=0, le=7)
+    volts: float = param(0.0, "V", "the stuck output", ge=-10, le=10)
+    at_s: float = param(0.0, "s", "plant time", ge=0)
+
+
+@dataclass(frozen=True, eq=False)
+class AmplifierFault:
+    """Amplifier of ``leg`` trips at ``at_s``: no force, fault input set, until reset."""
+
+    enabled: bool = param(False, "", "inject it")
+    leg: int = param(1, "", "leg 1..6", ge=1, le=6)
+    at_s: float = param(0.0, "s", "plant time", ge=0)
+
+
+@dataclass(frozen=True, eq=False)
+class FaultsConfig:
+    """Faults the simulated board injects through its normal data path (plant time)."""
+
+    encoder_jump: EncoderJumpFault = section(EncoderJumpFault)
+    encoder_freeze: EncoderFreezeFault = section(EncoderFreezeFault)
+    dac_stuck: DacStuckFault = section(DacStuckFault)
+    amplifier: AmplifierFault = section(AmplifierFault)
+    disturbance: DisturbanceConfig = section(DisturbanceConfig, "an extra disturbance")
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,10 +177,39 @@ class PlantConfig:
 
     coulomb_friction_n: np.ndarray = param([10.0] * 6, "N", "dry friction of each leg", shape=(6,),
                                            ge=0)
+    amplifier: AmplifierConfig = section(AmplifierConfig, "servo amplifiers")
+    adc: AdcConfig = section(AdcConfig, "ADC inputs")
+    disturbance: DisturbanceConfig = section(DisturbanceConfig, "external wrench on the platform")
+    faults: FaultsConfig = section(FaultsConfig, "injected faults")
     # The true machine, resolved by the loader from the nominal one and the overrides.
     machine: object = field(default=None, compare=False)
 
 
+def _payload_platform(payload_kg: float, offset_m) -> dict:
+    """Platform keys of the default plate (15 kg disc r 0.25 m x 0.03 m below O_u) with a
+    solid-cylinder payload (r 0.20 m, h 0.30 m, standing on the plate) of ``payload_kg``
+    whose centre is displaced horizontally by ``offset_m`` (2,) from the axis."""
+    parts = [  # (mass, centre, inertia about own centre)
+        (15.0, np.array([0.0, 0.0, -0.015]),
+         np.diag([15.0 * (3 * 0.25**2 + 0.03**2) / 12] * 2 + [15.0 * 0.25**2 / 2])),
+        (payload_kg, np.array([offset_m[0], offset_m[1], 0.15]),
+         np.diag([payload_kg * (3 * 0.20**2 + 0.30**2) / 12] * 2 + [payload_kg * 0.20**2 / 2])),
+    ]
+    mass = sum(m for m, _, _ in parts)
+    com = sum(m * c for m, c, _ in parts) / mass
+    inertia = sum(i + m * (np.dot(c - com, c - com) * np.eye(3) - np.outer(c - com, c - com))
+                  for m, c, i in parts)
+    return {"mass_kg": round(mass, 6), "com_m": np.round(com, 6).tolist(),
+            "inertia_kgm2": np.round(inertia, 6).tolist()}
+
+
 # The default plant's departures from the nominal machine (overrides of machine keys), so
-# that the controller's robustness is exercised by default: see configs/default.toml.
-DEFAULT_PLANT_OVERRIDES: dict = {}
+# that the controller's robustness is exercised by default (see configs/default.toml):
+# payload 74 -> 81.4 kg (+10 %) placed 10 mm off-centre in x (platform 96.4 kg, COM and
+# inertia to match); ball-screw viscous friction 100 instead of 80 N s/m; reflected inertia
+# 2.0 instead of 1.9 kg. Coulomb friction (10 N per leg, above) is absent from the nominal
+# model altogether.
+DEFAULT_PLANT_OVERRIDES: dict = {
+    "platform": _payload_platform(81.4, (0.010, 0.0)),
+    "actuator": {"damping_ns_per_m": 100.0, "reflected_inertia_kg": 2.0},
+}
