@@ -1,0 +1,1 @@
+"""The PC-side process: dynamics model, trajectory and command generation, host loop, CLI."""

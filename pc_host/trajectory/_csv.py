@@ -1,0 +1,115 @@
+"""A trajectory recorded in a CSV file, interpolated between its rows."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from pc_host.csv_table import CsvError, CsvSchema, CsvTable, read_csv_text
+
+from ._sample import POSE_AXES, TrajectoryError, TrajectorySample, as_times
+
+RATE_COLUMNS = tuple("d" + axis for axis in POSE_AXES)
+ACC_COLUMNS = tuple("dd" + axis for axis in POSE_AXES)
+# Three rows at least: the second-order finite differences need three points.
+SCHEMA = CsvSchema(required=("t", *POSE_AXES), groups=(RATE_COLUMNS, ACC_COLUMNS), min_rows=3)
+
+
+def _check_times(table: CsvTable) -> None:
+    # Not CsvTable.check_increasing: its messages print numpy scalars as np.float64(...).
+    t, lines, source = table.columns["t"], table.lines, table.source
+    if t[0] < 0.0:
+        raise TrajectoryError(
+            f"{source}: row {lines[0]}, column 't': found {float(t[0])!r}, "
+            "expected a time >= 0 s"
+        )
+    bad = np.flatnonzero(np.diff(t) <= 0.0)
+    if bad.size:
+        k = int(bad[0])
+        raise TrajectoryError(
+            f"{source}: row {lines[k + 1]}, column 't': found {float(t[k + 1])!r}, expected a "
+            f"time after {float(t[k])!r} s of row {lines[k]} (times must strictly increase)"
+        )
+
+
+class CsvTrajectory:
+    """A trajectory read from CSV text (name "csv:<source>").
+
+    Format (that of every ``spm`` CSV input, ``pc_host.csv_table``): a header row naming the
+    columns, in any order, then one row per time.
+    Required: ``t`` (s, >= 0, strictly increasing) and ``x, y, z, alpha, beta, gamma``
+    (m, rad). Optional, all six of a group or none: ``dx .. dgamma`` (m/s, rad/s) and
+    ``ddx .. ddgamma`` (m/s^2, rad/s^2). At least 3 rows. Blank lines and lines starting
+    with ``#`` are skipped; errors name rows by their 1-based line number in the text.
+
+    Missing derivatives come from ``numpy.gradient(..., edge_order=2)``: central three-point
+    differences inside, one-sided three-point ones at the two end rows, second-order accurate
+    (error O(h^2) in the row spacing h, for non-uniform spacing too) at every row; inside,
+    on uniform rows, the error is about h^2/6 |d3X/dt3|.
+    A missing second derivative is the gradient of the (given or computed) first derivative.
+    On uniform or smoothly varying spacing it is O(h^2) inside (about h^2/3 |d4X/dt4|, a
+    second difference over 2h) but only O(h) on the first two and last two rows; on
+    irregular spacing it need not converge at all. Give ``dd*`` columns when that matters.
+
+    ``sample`` interpolates pose, rate and acceleration linearly between rows (exact at the
+    rows; the rate is then not the derivative of the interpolated pose). Before the first row
+    and after the last it holds that row's pose with zero rate and acceleration.
+    ``duration_s`` is the time of the last row.
+    """
+
+    def __init__(self, rows: TrajectorySample, source: str):
+        self.rows = rows
+        self.source = source
+        self.name = f"csv:{source}"
+        self.duration_s = float(rows.t_s[-1])
+        # One (rows, 18) table so that sample() interpolates all columns in one pass.
+        self._table = np.hstack([rows.pose, rows.pose_rate, rows.pose_acc])
+
+    @classmethod
+    def from_text(cls, text: str, source: str = "<string>") -> CsvTrajectory:
+        """Parse CSV ``text``; ``source`` prefixes every error message."""
+        try:
+            table = read_csv_text(text, SCHEMA, source)
+        except CsvError as exc:
+            raise TrajectoryError(str(exc)) from exc
+        _check_times(table)
+        t = table.columns["t"]
+        pose = table.stack(POSE_AXES)
+        if table.has(RATE_COLUMNS):
+            rate = table.stack(RATE_COLUMNS)
+        else:
+            rate = np.gradient(pose, t, axis=0, edge_order=2)
+        if table.has(ACC_COLUMNS):
+            acc = table.stack(ACC_COLUMNS)
+        else:
+            acc = np.gradient(rate, t, axis=0, edge_order=2)
+        return cls(TrajectorySample(t_s=t, pose=pose, pose_rate=rate, pose_acc=acc), source)
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike[str]) -> CsvTrajectory:
+        """Read a UTF-8 CSV file; error messages name the file."""
+        source = os.fspath(path)
+        try:
+            with open(source, encoding="utf-8", newline="") as handle:
+                text = handle.read()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise TrajectoryError(f"{source}: cannot read the file: {exc}") from exc
+        return cls.from_text(text, source)
+
+    def sample(self, t_s: np.ndarray | float) -> TrajectorySample:
+        """Pose, rate and acceleration at the times ``t_s`` (s; scalar or (N,))."""
+        t = as_times(t_s)
+        rows_t = self.rows.t_s
+        # Segment k spans rows k and k + 1; the last row falls in the last segment at
+        # weight 1, so every row is returned exactly.
+        k = np.clip(np.searchsorted(rows_t, t, side="right") - 1, 0, rows_t.size - 2)
+        weight = np.clip((t - rows_t[k]) / (rows_t[k + 1] - rows_t[k]), 0.0, 1.0)[:, None]
+        values = (1.0 - weight) * self._table[k] + weight * self._table[k + 1]
+        values[(t < rows_t[0]) | (t > rows_t[-1]), 6:] = 0.0
+        return TrajectorySample(
+            t_s=t, pose=values[:, :6], pose_rate=values[:, 6:12], pose_acc=values[:, 12:]
+        )
+
+    def __repr__(self) -> str:
+        return f"CsvTrajectory(source={self.source!r}, rows={len(self.rows)})"
