@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 
-from pc_host.csv_table import CsvError, CsvSchema, CsvTable, read_csv_text
+from pc_host.csv_table import CsvError, CsvSchema, read_csv_text
 
 from ._sample import POSE_AXES, TrajectoryError, TrajectorySample, as_times
 
@@ -14,23 +14,6 @@ RATE_COLUMNS = tuple("d" + axis for axis in POSE_AXES)
 ACC_COLUMNS = tuple("dd" + axis for axis in POSE_AXES)
 # Three rows at least: the second-order finite differences need three points.
 SCHEMA = CsvSchema(required=("t", *POSE_AXES), groups=(RATE_COLUMNS, ACC_COLUMNS), min_rows=3)
-
-
-def _check_times(table: CsvTable) -> None:
-    # Not CsvTable.check_increasing: its messages print numpy scalars as np.float64(...).
-    t, lines, source = table.columns["t"], table.lines, table.source
-    if t[0] < 0.0:
-        raise TrajectoryError(
-            f"{source}: row {lines[0]}, column 't': found {float(t[0])!r}, "
-            "expected a time >= 0 s"
-        )
-    bad = np.flatnonzero(np.diff(t) <= 0.0)
-    if bad.size:
-        k = int(bad[0])
-        raise TrajectoryError(
-            f"{source}: row {lines[k + 1]}, column 't': found {float(t[k + 1])!r}, expected a "
-            f"time after {float(t[k])!r} s of row {lines[k]} (times must strictly increase)"
-        )
 
 
 class CsvTrajectory:
@@ -71,9 +54,9 @@ class CsvTrajectory:
         """Parse CSV ``text``; ``source`` prefixes every error message."""
         try:
             table = read_csv_text(text, SCHEMA, source)
+            table.check_increasing("t")
         except CsvError as exc:
             raise TrajectoryError(str(exc)) from exc
-        _check_times(table)
         t = table.columns["t"]
         pose = table.stack(POSE_AXES)
         if table.has(RATE_COLUMNS):
