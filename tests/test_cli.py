@@ -104,3 +104,11 @@ def test_module_entry_point_runs():
     done = subprocess.run([sys.executable, "-m", "pc_host.cli", "--help"], capture_output=True,
                           text=True, timeout=60)
     assert done.returncode == 0 and "check" in done.stdout
+
+
+def test_config_describe_lists_keys_with_units_and_ranges(capsys):
+    assert main(["config", "describe", "platform", "--set", "platform.mass_kg=93"]) == 0
+    out = capsys.readouterr().out
+    row = next(line for line in out.splitlines() if "platform.mass_kg" in line)
+    assert "93.0" in row and "kg" in row and "> 0" in row
+    assert "actuator." not in out

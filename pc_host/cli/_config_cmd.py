@@ -1,23 +1,63 @@
-"""``spm config show``: the resolved machine and settings, as TOML that loads back."""
+"""``spm config show`` and ``spm config describe``: the resolved configuration and its keys."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import typing
+
+from rich.console import Console
+from rich.table import Table
 
 from pc_host.cli._common import config_from_args
-from shared.config import config_to_toml
+from shared.config import Config, config_to_toml, describe
+from shared.config._schema import to_plain
 
 
 def add_parser(subparsers, parents) -> None:
-    p = subparsers.add_parser("config", help="show the resolved configuration")
+    p = subparsers.add_parser("config", help="show the resolved configuration or its keys")
     sub = p.add_subparsers(dest="config_command", required=True, metavar="ACTION")
     show = sub.add_parser("show", parents=parents,
                           help="print the resolved configuration (defaults <- file <- --set)")
-    show.set_defaults(run=run)
+    show.set_defaults(run=run_show)
+    keys = sub.add_parser("describe", parents=parents,
+                          help="list every key with its value, unit, allowed range and meaning")
+    keys.add_argument("prefix", nargs="?", default="",
+                      help="only keys starting with this, e.g. 'actuator' or 'hal.sim'")
+    keys.set_defaults(run=run_describe)
 
 
-def run(args: argparse.Namespace) -> int:
-    config = config_from_args(args)
-    sys.stdout.write(config_to_toml(config))
+def run_show(args: argparse.Namespace) -> int:
+    sys.stdout.write(config_to_toml(config_from_args(args)))
     return 0
+
+
+def run_describe(args: argparse.Namespace, console: Console | None = None) -> int:
+    console = console or Console()
+    values = _flatten(to_plain(config_from_args(args)))
+    table = Table(title="configuration keys (plant.<section>.* may override any machine key)")
+    table.add_column("key", no_wrap=True)
+    for column in ("value", "unit", "allowed", "meaning"):
+        table.add_column(column, overflow="fold")
+    for key, spec in describe(Config):
+        if not key.startswith(args.prefix):
+            continue
+        value = values.get(key)
+        shown = "array" if isinstance(value, list) and len(str(value)) > 40 else str(value)
+        allowed = spec.expected("").strip()
+        if spec.unit:
+            allowed = allowed.replace(f"[{spec.unit}]", "").strip()
+        table.add_row(key, shown, spec.unit, allowed, spec.doc)
+    console.print(table)
+    return 0
+
+
+def _flatten(tree: dict[str, typing.Any], path: str = "") -> dict[str, typing.Any]:
+    out: dict[str, typing.Any] = {}
+    for key, value in tree.items():
+        full = f"{path}.{key}" if path else key
+        if isinstance(value, dict):
+            out.update(_flatten(value, full))
+        else:
+            out[full] = value
+    return out
