@@ -8,7 +8,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from shared.config import config_to_toml, describe, load_config, Config
+from shared.config import Config, config_to_toml, describe, load_config
 from shared.config._schema import to_plain
 from shared.errors import ConfigError
 

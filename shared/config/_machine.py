@@ -31,10 +31,12 @@ def _fmt(a: np.ndarray) -> str:
 class Geometry:
     """Joint coordinates and leg strokes."""
 
-    base_joints_m: np.ndarray = param(_BASE, "m", "base joint centres, base frame, z up", shape=(6, 3))
+    base_joints_m: np.ndarray = param(_BASE, "m", "base joint centres, base frame, z up",
+                                      shape=(6, 3))
     platform_joints_m: np.ndarray = param(
         _PLATFORM, "m", "platform joint centres, platform frame at O_u", shape=(6, 3))
-    neutral_height_m: float = param(0.55, "m", "height of O_u above the base frame at neutral", gt=0)
+    neutral_height_m: float = param(0.55, "m", "height of O_u above the base frame at neutral",
+                                    gt=0)
     leg_length_min_m: float = param(0.51, "m", "shortest leg (joint centre to joint centre)", gt=0)
     leg_length_max_m: float = param(0.71, "m", "longest leg (joint centre to joint centre)", gt=0)
 
@@ -115,8 +117,8 @@ class Cylinder:
     com_from_base_joint_m: float = param(0.15, "m", "along the leg from the base joint", ge=0)
     # A steel tube of ~0.04 m radius and 0.30 m length.
     inertia_axial_kgm2: float = param(0.0024, "kg m^2", "about the leg axis, at the COM", ge=0)
-    inertia_transverse_kgm2: float = param(0.0237, "kg m^2", "about a normal to the axis, at the COM",
-                                           ge=0)
+    inertia_transverse_kgm2: float = param(0.0237, "kg m^2",
+                                           "about a normal to the axis, at the COM", ge=0)
 
 
 @dataclass(frozen=True, eq=False)
