@@ -1,0 +1,126 @@
+"""The PC's nominal dynamic model of eq. (6) as a model object: parameters apart from work arrays."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pc_host.dynamics import _assemble as asm
+from pc_host.dynamics._kernels import WORK_SIZE
+from pc_host.dynamics._params import joint_frames, pack_parameters
+from shared.config import Machine
+
+
+def _vec6(x, what: str) -> np.ndarray:
+    a = np.ascontiguousarray(x, dtype=float)
+    if a.shape != (6,):
+        raise ValueError(f"{what}: found shape {a.shape}, expected (6,)")
+    return a
+
+
+def _rows6(x, what: str) -> np.ndarray:
+    a = np.ascontiguousarray(x, dtype=float)
+    if a.ndim != 2 or a.shape[1] != 6:
+        raise ValueError(f"{what}: found shape {a.shape}, expected (N, 6)")
+    return a
+
+
+class DynamicsModel:
+    """Inverse dynamics of the 6-6 platform in leg-length coordinates, eq. (6):
+
+        u = M(X) l_ddot + V(X, X_dot) + G(X)
+
+    u (N) are the six actuator forces along the legs; M (kg) is symmetric positive definite
+    and includes the actuators' reflected inertia m_a; V (N) holds the Coriolis and
+    centrifugal terms and the actuators' viscous friction c l_dot; G (N) is gravity.
+    Poses X = [x, y, z, alpha, beta, gamma] (m, rad) relative to neutral; X_dot, X_ddot
+    are the time derivatives of those six numbers (angle rates, not angular velocity).
+
+    The machine's parameters are fixed at construction; the work arrays are the instance's
+    own, so one instance must not be used by two threads at once. No method reads a clock.
+    At an exactly singular pose (J_t not invertible) results are NaN and the ``*_into``
+    methods return False.
+    """
+
+    def __init__(self, machine: Machine):
+        self.machine = machine
+        g = machine.geometry
+        self._base = np.ascontiguousarray(g.base_joints_m, dtype=float)
+        self._plat = np.ascontiguousarray(g.platform_joints_m, dtype=float)
+        self._z0 = float(g.neutral_height_m)
+        self._frames = joint_frames(machine)
+        self._prm = pack_parameters(machine)
+        self._work = np.zeros(WORK_SIZE)
+
+    @property
+    def parameters(self) -> np.ndarray:
+        """The packed parameter vector (read-only; indices in pc_host.dynamics._params)."""
+        return self._prm
+
+    @property
+    def joint_frames(self) -> np.ndarray:
+        """Universal-joint frames (6, 3, 3): rows e1 (first hinge), e2, e3 = n0 of each leg."""
+        return self._frames
+
+    # -- hot path ---------------------------------------------------------------------------
+
+    def mvg_into(self, pose: np.ndarray, pose_rate: np.ndarray, m_out: np.ndarray,
+                 v_out: np.ndarray, g_out: np.ndarray) -> bool:
+        """M (6,6), V (6,), G (6,) into caller arrays (C-contiguous float64); no allocation.
+
+        ``pose`` and ``pose_rate`` must be C-contiguous float64 (6,). False at a singular pose.
+        """
+        return asm.mvg_into(pose, pose_rate, self._base, self._plat, self._z0, self._frames,
+                            self._prm, m_out, v_out, g_out, self._work)
+
+    def forces_into(self, pose: np.ndarray, pose_rate: np.ndarray, pose_acc: np.ndarray,
+                    u_out: np.ndarray) -> bool:
+        """Actuator forces u (6,) into a caller array; no allocation. False if singular."""
+        return asm.forces_into(pose, pose_rate, pose_acc, self._base, self._plat, self._z0,
+                               self._frames, self._prm, u_out, self._work)
+
+    # -- convenience ------------------------------------------------------------------------
+
+    def mvg(self, pose, pose_rate) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M (6,6) kg, V (6,) N, G (6,) N) at one state (new arrays)."""
+        m_out, v_out, g_out = np.empty((6, 6)), np.empty(6), np.empty(6)
+        self.mvg_into(_vec6(pose, "pose"), _vec6(pose_rate, "pose_rate"), m_out, v_out, g_out)
+        return m_out, v_out, g_out
+
+    def mvg_batch(self, poses, pose_rates) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """M (N,6,6), V (N,6), G (N,6) at N states (poses and rates (N,6))."""
+        p, v = _rows6(poses, "poses"), _rows6(pose_rates, "pose_rates")
+        if p.shape != v.shape:
+            raise ValueError(f"mvg_batch: shapes {p.shape} and {v.shape} differ")
+        n = p.shape[0]
+        m_out, v_out, g_out = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
+        asm.mvg_batch(p, v, self._base, self._plat, self._z0, self._frames, self._prm,
+                      m_out, v_out, g_out, self._work)
+        return m_out, v_out, g_out
+
+    def forces(self, pose, pose_rate, pose_acc) -> np.ndarray:
+        """Direct inverse dynamics u(X, X_dot, X_ddot), N: (6,) for one state, (N,6) for N."""
+        if np.ndim(pose) == 1:
+            u = np.empty(6)
+            self.forces_into(_vec6(pose, "pose"), _vec6(pose_rate, "pose_rate"),
+                             _vec6(pose_acc, "pose_acc"), u)
+            return u
+        p = _rows6(pose, "pose")
+        v, a = _rows6(pose_rate, "pose_rate"), _rows6(pose_acc, "pose_acc")
+        if not p.shape == v.shape == a.shape:
+            raise ValueError(f"forces: shapes {p.shape}, {v.shape}, {a.shape} differ")
+        u = np.empty_like(p)
+        asm.forces_batch(p, v, a, self._base, self._plat, self._z0, self._frames, self._prm,
+                         u, self._work)
+        return u
+
+    def energy(self, pose, pose_rate) -> tuple[float, float]:
+        """(kinetic, potential) energy, J, of every body and the actuators' rotating parts.
+
+        Computed body by body along a route of its own (hinge-angle rates of the universal
+        joints), for checks of the power balance; potential energy is m g z of each COM in
+        the base frame.
+        """
+        from pc_host.dynamics._energy import energy
+
+        return energy(self.machine, self._frames, _vec6(pose, "pose"),
+                      _vec6(pose_rate, "pose_rate"))

@@ -1,0 +1,57 @@
+"""Peak and RMS actuator force per leg against the drive's ratings (for ``spm dynamics``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from shared.config import Actuator
+
+
+@dataclass(frozen=True)
+class ForceSummary:
+    """Per-leg force figures of a run, N, with the actuator's ratings.
+
+    ``peak_n`` is max |u| and ``rms_n`` the root mean square of u over the samples (uniform
+    in time); ``peak_exceeded`` says which legs need more than the drive's peak force and
+    ``rated_exceeded`` which exceed its continuous (rated) force on RMS.
+    """
+
+    peak_n: np.ndarray
+    rms_n: np.ndarray
+    peak_time_s: np.ndarray
+    force_peak_n: float
+    force_rated_n: float
+
+    @property
+    def peak_exceeded(self) -> np.ndarray:
+        return self.peak_n > self.force_peak_n
+
+    @property
+    def rated_exceeded(self) -> np.ndarray:
+        return self.rms_n > self.force_rated_n
+
+    def lines(self) -> list[str]:
+        """A small table: one line per leg and a verdict."""
+        out = [f"leg  peak |f| N  (of {self.force_peak_n:g})   RMS f N  (of {self.force_rated_n:g})"
+               "   t(peak) s"]
+        for j in range(self.peak_n.size):
+            flag = " PEAK EXCEEDED" if self.peak_exceeded[j] else (
+                " above rated" if self.rated_exceeded[j] else "")
+            out.append(f"{j + 1:>3}  {self.peak_n[j]:11.1f}  {100 * self.peak_n[j] / self.force_peak_n:5.1f} %"
+                       f"   {self.rms_n[j]:8.1f}  {100 * self.rms_n[j] / self.force_rated_n:5.1f} %"
+                       f"   {self.peak_time_s[j]:9.4f}{flag}")
+        return out
+
+
+def summarise_forces(t_s: np.ndarray, forces_n: np.ndarray, actuator: Actuator) -> ForceSummary:
+    """Peak and RMS of forces (N, 6) sampled at times t_s (N,) against ``actuator``'s ratings."""
+    f = np.asarray(forces_n, dtype=float)
+    if f.ndim != 2 or f.shape[1] != 6 or f.shape[0] == 0 or len(t_s) != f.shape[0]:
+        raise ValueError(f"forces: found shape {f.shape} for {len(t_s)} times, expected (N, 6)")
+    k = np.argmax(np.abs(f), axis=0)
+    return ForceSummary(peak_n=np.abs(f)[k, np.arange(6)], rms_n=np.sqrt(np.mean(f * f, axis=0)),
+                        peak_time_s=np.asarray(t_s, dtype=float)[k],
+                        force_peak_n=float(actuator.force_peak_n),
+                        force_rated_n=float(actuator.force_rated_n))

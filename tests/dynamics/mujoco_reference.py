@@ -1,0 +1,227 @@
+"""An independent reference for the inverse dynamics: the same machine as a MuJoCo model.
+
+Closed-chain model built from the Machine: a free platform body (mass, COM, full inertia);
+per leg a cylinder body at b_i (body frame x = a1_i, y = n0_i x a1_i, z = n0_i) on two
+hinges (x, then the carried y: the universal-joint convention of
+shared.kinematics.universal_joint_axes), a rod child body on a slide along z with the
+actuator's reflected inertia as armature and its viscous friction as damping; each loop
+closed by a ``connect`` equality between the rod's tip site and the platform-joint site.
+No geoms, no contacts, no joint limits, no friction loss.
+
+Given a platform motion, the joint state is made consistent with the loop closures:
+positions in closed form (the slide is the leg length, the hinge angles follow from the leg
+direction), velocities and accelerations of the leg joints by solving MuJoCo's own connect
+Jacobians. The six slide forces f then follow from
+
+    M qacc + qfrc_bias - qfrc_passive = B f + J_c^T lambda        (24 equations, 24 unknowns)
+
+with M from mj_fullM (armature included), qfrc_bias from RNE (Coriolis, centrifugal,
+gravity) and qfrc_passive the slide damping (which RNE leaves out).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from shared.config import Machine
+from shared.kinematics import universal_joint_axes
+
+
+def _fmt(v) -> str:
+    return " ".join(f"{float(x):.17g}" for x in np.ravel(v))
+
+
+def reference_xml(machine: Machine) -> str:
+    """MJCF text of the closed-chain machine (see module docstring)."""
+    g = machine.geometry
+    plat, cyl, rod, act = machine.platform, machine.leg.cylinder, machine.leg.rod, machine.actuator
+    base = np.asarray(g.base_joints_m)
+    top = np.asarray(g.platform_joints_m) + [0.0, 0.0, g.neutral_height_m]
+    n0 = (top - base) / np.linalg.norm(top - base, axis=1, keepdims=True)
+    a1 = universal_joint_axes(g)
+    inertia = np.asarray(plat.inertia_kgm2)
+    full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2],
+            inertia[1, 2]]
+    legs, sites, eqs = [], [], []
+    for i in range(6):
+        legs.append(f"""
+    <body name="cyl{i}" pos="{_fmt(base[i])}" xyaxes="{_fmt(a1[i])} {_fmt(np.cross(n0[i], a1[i]))}">
+      <joint name="u1_{i}" type="hinge" axis="1 0 0"/>
+      <joint name="u2_{i}" type="hinge" axis="0 1 0"/>
+      <inertial pos="0 0 {cyl.com_from_base_joint_m!r}" mass="{cyl.mass_kg!r}"
+        diaginertia="{cyl.inertia_transverse_kgm2!r} {cyl.inertia_transverse_kgm2!r} {cyl.inertia_axial_kgm2!r}"/>
+      <body name="rod{i}">
+        <joint name="s{i}" type="slide" axis="0 0 1" armature="{act.reflected_inertia_kg!r}"
+          damping="{act.damping_ns_per_m!r}"/>
+        <inertial pos="0 0 {-rod.com_from_platform_joint_m!r}" mass="{rod.mass_kg!r}"
+          diaginertia="{rod.inertia_transverse_kgm2!r} {rod.inertia_transverse_kgm2!r} {rod.inertia_axial_kgm2!r}"/>
+        <site name="tip{i}"/>
+      </body>
+    </body>""")
+        sites.append(f'      <site name="pj{i}" pos="{_fmt(g.platform_joints_m[i])}"/>')
+        eqs.append(f'    <connect site1="tip{i}" site2="pj{i}"/>')
+    return f"""<mujoco model="spm_reference">
+  <compiler angle="radian" inertiafromgeom="false" balanceinertia="false"/>
+  <option gravity="0 0 {-machine.world.gravity_mps2!r}" timestep="0.001">
+    <flag contact="disable" energy="enable"/>
+  </option>
+  <worldbody>{''.join(legs)}
+    <body name="platform" pos="0 0 {g.neutral_height_m!r}">
+      <freejoint name="platform"/>
+      <inertial pos="{_fmt(plat.com_m)}" mass="{plat.mass_kg!r}" fullinertia="{_fmt(full)}"/>
+{chr(10).join(sites)}
+    </body>
+  </worldbody>
+  <equality>
+{chr(10).join(eqs)}
+  </equality>
+</mujoco>
+"""
+
+
+def rotation_and_rates(pose, rate, acc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """R = Rz(gamma) Ry(beta) Rx(alpha), omega and omega_dot (base frame), by their own route.
+
+    omega = gamma_d e_z + beta_d Rz e_y + alpha_d Rz Ry e_x (angular velocities compose).
+    """
+    al, be, ga = pose[3:]
+    rz = Rotation.from_euler("z", ga).as_matrix()
+    rzy = rz @ Rotation.from_euler("y", be).as_matrix()
+    rot = rzy @ Rotation.from_euler("x", al).as_matrix()
+    ez, ey, ex = np.array([0.0, 0.0, 1.0]), rz[:, 1], rzy[:, 0]
+    w_z = rate[5] * ez
+    w_zy = w_z + rate[4] * ey
+    omega = w_zy + rate[3] * ex
+    omega_dot = (acc[5] * ez + acc[4] * ey + rate[4] * np.cross(w_z, ey)
+                 + acc[3] * ex + rate[3] * np.cross(w_zy, ex))
+    return rot, omega, omega_dot
+
+
+@dataclass(frozen=True)
+class ReferenceSolve:
+    """MuJoCo's answer at one state and how consistent the state was."""
+
+    forces_n: np.ndarray  # (6,) slide forces
+    slide: np.ndarray  # (3, 6) slide positions, rates, accelerations (m, m/s, m/s^2)
+    position_residual_m: float  # max |tip - platform joint|
+    efc_residual_m: float  # max |efc_pos| of the connect rows
+    velocity_residual: float  # max |J_c qvel|, m/s
+    acceleration_residual: float  # max constraint acceleration, m/s^2
+    energy_j: tuple[float, float]  # MuJoCo's (kinetic, potential)
+
+
+class MujocoReference:
+    """The closed-chain MuJoCo model of one machine and its inverse-dynamics solve."""
+
+    def __init__(self, machine: Machine):
+        self.machine = machine
+        self.model = mujoco.MjModel.from_xml_string(reference_xml(machine))
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        jid = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)  # noqa: E731
+        sid = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, name)  # noqa: E731
+        self.free_q = m.jnt_qposadr[jid("platform")]
+        self.free_v = m.jnt_dofadr[jid("platform")]
+        self.hinge_q = np.array([[m.jnt_qposadr[jid(f"u{k}_{i}")] for i in range(6)]
+                                 for k in (1, 2)])
+        self.slide_q = np.array([m.jnt_qposadr[jid(f"s{i}")] for i in range(6)])
+        self.slide_v = np.array([m.jnt_dofadr[jid(f"s{i}")] for i in range(6)])
+        free = set(range(self.free_v, self.free_v + 6))
+        self.leg_v = np.array([k for k in range(m.nv) if k not in free])
+        self.tips = [sid(f"tip{i}") for i in range(6)]
+        self.pjs = [sid(f"pj{i}") for i in range(6)]
+        g = machine.geometry
+        base = np.asarray(g.base_joints_m)
+        top = np.asarray(g.platform_joints_m) + [0.0, 0.0, g.neutral_height_m]
+        n0 = (top - base) / np.linalg.norm(top - base, axis=1, keepdims=True)
+        a1 = universal_joint_axes(g)
+        self.frames = np.stack([a1, np.cross(n0, a1), n0], axis=1)
+
+    def _constraint_jacobian(self) -> np.ndarray:
+        m, d = self.model, self.data
+        jc = np.zeros((18, m.nv))
+        jp, jq = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        for i in range(6):
+            mujoco.mj_jacSite(m, d, jp, None, self.tips[i])
+            mujoco.mj_jacSite(m, d, jq, None, self.pjs[i])
+            jc[3 * i:3 * i + 3] = jp - jq
+        return jc
+
+    def _constraint_acceleration(self, qacc: np.ndarray) -> np.ndarray:
+        """Tip minus platform-joint linear accelerations (18,) for ``qacc``, from MuJoCo."""
+        m, d = self.model, self.data
+        d.qacc[:] = qacc
+        mujoco.mj_rnePostConstraint(m, d)
+        out = np.empty(18)
+        a, b = np.empty(6), np.empty(6)
+        for i in range(6):
+            mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_SITE, self.tips[i], a, 0)
+            mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_SITE, self.pjs[i], b, 0)
+            out[3 * i:3 * i + 3] = a[3:] - b[3:]
+        return out
+
+    def solve(self, pose, rate, acc) -> ReferenceSolve:
+        """Slide forces for the platform motion (pose, pose rate, pose acceleration)."""
+        m, d = self.model, self.data
+        pose, rate, acc = (np.asarray(x, dtype=float) for x in (pose, rate, acc))
+        g = self.machine.geometry
+        rot, omega, omega_dot = rotation_and_rates(pose, rate, acc)
+        t = np.array([pose[0], pose[1], g.neutral_height_m + pose[2]])
+        legs = t + np.asarray(g.platform_joints_m) @ rot.T - np.asarray(g.base_joints_m)
+        length = np.linalg.norm(legs, axis=1)
+        n = legs / length[:, None]
+        comp = np.einsum("ikj,ij->ik", self.frames, n)  # n in each joint frame (n1, n2, n3)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, rot.ravel())
+        qpos = m.qpos0.copy()
+        qpos[self.free_q:self.free_q + 3] = t
+        qpos[self.free_q + 3:self.free_q + 7] = quat
+        qpos[self.hinge_q[0]] = np.arctan2(-comp[:, 1], comp[:, 2])
+        qpos[self.hinge_q[1]] = np.arcsin(comp[:, 0])
+        qpos[self.slide_q] = length
+        qvel = np.zeros(m.nv)
+        qvel[self.free_v:self.free_v + 3] = rate[:3]
+        qvel[self.free_v + 3:self.free_v + 6] = rot.T @ omega  # local frame
+        d.qpos[:], d.qvel[:] = qpos, qvel
+        mujoco.mj_forward(m, d)
+        jc = self._constraint_jacobian()
+        # Leg joint velocities from J_c qvel = 0.
+        qvel[self.leg_v] = np.linalg.solve(jc[:, self.leg_v], -jc @ qvel)
+        d.qvel[:] = qvel
+        mujoco.mj_forward(m, d)
+        qacc = np.zeros(m.nv)
+        qacc[self.free_v:self.free_v + 3] = acc[:3]
+        qacc[self.free_v + 3:self.free_v + 6] = rot.T @ omega_dot
+        bias = self._constraint_acceleration(qacc)  # J_c qacc + J_c_dot qvel with leg qacc = 0
+        qacc[self.leg_v] = np.linalg.solve(jc[:, self.leg_v], -bias)
+        acc_res = np.max(np.abs(self._constraint_acceleration(qacc)))
+        # Inverse dynamics with the loop-closure forces as further unknowns.
+        full_m = np.zeros((m.nv, m.nv))
+        _full_m(m, d, full_m)
+        rhs = full_m @ qacc + d.qfrc_bias - d.qfrc_passive
+        select = np.zeros((m.nv, 6))
+        select[self.slide_v, np.arange(6)] = 1.0
+        sol = np.linalg.solve(np.hstack([select, jc.T]), rhs)
+        pos_res = max(np.max(np.abs(d.site_xpos[self.tips[i]] - d.site_xpos[self.pjs[i]]))
+                      for i in range(6))
+        eq_rows = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        efc_res = float(np.max(np.abs(d.efc_pos[eq_rows]))) if eq_rows.any() else np.nan
+        return ReferenceSolve(
+            forces_n=sol[:6], slide=np.stack([qpos[self.slide_q], qvel[self.slide_v],
+                                              qacc[self.slide_v]]),
+            position_residual_m=float(pos_res), efc_residual_m=efc_res,
+            velocity_residual=float(np.max(np.abs(jc @ qvel))),
+            acceleration_residual=float(acc_res),
+            energy_j=(float(d.energy[1]), float(d.energy[0])))
+
+
+def _full_m(m, d, out: np.ndarray) -> None:
+    """mj_fullM across MuJoCo versions: (m, d, dst) from 4.0, (m, dst, qM) before."""
+    try:
+        mujoco.mj_fullM(m, d, out)
+    except TypeError:
+        mujoco.mj_fullM(m, out, d.qM)
