@@ -1,0 +1,64 @@
+"""``spm dynamics``: the actuator forces a trajectory needs, per the nominal model of eq. (6)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from pc_host.cli._common import config_from_args, leg_names, write_csv
+from pc_host.dynamics import DynamicsModel, summarise_forces
+from pc_host.trajectory import load_trajectory, sample_uniform
+from shared.kinematics import Kinematics
+
+
+def add_parser(subparsers, parents) -> None:
+    """Register ``dynamics`` (TRAJ, -o/--output, --rate-hz) with the shared config options."""
+    p = subparsers.add_parser(
+        "dynamics", parents=parents,
+        help="actuator forces of a trajectory (inverse dynamics) to a CSV",
+        description="Inverse dynamics of a trajectory with the nominal model u = M l_dd + V + G "
+                    "(eq. 6): t,l1..l6,ld1..ld6,ldd1..ldd6,f1..f6 (s, m, m/s, m/s^2, N). "
+                    "Prints peak and RMS force per leg against the actuator's peak and rated "
+                    "force; exit 1 if a leg needs more than the peak force.")
+    p.add_argument("trajectory", metavar="TRAJ",
+                   help="paper | paper-smooth | FILE.csv | ptp:x=20mm,T=2 ...")
+    p.add_argument("-o", "--output", default="-", help="output CSV (default: standard output)")
+    p.add_argument("--rate-hz", type=float, default=1000.0, help="sample rate (default 1000)")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the forces CSV and the summary; 0 if within the peak force, 1 if not."""
+    config = config_from_args(args)
+    sample = sample_uniform(load_trajectory(args.trajectory), args.rate_hz)
+    l, ld, ldd = Kinematics(config.geometry).leg_motion(sample.pose, sample.pose_rate,
+                                                        sample.pose_acc)
+    forces = DynamicsModel(config.machine).forces(sample.pose, sample.pose_rate,
+                                                  sample.pose_acc)
+    header = ["t", *leg_names("l"), *leg_names("ld"), *leg_names("ldd"), *leg_names("f")]
+    write_csv(args.output, header, [sample.t_s, *l.T, *ld.T, *ldd.T, *forces.T])
+    bad = ~np.isfinite(forces).all(axis=1)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        print(f"spm dynamics: {int(bad.sum())} sample(s) at a singular pose, first at "
+              f"t = {sample.t_s[k]:.4f} s: no forces there", file=sys.stderr)
+        return 1
+    summary = summarise_forces(sample.t_s, forces, config.actuator)
+    print(f"spm dynamics: {len(sample)} samples at {args.rate_hz:g} Hz, "
+          f"{sample.t_s[-1] - sample.t_s[0]:g} s", file=sys.stderr)
+    for line in summary.lines():
+        print(f"  {line}", file=sys.stderr)
+    over = np.flatnonzero(summary.peak_exceeded)
+    if over.size:
+        legs = ", ".join(f"leg {j + 1} {summary.peak_n[j]:.1f} N" for j in over)
+        print(f"spm dynamics: peak force exceeded: {legs}; the actuator's peak force is "
+              f"{summary.force_peak_n:g} N", file=sys.stderr)
+        return 1
+    hot = np.flatnonzero(summary.rated_exceeded)
+    if hot.size:
+        legs = ", ".join(f"leg {j + 1}" for j in hot)
+        print(f"spm dynamics: warning: RMS force above the rated {summary.force_rated_n:g} N "
+              f"on {legs}", file=sys.stderr)
+    return 0
