@@ -1,0 +1,19 @@
+"""Fixtures of the dynamics tests: each test machine in turn, and the default one."""
+
+from __future__ import annotations
+
+import pytest
+from dyn_cases import MACHINES
+
+from shared.config import load_config
+
+
+@pytest.fixture(scope="session", params=sorted(MACHINES))
+def machine(request):
+    """Each test machine in turn (asymmetric, default)."""
+    return load_config(overrides=MACHINES[request.param]).machine
+
+
+@pytest.fixture(scope="session")
+def default_machine():
+    return load_config().machine
