@@ -69,6 +69,7 @@ def random_states(machine, n: int, seed: int, margin_m: float = 0.005):
 
 def paper_states(rate_hz: float = 100.0):
     """The paper's eq. (10) inside its window [0.2, 12] s: (t, pose, rate, acc)."""
-    t = np.arange(0.2, 12.0 + 1e-9, 1.0 / rate_hz)
+    count = int(round((12.0 - 0.2) * rate_hz))
+    t = np.minimum(0.2 + np.arange(count + 1) / rate_hz, 12.0)
     s = load_trajectory("paper").sample(t)
     return s.t_s, s.pose, s.pose_rate, s.pose_acc
