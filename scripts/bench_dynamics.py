@@ -1,0 +1,89 @@
+"""Benchmark of the dynamics model: M, V, G at one state along the paper trajectory at 1 kHz.
+
+Prints microseconds per call (median and p99 over repeated passes, wall clock on this machine)
+for the allocation-free hot path ``mvg_into``, the allocating ``mvg``, the direct inverse
+dynamics ``forces_into``, and, beside them, the warm forward kinematics of
+scripts/bench_kinematics.py measured the same way, so that the PC's whole cycle (warm FK +
+dynamics) can be read against the 1 ms servo period. Target: mvg median <= 150 us.
+
+    python scripts/bench_dynamics.py [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from pc_host.dynamics import DynamicsModel
+from pc_host.trajectory import PaperTrajectory, sample_uniform
+from shared.config import load_config
+from shared.kinematics import ForwardKinematics, Kinematics
+
+TARGET_US = 150.0
+
+
+def timed(fn, args_list, repeat: int) -> np.ndarray:
+    """Wall time of each call in microseconds, ``repeat`` passes over ``args_list``."""
+    out = np.empty(repeat * len(args_list))
+    k = 0
+    for _ in range(repeat):
+        for args in args_list:
+            t0 = time.perf_counter_ns()
+            fn(*args)
+            out[k] = (time.perf_counter_ns() - t0) / 1e3
+            k += 1
+    return out
+
+
+def summary(name: str, us: np.ndarray) -> str:
+    return (f"{name:<40} median {np.median(us):8.2f} us   p99 {np.percentile(us, 99):8.2f} us"
+            f"   max {us.max():9.1f} us   ({us.size} calls)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="passes over the trajectory")
+    args = parser.parse_args()
+    config = load_config()
+    model = DynamicsModel(config.machine)
+    sample = sample_uniform(PaperTrajectory(), 1000.0)
+    poses = np.ascontiguousarray(sample.pose)
+    rates = np.ascontiguousarray(sample.pose_rate)
+    accs = np.ascontiguousarray(sample.pose_acc)
+    lengths = Kinematics(config.geometry).leg_lengths(poses)
+    m, v, g, u = np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6)
+    model.mvg_into(poses[0], rates[0], m, v, g)  # compile or load the cached kernels
+    model.forces_into(poses[0], rates[0], accs[0], u)
+    model.mvg(poses[0], rates[0])
+    fk = ForwardKinematics(config.geometry, config.kinematics)
+    fk.solve(lengths[0])
+
+    print(f"paper trajectory at 1 kHz: {len(sample)} states, {args.repeat} passes")
+    states = [(poses[i], rates[i]) for i in range(len(sample))]
+    into_us = timed(lambda p, r: model.mvg_into(p, r, m, v, g), states, args.repeat)
+    mvg_us = timed(model.mvg, states, args.repeat)
+    forces_us = timed(lambda p, r, a: model.forces_into(p, r, a, u),
+                      [(poses[i], rates[i], accs[i]) for i in range(len(sample))], args.repeat)
+
+
+    fk_us = timed(fk.solve, [(ell,) for ell in lengths], args.repeat)  # warm along the path
+    print(summary("M, V, G (mvg_into, no allocation)", into_us))
+    print(summary("M, V, G (mvg, new arrays)", mvg_us))
+    print(summary("forces u(X, X_dot, X_ddot) (forces_into)", forces_us))
+    print(summary("FK warm (bench_kinematics' figure)", fk_us))
+    t0 = time.perf_counter_ns()
+    model.forces(poses, rates, accs)
+    batch_us = (time.perf_counter_ns() - t0) / 1e3 / len(sample)
+    print(f"{'forces, batch of the whole trajectory':<40} {batch_us:8.3f} us per state")
+    cycle = np.median(fk_us) + np.median(mvg_us)
+    print(f"PC cycle, warm FK + mvg (medians): {cycle:.2f} us = {cycle / 10:.2f} % of the 1 ms "
+          f"servo period (the paper's PC: 2000-3000 us)")
+    verdict = "meets" if np.median(mvg_us) <= TARGET_US else "MISSES"
+    print(f"target: mvg median <= {TARGET_US:g} us: {verdict} "
+          f"({np.median(mvg_us):.2f} us)")
+
+
+if __name__ == "__main__":
+    main()
