@@ -1,0 +1,36 @@
+"""The hardware abstraction layer: the DSP's board behind one contract.
+
+Two levels, as LinuxCNC's hostmot2: a register-level ``RawPort`` (counters, DAC and ADC
+codes, enables, watchdog) that each backend implements, and the device logic in ``Board``
+(encoder unwrap, zero offsets, force/volt/code and code/volt/ampere scaling, fault word),
+written once above it. Backends are chosen by name (``[hal] board``) through the registry;
+``sim`` (hal.sim) is the built-in simulated board driving a MuJoCo plant.
+
+    board = create_board(config)       # UNCONFIGURED
+    board.configure(t_ns)              # INACTIVE: feedback valid, outputs 0 V
+    board.activate()                   # ACTIVE
+    fb = board.read(t_ns, period_ns)   # every cycle
+    board.write(t_ns, period_ns, cmd)  # every cycle
+    board.close()
+
+Imports: ``shared`` only.
+"""
+
+from hal._board import Board
+from hal._port import (
+    ADC_BITS, COUNTER_BITS, DAC_BITS, FULL_SCALE_V, N_ADC, N_COUNTERS, N_DAC, N_LEGS,
+    TIMER_BITS, VOLTS_PER_CODE, RawInputs, RawPort,
+)
+from hal._registry import (
+    BUILTIN_BOARDS, ENTRY_POINT_GROUP, available_boards, create_board, load_port_class,
+)
+from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac
+from hal._types import STICKY, BoardState, Command, Feedback, Status
+
+__all__ = [
+    "ADC_BITS", "BUILTIN_BOARDS", "COUNTER_BITS", "DAC_BITS", "ENTRY_POINT_GROUP",
+    "FULL_SCALE_V", "N_ADC", "N_COUNTERS", "N_DAC", "N_LEGS", "STICKY", "TIMER_BITS",
+    "VOLTS_PER_CODE", "Board", "BoardState", "Command", "CurrentAdc", "EncoderUnwrap",
+    "Feedback", "ForceDac", "RawInputs", "RawPort", "Status", "available_boards",
+    "create_board", "load_port_class",
+]

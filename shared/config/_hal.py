@@ -76,6 +76,8 @@ class HalConfig:
     """Which board the DSP talks to, and how its raw values are scaled."""
 
     board: str = param("sim", "", "backend name: built-in 'sim' or an installed plugin's name")
+    address: str = param("", "", "where the backend finds its board: a device path, host:port, "
+                         "...; '' for the backend's default")
     scaling: ScalingConfig = section(ScalingConfig, "force/volt/current scaling")
     watchdog: WatchdogConfig = section(WatchdogConfig, "DAC watchdog")
     encoder: EncoderConfig = section(EncoderConfig, "encoder plausibility")
@@ -93,6 +95,9 @@ class AmplifierConfig:
     lag_s: float = param(0.0, "s", "first-order lag of the force (0: none)", ge=0)
     force_per_amp_n_per_a: float = param(160.0, "N/A", "leg force per motor ampere (monitor)",
                                          gt=0)
+    # Vertical-load servos carry a holding brake: it grips while the drive is not enabled.
+    brake_force_n: float = param(2000.0, "N", "dry friction of an engaged motor brake (0: none)",
+                                 ge=0)
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,0 +1,197 @@
+"""The board contract: lifecycle plus one read and one write per servo cycle, as device
+logic (unwrap, zero offsets, scaling, fault word) over any register-level RawPort.
+
+Lifecycle (meanings in BoardState): UNCONFIGURED --configure--> INACTIVE --activate-->
+ACTIVE --deactivate--> INACTIVE; close() from any state -> CLOSED. Lifecycle calls are not
+real time and raise (StartupError, OperationError); ``read`` and ``write`` never raise:
+they return the status word and latch sticky faults (ros2_control's read/write rule).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hal._port import (ALL_LEGS, AMP_FAULT_SHIFT, N_DAC, N_LEGS, VOLTS_PER_CODE,
+                       WATCHDOG_BITTEN, RawInputs, RawPort)
+from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, volts_codes_into
+from hal._types import BoardState, Command, Feedback, Status
+from shared.errors import OperationError, SpmError, StartupError
+from shared.kinematics import Kinematics
+
+
+class Board:
+    """A board as the DSP sees it: forces out, leg lengths and currents in.
+
+    ``port``: the backend's RawPort; ``config``: the resolved Config (nominal actuator for
+    counts per metre and peak force, ``[hal.*]`` for scaling, watchdog, homing).
+    """
+
+    def __init__(self, port: RawPort, config):
+        self.port = port
+        self.config = config
+        self.state = BoardState.UNCONFIGURED
+        act = config.machine.actuator
+        self.unwrap = EncoderUnwrap(N_LEGS, act.metres_per_count)
+        self.dac = ForceDac(config.hal.scaling.force_per_volt_n_per_v, act.force_peak_n)
+        self.adc = CurrentAdc(config.hal.scaling.current_per_volt_a_per_v)
+        self.feedback = Feedback()
+        self.faults = 0              # sticky Status bits
+        self.dac_codes = np.zeros(N_DAC, dtype=np.int64)   # as last written
+        self._zero_codes = np.zeros(N_DAC, dtype=np.int64)
+        self._raw = RawInputs()
+        self._last_read_ns: int | None = None
+        self._abs_delta = np.zeros(N_LEGS, dtype=np.int64)
+        # Counts per ns a leg may move between two reads (plus 2 counts of quantisation).
+        self._max_counts_per_ns = config.hal.encoder.max_speed_mps / act.metres_per_count * 1e-9
+
+    # ---- lifecycle (not real time) -------------------------------------------------------
+    def configure(self, t_ns: int = 0) -> None:
+        """Open the port, take the first reading, set the zero offsets from the reference
+        pose ``[hal.homing] reference_pose``; outputs at 0 V. UNCONFIGURED -> INACTIVE."""
+        self._require(BoardState.UNCONFIGURED, "configure")
+        try:
+            self.port.open(t_ns)
+        except SpmError:
+            raise
+        except Exception as exc:  # a driver's own exception: say which board failed
+            raise StartupError(f"board {self.port.name!r}: open failed: {exc}") from exc
+        if not self.port.read_inputs(t_ns, self._raw):
+            raise StartupError(f"board {self.port.name!r}: the first read failed")
+        self.unwrap.start(self._raw.counters)
+        reference = Kinematics(self.config.machine.geometry).leg_lengths(
+            np.asarray(self.config.hal.homing.reference_pose, float))
+        self.unwrap.set_position(reference)
+        self.port.write_outputs(t_ns, 0, self._zero_codes, 0)
+        self._last_read_ns = None
+        self.state = BoardState.INACTIVE
+
+    def activate(self) -> None:
+        """INACTIVE -> ACTIVE: from the next write, commands reach the amplifiers."""
+        self._require(BoardState.INACTIVE, "activate")
+        self.state = BoardState.ACTIVE
+
+    def deactivate(self, t_ns: int) -> None:
+        """ACTIVE -> INACTIVE: 0 V on every DAC, amplifiers disabled, now."""
+        self._require(BoardState.ACTIVE, "deactivate")
+        self.state = BoardState.INACTIVE
+        self.port.write_outputs(t_ns, 0, self._zero_codes, 0)
+
+    def close(self) -> None:
+        """Any state -> CLOSED: outputs at 0 V, amplifiers off, port released. Idempotent."""
+        if self.state is BoardState.CLOSED:
+            return
+        was_open = self.state is not BoardState.UNCONFIGURED
+        self.state = BoardState.CLOSED
+        if was_open:
+            self.port.close()
+
+    def home(self, leg_length_m: np.ndarray) -> None:
+        """Set the zero offsets so that the present counts mean ``leg_length_m`` (6,), m
+        (after a homing run, or at a known pose). Uses the latest read; INACTIVE only."""
+        self._require(BoardState.INACTIVE, "home")
+        self.unwrap.set_position(leg_length_m)
+
+    def reset_faults(self, t_ns: int) -> None:
+        """Clear the sticky faults and re-arm the board (watchdog, amplifier latches).
+        INACTIVE only, so that nothing moves when the outputs come back."""
+        self._require(BoardState.INACTIVE, "reset_faults")
+        self.port.reset(t_ns)
+        self.faults = 0
+        self.feedback.encoder_fault_mask = 0
+
+    # ---- the servo cycle (real time: never raises) ---------------------------------------
+    def read(self, t_ns: int, period_ns: int) -> Feedback:
+        """Latch the inputs: leg lengths, currents, DAC readback, status. Returns the
+        board's one Feedback object, overwritten by the next read."""
+        fb = self.feedback
+        fb.t_ns, fb.period_ns = t_ns, period_ns
+        if self.state is BoardState.UNCONFIGURED or self.state is BoardState.CLOSED:
+            fb.status = int(Status.NOT_READY) | self.faults
+            return fb
+        raw = self._raw
+        try:
+            ok = self.port.read_inputs(t_ns, raw)
+        except Exception:   # a driver bug must not kill the servo loop: latch it
+            ok = False
+        if not ok:
+            self.faults |= _IO_ERROR
+            fb.status = self.faults
+            return fb
+        delta = self.unwrap.update(raw.counters)
+        if self._last_read_ns is not None:
+            limit = 2 + self._max_counts_per_ns * max(t_ns - self._last_read_ns, 0)
+            np.abs(delta, out=self._abs_delta)
+            if self._abs_delta.max() > limit:
+                fb.encoder_fault_mask |= int(np.dot(self._abs_delta > limit, _BITS))
+                self.faults |= _ENCODER
+        self._last_read_ns = t_ns
+        self.unwrap.position_into(fb.leg_length_m)
+        fb.counts[:] = self.unwrap.wide
+        fb.raw_counts[:] = raw.counters
+        self.adc.volts_into(raw.adc_codes, fb.adc_v)
+        self.adc.amps_into(fb.adc_v[:N_LEGS], fb.motor_current_a)
+        np.multiply(raw.dac_readback_codes, VOLTS_PER_CODE, out=fb.dac_v)
+        fb.timer_ticks = raw.timer_ticks
+        fb.amp_enabled = raw.amp_enabled
+        amp = (raw.status >> AMP_FAULT_SHIFT) & ALL_LEGS
+        fb.amp_fault_mask = amp
+        if amp:
+            self.faults |= _AMPLIFIER
+        if raw.status & WATCHDOG_BITTEN:
+            self.faults |= _WATCHDOG
+        if self.port.io_error:
+            self.faults |= _IO_ERROR
+        fb.status = self.faults
+        return fb
+
+    def write(self, t_ns: int, period_ns: int, command: Command) -> int:
+        """Drive the command for the coming period; returns the Status word of this call.
+
+        Forces are clipped at the peak force and quantised to 12 bits; outside ACTIVE every
+        DAC gets 0 V and the amplifiers are disabled (NOT_ACTIVE).
+        """
+        if self.state is BoardState.UNCONFIGURED or self.state is BoardState.CLOSED:
+            return int(Status.NOT_READY) | self.faults
+        status = 0
+        codes = self.dac_codes
+        if self.state is BoardState.ACTIVE:
+            result = self.dac.codes_into(command.force_n, codes)
+            if result:
+                status |= _SATURATED if result == ForceDac.SATURATED else _BAD_COMMAND
+            if command.aux_v.any():
+                volts_codes_into(command.aux_v, codes[N_LEGS:])
+            else:
+                codes[N_LEGS:] = 0
+            enable = ALL_LEGS if command.enable else 0
+        else:
+            codes[:] = 0
+            enable = 0
+            status |= _NOT_ACTIVE
+        try:
+            ok = self.port.write_outputs(t_ns, period_ns, codes, enable)
+        except Exception:
+            ok = False
+        if not ok or self.port.io_error:
+            self.faults |= _IO_ERROR
+        return status | self.faults
+
+    # ---- helpers -----------------------------------------------------------------------
+    def _require(self, state: BoardState, action: str) -> None:
+        if self.state is not state:
+            exc = StartupError if action == "configure" else OperationError
+            raise exc(f"board {self.port.name!r}: cannot {action} in state "
+                      f"{self.state.value}, expected {state.value}")
+
+    def __enter__(self) -> "Board":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+_BITS = 1 << np.arange(N_LEGS)
+# Plain ints on the hot path (IntFlag arithmetic costs a microsecond a go).
+_IO_ERROR, _WATCHDOG, _AMPLIFIER, _ENCODER = (int(Status.IO_ERROR), int(Status.WATCHDOG),
+                                              int(Status.AMPLIFIER), int(Status.ENCODER))
+_SATURATED, _BAD_COMMAND, _NOT_ACTIVE = (int(Status.SATURATED), int(Status.BAD_COMMAND),
+                                         int(Status.NOT_ACTIVE))

@@ -1,0 +1,111 @@
+"""The register-level board port: what a driver for a real DSP/IO board implements.
+
+The channels are those of the paper's board (Table 1): six programmable 24-bit encoder
+counters, eight 12-bit DAC channels (+-10 V; 0..5 drive the servo amplifiers in force mode,
+6..7 spare), sixteen 12-bit ADC channels (+-10 V; 0..5 motor current monitors, 6..15 spare),
+an 18-bit free-running timer, an amplifier-enable output per leg, an amplifier-fault input
+per leg and a DAC watchdog. A port moves raw values only: counts, codes, bits. Unwrapping,
+zero offsets and scaling are device logic, written once above it (hal._board, hal._scaling).
+
+Codes are two's-complement: DAC and ADC codes run -2048..2047 for -10 V..+10 V - 1 LSB.
+
+Rules for a port (the conformance suite checks them):
+
+- ``open`` may be slow and may raise StartupError; ``read_inputs`` and ``write_outputs``
+  run every servo cycle, must not raise and must not allocate much; on an I/O failure they
+  return False and set the sticky ``io_error`` flag.
+- The watchdog is the board's: if ``write_outputs`` is not called for longer than the
+  timeout given to the constructor (``[hal.watchdog] timeout_s``), the DACs go to 0 V and
+  the amplifier enables drop, and stay so (status bit WATCHDOG_BITTEN) until ``reset``.
+- ``read_inputs`` reports the DAC outputs as they are (readback), not as they were written.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+N_COUNTERS = 6
+COUNTER_BITS = 24
+N_DAC = 8
+DAC_BITS = 12
+N_ADC = 16
+ADC_BITS = 12
+FULL_SCALE_V = 10.0
+TIMER_BITS = 18
+N_LEGS = 6
+CODE_MIN = -(1 << (DAC_BITS - 1))      # -2048
+CODE_MAX = (1 << (DAC_BITS - 1)) - 1   # +2047
+VOLTS_PER_CODE = FULL_SCALE_V / (1 << (DAC_BITS - 1))  # 4.88 mV, DAC and ADC alike
+ALL_LEGS = (1 << N_LEGS) - 1
+
+# Status word bits of RawInputs.status.
+AMP_FAULT_SHIFT = 0                    # bits 0..5: amplifier i reports a fault
+WATCHDOG_BITTEN = 1 << 8               # the DAC watchdog has fired; outputs forced to 0 V
+
+
+class RawInputs:
+    """One cycle's raw inputs, preallocated and filled in place by ``read_inputs``.
+
+    counters (6,) int64: the 24-bit counter values, 0..2^24-1; adc_codes (16,) int64;
+    dac_readback_codes (8,) int64: the DAC outputs as they are; timer_ticks: 0..2^18-1;
+    status: the status word (bits above); amp_enabled: bit mask of enables as driven.
+    """
+
+    __slots__ = ("counters", "adc_codes", "dac_readback_codes", "timer_ticks", "status",
+                 "amp_enabled")
+
+    def __init__(self) -> None:
+        self.counters = np.zeros(N_COUNTERS, dtype=np.int64)
+        self.adc_codes = np.zeros(N_ADC, dtype=np.int64)
+        self.dac_readback_codes = np.zeros(N_DAC, dtype=np.int64)
+        self.timer_ticks = 0
+        self.status = 0
+        self.amp_enabled = 0
+
+
+class RawPort(ABC):
+    """Register-level access to one DSP/IO board (see the module docstring for the rules).
+
+    Constructed by the registry as ``PortClass(config)`` with the whole resolved Config;
+    the constructor must be cheap and must not touch hardware (vendor libraries load in
+    ``open``). Class attribute ``needs_wall_clock``: True for real hardware, whose watchdog
+    and timer run on the wall clock (the conformance suite then sleeps for real).
+    """
+
+    name: str = "?"
+    needs_wall_clock: bool = True
+    timer_hz: int = 1
+
+    def __init__(self, config) -> None:
+        self.config = config
+        self.io_error = False
+
+    @abstractmethod
+    def open(self, t_ns: int) -> None:
+        """Connect to the board, load vendor libraries, outputs 0 V, enables off.
+
+        Raises StartupError naming what is missing.
+        """
+
+    @abstractmethod
+    def read_inputs(self, t_ns: int, inputs: RawInputs) -> bool:
+        """Latch and copy every input into ``inputs``. False (and io_error) on failure."""
+
+    @abstractmethod
+    def write_outputs(self, t_ns: int, period_ns: int, dac_codes: np.ndarray,
+                      amp_enable: int) -> bool:
+        """Drive the DACs (8,) int64 codes and the enables (bit mask), refresh the watchdog.
+
+        ``period_ns`` is the servo period: the time until the next write is expected.
+        False (and io_error) on failure.
+        """
+
+    def reset(self, t_ns: int) -> None:
+        """Re-arm the watchdog, clear latched amplifier faults and io_error (not real time)."""
+        self.io_error = False
+
+    @abstractmethod
+    def close(self) -> None:
+        """Outputs 0 V, enables off, release the board. Idempotent."""

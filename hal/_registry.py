@@ -1,0 +1,90 @@
+"""Board backends by name: built-in ones and third-party ones from an entry-point group.
+
+``[hal] board = "NAME"`` picks the backend. A backend is a RawPort subclass; built-in
+backends are listed in BUILTIN_BOARDS, third-party packages add theirs under the entry-point
+group ``spm.hal.boards`` (python-can's plugin interface)::
+
+    [project.entry-points."spm.hal.boards"]
+    myboard = "spm_myboard.port:MyBoardPort"
+
+Modules are imported only when their backend is chosen, so a missing vendor library of one
+backend never stops another. A built-in name cannot be taken over by a plugin. Every
+failure is a StartupError naming the backend and what is missing.
+"""
+
+from __future__ import annotations
+
+import importlib
+from importlib.metadata import entry_points
+
+from hal._board import Board
+from hal._port import RawPort
+from shared.errors import StartupError
+
+ENTRY_POINT_GROUP = "spm.hal.boards"
+
+# name -> "module:attribute"; imported lazily.
+BUILTIN_BOARDS: dict[str, str] = {
+    "sim": "hal.sim:SimPort",
+}
+
+
+def _plugins() -> dict[str, str]:
+    found = {}
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        found.setdefault(ep.name, ep.value)
+    return found
+
+
+def available_boards() -> dict[str, str]:
+    """Every known backend name -> its "module:attribute" (built-ins first)."""
+    boards = dict(BUILTIN_BOARDS)
+    for name, target in _plugins().items():
+        boards.setdefault(name, target)
+    return boards
+
+
+def load_port_class(name: str) -> type[RawPort]:
+    """The RawPort class of backend ``name``, imported now. Raises StartupError."""
+    boards = available_boards()
+    if name not in boards:
+        raise StartupError(
+            f"board {name!r}: no such backend; known: {', '.join(sorted(boards))} "
+            f"(a plugin registers one under the entry-point group {ENTRY_POINT_GROUP!r})")
+    target = boards[name]
+    module_name, _, attr = target.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        raise StartupError(
+            f"board {name!r}: its module {module_name!r} needs the missing module "
+            f"{exc.name!r} (install the package that provides it)") from exc
+    except Exception as exc:
+        raise StartupError(f"board {name!r}: importing {module_name!r} failed: "
+                           f"{type(exc).__name__}: {exc}") from exc
+    cls = module
+    for part in attr.split(".") if attr else ():
+        cls = getattr(cls, part, None)
+        if cls is None:
+            raise StartupError(f"board {name!r}: {module_name!r} has no attribute {attr!r}")
+    if not (isinstance(cls, type) and issubclass(cls, RawPort)):
+        raise StartupError(f"board {name!r}: {target!r} is not a hal.RawPort subclass")
+    return cls
+
+
+def create_board(config, name: str | None = None) -> Board:
+    """An UNCONFIGURED Board on backend ``name`` (default ``config.hal.board``).
+
+    Call ``configure()`` next (that is where the port opens and vendor libraries load).
+    """
+    name = config.hal.board if name is None else name
+    cls = load_port_class(name)
+    try:
+        port = cls(config)
+    except StartupError:
+        raise
+    except Exception as exc:
+        raise StartupError(f"board {name!r}: constructing {cls.__name__} failed: "
+                           f"{type(exc).__name__}: {exc}") from exc
+    port.name = name
+    return Board(port, config)

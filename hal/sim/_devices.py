@@ -1,0 +1,141 @@
+"""The simulated board's devices between its registers and the plant: servo amplifiers,
+encoder counters, ADC inputs. Each is a small state machine over (6,) arrays."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hal._port import ADC_BITS, CODE_MAX, CODE_MIN, COUNTER_BITS, N_ADC, N_LEGS, VOLTS_PER_CODE
+
+_BITS = 1 << np.arange(N_LEGS)
+ALL_ON = (1 << N_LEGS) - 1
+
+
+def mask_to_bool(mask: int, out: np.ndarray) -> np.ndarray:
+    """Bit mask -> (6,) bool, written into ``out``."""
+    np.not_equal(np.bitwise_and(mask, _BITS), 0, out=out)
+    return out
+
+
+class Amplifiers:
+    """Six servo amplifiers in force mode: DAC volts -> leg force.
+
+    force = gain * volts, saturated at +-peak; zero when disabled or tripped; optionally
+    through a first-order lag of time constant ``lag_s`` (exact discretisation per substep).
+    A trip (fault) removes the force at once and latches until ``reset``.
+    """
+
+    def __init__(self, gain_n_per_v: float, peak_n: float, lag_s: float):
+        self.gain = float(gain_n_per_v)
+        self.peak = float(peak_n)
+        self.lag_s = float(lag_s)
+        self.volts = np.zeros(N_LEGS)
+        self.target_n = np.zeros(N_LEGS)
+        self.force_n = np.zeros(N_LEGS)     # what acts on the slides now
+        self.enabled = 0                    # enable inputs as driven (bit mask)
+        self.fault = 0                      # latched trips (bit mask)
+        self.active_mask = 0                # enabled and not tripped
+        self.active = np.zeros(N_LEGS, dtype=bool)
+        self._alpha_h = -1.0
+        self._alpha = 1.0
+
+    def command(self, volts: np.ndarray, enable_mask: int) -> None:
+        """New inputs from the DACs (6,) V and the enable lines (bit mask)."""
+        self.volts[:] = volts
+        self.enabled = enable_mask
+        active = enable_mask & ~self.fault
+        if active != self.active_mask:
+            self.active_mask = active
+            mask_to_bool(active, self.active)
+        t = self.target_n
+        np.multiply(volts, self.gain, out=t)
+        np.minimum(t, self.peak, out=t)
+        np.maximum(t, -self.peak, out=t)
+        if active != ALL_ON:
+            t *= self.active
+        if self.lag_s == 0.0:
+            self.force_n[:] = t
+        elif active != ALL_ON:
+            self.force_n *= self.active  # a disabled drive has no torque at once
+
+    def advance(self, h_s: float) -> None:
+        """Let the lag act for one substep of ``h_s`` seconds."""
+        if h_s != self._alpha_h:
+            self._alpha_h, self._alpha = h_s, 1.0 - math.exp(-h_s / self.lag_s)
+        self.force_n += self._alpha * (self.target_n - self.force_n)
+
+    def trip(self, leg: int) -> None:
+        """Amplifier of leg index ``leg`` (0..5) faults."""
+        self.fault |= 1 << leg
+        self.command(self.volts.copy(), self.enabled)
+
+    def reset(self) -> None:
+        self.fault = 0
+        self.command(np.zeros(N_LEGS), 0)
+
+
+class Encoders:
+    """Six incremental encoders on 24-bit counters.
+
+    count = floor(l / metres_per_count) + offset (mod 2^24), offset chosen so that the
+    counters show ``powerup_counts`` at the power-up lengths (an arbitrary count, as on a
+    real board); injected jumps add to it; a frozen counter holds its last value.
+    """
+
+    def __init__(self, metres_per_count: float, lengths_m: np.ndarray, powerup_counts):
+        self.counts_per_metre = 1.0 / float(metres_per_count)
+        self.mask = (1 << COUNTER_BITS) - 1
+        self.offset = np.asarray(powerup_counts, np.int64) - self._whole(lengths_m)
+        self.frozen = np.zeros(N_LEGS, dtype=bool)
+        self.value = np.zeros(N_LEGS, dtype=np.int64)
+        self._fresh = np.zeros(N_LEGS, dtype=np.int64)
+        self.sample(lengths_m, self.value)
+
+    def _whole(self, lengths_m: np.ndarray) -> np.ndarray:
+        return np.floor(np.asarray(lengths_m) * self.counts_per_metre).astype(np.int64)
+
+    def sample(self, lengths_m: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Counter values (6,) int64 at true lengths ``lengths_m`` into ``out``."""
+        fresh = self._fresh
+        fresh[:] = np.floor(lengths_m * self.counts_per_metre)
+        fresh += self.offset
+        np.bitwise_and(fresh, self.mask, out=fresh)
+        np.copyto(self.value, fresh, where=~self.frozen)
+        out[:] = self.value
+        return out
+
+    def jump(self, leg: int, counts: int) -> None:
+        self.offset[leg] += int(counts)
+
+    def freeze(self, leg: int) -> None:
+        self.frozen[leg] = True
+
+
+class Adc:
+    """Sixteen 12-bit inputs: 0..5 the drives' current monitors, 6..15 spare (0 V), each
+    with white noise of ``noise_rms_v``; codes rounded and clipped like a converter."""
+
+    def __init__(self, volts_per_amp: float, amps_per_newton: float, noise_rms_v: float,
+                 rng: np.random.Generator):
+        self.volts_per_newton = float(volts_per_amp) * float(amps_per_newton)
+        self.noise_rms_v = float(noise_rms_v)
+        self.rng = rng
+        self._v = np.zeros(N_ADC)
+        assert ADC_BITS == 12
+
+    def sample(self, force_n: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Codes (16,) int64 into ``out`` for the drives' present forces (6,), N."""
+        v = self._v
+        if self.noise_rms_v > 0.0:
+            self.rng.standard_normal(out=v)
+            v *= self.noise_rms_v
+        else:
+            v[:] = 0.0
+        v[:N_LEGS] += force_n * self.volts_per_newton
+        v *= 1.0 / VOLTS_PER_CODE
+        np.rint(v, out=v)
+        np.clip(v, CODE_MIN, CODE_MAX, out=v)
+        out[:] = v
+        return out

@@ -1,0 +1,130 @@
+"""The simulated board's plant: MuJoCo data of the true machine, advanced in substeps
+under the amplifiers' forces, with external disturbances and motor brakes."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from hal.sim.mujoco_model import PlatformModel, build_platform_model
+
+
+class Disturbance:
+    """A wrench on the platform at its COM (base axes), on for [start_ns, stop_ns) of plant
+    time: constant force/torque plus a sinusoidal force (phase 0 at the start)."""
+
+    __slots__ = ("force_n", "torque_nm", "sine_force_n", "omega", "start_ns", "stop_ns")
+
+    def __init__(self, force_n=(0, 0, 0), torque_nm=(0, 0, 0), sine_force_n=(0, 0, 0),
+                 sine_frequency_hz=0.0, start_ns=0, duration_ns=0):
+        self.force_n = np.asarray(force_n, float).copy()
+        self.torque_nm = np.asarray(torque_nm, float).copy()
+        self.sine_force_n = np.asarray(sine_force_n, float).copy()
+        self.omega = 2.0 * math.pi * float(sine_frequency_hz)
+        self.start_ns = int(start_ns)
+        self.stop_ns = int(start_ns) + int(duration_ns)
+
+    @classmethod
+    def from_config(cls, c, start_ns=None) -> "Disturbance":
+        return cls(c.force_n, c.torque_nm, c.sine_force_n, c.sine_frequency_hz,
+                   round(c.start_s * 1e9) if start_ns is None else start_ns,
+                   round(c.duration_s * 1e9))
+
+    def add_into(self, t_ns: int, wrench: np.ndarray) -> bool:
+        """Add the wrench (6,) [force, torque] at plant time ``t_ns``; False if off."""
+        if not self.start_ns <= t_ns < self.stop_ns:
+            return False
+        wrench[:3] += self.force_n
+        if self.omega:
+            wrench[:3] += self.sine_force_n * math.sin(self.omega * (t_ns - self.start_ns) * 1e-9)
+        wrench[3:] += self.torque_nm
+        return True
+
+
+class Plant:
+    """The true machine in MuJoCo. ``time_ns`` is plant time (0 at power-up).
+
+    ``advance(duration_ns, amplifiers)`` runs ceil(duration / max_step) equal substeps no
+    longer than ``max_step_s``, the amplifiers' forces held (or lagging) within them.
+    """
+
+    def __init__(self, machine, coulomb_friction_n, *, max_step_s: float, integrator: str,
+                 closure_timeconst_steps: float, closure_impedance: float,
+                 brake_force_n: float = 0.0):
+        self.pm: PlatformModel = build_platform_model(
+            machine, timestep_s=max_step_s, coulomb_friction_n=coulomb_friction_n,
+            integrator=integrator, closure_timeconst_steps=closure_timeconst_steps,
+            closure_impedance=closure_impedance)
+        self.model = self.pm.model          # this plant's own copy: it retunes opt.timestep
+        self.data = mujoco.MjData(self.model)
+        self.max_step_ns = round(max_step_s * 1e9)
+        self.time_ns = 0
+        self.coulomb_n = np.asarray(coulomb_friction_n, float).copy()
+        self.brake_force_n = float(brake_force_n)
+        self.disturbances: list[Disturbance] = []
+        self._wrench = np.zeros(6)
+        self._wrench_on = False
+        self._xfrc = self.data.xfrc_applied[self.pm.platform_body]
+        self._ctrl = self.data.ctrl
+        assert list(self.pm.actuators) == list(range(6)), "ctrl[:] is written as the legs' forces"
+        self._slide_dof = self.pm.slide_dof
+        self._h_ns = -1
+
+    def set_pose(self, pose, pose_rate=None) -> None:
+        """Put every joint consistent with a platform pose (and rate)."""
+        self.pm.set_state(self.data, pose, pose_rate)
+
+    def set_brakes(self, engaged: np.ndarray) -> None:
+        """Holding brakes (6,) bool: an engaged one adds ``brake_force_n`` of dry friction."""
+        self.model.dof_frictionloss[self._slide_dof] = self.coulomb_n + engaged * self.brake_force_n
+
+    def advance(self, duration_ns: int, amplifiers) -> None:
+        """Advance by ``duration_ns`` (>= 0) under the amplifiers' forces."""
+        if duration_ns <= 0:
+            return
+        n = -(-duration_ns // self.max_step_ns)
+        h_ns = duration_ns / n
+        if h_ns != self._h_ns:
+            self._h_ns = h_ns
+            self.model.opt.timestep = h_ns * 1e-9
+        h_s = h_ns * 1e-9
+        m, d, t0, step = self.model, self.data, self.time_ns, mujoco.mj_step
+        ctrl, force, lag = self._ctrl, amplifiers.force_n, amplifiers.lag_s > 0.0
+        if not lag:
+            ctrl[:] = force          # held for the whole advance (actuators 0..5 = legs)
+        for k in range(n):
+            if lag:
+                amplifiers.advance(h_s)
+                ctrl[:] = force
+            if self.disturbances:
+                self._apply_disturbances(t0 + round(k * h_ns))
+            step(m, d)
+        self.time_ns = t0 + duration_ns
+
+    def _apply_disturbances(self, t_ns: int) -> None:
+        w = self._wrench
+        w[:] = 0.0
+        on = False
+        for dist in self.disturbances:
+            on |= dist.add_into(t_ns, w)
+        if on or self._wrench_on:
+            self._xfrc[:] = w
+            self._wrench_on = on
+
+    # ---- truth, for tests and telemetry --------------------------------------------------
+    def leg_lengths(self) -> np.ndarray:
+        return self.pm.leg_lengths(self.data)
+
+    def leg_rates(self) -> np.ndarray:
+        return self.pm.leg_rates(self.data)
+
+    def pose(self) -> np.ndarray:
+        return self.pm.pose(self.data)
+
+    def pose_rate(self) -> np.ndarray:
+        return self.pm.pose_rate(self.data)
+
+    def loop_closure_error_m(self) -> np.ndarray:
+        return self.pm.loop_closure_error_m(self.data)

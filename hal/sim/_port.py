@@ -1,0 +1,194 @@
+"""The simulated board: a RawPort whose registers drive a MuJoCo plant of the true machine.
+
+What it models: six 24-bit encoder counters (arbitrary count at power-up, wrap), eight
+12-bit DACs with a watchdog, amplifiers in force mode (gain, saturation at the true peak
+force, optional lag, fault input, holding brake while disabled), sixteen 12-bit ADCs (motor
+current monitors with noise), an 18-bit timer, and faults injected through that data path.
+What it does not model: quadrature errors and index pulses, converter non-linearity and
+settling, bus latency, the motors' electrical dynamics, backlash, thermal drift.
+
+Time (the board reads no clock; ``t_ns`` comes from the caller):
+
+- ``lockstep``: each write advances the plant by exactly its ``period_ns`` with the new
+  outputs; reads do not advance it. Deterministic whatever the t_ns values.
+- ``realtime``: the plant follows t_ns. A read or write later than the plant first
+  advances it to t_ns under the outputs held since the last write (so a late servo tick has
+  its physical consequence); a write then advances it one period ahead under the new
+  outputs. Per cycle the plant advances by the time elapsed since the last write. A gap
+  longer than ``[hal.sim] max_catchup_s`` is simulated only up to that (``skipped_ns``).
+
+Plant time is 0 at ``open``. The watchdog runs on t_ns: a read or write more than the
+timeout after the last write finds it bitten; in realtime the bite also lands at its exact
+time inside a catch-up.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hal._port import (AMP_FAULT_SHIFT, N_DAC, N_LEGS, TIMER_BITS, VOLTS_PER_CODE,
+                       WATCHDOG_BITTEN, RawInputs, RawPort)
+from shared.errors import StartupError
+
+_TIMER_MASK = (1 << TIMER_BITS) - 1
+
+
+class SimPort(RawPort):
+    """The built-in ``sim`` backend. After ``open``: ``plant`` (true state), ``faults``
+    (injection API), ``amplifiers``, ``encoders``, ``adc`` (the devices)."""
+
+    name = "sim"
+    needs_wall_clock = False
+
+    def __init__(self, config):
+        super().__init__(config)
+        sim = config.hal.sim
+        self.realtime = sim.mode == "realtime"
+        self.timer_hz = int(sim.timer_hz)
+        self.timeout_ns = round(config.hal.watchdog.timeout_s * 1e9)
+        self.max_catchup_ns = round(sim.max_catchup_s * 1e9)
+        self.plant = None
+        self.skipped_ns = 0
+
+    # ---- lifecycle -------------------------------------------------------------------
+    def open(self, t_ns: int) -> None:
+        try:
+            from hal.sim._plant import Plant
+        except ModuleNotFoundError as exc:
+            raise StartupError(f"board 'sim': needs the Python package {exc.name!r} "
+                               "(pip install mujoco)") from exc
+        from hal.sim._devices import Adc, Amplifiers, Encoders
+        from hal.sim._faults import FaultInjector
+        from hal.sim._plant import Disturbance
+
+        cfg, plant_cfg = self.config, self.config.plant
+        sim, true = cfg.hal.sim, plant_cfg.machine
+        self.plant = Plant(true, plant_cfg.coulomb_friction_n, max_step_s=sim.timestep_s,
+                           integrator=sim.integrator,
+                           closure_timeconst_steps=sim.closure_timeconst_steps,
+                           closure_impedance=sim.closure_impedance,
+                           brake_force_n=plant_cfg.amplifier.brake_force_n)
+        self.plant.set_pose(np.asarray(sim.initial_pose, float))
+        rng = np.random.default_rng(sim.seed)
+        amp = plant_cfg.amplifier
+        self.amplifiers = Amplifiers(amp.force_per_volt_n_per_v, true.actuator.force_peak_n,
+                                     amp.lag_s)
+        self.encoders = Encoders(true.actuator.metres_per_count, self.plant.leg_lengths(),
+                                 rng.integers(0, 1 << 24, N_LEGS))
+        self.adc = Adc(1.0 / cfg.hal.scaling.current_per_volt_a_per_v,
+                       1.0 / amp.force_per_amp_n_per_a, plant_cfg.adc.noise_rms_v, rng)
+        if plant_cfg.disturbance.duration_s > 0:
+            self.plant.disturbances.append(Disturbance.from_config(plant_cfg.disturbance))
+        self.faults = FaultInjector(self)
+        self.faults.from_config(plant_cfg.faults)
+        self.written_codes = np.zeros(N_DAC, dtype=np.int64)
+        self.out_codes = np.zeros(N_DAC, dtype=np.int64)    # what the DAC pins carry
+        self.stuck = np.zeros(N_DAC, dtype=bool)
+        self.stuck_codes = np.zeros(N_DAC, dtype=np.int64)
+        self._volts = np.zeros(N_LEGS)
+        self._brakes_released = -1     # unknown: set on the first _drive
+        self.enable = 0
+        self.bitten = False
+        self.armed = False
+        self.last_write_ns = t_ns
+        self.epoch_ns = t_ns           # realtime: plant time = t_ns - epoch_ns
+        self.deadline_ns = 0           # plant time at which the watchdog fires
+        self._drive()
+
+    def close(self) -> None:
+        if self.plant is not None:
+            self.written_codes[:] = 0
+            self.enable = 0
+            self._drive()
+
+    def reset(self, t_ns: int) -> None:
+        super().reset(t_ns)
+        self.bitten = False
+        self.armed = False
+        self.written_codes[:] = 0
+        self.enable = 0
+        self.amplifiers.reset()
+        self._drive()
+
+    # ---- registers -------------------------------------------------------------------
+    def read_inputs(self, t_ns: int, inputs: RawInputs) -> bool:
+        self._check_watchdog(t_ns)
+        if self.realtime:
+            self._catch_up(t_ns)
+        if self.faults.next_ns <= self.plant.time_ns:
+            self.faults.apply_due(self.plant.time_ns)
+            self._drive()
+        self.encoders.sample(self.plant.leg_lengths(), inputs.counters)
+        self.adc.sample(self.amplifiers.force_n, inputs.adc_codes)
+        inputs.dac_readback_codes[:] = self.out_codes
+        inputs.timer_ticks = (t_ns * self.timer_hz // 1_000_000_000) & _TIMER_MASK
+        inputs.status = ((self.amplifiers.fault << AMP_FAULT_SHIFT)
+                         | (WATCHDOG_BITTEN if self.bitten else 0))
+        inputs.amp_enabled = self.amplifiers.enabled & ~self.amplifiers.fault
+        return True
+
+    def write_outputs(self, t_ns: int, period_ns: int, dac_codes: np.ndarray,
+                      amp_enable: int) -> bool:
+        self._check_watchdog(t_ns)
+        if self.realtime:
+            self._catch_up(t_ns)
+        if not self.bitten:
+            self.written_codes[:] = dac_codes
+            self.enable = amp_enable
+            self.last_write_ns = t_ns
+            self.armed = True
+            self.deadline_ns = self.plant.time_ns + self.timeout_ns
+        if self.faults.next_ns <= self.plant.time_ns:
+            self.faults.apply_due(self.plant.time_ns)
+        self._drive()
+        if self.realtime:
+            self._advance_to(t_ns - self.epoch_ns + period_ns)
+        else:
+            self._advance_to(self.plant.time_ns + period_ns)
+        return True
+
+    def stick_dac(self, channel: int, volts: float) -> None:
+        """DAC ``channel`` holds ``volts`` from now (fault injection)."""
+        self.stuck[channel] = True
+        self.stuck_codes[channel] = int(np.clip(round(volts / VOLTS_PER_CODE), -2048, 2047))
+        self._drive()
+
+    # ---- time ------------------------------------------------------------------------
+    def _check_watchdog(self, t_ns: int) -> None:
+        if self.armed and not self.bitten and t_ns - self.last_write_ns > self.timeout_ns:
+            self._bite()
+
+    def _bite(self) -> None:
+        self.bitten = True
+        self.written_codes[:] = 0
+        self.enable = 0
+        self._drive()
+
+    def _catch_up(self, t_ns: int) -> None:
+        target = t_ns - self.epoch_ns
+        gap = target - self.plant.time_ns
+        if gap > self.max_catchup_ns:      # the host stole the CPU: lose the excess
+            self.skipped_ns += gap - self.max_catchup_ns
+            self.epoch_ns += gap - self.max_catchup_ns
+            target = t_ns - self.epoch_ns
+        self._advance_to(target)
+
+    def _advance_to(self, target_ns: int) -> None:
+        """Advance the plant to plant time ``target_ns``; the watchdog fires on the way."""
+        plant = self.plant
+        if self.armed and not self.bitten and plant.time_ns < self.deadline_ns < target_ns:
+            plant.advance(self.deadline_ns - plant.time_ns, self.amplifiers)
+            self._bite()
+        plant.advance(target_ns - plant.time_ns, self.amplifiers)
+
+    def _drive(self) -> None:
+        """Propagate registers to the pins: DAC outputs, amplifier inputs, brakes."""
+        out = self.out_codes
+        out[:] = self.written_codes
+        np.copyto(out, self.stuck_codes, where=self.stuck)
+        np.multiply(out[:N_LEGS], VOLTS_PER_CODE, out=self._volts)
+        amps = self.amplifiers
+        amps.command(self._volts, self.enable)
+        if amps.active_mask != self._brakes_released:
+            self._brakes_released = amps.active_mask
+            self.plant.set_brakes(~amps.active)
