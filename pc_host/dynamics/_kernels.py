@@ -22,8 +22,8 @@ import numpy as np
 from numba import njit
 
 from pc_host.dynamics._params import (
-    COM_P, DAMPING, DIST_C, DIST_R, GRAVITY, INERTIA_C_A, INERTIA_C_T, INERTIA_P, INERTIA_R_A,
-    INERTIA_R_T, MASS_A, MASS_C, MASS_P, MASS_R,
+    COM_P, DIST_C, DIST_R, INERTIA_C_A, INERTIA_C_T, INERTIA_P, INERTIA_R_A, INERTIA_R_T,
+    MASS_C, MASS_P, MASS_R,
 )
 from shared.kinematics import _kernels as kk
 
@@ -62,7 +62,8 @@ def views(wk):
     ldd = wk[279:285]
     zero = wk[285:291]
     tmp = wk[291:327].reshape((6, 6))
-    return rot, r, n, l, a2, w, tan2, jt, jinv, scratch, mt, e, edot, xi, xid, wr, ld, ldd, zero, tmp
+    return (rot, r, n, l, a2, w, tan2, jt, jinv, scratch, mt, e, edot, xi, xid, wr, ld, ldd,
+            zero, tmp)
 
 
 @njit(cache=True)

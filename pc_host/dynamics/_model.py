@@ -1,4 +1,4 @@
-"""The PC's nominal dynamic model of eq. (6) as a model object: parameters apart from work arrays."""
+"""The PC's nominal dynamic model of eq. (6) as a model object: parameters apart from work."""
 
 from __future__ import annotations
 

@@ -34,14 +34,15 @@ class ForceSummary:
 
     def lines(self) -> list[str]:
         """A small table: one line per leg and a verdict."""
-        out = [f"leg  peak |f| N  (of {self.force_peak_n:g})   RMS f N  (of {self.force_rated_n:g})"
-               "   t(peak) s"]
+        out = [f"leg  peak |f| N (of {self.force_peak_n:g})   RMS f N (of {self.force_rated_n:g})"
+               "   at t s"]
         for j in range(self.peak_n.size):
             flag = " PEAK EXCEEDED" if self.peak_exceeded[j] else (
                 " above rated" if self.rated_exceeded[j] else "")
-            out.append(f"{j + 1:>3}  {self.peak_n[j]:11.1f}  {100 * self.peak_n[j] / self.force_peak_n:5.1f} %"
-                       f"   {self.rms_n[j]:8.1f}  {100 * self.rms_n[j] / self.force_rated_n:5.1f} %"
-                       f"   {self.peak_time_s[j]:9.4f}{flag}")
+            peak_pct = 100 * self.peak_n[j] / self.force_peak_n
+            rms_pct = 100 * self.rms_n[j] / self.force_rated_n
+            out.append(f"{j + 1:>3}  {self.peak_n[j]:9.1f} {peak_pct:5.1f} %   "
+                       f"{self.rms_n[j]:7.1f} {rms_pct:5.1f} %   {self.peak_time_s[j]:8.4f}{flag}")
         return out
 
 

@@ -35,6 +35,12 @@ def _fmt(v) -> str:
     return " ".join(f"{float(x):.17g}" for x in np.ravel(v))
 
 
+def _diag(body) -> str:
+    """Principal inertias of an axisymmetric leg body in its frame (z along the leg)."""
+    return _fmt([body.inertia_transverse_kgm2, body.inertia_transverse_kgm2,
+                 body.inertia_axial_kgm2])
+
+
 def reference_xml(machine: Machine) -> str:
     """MJCF text of the closed-chain machine (see module docstring)."""
     g = machine.geometry
@@ -49,16 +55,17 @@ def reference_xml(machine: Machine) -> str:
     legs, sites, eqs = [], [], []
     for i in range(6):
         legs.append(f"""
-    <body name="cyl{i}" pos="{_fmt(base[i])}" xyaxes="{_fmt(a1[i])} {_fmt(np.cross(n0[i], a1[i]))}">
+    <body name="cyl{i}" pos="{_fmt(base[i])}"
+      xyaxes="{_fmt(a1[i])} {_fmt(np.cross(n0[i], a1[i]))}">
       <joint name="u1_{i}" type="hinge" axis="1 0 0"/>
       <joint name="u2_{i}" type="hinge" axis="0 1 0"/>
       <inertial pos="0 0 {cyl.com_from_base_joint_m!r}" mass="{cyl.mass_kg!r}"
-        diaginertia="{cyl.inertia_transverse_kgm2!r} {cyl.inertia_transverse_kgm2!r} {cyl.inertia_axial_kgm2!r}"/>
+        diaginertia="{_diag(cyl)}"/>
       <body name="rod{i}">
         <joint name="s{i}" type="slide" axis="0 0 1" armature="{act.reflected_inertia_kg!r}"
           damping="{act.damping_ns_per_m!r}"/>
         <inertial pos="0 0 {-rod.com_from_platform_joint_m!r}" mass="{rod.mass_kg!r}"
-          diaginertia="{rod.inertia_transverse_kgm2!r} {rod.inertia_transverse_kgm2!r} {rod.inertia_axial_kgm2!r}"/>
+          diaginertia="{_diag(rod)}"/>
         <site name="tip{i}"/>
       </body>
     </body>""")
