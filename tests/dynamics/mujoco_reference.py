@@ -116,31 +116,133 @@ class ReferenceSolve:
     slide: np.ndarray  # (3, 6) slide positions, rates, accelerations (m, m/s, m/s^2)
     position_residual_m: float  # max |tip - platform joint|
     efc_residual_m: float  # max |efc_pos| of the connect rows
-    velocity_residual: float  # max |J_c qvel|, m/s
+    velocity_residual: float  # max |J_c qvel| (after solving the leg rates), m/s
+    given_velocity_residual: float  # max |J_c qvel| of the qvel passed in, m/s
     acceleration_residual: float  # max constraint acceleration, m/s^2
-    energy_j: tuple[float, float]  # MuJoCo's (kinetic, potential)
+    energy_j: tuple[float, float]  # MuJoCo's (kinetic, potential), if enabled
+
+
+@dataclass(frozen=True)
+class ChainLayout:
+    """Where a closed-chain model keeps the platform, the slides and the loop-closure points.
+
+    ``tips`` and ``joints``: per leg (body id, point in that body's frame) of the rod's tip
+    and of the platform joint; the two must coincide.
+    """
+
+    free_qpos: int
+    free_dof: int
+    slide_qpos: np.ndarray
+    slide_dof: np.ndarray
+    tips: tuple[tuple[int, np.ndarray], ...]
+    joints: tuple[tuple[int, np.ndarray], ...]
+
+
+def _points(d, pts) -> np.ndarray:
+    return np.array([d.xpos[b] + d.xmat[b].reshape(3, 3) @ p for b, p in pts])
+
+
+def _jacobian(m, d, layout: ChainLayout) -> np.ndarray:
+    """J_c (18, nv): tip minus platform-joint point Jacobians, from MuJoCo."""
+    jc = np.zeros((18, m.nv))
+    jp, jq = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    tips, joints = _points(d, layout.tips), _points(d, layout.joints)
+    for i in range(6):
+        mujoco.mj_jac(m, d, jp, None, tips[i], layout.tips[i][0])
+        mujoco.mj_jac(m, d, jq, None, joints[i], layout.joints[i][0])
+        jc[3 * i:3 * i + 3] = jp - jq
+    return jc
+
+
+def _point_acceleration(m, d, body: int, point_world: np.ndarray) -> np.ndarray:
+    """Classical linear acceleration of a point fixed in ``body`` (after mj_rnePostConstraint).
+
+    mjOBJ_XBODY: the body frame (mjOBJ_BODY would be its COM frame).
+    """
+    acc, vel = np.empty(6), np.empty(6)
+    mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_XBODY, body, acc, 0)
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, body, vel, 0)
+    arm = point_world - d.xpos[body]
+    return acc[3:] + np.cross(acc[:3], arm) + np.cross(vel[:3], np.cross(vel[:3], arm))
+
+
+def _constraint_acceleration(m, d, layout: ChainLayout, qacc: np.ndarray) -> np.ndarray:
+    """Tip minus platform-joint accelerations (18,) for ``qacc`` (gravity offsets cancel)."""
+    d.qacc[:] = qacc
+    mujoco.mj_rnePostConstraint(m, d)
+    tips, joints = _points(d, layout.tips), _points(d, layout.joints)
+    return np.concatenate([
+        _point_acceleration(m, d, layout.tips[i][0], tips[i])
+        - _point_acceleration(m, d, layout.joints[i][0], joints[i]) for i in range(6)])
+
+
+def closed_chain_forces(m, d, layout: ChainLayout, qpos, qvel, acc_lin, acc_ang_local,
+                        solve_rates: bool = True) -> ReferenceSolve:
+    """Slide forces of a closed-chain model at (qpos, qvel) with the platform's accelerations.
+
+    ``qpos`` must close the loops; the leg joints' rates (if ``solve_rates``) and
+    accelerations are solved from J_c qvel = 0 and J_c qacc + J_c_dot qvel = 0 with the
+    free joint's given. Then M qacc + qfrc_bias - qfrc_passive = B f + J_c^T lambda.
+    """
+    qvel = np.array(qvel, dtype=float)
+    free = np.arange(layout.free_dof, layout.free_dof + 6)
+    legs = np.setdiff1d(np.arange(m.nv), free)
+    d.qpos[:], d.qvel[:] = qpos, qvel
+    mujoco.mj_forward(m, d)
+    jc = _jacobian(m, d, layout)
+    given_res = float(np.max(np.abs(jc @ qvel)))
+    if solve_rates:
+        qvel[legs] = np.linalg.solve(jc[:, legs], -jc[:, free] @ qvel[free])
+        d.qvel[:] = qvel
+        mujoco.mj_forward(m, d)
+    qacc = np.zeros(m.nv)
+    qacc[free[:3]], qacc[free[3:]] = acc_lin, acc_ang_local
+    bias = _constraint_acceleration(m, d, layout, qacc)  # leg qacc = 0
+    qacc[legs] = np.linalg.solve(jc[:, legs], -bias)
+    acc_res = float(np.max(np.abs(_constraint_acceleration(m, d, layout, qacc))))
+    full_m = np.zeros((m.nv, m.nv))
+    _full_m(m, d, full_m)
+    rhs = full_m @ qacc + d.qfrc_bias - d.qfrc_passive
+    select = np.zeros((m.nv, 6))
+    select[layout.slide_dof, np.arange(6)] = 1.0
+    sol = np.linalg.solve(np.hstack([select, jc.T]), rhs)
+    pos_res = float(np.max(np.abs(_points(d, layout.tips) - _points(d, layout.joints))))
+    eq_rows = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    efc_res = float(np.max(np.abs(d.efc_pos[eq_rows]))) if eq_rows.any() else np.nan
+    return ReferenceSolve(
+        forces_n=sol[:6],
+        slide=np.stack([d.qpos[layout.slide_qpos], qvel[layout.slide_dof],
+                        qacc[layout.slide_dof]]),
+        position_residual_m=pos_res, efc_residual_m=efc_res,
+        velocity_residual=float(np.max(np.abs(jc @ qvel))), given_velocity_residual=given_res,
+        acceleration_residual=acc_res, energy_j=(float(d.energy[1]), float(d.energy[0])))
 
 
 class MujocoReference:
-    """The closed-chain MuJoCo model of one machine and its inverse-dynamics solve."""
+    """The closed-chain MuJoCo model of one machine (reference_xml) and its solve."""
 
     def __init__(self, machine: Machine):
         self.machine = machine
         self.model = mujoco.MjModel.from_xml_string(reference_xml(machine))
         self.data = mujoco.MjData(self.model)
         m = self.model
-        jid = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)  # noqa: E731
-        sid = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, name)  # noqa: E731
-        self.free_q = m.jnt_qposadr[jid("platform")]
-        self.free_v = m.jnt_dofadr[jid("platform")]
+
+        def jid(name):
+            return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+
+        def site(name):
+            k = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, name)
+            return int(m.site_bodyid[k]), np.array(m.site_pos[k])
+
         self.hinge_q = np.array([[m.jnt_qposadr[jid(f"u{k}_{i}")] for i in range(6)]
                                  for k in (1, 2)])
-        self.slide_q = np.array([m.jnt_qposadr[jid(f"s{i}")] for i in range(6)])
-        self.slide_v = np.array([m.jnt_dofadr[jid(f"s{i}")] for i in range(6)])
-        free = set(range(self.free_v, self.free_v + 6))
-        self.leg_v = np.array([k for k in range(m.nv) if k not in free])
-        self.tips = [sid(f"tip{i}") for i in range(6)]
-        self.pjs = [sid(f"pj{i}") for i in range(6)]
+        self.layout = ChainLayout(
+            free_qpos=int(m.jnt_qposadr[jid("platform")]),
+            free_dof=int(m.jnt_dofadr[jid("platform")]),
+            slide_qpos=np.array([m.jnt_qposadr[jid(f"s{i}")] for i in range(6)]),
+            slide_dof=np.array([m.jnt_dofadr[jid(f"s{i}")] for i in range(6)]),
+            tips=tuple(site(f"tip{i}") for i in range(6)),
+            joints=tuple(site(f"pj{i}") for i in range(6)))
         g = machine.geometry
         base = np.asarray(g.base_joints_m)
         top = np.asarray(g.platform_joints_m) + [0.0, 0.0, g.neutral_height_m]
@@ -148,82 +250,28 @@ class MujocoReference:
         a1 = universal_joint_axes(g)
         self.frames = np.stack([a1, np.cross(n0, a1), n0], axis=1)
 
-    def _constraint_jacobian(self) -> np.ndarray:
-        m, d = self.model, self.data
-        jc = np.zeros((18, m.nv))
-        jp, jq = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-        for i in range(6):
-            mujoco.mj_jacSite(m, d, jp, None, self.tips[i])
-            mujoco.mj_jacSite(m, d, jq, None, self.pjs[i])
-            jc[3 * i:3 * i + 3] = jp - jq
-        return jc
-
-    def _constraint_acceleration(self, qacc: np.ndarray) -> np.ndarray:
-        """Tip minus platform-joint linear accelerations (18,) for ``qacc``, from MuJoCo."""
-        m, d = self.model, self.data
-        d.qacc[:] = qacc
-        mujoco.mj_rnePostConstraint(m, d)
-        out = np.empty(18)
-        a, b = np.empty(6), np.empty(6)
-        for i in range(6):
-            mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_SITE, self.tips[i], a, 0)
-            mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_SITE, self.pjs[i], b, 0)
-            out[3 * i:3 * i + 3] = a[3:] - b[3:]
-        return out
-
     def solve(self, pose, rate, acc) -> ReferenceSolve:
         """Slide forces for the platform motion (pose, pose rate, pose acceleration)."""
-        m, d = self.model, self.data
+        m, lay = self.model, self.layout
         pose, rate, acc = (np.asarray(x, dtype=float) for x in (pose, rate, acc))
         g = self.machine.geometry
         rot, omega, omega_dot = rotation_and_rates(pose, rate, acc)
         t = np.array([pose[0], pose[1], g.neutral_height_m + pose[2]])
         legs = t + np.asarray(g.platform_joints_m) @ rot.T - np.asarray(g.base_joints_m)
         length = np.linalg.norm(legs, axis=1)
-        n = legs / length[:, None]
-        comp = np.einsum("ikj,ij->ik", self.frames, n)  # n in each joint frame (n1, n2, n3)
+        comp = np.einsum("ikj,ij->ik", self.frames, legs / length[:, None])  # n1, n2, n3
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, rot.ravel())
         qpos = m.qpos0.copy()
-        qpos[self.free_q:self.free_q + 3] = t
-        qpos[self.free_q + 3:self.free_q + 7] = quat
+        qpos[lay.free_qpos:lay.free_qpos + 3] = t
+        qpos[lay.free_qpos + 3:lay.free_qpos + 7] = quat
         qpos[self.hinge_q[0]] = np.arctan2(-comp[:, 1], comp[:, 2])
         qpos[self.hinge_q[1]] = np.arcsin(comp[:, 0])
-        qpos[self.slide_q] = length
+        qpos[lay.slide_qpos] = length
         qvel = np.zeros(m.nv)
-        qvel[self.free_v:self.free_v + 3] = rate[:3]
-        qvel[self.free_v + 3:self.free_v + 6] = rot.T @ omega  # local frame
-        d.qpos[:], d.qvel[:] = qpos, qvel
-        mujoco.mj_forward(m, d)
-        jc = self._constraint_jacobian()
-        # Leg joint velocities from J_c qvel = 0.
-        qvel[self.leg_v] = np.linalg.solve(jc[:, self.leg_v], -jc @ qvel)
-        d.qvel[:] = qvel
-        mujoco.mj_forward(m, d)
-        qacc = np.zeros(m.nv)
-        qacc[self.free_v:self.free_v + 3] = acc[:3]
-        qacc[self.free_v + 3:self.free_v + 6] = rot.T @ omega_dot
-        bias = self._constraint_acceleration(qacc)  # J_c qacc + J_c_dot qvel with leg qacc = 0
-        qacc[self.leg_v] = np.linalg.solve(jc[:, self.leg_v], -bias)
-        acc_res = np.max(np.abs(self._constraint_acceleration(qacc)))
-        # Inverse dynamics with the loop-closure forces as further unknowns.
-        full_m = np.zeros((m.nv, m.nv))
-        _full_m(m, d, full_m)
-        rhs = full_m @ qacc + d.qfrc_bias - d.qfrc_passive
-        select = np.zeros((m.nv, 6))
-        select[self.slide_v, np.arange(6)] = 1.0
-        sol = np.linalg.solve(np.hstack([select, jc.T]), rhs)
-        pos_res = max(np.max(np.abs(d.site_xpos[self.tips[i]] - d.site_xpos[self.pjs[i]]))
-                      for i in range(6))
-        eq_rows = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-        efc_res = float(np.max(np.abs(d.efc_pos[eq_rows]))) if eq_rows.any() else np.nan
-        return ReferenceSolve(
-            forces_n=sol[:6], slide=np.stack([qpos[self.slide_q], qvel[self.slide_v],
-                                              qacc[self.slide_v]]),
-            position_residual_m=float(pos_res), efc_residual_m=efc_res,
-            velocity_residual=float(np.max(np.abs(jc @ qvel))),
-            acceleration_residual=float(acc_res),
-            energy_j=(float(d.energy[1]), float(d.energy[0])))
+        qvel[lay.free_dof:lay.free_dof + 3] = rate[:3]
+        qvel[lay.free_dof + 3:lay.free_dof + 6] = rot.T @ omega  # local frame
+        return closed_chain_forces(m, self.data, lay, qpos, qvel, acc[:3], rot.T @ omega_dot)
 
 
 def _full_m(m, d, out: np.ndarray) -> None:
