@@ -1,14 +1,17 @@
 """Board backends by name: built-in ones and third-party ones from an entry-point group.
 
 ``[hal] board = "NAME"`` picks the backend. A backend is a RawPort subclass; built-in
-backends are listed in BUILTIN_BOARDS, third-party packages add theirs under the entry-point
+backends are listed in BUILTIN_BOARDS (not entry points, so that they work from a plain
+checkout without installing the package), third-party packages add theirs under the entry-point
 group ``spm.hal.boards`` (python-can's plugin interface)::
 
     [project.entry-points."spm.hal.boards"]
     myboard = "spm_myboard.port:MyBoardPort"
 
 Modules are imported only when their backend is chosen, so a missing vendor library of one
-backend never stops another. A built-in name cannot be taken over by a plugin. Every
+backend never stops another. A built-in name cannot be taken over by a plugin. A name of
+the form ``package.module:Class`` loads that class directly (for a driver under
+development, before it is packaged). Every
 failure is a StartupError naming the backend and what is missing.
 """
 
@@ -25,7 +28,8 @@ ENTRY_POINT_GROUP = "spm.hal.boards"
 
 # name -> "module:attribute"; imported lazily.
 BUILTIN_BOARDS: dict[str, str] = {
-    "sim": "hal.sim:SimPort",
+    "sim": "hal.sim:SimPort",            # MuJoCo plant of the true machine
+    "loopback": "hal.loopback:LoopbackPort",  # outputs wired to inputs; the driver template
 }
 
 
@@ -47,6 +51,8 @@ def available_boards() -> dict[str, str]:
 def load_port_class(name: str) -> type[RawPort]:
     """The RawPort class of backend ``name``, imported now. Raises StartupError."""
     boards = available_boards()
+    if name not in boards and ":" in name:      # "package.module:Class", not registered
+        boards[name] = name
     if name not in boards:
         raise StartupError(
             f"board {name!r}: no such backend; known: {', '.join(sorted(boards))} "

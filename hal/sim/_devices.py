@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from hal._port import ADC_BITS, CODE_MAX, CODE_MIN, COUNTER_BITS, N_ADC, N_LEGS, VOLTS_PER_CODE
+from hal._port import CODE_MAX, CODE_MIN, COUNTER_BITS, N_ADC, N_LEGS, VOLTS_PER_CODE
 
 _BITS = 1 << np.arange(N_LEGS)
 ALL_ON = (1 << N_LEGS) - 1
@@ -91,6 +91,7 @@ class Encoders:
         self.frozen = np.zeros(N_LEGS, dtype=bool)
         self.value = np.zeros(N_LEGS, dtype=np.int64)
         self._fresh = np.zeros(N_LEGS, dtype=np.int64)
+        self._x = np.zeros(N_LEGS)
         self.sample(lengths_m, self.value)
 
     def _whole(self, lengths_m: np.ndarray) -> np.ndarray:
@@ -98,8 +99,10 @@ class Encoders:
 
     def sample(self, lengths_m: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Counter values (6,) int64 at true lengths ``lengths_m`` into ``out``."""
-        fresh = self._fresh
-        fresh[:] = np.floor(lengths_m * self.counts_per_metre)
+        fresh, x = self._fresh, self._x
+        np.multiply(lengths_m, self.counts_per_metre, out=x)
+        np.floor(x, out=x)
+        fresh[:] = x
         fresh += self.offset
         np.bitwise_and(fresh, self.mask, out=fresh)
         np.copyto(self.value, fresh, where=~self.frozen)
@@ -123,7 +126,7 @@ class Adc:
         self.noise_rms_v = float(noise_rms_v)
         self.rng = rng
         self._v = np.zeros(N_ADC)
-        assert ADC_BITS == 12
+        self._f = np.zeros(N_LEGS)
 
     def sample(self, force_n: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Codes (16,) int64 into ``out`` for the drives' present forces (6,), N."""
@@ -133,9 +136,11 @@ class Adc:
             v *= self.noise_rms_v
         else:
             v[:] = 0.0
-        v[:N_LEGS] += force_n * self.volts_per_newton
+        np.multiply(force_n, self.volts_per_newton, out=self._f)
+        v[:N_LEGS] += self._f
         v *= 1.0 / VOLTS_PER_CODE
         np.rint(v, out=v)
-        np.clip(v, CODE_MIN, CODE_MAX, out=v)
+        np.minimum(v, CODE_MAX, out=v)
+        np.maximum(v, CODE_MIN, out=v)
         out[:] = v
         return out

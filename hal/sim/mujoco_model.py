@@ -171,7 +171,7 @@ class PlatformModel:
 def build_platform_model(machine: Machine, *, timestep_s: float,
                          coulomb_friction_n=None, integrator: str = "euler",
                          closure_timeconst_steps: float = 2.0,
-                         closure_impedance: float = 0.99,
+                         closure_impedance: float = 0.999,
                          end_stops: bool = True) -> PlatformModel:
     """The MuJoCo model of ``machine`` (true or nominal) with its address maps.
 

@@ -58,14 +58,14 @@ class SimConfig:
 
     mode: str = param("lockstep", "", "lockstep: one period per write; realtime: the time "
                       "elapsed since the last write", choices=("lockstep", "realtime"))
-    timestep_s: float = param(0.00025, "s", "longest plant substep", gt=0, le=0.0005)
+    timestep_s: float = param(0.0005, "s", "longest plant substep", gt=0, le=0.0005)
     integrator: str = param("euler", "", "MuJoCo integrator",
                             choices=("euler", "implicitfast", "rk4"))
     max_catchup_s: float = param(0.2, "s", "longest gap simulated in one call (realtime)",
                                  gt=0, le=10.0)
     closure_timeconst_steps: float = param(2.0, "steps", "loop-closure solref time constant",
                                            ge=2.0)
-    closure_impedance: float = param(0.99, "", "loop-closure solimp d0 = dwidth", gt=0, lt=1)
+    closure_impedance: float = param(0.999, "", "loop-closure solimp d0 = dwidth", gt=0, lt=1)
     initial_pose: np.ndarray = param([0.0] * 6, "m, rad", "plant pose at power-up", shape=(6,))
     timer_hz: int = param(1_000_000, "Hz", "rate of the 18-bit board timer", gt=0)
     seed: int = param(1, "", "seed of the power-up counts and the ADC noise", ge=0)

@@ -1,0 +1,181 @@
+"""The board conformance suite (see hal.conformance). Fixtures: hal.conformance.plugin.
+
+Every test keeps the amplifiers disabled, so a real machine does not move.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hal import (COUNTER_BITS, STICKY, TIMER_BITS, VOLTS_PER_CODE, BoardState, Command,
+                 Status, create_board)
+from shared.errors import OperationError
+from shared.kinematics import Kinematics
+
+PERIOD_NS = 1_000_000
+
+
+def cycle(board, clock, command, n=1):
+    """n servo cycles (read, write, wait one period); returns the last feedback."""
+    for _ in range(n):
+        fb = board.read(clock.now_ns(), PERIOD_NS)
+        board.write(clock.now_ns(), PERIOD_NS, command)
+        clock.sleep_ns(PERIOD_NS)
+    return board.read(clock.now_ns(), PERIOD_NS) if n else fb
+
+
+def expected_volts(board, force_n):
+    """DAC volts the device logic must produce for ``force_n``: rounded, limited codes."""
+    codes = np.rint(np.asarray(force_n) * board.dac.codes_per_newton)
+    return np.clip(codes, board.dac.code_low, board.dac.code_high) * VOLTS_PER_CODE
+
+
+def test_lifecycle_and_its_transitions(board_config, clock):
+    b = create_board(board_config)
+    assert b.state is BoardState.UNCONFIGURED
+    assert b.read(clock.now_ns(), PERIOD_NS).status & Status.NOT_READY
+    with pytest.raises(OperationError):
+        b.activate()
+    b.configure(clock.now_ns())
+    assert b.state is BoardState.INACTIVE
+    with pytest.raises(OperationError):
+        b.deactivate(clock.now_ns())
+    b.activate()
+    assert b.state is BoardState.ACTIVE
+    with pytest.raises(OperationError):
+        b.reset_faults(clock.now_ns())   # only where nothing can move
+    b.deactivate(clock.now_ns())
+    assert b.state is BoardState.INACTIVE
+    b.close()
+    b.close()
+    assert b.state is BoardState.CLOSED
+    assert b.write(clock.now_ns(), PERIOD_NS, Command()) & Status.NOT_READY
+
+
+def test_feedback_after_configure_is_plausible(board, clock, board_config):
+    fb = cycle(board, clock, Command(), 3)
+    g = board_config.machine.geometry
+    assert np.all(np.isfinite(fb.leg_length_m))
+    assert np.all(fb.leg_length_m > g.leg_length_min_m - 0.01)
+    assert np.all(fb.leg_length_m < g.leg_length_max_m + 0.01)
+    assert np.all(np.abs(fb.adc_v) <= 10.0)
+    assert np.all((fb.raw_counts >= 0) & (fb.raw_counts < 1 << COUNTER_BITS))
+    assert 0 <= fb.timer_ticks < 1 << TIMER_BITS
+    assert fb.status & STICKY == 0, Status(fb.status)
+
+
+def test_reference_pose_sets_the_zero_offsets(board, clock, board_config):
+    fb = board.read(clock.now_ns(), PERIOD_NS)
+    pose = np.asarray(board_config.hal.homing.reference_pose)
+    reference = Kinematics(board_config.machine.geometry).leg_lengths(pose)
+    step = board_config.machine.actuator.metres_per_count
+    assert np.allclose(fb.leg_length_m, reference, atol=3 * step)
+
+
+def test_counts_and_lengths_agree(board, clock, board_config):
+    fb = board.read(clock.now_ns(), PERIOD_NS)
+    assert np.all((fb.counts - fb.raw_counts) % (1 << COUNTER_BITS) == 0)
+    target = fb.leg_length_m + 0.001 * np.arange(6)
+    board.home(target)
+    fb = board.read(clock.now_ns(), PERIOD_NS)
+    step = board_config.machine.actuator.metres_per_count
+    assert np.allclose(fb.leg_length_m, target, atol=3 * step)
+
+
+def test_inactive_board_drives_zero_volts(board, clock):
+    cmd = Command()
+    cmd.force_n[:] = [100, -200, 300, -400, 500, -600]
+    cmd.aux_v[:] = [1.0, -1.0]
+    cmd.enable = True          # refused: the board is INACTIVE
+    status = board.write(clock.now_ns(), PERIOD_NS, cmd)
+    assert status & Status.NOT_ACTIVE
+    fb = board.read(clock.now_ns(), PERIOD_NS)
+    assert np.all(fb.dac_v == 0.0)
+    assert fb.amp_enabled == 0
+
+
+def test_active_board_quantises_forces_to_the_dac(board, clock):
+    board.activate()
+    cmd = Command()          # enable stays False: the amplifiers ignore the DACs
+    for force in ([0.0, 1.0, -1.0, 100.0, -250.5, 719.0], [0.17, -0.17, 0.18, 360.0, -1e-3, 5]):
+        cmd.force_n[:] = force
+        assert board.write(clock.now_ns(), PERIOD_NS, cmd) & (Status.SATURATED |
+                                                               Status.BAD_COMMAND) == 0
+        fb = board.read(clock.now_ns(), PERIOD_NS)
+        assert np.allclose(fb.dac_v[:6], expected_volts(board, force), atol=1e-12)
+        assert fb.amp_enabled == 0
+
+
+def test_forces_beyond_the_peak_saturate(board, clock, board_config):
+    board.activate()
+    peak = board_config.machine.actuator.force_peak_n
+    cmd = Command()
+    cmd.force_n[:] = [peak * 2, -peak * 2, peak * 1.01, 10, -10, 0]
+    assert board.write(clock.now_ns(), PERIOD_NS, cmd) & Status.SATURATED
+    fb = board.read(clock.now_ns(), PERIOD_NS)
+    assert fb.dac_v[0] == pytest.approx(board.dac.code_high * VOLTS_PER_CODE)
+    assert fb.dac_v[1] == pytest.approx(board.dac.code_low * VOLTS_PER_CODE)
+    assert np.all(np.abs(fb.dac_v[:3]) * board.dac.force_per_volt <= peak)
+
+
+def test_non_finite_forces_become_zero_and_never_raise(board, clock):
+    board.activate()
+    cmd = Command()
+    cmd.force_n[:] = [np.nan, np.inf, -np.inf, 50.0, 0.0, 0.0]
+    status = board.write(clock.now_ns(), PERIOD_NS, cmd)
+    assert status & Status.BAD_COMMAND
+    fb = board.read(clock.now_ns(), PERIOD_NS)
+    assert np.all(fb.dac_v[:3] == 0.0)
+    assert fb.dac_v[3] == pytest.approx(expected_volts(board, [50.0])[0])
+
+
+def test_spare_dac_channels(board, clock):
+    board.activate()
+    cmd = Command()
+    cmd.aux_v[:] = [2.5, -12.0]
+    board.write(clock.now_ns(), PERIOD_NS, cmd)
+    fb = board.read(clock.now_ns(), PERIOD_NS)
+    assert fb.dac_v[6] == pytest.approx(2.5, abs=VOLTS_PER_CODE)
+    assert fb.dac_v[7] == pytest.approx(-10.0)
+
+
+def test_watchdog_zeroes_the_outputs_until_reset(board, clock, board_config):
+    board.activate()
+    cmd = Command()
+    cmd.force_n[:] = 100.0
+    fb = cycle(board, clock, cmd, 3)
+    assert np.all(fb.dac_v[:6] != 0.0) and fb.status & Status.WATCHDOG == 0
+    clock.sleep_ns(3 * round(board_config.hal.watchdog.timeout_s * 1e9))   # the loop stalls
+    fb = board.read(clock.now_ns(), PERIOD_NS)
+    assert np.all(fb.dac_v == 0.0)
+    assert fb.status & Status.WATCHDOG
+    fb = cycle(board, clock, cmd, 2)          # writes after a bite do not revive the outputs
+    assert np.all(fb.dac_v == 0.0) and fb.status & Status.WATCHDOG
+    board.deactivate(clock.now_ns())
+    board.reset_faults(clock.now_ns())
+    board.activate()
+    fb = cycle(board, clock, cmd, 2)
+    assert fb.status & STICKY == 0
+    assert np.allclose(fb.dac_v[:6], expected_volts(board, cmd.force_n))
+
+
+def test_timer_counts_in_range(board, clock):
+    ticks = []
+    for _ in range(5):
+        ticks.append(board.read(clock.now_ns(), PERIOD_NS).timer_ticks)
+        clock.sleep_ns(PERIOD_NS)
+    assert all(0 <= t < 1 << TIMER_BITS for t in ticks)
+    if not board.port.needs_wall_clock:     # virtual time: exactly the elapsed ticks
+        rate = board.port.timer_hz * PERIOD_NS // 1_000_000_000
+        assert all((b - a) % (1 << TIMER_BITS) == rate for a, b in zip(ticks, ticks[1:]))
+
+
+def test_deactivate_and_close_drive_zero(board, clock):
+    board.activate()
+    cmd = Command()
+    cmd.force_n[:] = 200.0
+    cycle(board, clock, cmd, 2)
+    board.deactivate(clock.now_ns())
+    fb = board.read(clock.now_ns(), PERIOD_NS)
+    assert np.all(fb.dac_v == 0.0) and fb.amp_enabled == 0

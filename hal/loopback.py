@@ -1,0 +1,119 @@
+"""The ``loopback`` board: a RawPort with no hardware and no physics, and the template of a
+board driver (docs/writing-a-board-driver.md).
+
+Its DAC outputs are wired back: ADC channel i reads DAC channel i (0..7), and while a leg's
+amplifier is enabled its counter runs at ``COUNTS_PER_S_PER_V`` counts per second per volt
+on its DAC (an ideal velocity-mode drive). The watchdog, the 24-bit wrap and the 18-bit
+timer behave as on the real board. It does not model forces, a plant or noise: use it to
+exercise the DSP's loop, supervisor and I/O path without MuJoCo, and copy it to write a
+driver: every line marked ``# HW:`` is where a real driver talks to its board instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hal._port import (N_ADC, N_COUNTERS, N_DAC, N_LEGS, TIMER_BITS, WATCHDOG_BITTEN,
+                       RawInputs, RawPort)
+
+COUNTS_PER_S_PER_V = 10_000.0
+_COUNTER_MASK = (1 << 24) - 1
+_TIMER_MASK = (1 << TIMER_BITS) - 1
+
+
+class LoopbackPort(RawPort):
+    """Outputs wired to inputs (see module docstring)."""
+
+    name = "loopback"
+    needs_wall_clock = False   # HW: True - a real board's watchdog and timer run on their own
+    timer_hz = 1_000_000
+
+    def __init__(self, config):
+        # Cheap and hardware-free: read settings, import nothing vendor-specific here.
+        super().__init__(config)
+        self.address = config.hal.address              # HW: device path, IP address, ...
+        self.timeout_ns = round(config.hal.watchdog.timeout_s * 1e9)
+        self._dac = np.zeros(N_DAC, dtype=np.int64)
+        self._enable = 0
+        self._counts = np.zeros(N_COUNTERS)
+        self._last_write_ns = 0
+        self._armed = False
+        self._bitten = False
+        self._open = False
+
+    def open(self, t_ns: int) -> None:
+        # HW: load the vendor library here, so that a missing one fails this backend only:
+        #     try:
+        #         import vendor_dsp
+        #     except ModuleNotFoundError as exc:
+        #         raise StartupError("board 'myboard': needs vendor_dsp (pip install ...)")
+        #     self._dev = vendor_dsp.open(self.address or "/dev/dsp0")
+        #     self._dev.set_watchdog(self.timeout_ns)
+        rng = np.random.default_rng(0)
+        self._counts[:] = rng.integers(0, 1 << 24, N_COUNTERS)   # arbitrary at power-up
+        self._dac[:] = 0
+        self._enable = 0
+        self._t_ns = t_ns
+        self._open = True
+
+    def read_inputs(self, t_ns: int, inputs: RawInputs) -> bool:
+        if not self._open:
+            self.io_error = True
+            return False
+        self._run_until(t_ns)
+        # HW: one block read of the latched registers, then unpack into ``inputs``.
+        np.floor(self._counts, out=inputs.counters, casting="unsafe")
+        np.bitwise_and(inputs.counters, _COUNTER_MASK, out=inputs.counters)
+        inputs.adc_codes[:N_DAC] = self._dac
+        inputs.adc_codes[N_DAC:N_ADC] = 0
+        inputs.dac_readback_codes[:] = self._dac
+        inputs.timer_ticks = (t_ns * self.timer_hz // 1_000_000_000) & _TIMER_MASK
+        inputs.status = WATCHDOG_BITTEN if self._bitten else 0
+        inputs.amp_enabled = self._enable
+        return True
+
+    def write_outputs(self, t_ns: int, period_ns: int, dac_codes: np.ndarray,
+                      amp_enable: int) -> bool:
+        if not self._open:
+            self.io_error = True
+            return False
+        self._run_until(t_ns)
+        if not self._bitten:
+            # HW: one block write of the DAC registers and the enable bits; it also
+            # refreshes the board's watchdog.
+            self._dac[:] = dac_codes
+            self._enable = amp_enable
+            self._last_write_ns = t_ns
+            self._armed = True
+        return True
+
+    def reset(self, t_ns: int) -> None:
+        super().reset(t_ns)
+        # HW: re-arm the watchdog, clear the amplifiers' fault latches.
+        self._bitten = False
+        self._armed = False
+        self._dac[:] = 0
+        self._enable = 0
+
+    def close(self) -> None:
+        # HW: outputs to 0 V, enables off, release the device. Must be idempotent.
+        self._dac[:] = 0
+        self._enable = 0
+        self._open = False
+
+    # ---- the loopback's "hardware" (a real driver has none of this) -----------------------
+    def _run_until(self, t_ns: int) -> None:
+        if self._armed and not self._bitten and t_ns - self._last_write_ns > self.timeout_ns:
+            self._run(self._last_write_ns + self.timeout_ns)
+            self._bitten = True
+            self._dac[:] = 0
+            self._enable = 0
+        self._run(t_ns)
+
+    def _run(self, t_ns: int) -> None:
+        dt = max(t_ns - self._t_ns, 0) * 1e-9
+        self._t_ns = max(t_ns, self._t_ns)
+        if self._enable and dt:
+            on = (self._enable >> np.arange(N_LEGS)) & 1
+            volts = self._dac[:N_LEGS] * (10.0 / 2048)
+            self._counts += on * volts * COUNTS_PER_S_PER_V * dt

@@ -1,0 +1,102 @@
+"""Fixtures of the HAL tests. ``--board NAME`` (only when tests/hal is on the command line,
+e.g. ``pytest tests/hal --board myboard``) runs the conformance suite against that backend;
+by default it runs against the built-in ``sim`` and ``loopback`` boards."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+# This folder is named like the package it tests. Without an __init__.py it is a namespace
+# portion "hal" on sys.path (pytest puts tests/ there), which wins over the real package
+# when the checkout itself is not on sys.path (the editable install's finder comes after
+# the path finder). With the checkout on sys.path anywhere, the real package wins.
+_REPO = str(Path(__file__).resolve().parents[2])
+if _REPO not in sys.path:
+    sys.path.append(_REPO)
+if getattr(sys.modules.get("hal"), "__file__", "") is None:
+    del sys.modules["hal"]
+
+import numpy as np
+import pytest
+
+from hal import Command, create_board
+from hal.conformance.plugin import (  # noqa: F401  (hooks and fixtures of the suite)
+    board, board_config, clock, pytest_addoption, pytest_generate_tests,
+)
+from shared.config import load_config
+
+PERIOD_NS = 1_000_000
+
+
+def sim_config(*overrides: str):
+    """The default configuration with ``--set``-style overrides."""
+    return load_config(None, list(overrides))
+
+
+@pytest.fixture
+def make_sim():
+    """Factory of configured simulated boards (closed at teardown)."""
+    made = []
+
+    def make(*overrides: str, t_ns: int = 0):
+        b = create_board(sim_config("hal.board=sim", *overrides))
+        b.configure(t_ns)
+        made.append(b)
+        return b
+
+    yield make
+    for b in made:
+        b.close()
+
+
+def run(board, command_of, t_ns: int, n: int, period_ns: int = PERIOD_NS):
+    """n servo cycles from t_ns; ``command_of(feedback) -> Command``; returns (fb, t_ns)."""
+    fb = None
+    for _ in range(n):
+        fb = board.read(t_ns, period_ns)
+        board.write(t_ns, period_ns, command_of(fb))
+        t_ns += period_ns
+    return fb, t_ns
+
+
+def hold_command(board, lengths_m, kp=2e5, kd=None):
+    """A leg PD around ``lengths_m`` plus the true static forces (see static_forces)."""
+    ff = static_forces(board)
+    cmd = Command()
+    cmd.enable = True
+    prev = {"l": None}
+
+    def command_of(fb):
+        l = fb.leg_length_m
+        rate = np.zeros(6) if prev["l"] is None else (l - prev["l"]) / (fb.period_ns * 1e-9)
+        prev["l"] = l.copy()
+        d = 2 * np.sqrt(kp * 25.0) if kd is None else kd
+        cmd.force_n[:] = ff - kp * (l - lengths_m) - d * rate
+        return cmd
+
+    return command_of
+
+
+def static_forces(board) -> np.ndarray:
+    """Slide forces that hold the plant at rest where it is, from the plant's own forward
+    dynamics (acceleration is affine in the forces): solve B f = -a0 for the platform."""
+    import mujoco
+    plant = board.port.plant
+    m, d = plant.model, plant.data
+    saved = d.qpos.copy(), d.qvel.copy()
+    free = plant.pm.free_dof
+    d.qvel[:] = 0.0
+    d.ctrl[:] = 0.0
+    mujoco.mj_forward(m, d)
+    a0 = d.qacc[free:free + 6].copy()
+    b = np.empty((6, 6))
+    for j in range(6):
+        d.ctrl[:] = 0.0
+        d.ctrl[j] = 1.0
+        mujoco.mj_forward(m, d)
+        b[:, j] = d.qacc[free:free + 6] - a0
+    d.qpos[:], d.qvel[:] = saved
+    d.ctrl[:] = 0.0
+    mujoco.mj_forward(m, d)
+    return np.linalg.solve(b, -a0)
