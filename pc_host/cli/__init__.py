@@ -19,6 +19,7 @@ _COMMANDS = (
     "pc_host.cli._config_cmd",
     "pc_host.cli._kinematics_cmd",
     "pc_host.cli._check_cmd",
+    "pc_host.cli._dynamics_cmd",
 )
 
 
