@@ -9,7 +9,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from pc_host.cli._common import config_from_args
+from pc_host.cli._common import add_trajectory_arguments, config_from_args
 from pc_host.trajectory import load_trajectory, sample_uniform
 from shared.config import Config
 from shared.kinematics import Kinematics
@@ -42,9 +42,7 @@ def add_parser(subparsers, parents) -> None:
         "check", parents=parents, help="check a trajectory against the machine's limits",
         description="Leg lengths against the stroke, peak leg speed and acceleration against "
                     "the actuator's limits, worst Jacobian conditioning. Exit 1 on a violation.")
-    p.add_argument("trajectory", metavar="TRAJ",
-                   help="paper | paper-smooth | FILE.csv | ptp:x=20mm,T=2 ...")
-    p.add_argument("--rate-hz", type=float, default=1000.0, help="sample rate (default 1000)")
+    add_trajectory_arguments(p, output=False)
     p.set_defaults(run=run)
 
 

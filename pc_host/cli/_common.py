@@ -10,7 +10,9 @@ from typing import TextIO
 
 import numpy as np
 
+from pc_host.trajectory import TrajectorySample, load_trajectory, sample_uniform
 from shared.config import Config, load_config
+from shared.kinematics import Kinematics
 
 
 def config_parent() -> argparse.ArgumentParser:
@@ -58,3 +60,24 @@ def leg_names(prefix: str) -> list[str]:
 
 
 POSE_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
+
+
+def add_trajectory_arguments(parser: argparse.ArgumentParser, output: bool) -> None:
+    """TRAJ, --rate-hz and (if ``output``) -o/--output, as every trajectory command takes them."""
+    parser.add_argument("trajectory", metavar="TRAJ",
+                        help="paper | paper-smooth | FILE.csv | ptp:x=20mm,T=2 ...")
+    if output:
+        parser.add_argument("-o", "--output", default="-",
+                            help="output CSV (default: standard output)")
+    parser.add_argument("--rate-hz", type=float, default=1000.0,
+                        help="sample rate (default 1000)")
+
+
+def sampled_legs(args: argparse.Namespace) -> tuple[Config, TrajectorySample, np.ndarray,
+                                                    np.ndarray, np.ndarray]:
+    """(config, trajectory sample, l, l_dot, l_ddot) of the command's TRAJ at --rate-hz."""
+    config = config_from_args(args)
+    sample = sample_uniform(load_trajectory(args.trajectory), args.rate_hz)
+    l, ld, ldd = Kinematics(config.geometry).leg_motion(sample.pose, sample.pose_rate,
+                                                        sample.pose_acc)
+    return config, sample, l, ld, ldd

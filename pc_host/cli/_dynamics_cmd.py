@@ -7,10 +7,8 @@ import sys
 
 import numpy as np
 
-from pc_host.cli._common import config_from_args, leg_names, write_csv
+from pc_host.cli._common import add_trajectory_arguments, leg_names, sampled_legs, write_csv
 from pc_host.dynamics import DynamicsModel, summarise_forces
-from pc_host.trajectory import load_trajectory, sample_uniform
-from shared.kinematics import Kinematics
 
 
 def add_parser(subparsers, parents) -> None:
@@ -22,19 +20,13 @@ def add_parser(subparsers, parents) -> None:
                     "(eq. 6): t,l1..l6,ld1..ld6,ldd1..ldd6,f1..f6 (s, m, m/s, m/s^2, N). "
                     "Prints peak and RMS force per leg against the actuator's peak and rated "
                     "force; exit 1 if a leg needs more than the peak force.")
-    p.add_argument("trajectory", metavar="TRAJ",
-                   help="paper | paper-smooth | FILE.csv | ptp:x=20mm,T=2 ...")
-    p.add_argument("-o", "--output", default="-", help="output CSV (default: standard output)")
-    p.add_argument("--rate-hz", type=float, default=1000.0, help="sample rate (default 1000)")
+    add_trajectory_arguments(p, output=True)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Write the forces CSV and the summary; 0 if within the peak force, 1 if not."""
-    config = config_from_args(args)
-    sample = sample_uniform(load_trajectory(args.trajectory), args.rate_hz)
-    l, ld, ldd = Kinematics(config.geometry).leg_motion(sample.pose, sample.pose_rate,
-                                                        sample.pose_acc)
+    config, sample, l, ld, ldd = sampled_legs(args)
     forces = DynamicsModel(config.machine).forces(sample.pose, sample.pose_rate,
                                                   sample.pose_acc)
     header = ["t", *leg_names("l"), *leg_names("ld"), *leg_names("ldd"), *leg_names("f")]

@@ -7,10 +7,16 @@ import sys
 
 import numpy as np
 
-from pc_host.cli._common import POSE_NAMES, config_from_args, leg_names, write_csv
+from pc_host.cli._common import (
+    POSE_NAMES,
+    add_trajectory_arguments,
+    config_from_args,
+    leg_names,
+    sampled_legs,
+    write_csv,
+)
 from pc_host.csv_table import CsvSchema, read_csv_file
-from pc_host.trajectory import load_trajectory, sample_uniform
-from shared.kinematics import FkStatus, ForwardKinematics, Kinematics
+from shared.kinematics import FkStatus, ForwardKinematics
 
 LEG_SCHEMA = CsvSchema(required=("t", *leg_names("l")),
                        groups=(tuple(leg_names("ld")), tuple(leg_names("ldd"))))
@@ -21,10 +27,7 @@ def add_parser(subparsers, parents) -> None:
         "ik", parents=parents, help="inverse kinematics of a trajectory to a legs CSV",
         description="Leg lengths, rates and accelerations of a trajectory: "
                     "t,l1..l6,ld1..ld6,ldd1..ldd6 (s, m, m/s, m/s^2).")
-    ik.add_argument("trajectory", metavar="TRAJ",
-                    help="paper | paper-smooth | FILE.csv | ptp:x=20mm,T=2 ...")
-    ik.add_argument("-o", "--output", default="-", help="output CSV (default: standard output)")
-    ik.add_argument("--rate-hz", type=float, default=1000.0, help="sample rate (default 1000)")
+    add_trajectory_arguments(ik, output=True)
     ik.set_defaults(run=run_ik)
 
     fk = subparsers.add_parser(
@@ -39,10 +42,7 @@ def add_parser(subparsers, parents) -> None:
 
 
 def run_ik(args: argparse.Namespace) -> int:
-    config = config_from_args(args)
-    sample = sample_uniform(load_trajectory(args.trajectory), args.rate_hz)
-    l, ld, ldd = Kinematics(config.geometry).leg_motion(sample.pose, sample.pose_rate,
-                                                        sample.pose_acc)
+    config, sample, l, ld, ldd = sampled_legs(args)
     header = ["t", *leg_names("l"), *leg_names("ld"), *leg_names("ldd")]
     write_csv(args.output, header, [sample.t_s, *l.T, *ld.T, *ldd.T])
     lo, hi = config.geometry.leg_length_min_m, config.geometry.leg_length_max_m
