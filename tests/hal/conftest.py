@@ -80,11 +80,14 @@ def hold_command(board, lengths_m, kp=2e5, kd=None):
 
 def static_forces(board) -> np.ndarray:
     """Slide forces that hold the plant at rest where it is, from the plant's own forward
-    dynamics (acceleration is affine in the forces): solve B f = -a0 for the platform."""
+    dynamics (acceleration is affine in the forces without dry friction, which is switched
+    off meanwhile): solve B f = -a0 for the platform's six accelerations."""
     import mujoco
     plant = board.port.plant
     m, d = plant.model, plant.data
     saved = d.qpos.copy(), d.qvel.copy()
+    friction = m.dof_frictionloss.copy()
+    m.dof_frictionloss[:] = 0.0
     free = plant.pm.free_dof
     d.qvel[:] = 0.0
     d.ctrl[:] = 0.0
@@ -97,6 +100,7 @@ def static_forces(board) -> np.ndarray:
         mujoco.mj_forward(m, d)
         b[:, j] = d.qacc[free:free + 6] - a0
     d.qpos[:], d.qvel[:] = saved
+    m.dof_frictionloss[:] = friction
     d.ctrl[:] = 0.0
     mujoco.mj_forward(m, d)
     return np.linalg.solve(b, -a0)
