@@ -13,7 +13,9 @@ Model (all SI, base frame at the centre of the base joints' plane, z up):
 - the loop of each leg is closed at the platform joint by a ``connect`` equality (3
   constraints; 24 dof - 18 = 6 free). MuJoCo's default solref (0.02 s) lets it sag by about
   a millimetre; a time constant of two steps (the smallest MuJoCo accepts) and a high
-  impedance keep the closure error below a micrometre under load;
+  impedance (solimp 0.999) keep the closure error below a micrometre under load. The slides'
+  dry friction gets the same time constant and a higher impedance, or a braked leg would
+  creep at cm/s;
 - one motor per slide: ctrl is the leg force in N (saturation is the amplifier's business).
 
 The model is independent of the controller's dynamic model (pc_host/dynamics), which is the
@@ -35,6 +37,9 @@ INTEGRATORS = {"euler": "Euler", "rk4": "RK4", "implicit": "implicit",
                "implicitfast": "implicitfast"}
 _MIN_MASS_KG = 1e-6      # MuJoCo refuses massless moving bodies; a massless config body gets this
 _MIN_INERTIA_KGM2 = 1e-9
+# Dry friction (Coulomb, and the motor brake) is a soft constraint too: at 0.999 a braked leg
+# under its share of the weight creeps by ~30 um/s, at 0.9999 by ~3 um in the first second.
+_FRICTION_IMPEDANCE = 0.9999
 
 
 @dataclass(frozen=True)
@@ -239,6 +244,7 @@ def _xml(machine, timestep_s, friction, integrator, tc_steps, impedance, end_sto
     inertia = p.inertia_kgm2
     solref = _f(tc_steps * timestep_s, 1.0)
     solimp = _f(impedance, impedance, 0.001, 0.5, 2)
+    solimp_friction = _f(_FRICTION_IMPEDANCE, _FRICTION_IMPEDANCE, 0.001, 0.5, 2)
     quat = np.empty(4)
     legs = []
     for i in range(6):
@@ -256,7 +262,8 @@ def _xml(machine, timestep_s, friction, integrator, tc_steps, impedance, end_sto
       <body name="leg{i}_rod" pos="{_f(0, 0, lengths[i])}">
         <joint name="leg{i}_slide" type="slide" axis="0 0 1" ref="{_f(lengths[i])}"
           armature="{_f(act.reflected_inertia_kg)}" damping="{_f(act.damping_ns_per_m)}"
-          frictionloss="{_f(friction[i])}" {limit}/>
+          frictionloss="{_f(friction[i])}" solreffriction="{solref}"
+          solimpfriction="{solimp_friction}" {limit}/>
         <inertial pos="{_f(0, 0, -rod.com_from_platform_joint_m)}" mass="{_f(max(rod.mass_kg, _MIN_MASS_KG))}"
           diaginertia="{_f(*[max(x, _MIN_INERTIA_KGM2) for x in (rod.inertia_transverse_kgm2,
                             rod.inertia_transverse_kgm2, rod.inertia_axial_kgm2)])}"/>

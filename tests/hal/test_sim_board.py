@@ -1,0 +1,164 @@
+"""The simulated board: power-up, brakes, amplifiers, ADC, and its two ways of keeping time."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import PERIOD_NS, hold_command, run
+from hal import Command, Status
+from shared.kinematics import Kinematics
+
+
+def idle(board):
+    cmd = Command()
+    return lambda fb: cmd
+
+
+def test_power_up_counts_are_arbitrary_and_the_reference_pose_zeroes_them(make_sim):
+    a, b = make_sim("hal.sim.seed=1"), make_sim("hal.sim.seed=2")
+    fa, fb = a.read(0, PERIOD_NS), b.read(0, PERIOD_NS)
+    assert np.all(fa.raw_counts != fb.raw_counts)
+    step = a.config.machine.actuator.metres_per_count
+    assert np.allclose(fa.leg_length_m, a.port.plant.leg_lengths(), atol=step)
+    assert np.allclose(fb.leg_length_m, fa.leg_length_m, atol=step)
+
+
+def test_a_wrong_reference_pose_is_fixed_by_homing(make_sim):
+    board = make_sim("hal.sim.initial_pose=[0, 0, 0.02, 0, 0, 0]")   # not where homing says
+    fb = board.read(0, PERIOD_NS)
+    true = board.port.plant.leg_lengths()
+    assert np.all(true - fb.leg_length_m > 0.01)
+    board.home(true)
+    assert np.allclose(board.read(0, PERIOD_NS).leg_length_m, true, atol=3e-6)
+
+
+def test_brakes_hold_the_platform_while_the_drives_are_off(make_sim):
+    held, free = make_sim(), make_sim("plant.amplifier.brake_force_n=0")
+    for board in (held, free):
+        run(board, idle(board), 0, 300)
+    start = held.port.plant.pm.neutral_lengths_m
+    assert np.abs(held.port.plant.leg_lengths() - start).max() < 10e-6
+    assert np.all(start - free.port.plant.leg_lengths() > 1e-3)     # it sinks under gravity
+
+
+def test_current_monitors_read_the_amplifier_force(make_sim):
+    board = make_sim()
+    board.activate()
+    _, t_ns = run(board, hold_command(board, board.port.plant.leg_lengths().copy()), 0, 50)
+    fb = board.read(t_ns, PERIOD_NS)
+    force = board.port.amplifiers.force_n
+    expected = force / board.config.plant.amplifier.force_per_amp_n_per_a
+    lsb_a = 10.0 / 2048 * board.config.hal.scaling.current_per_volt_a_per_v
+    assert np.all(np.abs(fb.motor_current_a - expected) < 5 * lsb_a)
+    assert np.all(fb.motor_current_a > 1.0)
+
+
+def test_amplifier_gain_saturation_and_lag(make_sim):
+    board = make_sim("plant.amplifier.lag_s=0.01", "plant.amplifier.force_per_volt_n_per_v=70")
+    board.activate()
+    cmd = Command()
+    cmd.enable = True
+    cmd.force_n[:] = [100, -100, 0, 0, 0, 0]
+    board.read(0, PERIOD_NS)
+    board.write(0, PERIOD_NS, cmd)
+    volts = board.read(PERIOD_NS, PERIOD_NS).dac_v[:2]
+    target = 70.0 * volts
+    assert np.allclose(board.port.amplifiers.force_n[:2], target * (1 - np.exp(-0.1)), rtol=1e-9)
+    cmd.force_n[:] = 5000.0
+    board.write(PERIOD_NS, PERIOD_NS, cmd)
+    assert np.allclose(board.port.amplifiers.target_n,
+                       min(70.0 * board.dac.code_high * 10 / 2048, 720.0))
+
+
+def test_lockstep_advances_exactly_one_period_per_write(make_sim):
+    board = make_sim()
+    for t_ns in (0, 7, 5_000_000, 5_000_001):      # t_ns plays no part in plant time
+        board.read(t_ns, PERIOD_NS)
+        board.write(t_ns, PERIOD_NS, Command())
+    assert board.port.plant.time_ns == 4 * PERIOD_NS
+    board.read(10 * PERIOD_NS, PERIOD_NS)
+    assert board.port.plant.time_ns == 4 * PERIOD_NS
+
+
+def test_realtime_advances_by_the_time_elapsed_since_the_last_write(make_sim):
+    board = make_sim("hal.sim.mode=realtime", t_ns=1_000_000_000)
+    plant, t0 = board.port.plant, 1_000_000_000
+    for late_ns in (0, 0, 2_300_000, 0):           # the third tick comes 2.3 ms late
+        t = t0 + late_ns
+        board.read(t, PERIOD_NS)
+        assert plant.time_ns >= t - 1_000_000_000   # a read sees the plant at its own time
+        board.write(t, PERIOD_NS, Command())
+        assert plant.time_ns == t - 1_000_000_000 + PERIOD_NS
+        t0 = t + PERIOD_NS
+
+
+def test_a_late_tick_holds_the_old_force_longer(make_sim):
+    """In realtime the previous command acts during the lateness, as on the machine."""
+    ends = []
+    for late_ns in (0, 4_000_000):
+        board = make_sim("hal.sim.mode=realtime", "hal.watchdog.timeout_s=0.02")
+        board.activate()
+        cmd = Command()
+        cmd.enable = True
+        cmd.force_n[:] = 400.0                       # pushes every leg out
+        board.read(0, PERIOD_NS)
+        board.write(0, PERIOD_NS, cmd)
+        cmd.force_n[:] = 0.0
+        t = PERIOD_NS + late_ns
+        board.read(t, PERIOD_NS)
+        board.write(t, PERIOD_NS, cmd)
+        board.read(t + PERIOD_NS, PERIOD_NS)
+        ends.append(board.port.plant.leg_rates().mean())
+    # about (400 N - weight share - friction) x 4 ms / 20 kg = 0.04 m/s faster
+    assert ends[1] > ends[0] + 0.02
+
+
+def test_realtime_watchdog_bites_inside_a_long_gap(make_sim):
+    board = make_sim("hal.sim.mode=realtime")
+    board.activate()
+    cmd = Command()
+    cmd.enable = True
+    cmd.force_n[:] = 300.0
+    board.read(0, PERIOD_NS)
+    board.write(0, PERIOD_NS, cmd)
+    fb = board.read(50_000_000, PERIOD_NS)          # the loop stalls for 50 ms
+    assert fb.status & Status.WATCHDOG and np.all(fb.dac_v == 0.0)
+    assert board.port.plant.time_ns == 50_000_000
+    assert board.port.amplifiers.active_mask == 0   # drives off, brakes on
+
+
+def test_realtime_catch_up_is_bounded(make_sim):
+    board = make_sim("hal.sim.mode=realtime", "hal.sim.max_catchup_s=0.1")
+    board.read(0, PERIOD_NS)
+    board.write(0, PERIOD_NS, Command())
+    board.read(2_000_000_000, PERIOD_NS)             # the host took the CPU for 2 s
+    assert board.port.plant.time_ns == PERIOD_NS + 100_000_000
+    assert board.port.skipped_ns == 2_000_000_000 - PERIOD_NS - 100_000_000
+
+
+def test_adc_noise(make_sim):
+    noisy, quiet = make_sim("plant.adc.noise_rms_v=0.02"), make_sim("plant.adc.noise_rms_v=0")
+    spare = np.array([noisy.read(0, PERIOD_NS).adc_v[6:].copy() for _ in range(300)])
+    assert 0.015 < spare.std() < 0.025 and abs(spare.mean()) < 0.005
+    assert np.all(quiet.read(0, PERIOD_NS).adc_v == 0.0)
+
+
+def test_config_disturbance_pushes_the_platform(make_sim):
+    drifts = []
+    for force in (0, 300):
+        board = make_sim(f"plant.disturbance.force_n=[{force}, 0, 0]",
+                         "plant.disturbance.start_s=0.1", "plant.disturbance.duration_s=0.2")
+        board.activate()
+        command_of = hold_command(board, board.port.plant.leg_lengths().copy(), kp=1e5)
+        run(board, command_of, 0, 250)
+        drifts.append(board.port.plant.pose()[0])
+    assert abs(drifts[0]) < 5e-6 < 1e-4 < drifts[1]
+
+
+def test_plant_truth_matches_the_kinematics(make_sim):
+    board = make_sim("hal.sim.initial_pose=[0.01, 0, -0.01, 0, 0.02, 0]")
+    pose = board.port.plant.pose()
+    assert pose == pytest.approx([0.01, 0, -0.01, 0, 0.02, 0], abs=1e-12)
+    lengths = Kinematics(board.config.plant.machine.geometry).leg_lengths(pose)
+    assert np.allclose(board.port.plant.leg_lengths(), lengths, atol=1e-12)
