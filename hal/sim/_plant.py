@@ -10,6 +10,10 @@ import numpy as np
 
 from hal.sim.mujoco_model import PlatformModel, build_platform_model
 
+_BADQPOS, _BADQVEL, _BADQACC = (int(mujoco.mjtWarning.mjWARN_BADQPOS),
+                                int(mujoco.mjtWarning.mjWARN_BADQVEL),
+                                int(mujoco.mjtWarning.mjWARN_BADQACC))
+
 
 class Disturbance:
     """A wrench on the platform at its COM (base axes), on for [start_ns, stop_ns) of plant
@@ -71,6 +75,8 @@ class Plant:
         assert list(self.pm.actuators) == list(range(6)), "ctrl[:] is written as the legs' forces"
         self._slide_dof = self.pm.slide_dof
         self._h_ns = -1
+        self._warnings = self.data.warning
+        self.diverged = False       # latched: the simulation blew up (and MuJoCo reset it)
 
     def set_pose(self, pose, pose_rate=None) -> None:
         """Put every joint consistent with a platform pose (and rate)."""
@@ -102,6 +108,9 @@ class Plant:
                 self._apply_disturbances(t0 + round(k * h_ns))
             step(m, d)
         self.time_ns = t0 + duration_ns
+        w = self._warnings
+        if w[_BADQPOS].number or w[_BADQVEL].number or w[_BADQACC].number:
+            self.diverged = True                # MuJoCo reset the state after a blow-up
 
     def _apply_disturbances(self, t_ns: int) -> None:
         w = self._wrench

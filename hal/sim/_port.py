@@ -125,6 +125,9 @@ class SimPort(RawPort):
         inputs.status = ((self.amplifiers.fault << AMP_FAULT_SHIFT)
                          | (WATCHDOG_BITTEN if self.bitten else 0))
         inputs.amp_enabled = self.amplifiers.enabled & ~self.amplifiers.fault
+        if self.plant.diverged:          # the board's "hardware" is broken: an I/O error
+            self.io_error = True
+            return False
         return True
 
     def write_outputs(self, t_ns: int, period_ns: int, dac_codes: np.ndarray,

@@ -162,3 +162,13 @@ def test_plant_truth_matches_the_kinematics(make_sim):
     assert pose == pytest.approx([0.01, 0, -0.01, 0, 0.02, 0], abs=1e-12)
     lengths = Kinematics(board.config.plant.machine.geometry).leg_lengths(pose)
     assert np.allclose(board.port.plant.leg_lengths(), lengths, atol=1e-12)
+
+
+def test_a_diverged_plant_is_an_io_error_not_an_exception(make_sim):
+    board = make_sim()
+    board.activate()
+    cmd = Command()
+    cmd.enable = True
+    board.port.plant.data.qvel[:] = 1e12             # blow the simulation up
+    fb, _ = run(board, lambda fb: cmd, 0, 3)
+    assert fb.status & Status.IO_ERROR

@@ -1,0 +1,52 @@
+"""The device logic's promises that do not depend on a backend: read and write never raise."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hal import Board, Command, Status
+from hal.loopback import LoopbackPort
+from shared.config import load_config
+
+
+class FlakyPort(LoopbackPort):
+    """A driver with a bug: raises from its hot path on demand."""
+    fail = False
+
+    def read_inputs(self, t_ns, inputs):
+        if self.fail:
+            raise RuntimeError("driver bug")
+        return super().read_inputs(t_ns, inputs)
+
+    def write_outputs(self, t_ns, period_ns, dac_codes, amp_enable):
+        if self.fail:
+            raise OSError("bus error")
+        return super().write_outputs(t_ns, period_ns, dac_codes, amp_enable)
+
+
+def test_port_exceptions_latch_io_error_instead_of_raising():
+    config = load_config()
+    board = Board(FlakyPort(config), config)
+    board.configure(0)
+    board.activate()
+    board.port.fail = True
+    fb = board.read(0, 1_000_000)
+    assert fb.status & Status.IO_ERROR
+    assert board.write(0, 1_000_000, Command()) & Status.IO_ERROR
+    board.port.fail = False
+    assert board.read(1_000_000, 1_000_000).status & Status.IO_ERROR      # sticky
+    board.deactivate(0)
+    board.reset_faults(0)
+    assert board.read(2_000_000, 1_000_000).status & Status.IO_ERROR == 0
+    board.close()
+
+
+def test_read_and_write_before_configure_and_after_close():
+    config = load_config(None, ["hal.board=loopback"])
+    board = Board(LoopbackPort(config), config)
+    assert board.read(0, 1).status == Status.NOT_READY
+    board.configure(0)
+    board.close()
+    cmd = Command()
+    cmd.force_n[:] = np.nan
+    assert board.write(0, 1, cmd) == Status.NOT_READY
