@@ -19,7 +19,7 @@ Imports: ``shared`` only.
 from hal._board import Board
 from hal._port import (
     ADC_BITS, COUNTER_BITS, DAC_BITS, FULL_SCALE_V, N_ADC, N_COUNTERS, N_DAC, N_LEGS,
-    TIMER_BITS, VOLTS_PER_CODE, RawInputs, RawPort,
+    TIMER_BITS, VOLTS_PER_CODE, WATCHDOG_BITTEN, RawInputs, RawPort,
 )
 from hal._registry import (
     BUILTIN_BOARDS, ENTRY_POINT_GROUP, available_boards, create_board, load_port_class,
@@ -30,7 +30,7 @@ from hal._types import STICKY, BoardState, Command, Feedback, Status
 __all__ = [
     "ADC_BITS", "BUILTIN_BOARDS", "COUNTER_BITS", "DAC_BITS", "ENTRY_POINT_GROUP",
     "FULL_SCALE_V", "N_ADC", "N_COUNTERS", "N_DAC", "N_LEGS", "STICKY", "TIMER_BITS",
-    "VOLTS_PER_CODE", "Board", "BoardState", "Command", "CurrentAdc", "EncoderUnwrap",
+    "VOLTS_PER_CODE", "WATCHDOG_BITTEN", "Board", "BoardState", "Command", "CurrentAdc", "EncoderUnwrap",
     "Feedback", "ForceDac", "RawInputs", "RawPort", "Status", "available_boards",
     "create_board", "load_port_class",
 ]
