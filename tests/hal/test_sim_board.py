@@ -164,7 +164,8 @@ def test_plant_truth_matches_the_kinematics(make_sim):
     assert np.allclose(board.port.plant.leg_lengths(), lengths, atol=1e-12)
 
 
-def test_a_diverged_plant_is_an_io_error_not_an_exception(make_sim):
+def test_a_diverged_plant_is_an_io_error_not_an_exception(make_sim, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)                      # MuJoCo writes MUJOCO_LOG.TXT here
     board = make_sim()
     board.activate()
     cmd = Command()
