@@ -11,15 +11,15 @@ Time (the board reads no clock; ``t_ns`` comes from the caller):
 
 - ``lockstep``: each write advances the plant by exactly its ``period_ns`` with the new
   outputs; reads do not advance it. Deterministic whatever the t_ns values.
-- ``realtime``: the plant follows t_ns. A read or write later than the plant first
+- ``realtime``: the plant follows t_ns (plant time = t_ns - t_ns at ``open``). A read or write later than the plant first
   advances it to t_ns under the outputs held since the last write (so a late servo tick has
   its physical consequence); a write then advances it one period ahead under the new
   outputs. Per cycle the plant advances by the time elapsed since the last write. A gap
   longer than ``[hal.sim] max_catchup_s`` is simulated only up to that (``skipped_ns``).
 
-Plant time is 0 at ``open``. The watchdog runs on t_ns: a read or write more than the
-timeout after the last write finds it bitten; in realtime the bite also lands at its exact
-time inside a catch-up.
+Plant time is 0 at ``open``. The watchdog runs on t_ns: in lockstep a read or write more
+than the timeout after the last write finds it bitten; in realtime the bite lands at its
+exact time inside the catch-up (the outputs act until then).
 """
 
 from __future__ import annotations
@@ -89,6 +89,7 @@ class SimPort(RawPort):
         self._brakes_released = -1     # unknown: set on the first _drive
         self.enable = 0
         self.bitten = False
+        self.bitten_at_ns = -1         # plant time of the last bite
         self.armed = False
         self.last_write_ns = t_ns
         self.epoch_ns = t_ns           # realtime: plant time = t_ns - epoch_ns
@@ -112,9 +113,10 @@ class SimPort(RawPort):
 
     # ---- registers -------------------------------------------------------------------
     def read_inputs(self, t_ns: int, inputs: RawInputs) -> bool:
-        self._check_watchdog(t_ns)
         if self.realtime:
-            self._catch_up(t_ns)
+            self._catch_up(t_ns)        # bites on the way if the deadline falls in the gap
+        else:
+            self._check_watchdog(t_ns)
         if self.faults.next_ns <= self.plant.time_ns:
             self.faults.apply_due(self.plant.time_ns)
             self._drive()
@@ -132,9 +134,10 @@ class SimPort(RawPort):
 
     def write_outputs(self, t_ns: int, period_ns: int, dac_codes: np.ndarray,
                       amp_enable: int) -> bool:
-        self._check_watchdog(t_ns)
         if self.realtime:
             self._catch_up(t_ns)
+        else:
+            self._check_watchdog(t_ns)
         if not self.bitten:
             self.written_codes[:] = dac_codes
             self.enable = amp_enable
@@ -163,6 +166,7 @@ class SimPort(RawPort):
 
     def _bite(self) -> None:
         self.bitten = True
+        self.bitten_at_ns = self.plant.time_ns
         self.written_codes[:] = 0
         self.enable = 0
         self._drive()

@@ -125,6 +125,7 @@ def test_realtime_watchdog_bites_inside_a_long_gap(make_sim):
     fb = board.read(50_000_000, PERIOD_NS)          # the loop stalls for 50 ms
     assert fb.status & Status.WATCHDOG and np.all(fb.dac_v == 0.0)
     assert board.port.plant.time_ns == 50_000_000
+    assert board.port.bitten_at_ns == round(board.config.hal.watchdog.timeout_s * 1e9)
     assert board.port.amplifiers.active_mask == 0   # drives off, brakes on
 
 
