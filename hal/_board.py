@@ -61,7 +61,8 @@ class Board:
         reference = Kinematics(self.config.machine.geometry).leg_lengths(
             np.asarray(self.config.hal.homing.reference_pose, float))
         self.unwrap.set_position(reference)
-        self.port.write_outputs(t_ns, 0, self._zero_codes, 0)
+        # No write here: open() left the outputs at 0 V, and a write would arm the watchdog
+        # before the servo loop runs (it would bite while the process is still starting).
         self._last_read_ns = None
         self.state = BoardState.INACTIVE
 
