@@ -1,38 +1,32 @@
-"""Cross-check against the simulated board's plant model (hal/sim/mujoco_model.py), when present.
+"""Cross-check against the simulated board's plant model (hal/sim/mujoco_model.py).
 
 The plant is built by another module from the same Machine; the same closed-chain solve as in
 test_dynamics_mujoco.py runs on it, with the plant's own consistent joint state (its hinge
 rates are taken as given and checked for loop closure). Agreement bound as there:
-max_j |f_model - f_plant| <= 1e-6 max(1 N, max_j |f_plant|). Skipped if the module is absent
-or its API differs from what is used here (build_platform_model, consistent_state, address
-maps); the dynamics tests do not depend on it.
+max_j |f_model - f_plant| <= 1e-6 max(1 N, max_j |f_plant|). The main check
+(test_dynamics_mujoco.py) uses an MJCF written independently in mujoco_reference.py; this one
+ties the model to the plant that the simulated board actually runs.
 """
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
-import pytest
 from dyn_cases import paper_states, random_states
 from mujoco_reference import ChainLayout, closed_chain_forces, rotation_and_rates
 
+from hal.sim.mujoco_model import build_platform_model
 from pc_host.dynamics import DynamicsModel
-
-plant_module = pytest.importorskip("hal.sim.mujoco_model")
 
 
 def _plant(machine):
-    try:
-        pm = plant_module.build_platform_model(machine, timestep_s=0.001, end_stops=False)
-        layout = ChainLayout(
-            free_qpos=pm.free_qpos, free_dof=pm.free_dof,
-            slide_qpos=np.asarray(pm.slide_qpos), slide_dof=np.asarray(pm.slide_dof),
-            tips=tuple((a.rod_body, np.zeros(3)) for a in pm.legs),
-            joints=tuple((pm.platform_body, np.array(machine.geometry.platform_joints_m[i]))
-                         for i in range(6)))
-        pm.consistent_state(np.zeros(6), np.zeros(6))
-    except (AttributeError, TypeError) as exc:
-        pytest.skip(f"hal.sim.mujoco_model has another API: {exc}")
+    pm = build_platform_model(machine, timestep_s=0.001, end_stops=False)
+    layout = ChainLayout(
+        free_qpos=pm.free_qpos, free_dof=pm.free_dof,
+        slide_qpos=np.asarray(pm.slide_qpos), slide_dof=np.asarray(pm.slide_dof),
+        tips=tuple((a.rod_body, np.zeros(3)) for a in pm.legs),
+        joints=tuple((pm.platform_body, np.array(machine.geometry.platform_joints_m[i]))
+                     for i in range(6)))
     return pm, layout
 
 

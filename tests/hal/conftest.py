@@ -4,19 +4,6 @@ by default it runs against the built-in ``sim`` and ``loopback`` boards."""
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
-# This folder is named like the package it tests. Without an __init__.py it is a namespace
-# portion "hal" on sys.path (pytest puts tests/ there), which wins over the real package
-# when the checkout itself is not on sys.path (the editable install's finder comes after
-# the path finder). With the checkout on sys.path anywhere, the real package wins.
-_REPO = str(Path(__file__).resolve().parents[2])
-if _REPO not in sys.path:
-    sys.path.append(_REPO)
-if getattr(sys.modules.get("hal"), "__file__", "") is None:
-    del sys.modules["hal"]
-
 import numpy as np
 import pytest
 
