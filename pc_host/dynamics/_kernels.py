@@ -25,7 +25,7 @@ from pc_host.dynamics._params import (
     COM_P, DIST_C, DIST_R, INERTIA_C_A, INERTIA_C_T, INERTIA_P, INERTIA_R_A, INERTIA_R_T,
     MASS_C, MASS_P, MASS_R,
 )
-from shared.kinematics import _kernels as kk
+from shared.kinematics import kernels as kk
 
 # Layout of the work buffer: (name, size); see views().
 _WORK = (("rot", 9), ("r", 18), ("n", 18), ("l", 6), ("a2", 18), ("w", 18), ("tan2", 6),

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from shared.config import Geometry, KinematicsSettings
-from shared.kinematics import _kernels as k
+from shared.kinematics import kernels as k
 
 
 class FkStatus(enum.IntEnum):

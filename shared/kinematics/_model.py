@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from shared.config import Geometry
-from shared.kinematics import _kernels as k
+from shared.kinematics import kernels as k
 
 
 def _poses(x: np.ndarray) -> tuple[np.ndarray, bool]:
