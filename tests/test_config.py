@@ -44,6 +44,31 @@ def test_shown_configuration_loads_back_to_itself(tmp_path):
     assert plain(again) == plain(custom)
 
 
+@pytest.mark.parametrize("overrides", [
+    ["plant.platform.mass_kg=89.0", "plant.actuator.damping_ns_per_m=80.0"],  # plant = nominal
+    ["platform.mass_kg=50.0"],  # another nominal machine, no plant overrides
+    ["platform.mass_kg=50.0", "plant.platform.mass_kg=55.0"],
+])
+def test_shown_configuration_round_trips_plant_values_equal_to_nominal(tmp_path, overrides):
+    custom = load_config(overrides=overrides)
+    again = load_config(write(tmp_path, config_to_toml(custom)))
+    assert plain(again) == plain(custom)
+
+
+def test_built_in_plant_departures_follow_only_the_built_in_machine(config):
+    # The default plant carries the documented mismatch ...
+    assert config.plant.machine.platform.mass_kg == pytest.approx(96.4)
+    assert config.plant.machine.actuator.damping_ns_per_m == 100.0
+    # ... but a user's own platform is simulated as given unless [plant.platform] says more;
+    # the untouched actuator keeps its built-in departure.
+    other = load_config(overrides=["platform.mass_kg=50"])
+    assert other.plant.machine.platform.mass_kg == 50.0
+    assert np.array_equal(other.plant.machine.platform.com_m, other.platform.com_m)
+    assert other.plant.machine.actuator.damping_ns_per_m == 100.0
+    assert load_config(overrides=["platform.mass_kg=50", "plant.platform.mass_kg=55"]
+                       ).plant.machine.platform.mass_kg == 55.0
+
+
 def test_default_machine_matches_the_issue(config):
     g = config.geometry
     assert np.allclose(np.linalg.norm(g.base_joints_m[:, :2], axis=1), 0.40)
@@ -125,8 +150,8 @@ def test_unknown_keys_are_named_with_their_full_path(tmp_path):
      "eigenvalues", "positive definite"),
     ("platform.inertia_kgm2=[[1, 0, 0], [0, 1, 0], [0, 0, 3]]", "platform.inertia_kgm2",
      "principal moments", "I1 + I2 >= I3"),
-    ("geometry.leg_length_min_m=0.8", "geometry.leg_length_min_m", "0.8",
-     "less than leg_length_max_m"),
+    ("geometry.leg_length_min_m=0.8", "geometry.leg_length_min_m, geometry.leg_length_max_m",
+     "0.8 m and 0.71 m", "leg_length_min_m < leg_length_max_m"),
     ("geometry.neutral_height_m=0.9", "geometry.neutral_height_m", "leg 1 0.937705 m",
      "strictly between"),
     ("geometry.platform_joints_m=[[0.16, -0.19, 0], [0.16, -0.19, 0], [0.08, 0.23, 0], "
@@ -136,6 +161,18 @@ def test_unknown_keys_are_named_with_their_full_path(tmp_path):
     ("kinematics.fk_max_iterations=0", "kinematics.fk_max_iterations", "0", ">= 1"),
     ("hal.board=5", "hal.board", "5", "a string"),
     ("geometry=3", "geometry", "3", "a table"),
+    ("plant.machine=1", "plant.machine", "an unknown key", "platform"),
+    ('platform.com_m=["0", "0", "0.1"]', "platform.com_m", "'0'", "an array of numbers"),
+    ("platform.com_m=[true, false, true]", "platform.com_m", "True", "an array of numbers"),
+    ("kinematics.fk_max_iterations=" + "9" * 400, "kinematics.fk_max_iterations", "999",
+     "(finite)"),
+    ("leg.cylinder.inertia_axial_kgm2=1.0", "leg.cylinder", "axial 1 kg m^2",
+     "2 x transverse >= axial"),
+    ("geometry.leg_length_max_m=0.5", "geometry.leg_length_min_m, geometry.leg_length_max_m",
+     "0.51 m and 0.5 m", "leg_length_min_m < leg_length_max_m"),
+    ("geometry.platform_joints_m=[[0.3939231012048832, -0.06945927106677213, 0], "
+     "[0.16, 0.19, 0], [0.08, 0.23, 0], [-0.24, 0.04, 0], [-0.24, -0.04, 0], [0.08, -0.23, 0]]",
+     "geometry", "leg 1 vertical at neutral", "no vertical leg"),
 ])
 def test_each_bad_value_gets_its_message(override, key, found, expected):
     (problem,) = problems(None, [override])
@@ -154,6 +191,16 @@ def test_every_problem_is_reported_at_once(tmp_path):
         bogus = 1
     """))
     assert sorted(found) == ["actuator.lead_m", "leg.cylinder.bogus", "platform.mass_kg"]
+
+
+def test_file_encoding(tmp_path):
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf[platform]\nmass_kg = 90.0\n")
+    assert load_config(bom).platform.mass_kg == 90.0
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(b"# caf\xe9\n[platform]\nmass_kg = 90.0\n")
+    (problem,) = problems(latin)
+    assert "not UTF-8" in problem.found
 
 
 def test_file_problems(tmp_path):

@@ -180,6 +180,9 @@ class PlantConfig:
     true machine). The keys below are what the nominal model lacks.
     """
 
+    # Tables the loader takes before building this section (overrides of the machine).
+    EXTRA_KEYS = ("geometry", "platform", "leg", "actuator", "world")
+
     coulomb_friction_n: np.ndarray = param([10.0] * 6, "N", "dry friction of each leg", shape=(6,),
                                            ge=0)
     amplifier: AmplifierConfig = section(AmplifierConfig, "servo amplifiers")

@@ -7,6 +7,7 @@ problem in every layer is collected and raised together as one :class:`ConfigErr
 from __future__ import annotations
 
 import copy
+import json
 import dataclasses
 import tomllib
 from collections.abc import Sequence
@@ -21,10 +22,13 @@ from shared.errors import ConfigError, Problem
 
 
 def default_layer() -> dict[str, Any]:
-    """The built-in defaults as a plain nested dict (the bottom layer)."""
-    raw = to_plain(Config())
-    _merge(raw["plant"], copy.deepcopy(DEFAULT_PLANT_OVERRIDES), "plant", [])
-    return raw
+    """The built-in defaults as a plain nested dict (the bottom layer).
+
+    The built-in plant departures (DEFAULT_PLANT_OVERRIDES) are not in it: they are departures
+    from the built-in machine, applied by :func:`resolve` only where the nominal machine is
+    still the built-in one.
+    """
+    return to_plain(Config())
 
 
 def load_config(path: str | Path | None = None, overrides: Sequence[str] = ()) -> Config:
@@ -56,7 +60,15 @@ def load_config(path: str | Path | None = None, overrides: Sequence[str] = ()) -
 
 
 def resolve(raw: dict[str, Any], problems: list[Problem]) -> Config | None:
-    """Build the Config (and the plant's true machine) from one merged layer dict."""
+    """Build the Config (and the plant's true machine) from one merged layer dict.
+
+    The plant is the nominal machine with, per section, the built-in departures laid under
+    the user's ``[plant.<section>]`` overrides. The built-in departures of a section apply
+    only while that nominal section is the built-in one: once a file or ``--set`` describes
+    another machine there, the plant follows it exactly unless ``[plant.<section>]`` says
+    otherwise (a fixed 96.4 kg plant under a 50 kg nominal platform would be a silent 2x
+    error, not the documented +10 %).
+    """
     raw = copy.deepcopy(raw)
     plant_raw = raw.get("plant")
     plant_overrides: dict[str, Any] = {}
@@ -65,7 +77,11 @@ def resolve(raw: dict[str, Any], problems: list[Problem]) -> Config | None:
     config = build(Config, raw, "", problems)
     if config is None:
         return None
+    builtin = Config()
     true_raw = {name: to_plain(getattr(config, name)) for name in MACHINE_SECTIONS}
+    for name, departures in DEFAULT_PLANT_OVERRIDES.items():
+        if to_plain(getattr(config, name)) == to_plain(getattr(builtin, name)):
+            _merge(true_raw[name], copy.deepcopy(departures), f"plant.{name}", problems)
     _merge(true_raw, plant_overrides, "plant", problems)
     sections = {}
     for name in MACHINE_SECTIONS:
@@ -94,8 +110,10 @@ def parse_override(item: str, problems: list[Problem]) -> tuple[list[str], Any]:
 
 def _read_toml(path: Path, problems: list[Problem]) -> dict[str, Any]:
     try:
-        with path.open("rb") as f:
-            return tomllib.load(f)
+        return tomllib.loads(path.read_bytes().decode("utf-8-sig"))
+    except UnicodeDecodeError as exc:
+        problems.append(Problem(str(path), f"bytes that are not UTF-8 (at byte {exc.start})",
+                                "a UTF-8 TOML file"))
     except FileNotFoundError:
         problems.append(Problem(str(path), "no such file", "a readable TOML file"))
     except OSError as exc:
@@ -126,7 +144,13 @@ def config_to_toml(config: Config) -> str:
     plain = to_plain(config)
     nominal = {name: plain[name] for name in MACHINE_SECTIONS}
     true = {name: to_plain(getattr(config.plant.machine, name)) for name in MACHINE_SECTIONS}
-    plain["plant"].update(_difference(true, nominal))
+    diff = _difference(true, nominal)
+    # Keys the built-in departures touch are written even when equal to the nominal value,
+    # else loading the file back would lay the built-in departure over them again.
+    for name, departures in DEFAULT_PLANT_OVERRIDES.items():
+        for key in departures:
+            diff.setdefault(name, {})[key] = true[name][key]
+    plain["plant"].update(diff)
     lines: list[str] = []
     _write_table(lines, plain, "")
     return "\n".join(lines).strip() + "\n"
@@ -163,7 +187,7 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, int):
         return str(value)
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return json.dumps(value)  # JSON's string escapes are TOML basic-string escapes
     if value and isinstance(value[0], list):
         return "[\n" + "".join(f"    {_toml_value(v)},\n" for v in value) + "]"
     return "[" + ", ".join(_toml_value(v) for v in value) + "]"

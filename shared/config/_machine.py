@@ -57,21 +57,30 @@ class Geometry:
                     name, f"joints {i[k] + 1} and {j[k] + 1} {d[i[k], j[k]] * 1e3:.3g} mm apart",
                     "six distinct joints (at least 1 mm apart)"))
         if self.leg_length_min_m >= self.leg_length_max_m:
-            problems.append(Problem("leg_length_min_m", f"{self.leg_length_min_m:g} m",
-                                    f"less than leg_length_max_m = {self.leg_length_max_m:g} m"))
+            problems.append(Problem("leg_length_min_m, geometry.leg_length_max_m",
+                                    f"{self.leg_length_min_m:g} m and {self.leg_length_max_m:g} m",
+                                    "leg_length_min_m < leg_length_max_m"))
         lengths = self.neutral_leg_lengths_m()
         outside = [i for i, length in enumerate(lengths)
                    if not self.leg_length_min_m < length < self.leg_length_max_m]
         if outside and not problems:  # an empty stroke says it all
             found = ", ".join(f"leg {i + 1} {lengths[i]:.6g} m" for i in outside)
             problems.append(Problem(
-                "neutral_height_m", f"neutral leg lengths {found}",
+                "neutral_height_m", f"neutral leg lengths {found} (from the joints and this)",
                 f"strictly between leg_length_min_m = {self.leg_length_min_m:g} m and "
                 f"leg_length_max_m = {self.leg_length_max_m:g} m"))
         if not problems:
-            # The neutral pose must not be a singular configuration: rows [n_i, a_i x n_i].
             top = self.platform_joints_m + np.array([0.0, 0.0, self.neutral_height_m])
             n = (top - self.base_joints_m) / lengths[:, None]
+            # The universal joint's first axis is e_z x n0 (shared.kinematics): undefined for
+            # a vertical leg, and a vertical leg at neutral is a poor design anyway.
+            vertical = np.flatnonzero(np.hypot(n[:, 0], n[:, 1]) < 1e-3)
+            if vertical.size:
+                problems.append(Problem(
+                    "", f"leg {vertical[0] + 1} vertical at neutral (within 1 mrad)",
+                    "no vertical leg at neutral (base and platform joint of a leg apart in xy)"))
+                return problems
+            # The neutral pose must not be a singular configuration: rows [n_i, a_i x n_i].
             jac = np.hstack([n, np.cross(self.platform_joints_m, n)])
             cond = np.linalg.cond(jac)
             if not cond < 1e6:
@@ -109,6 +118,15 @@ class Platform:
         return _check_inertia("inertia_kgm2", self.inertia_kgm2)
 
 
+def _check_axisymmetric(body) -> list[Problem]:
+    """Principal moments (axial, transverse, transverse) of a real body: 2 It >= Ia."""
+    if 2 * body.inertia_transverse_kgm2 < body.inertia_axial_kgm2 * (1 - 1e-9):
+        return [Problem("", f"axial {body.inertia_axial_kgm2:g} kg m^2 and transverse "
+                        f"{body.inertia_transverse_kgm2:g} kg m^2",
+                        "inertias of a real body: 2 x transverse >= axial")]
+    return []
+
+
 @dataclass(frozen=True, eq=False)
 class Cylinder:
     """The leg's outer body, on a universal joint at the base (it does not spin about its axis)."""
@@ -119,6 +137,9 @@ class Cylinder:
     inertia_axial_kgm2: float = param(0.0024, "kg m^2", "about the leg axis, at the COM", ge=0)
     inertia_transverse_kgm2: float = param(0.0237, "kg m^2",
                                            "about a normal to the axis, at the COM", ge=0)
+
+    def _check(self) -> list[Problem]:
+        return _check_axisymmetric(self)
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,6 +153,9 @@ class Rod:
     inertia_axial_kgm2: float = param(0.000169, "kg m^2", "about the leg axis, at the COM", ge=0)
     inertia_transverse_kgm2: float = param(0.01183, "kg m^2",
                                            "about a normal to the axis, at the COM", ge=0)
+
+    def _check(self) -> list[Problem]:
+        return _check_axisymmetric(self)
 
 
 @dataclass(frozen=True, eq=False)

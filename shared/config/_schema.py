@@ -97,16 +97,18 @@ def _convert(tp: Any, value: Any, spec: Spec, key: str, problems: list[Problem])
         if isinstance(value, bool) or not isinstance(value, int):
             problems.append(Problem(key, found, expected))
             return None
-        arr = np.array([float(value)])
+        arr = _finite_or_inf(value)
     elif tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             problems.append(Problem(key, found, expected))
             return None
-        arr = np.array([float(value)])
+        arr = _finite_or_inf(value)
     else:  # numpy array
         try:
+            if not all(_is_number(v) for v in np.array(value, dtype=object).ravel()):
+                raise TypeError("not all numbers")
             arr = np.array(value, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             problems.append(Problem(key, found, expected))
             return None
         if spec.shape and arr.shape != spec.shape:
@@ -131,6 +133,18 @@ def _convert(tp: Any, value: Any, spec: Spec, key: str, problems: list[Problem])
     return frozen_array(arr)
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _finite_or_inf(value: int | float) -> np.ndarray:
+    """``[float(value)]``; an integer too large for a float becomes inf (and fails as such)."""
+    try:
+        return np.array([float(value)])
+    except OverflowError:
+        return np.array([np.inf])
+
+
 def build(cls: type, raw: Any, path: str, problems: list[Problem]) -> Any:
     """Build section ``cls`` from ``raw`` (a dict), appending problems; None if any were found.
 
@@ -140,12 +154,15 @@ def build(cls: type, raw: Any, path: str, problems: list[Problem]) -> Any:
         problems.append(Problem(path, repr(raw), f"a table [{path}]"))
         return None
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    # Only parameters and sections are keys; other fields (derived values) are not.
+    fields = {f.name: f for f in dataclasses.fields(cls)
+              if f.init and (f.metadata.get("section") or "spec" in f.metadata)}
+    known = [*fields, *getattr(cls, "EXTRA_KEYS", ())]
     before = len(problems)
     for key in raw:
-        if key not in fields:
+        if key not in known:
             problems.append(Problem(_join(path, key), "an unknown key",
-                                    "one of: " + ", ".join(fields)))
+                                    "one of: " + ", ".join(known)))
     values: dict[str, Any] = {}
     for name, f in fields.items():
         key = _join(path, name)
@@ -192,6 +209,9 @@ def describe(cls: type, path: str = "") -> list[tuple[str, Spec]]:
 
 
 def _join(path: str, key: str) -> str:
+    """Full key path; an empty ``key`` (a problem of the whole section) names the section."""
+    if not key:
+        return path
     return f"{path}.{key}" if path else key
 
 
