@@ -122,10 +122,16 @@ def test_divergence_limit(config, kin):
 
 
 def test_singular_by_condition_limit(config, kin):
-    # The default machine's J has a 1-norm condition of ~20 near neutral; a limit of 2 flags it.
-    result = solver(config, fk_condition_limit=2.0).solve(
-        kin.leg_lengths(np.array([0.01, 0.0, 0.0, 0.0, 0.0, 0.0])))
-    assert result.status is FkStatus.SINGULAR
+    # Near the solution every iterate's J has the 1-norm condition of J at the pose, so a
+    # limit 1 % below it is singular and 1 % above converges: this pins the measure.
+    pose = np.array([0.01, -0.02, 0.015, 3 * DEG, -2 * DEG, 5 * DEG])
+    cond = np.linalg.cond(kin.jacobian(pose), 1)
+    lengths = kin.leg_lengths(pose)
+    start = pose + 1e-5
+    assert solver(config, fk_condition_limit=0.99 * cond).solve_from(
+        lengths, start).status is FkStatus.SINGULAR
+    assert solver(config, fk_condition_limit=1.01 * cond).solve_from(lengths, start).ok
+    assert kin.condition(pose) == pytest.approx(cond)
 
 
 @pytest.mark.parametrize("lengths", [
@@ -133,6 +139,9 @@ def test_singular_by_condition_limit(config, kin):
     [0.6, 0.6, 0.6, 0.6, 0.6, 0.40],  # below the stroke
     [0.6, 0.6, 0.6, 0.9, 0.6, 0.6],  # above the stroke
     [0.6] * 5,  # wrong shape
+    [0.6],  # one length must not stand for six
+    0.6,
+    [[0.6] * 6],
     "six legs",
 ])
 def test_invalid_input(config, lengths):
@@ -151,10 +160,41 @@ def test_failed_solve_keeps_the_warm_start(config, kin):
     assert np.allclose(fk.last_pose, pose, atol=1e-10)
 
 
+@pytest.mark.parametrize("guess", [np.zeros(3), np.zeros((1, 6)), "neutral", None])
+def test_invalid_start_pose(config, kin, guess):
+    result = solver(config).solve_from(kin.leg_lengths(np.zeros(6)), guess)
+    assert result.status is FkStatus.INVALID_INPUT and result.iterations == 0
+
+
+def test_reset_rejects_a_bad_warm_start(config):
+    fk = solver(config)
+    for bad in (np.full(6, np.nan), 0.5, np.zeros(5)):
+        with pytest.raises(ValueError, match="warm-start pose"):
+            fk.reset(bad)
+    assert np.array_equal(fk.last_pose, np.zeros(6))
+
+
+def test_never_raises_and_reaches_every_outcome(config):
+    # Lengths anywhere in the stroke (most are unreachable together), from starts near and
+    # far: the Newton loop runs, and each outcome is a status, never an exception.
+    rng = np.random.default_rng(7)
+    g = config.geometry
+    fk = solver(config, fk_max_iterations=6)
+    seen = set()
+    for _ in range(3000):
+        lengths = rng.uniform(g.leg_length_min_m, g.leg_length_max_m, 6)
+        guess = rng.normal(scale=rng.choice([0.01, 0.3, 3.0]), size=6)
+        result = fk.solve_from(lengths, guess)
+        seen.add(result.status)
+        if result.ok:
+            assert result.residual_m < config.kinematics.fk_tolerance_m
+    assert {FkStatus.CONVERGED, FkStatus.ITERATION_LIMIT, FkStatus.DIVERGED} <= seen
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                           st.floats(0.4, 0.8)), min_size=6, max_size=6))
-def test_never_raises(config, lengths):
+def test_never_raises_on_garbage(config, lengths):
     result = solver(config).solve(np.array(lengths))
     assert isinstance(result.status, FkStatus)
     if result.ok:

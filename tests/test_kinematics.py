@@ -52,6 +52,10 @@ def test_batch_equals_one_by_one(kin):
 def test_pose_array_shape_is_checked(kin):
     with pytest.raises(ValueError, match=r"found shape \(5,\), expected \(6,\) or \(N, 6\)"):
         kin.leg_lengths(np.zeros(5))
+    # The compiled kernels do no bounds checks: a short pose must not be read past its end.
+    for call in (kin.jacobian, kin.legs, lambda x: kin.jacobian_dot(x, np.zeros(6))):
+        with pytest.raises(ValueError, match=r"found shape \(3,\), expected \(6,\)"):
+            call(np.zeros(3))
 
 
 @settings(max_examples=50, deadline=None)

@@ -69,8 +69,15 @@ class ForwardKinematics:
         return self._last.copy()
 
     def reset(self, pose: np.ndarray | None = None) -> None:
-        """Set the warm start to ``pose`` (default: neutral, all zeros)."""
-        self._last[:] = 0.0 if pose is None else np.asarray(pose, dtype=float)
+        """Set the warm start to ``pose`` (default: neutral, all zeros); ValueError if it is
+        not six finite numbers."""
+        if pose is None:
+            self._last[:] = 0.0
+            return
+        p = np.asarray(pose, dtype=float)
+        if p.shape != (6,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"warm-start pose: found {p!r}, expected six finite numbers")
+        self._last[:] = p
 
     def solve(self, lengths_m: np.ndarray) -> FkResult:
         """Pose from six measured leg lengths (m), starting from the last converged pose."""
@@ -78,11 +85,17 @@ class ForwardKinematics:
 
     def solve_from(self, lengths_m: np.ndarray, guess: np.ndarray) -> FkResult:
         """Pose from six leg lengths starting at ``guess``; updates the warm start on success."""
+        # The kernel does no bounds checks: exactly six lengths and a (6,) start, no broadcast.
         try:
-            self._lengths[:] = lengths_m
+            lengths = np.asarray(lengths_m, dtype=float)
+            start = np.ascontiguousarray(guess, dtype=float)
         except (ValueError, TypeError):
-            return FkResult(np.array(guess, dtype=float), 0, float("nan"), FkStatus.INVALID_INPUT)
-        status = k.forward_into(self._lengths, np.asarray(guess, dtype=float), self.base,
+            lengths = start = np.empty(0)
+        if lengths.shape != (6,) or start.shape != (6,):
+            pose = start.copy() if start.shape == (6,) else np.full(6, np.nan)
+            return FkResult(pose, 0, float("nan"), FkStatus.INVALID_INPUT)
+        self._lengths[:] = lengths
+        status = k.forward_into(self._lengths, start, self.base,
                                 self.plat, self.z0, self.lmin, self.lmax, self.tol,
                                 self.max_iter, self.div_limit, self.cond_limit, self._pose,
                                 self._diag)

@@ -18,6 +18,17 @@ def _poses(x: np.ndarray) -> tuple[np.ndarray, bool]:
     return a, False
 
 
+def _one_pose(x: np.ndarray, what: str = "pose") -> np.ndarray:
+    """A contiguous float64 (6,) copy-or-view of ``x``; ValueError naming ``what`` otherwise.
+
+    The compiled kernels do no bounds checks: a short array would be read past its end.
+    """
+    a = np.ascontiguousarray(x, dtype=float)
+    if a.shape != (6,):
+        raise ValueError(f"{what}: found shape {a.shape}, expected (6,)")
+    return a
+
+
 class Kinematics:
     """Inverse kinematics, Jacobians and velocity forward kinematics of one geometry.
 
@@ -54,7 +65,7 @@ class Kinematics:
 
     def legs(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Leg geometry of one pose: R (3,3), r_i = R a_i (6,3), unit n_i (6,3), l (6,)."""
-        p = np.ascontiguousarray(pose, dtype=float)
+        p = _one_pose(pose)
         rot, r, n, l = np.empty((3, 3)), np.empty((6, 3)), np.empty((6, 3)), np.empty(6)
         k.legs_into(p, self.base, self.plat, self.z0, rot, r, n, l)
         return rot, r, n, l
@@ -70,8 +81,8 @@ class Kinematics:
 
     def jacobian_and_dot(self, pose, rate) -> tuple[np.ndarray, np.ndarray]:
         """(J, J_dot), each (6,6), at one pose and pose rate."""
-        p = np.ascontiguousarray(pose, dtype=float)
-        v = np.ascontiguousarray(rate, dtype=float)
+        p = _one_pose(pose)
+        v = _one_pose(rate, "pose rate")
         jac, jdot, scratch = np.empty((6, 6)), np.empty((6, 6)), np.empty((3, 6))
         k.leg_motion_into(p, v, np.zeros(6), self.base, self.plat, self.z0,
                           scratch[0], scratch[1], scratch[2], jac, jdot)
@@ -90,8 +101,9 @@ class Kinematics:
         return np.linalg.solve(self.jacobian(pose), np.asarray(leg_rates, dtype=float))
 
     def condition(self, pose: np.ndarray) -> float:
-        """2-norm condition number of J at one pose (the worst-conditioning measure of checks)."""
-        return float(np.linalg.cond(self.jacobian(pose)))
+        """1-norm condition number of J at one pose: the measure of the FK's singularity limit
+        (``kinematics.fk_condition_limit``) and of ``spm check``."""
+        return float(np.linalg.cond(self.jacobian(pose), 1))
 
 
 def rotation_matrix(alpha: float, beta: float, gamma: float) -> np.ndarray:
