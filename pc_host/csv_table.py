@@ -97,9 +97,16 @@ def read_csv_text(text: str, schema: CsvSchema, source: str = "<string>") -> Csv
 
 
 def read_csv_file(path, schema: CsvSchema) -> CsvTable:
-    """Read the CSV file at ``path`` (OSError if it cannot be opened)."""
-    with open(path, newline="") as f:
-        return read_csv_text(f.read(), schema, str(path))
+    """Read the UTF-8 CSV file at ``path`` (a byte-order mark is allowed, as spreadsheets
+    write it); OSError if it cannot be opened, CsvError if it is not text."""
+    with open(path, "rb") as f:
+        data = f.read()
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise CsvError(f"{path}: found bytes that are not UTF-8 (at byte {exc.start}), "
+                       "expected a UTF-8 text file") from None
+    return read_csv_text(text, schema, str(path))
 
 
 def _header(fields: list[str], line: int, schema: CsvSchema, source: str) -> list[str]:

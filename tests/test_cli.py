@@ -112,3 +112,54 @@ def test_config_describe_lists_keys_with_units_and_ranges(capsys):
     row = next(line for line in out.splitlines() if "platform.mass_kg" in line)
     assert "93.0" in row and "kg" in row and "> 0" in row
     assert "actuator." not in out
+
+
+def test_check_rejects_csv_rows_too_close_for_finite_differences(tmp_path, capsys):
+    path = tmp_path / "tiny.csv"
+    path.write_text("t,x,y,z,alpha,beta,gamma\n0,0,0,0,0,0,0\n1e-320,0.01,0,0,0,0,0\n"
+                    "1,0,0,0,0,0,0\n")
+    assert main(["check", str(path)]) == 2
+    assert "non-finite finite-difference derivatives" in capsys.readouterr().err
+
+
+def test_check_reports_a_nan_as_a_violation(config):
+    from pc_host.cli._check_cmd import check
+
+    t = np.array([0.0, 0.001, 0.002])
+    pose = np.zeros((3, 6))
+    rate = np.zeros((3, 6))
+    rate[1, 0] = np.nan
+    findings, _ = check(config, t, pose, rate, np.zeros((3, 6)))
+    speed = next(f for f in findings if f.quantity == "peak leg speed")
+    assert speed.violated and np.isnan(speed.value) and speed.t_s == 0.001
+
+
+def test_spreadsheet_csv_with_byte_order_mark(tmp_path, capsys):
+    path = tmp_path / "excel.csv"
+    path.write_bytes(b"\xef\xbb\xbft,x,y,z,alpha,beta,gamma\r\n0,0,0,0,0,0,0\r\n"
+                     b"0.5,0.01,0,0,0,0,0\r\n1,0,0,0,0,0,0\r\n")
+    assert main(["check", str(path)]) == 0
+    legs = tmp_path / "legs.csv"
+    legs.write_bytes(b"\xff\xfet\x00")  # UTF-16: not text we read
+    assert main(["fk", str(legs)]) == 2
+    assert "not UTF-8" in capsys.readouterr().err
+
+
+def test_absurd_sample_count_is_bad_input(capsys):
+    assert main(["ik", "paper", "--rate-hz", "1e9"]) == 2
+    assert "expected at most 1e+07 samples" in capsys.readouterr().err
+
+
+def test_closed_output_pipe_is_not_an_error():
+    proc = subprocess.Popen([sys.executable, "-m", "pc_host.cli", "ik", "paper"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.readline()
+    proc.stdout.close()
+    try:
+        err = proc.stderr.read().decode()
+        assert proc.wait(timeout=60) == 0, err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert "Broken pipe" not in err

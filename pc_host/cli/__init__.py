@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -41,6 +42,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SpmError as exc:
         print(f"spm {args.command}: {exc}", file=sys.stderr)
         return 2 if isinstance(exc, ValueError) else 1
+    except BrokenPipeError:
+        # The reader went away (spm ik paper | head): not an error of ours. Point stdout at
+        # devnull so that the interpreter's final flush does not raise again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as exc:
         print(f"spm {args.command}: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
         return 2

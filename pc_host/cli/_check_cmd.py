@@ -76,10 +76,12 @@ def check(config: Config, t_s: np.ndarray, pose, rate, acc) -> tuple[list[Findin
 
 
 def _worst(quantity, values, t_s, limit, unit, sign=1.0) -> Finding:
+    """The largest of ``values`` (N, 6), or the first NaN (np.argmax stops at NaN)."""
     k, leg = np.unravel_index(int(np.argmax(values)), values.shape)
     value = float(values[k, leg])
+    # NaN compares false with everything: "not <=" makes a non-finite value a violation.
     return Finding(quantity, sign * value, float(t_s[k]), int(leg) + 1, sign * limit, unit,
-                   value > limit)
+                   not value <= limit)
 
 
 def run(args: argparse.Namespace, console: Console | None = None) -> int:

@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 
-from pc_host.csv_table import CsvError, CsvSchema, read_csv_text
+from pc_host.csv_table import CsvError, CsvSchema, CsvTable, read_csv_file, read_csv_text
 
 from ._sample import POSE_AXES, TrajectoryError, TrajectorySample, as_times
 
@@ -54,31 +54,48 @@ class CsvTrajectory:
         """Parse CSV ``text``; ``source`` prefixes every error message."""
         try:
             table = read_csv_text(text, SCHEMA, source)
+        except CsvError as exc:
+            raise TrajectoryError(str(exc)) from exc
+        return cls._from_table(table)
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike[str]) -> CsvTrajectory:
+        """Read a UTF-8 CSV file (a byte-order mark is allowed); messages name the file."""
+        try:
+            table = read_csv_file(os.fspath(path), SCHEMA)
+        except CsvError as exc:
+            raise TrajectoryError(str(exc)) from exc
+        except OSError as exc:
+            raise TrajectoryError(f"{os.fspath(path)}: cannot read the file: "
+                                  f"{exc.strerror or exc}") from exc
+        return cls._from_table(table)
+
+    @classmethod
+    def _from_table(cls, table: CsvTable) -> CsvTrajectory:
+        try:
             table.check_increasing("t")
         except CsvError as exc:
             raise TrajectoryError(str(exc)) from exc
         t = table.columns["t"]
         pose = table.stack(POSE_AXES)
-        if table.has(RATE_COLUMNS):
-            rate = table.stack(RATE_COLUMNS)
-        else:
-            rate = np.gradient(pose, t, axis=0, edge_order=2)
-        if table.has(ACC_COLUMNS):
-            acc = table.stack(ACC_COLUMNS)
-        else:
-            acc = np.gradient(rate, t, axis=0, edge_order=2)
-        return cls(TrajectorySample(t_s=t, pose=pose, pose_rate=rate, pose_acc=acc), source)
-
-    @classmethod
-    def from_file(cls, path: str | os.PathLike[str]) -> CsvTrajectory:
-        """Read a UTF-8 CSV file; error messages name the file."""
-        source = os.fspath(path)
-        try:
-            with open(source, encoding="utf-8", newline="") as handle:
-                text = handle.read()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise TrajectoryError(f"{source}: cannot read the file: {exc}") from exc
-        return cls.from_text(text, source)
+        with np.errstate(all="ignore"):  # rows too close give inf, reported just below
+            if table.has(RATE_COLUMNS):
+                rate = table.stack(RATE_COLUMNS)
+            else:
+                rate = np.gradient(pose, t, axis=0, edge_order=2)
+            if table.has(ACC_COLUMNS):
+                acc = table.stack(ACC_COLUMNS)
+            else:
+                acc = np.gradient(rate, t, axis=0, edge_order=2)
+        bad = ~(np.isfinite(rate).all(axis=1) & np.isfinite(acc).all(axis=1))
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise TrajectoryError(
+                f"{table.source}: row {table.lines[k]} (t = {float(t[k])!r} s): found "
+                "non-finite finite-difference derivatives (the rows around it are too close "
+                "in time), expected rows further apart or given dx..ddgamma columns")
+        return cls(TrajectorySample(t_s=t, pose=pose, pose_rate=rate, pose_acc=acc),
+                   table.source)
 
     def sample(self, t_s: np.ndarray | float) -> TrajectorySample:
         """Pose, rate and acceleration at the times ``t_s`` (s; scalar or (N,))."""

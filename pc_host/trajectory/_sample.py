@@ -22,6 +22,10 @@ POSE_AXES = ("x", "y", "z", "alpha", "beta", "gamma")
 # (0.29 s * 100 Hz = 28.999999999999996); this much slack keeps the last sample.
 _UNIFORM_SLACK = 1e-9
 
+# Ten million samples (10^4 s at 1 kHz) hold ~1.5 GB of pose and derivatives: more is a
+# mistake in the rate or the duration, not a job.
+MAX_SAMPLES = 10_000_000
+
 
 class TrajectoryError(SpmError, ValueError):
     """A trajectory that cannot be built or sampled: bad file, spec or argument.
@@ -112,5 +116,9 @@ def sample_uniform(traj: Trajectory, rate_hz: float) -> TrajectorySample:
     if not (math.isfinite(rate) and rate > 0.0):
         raise TrajectoryError(f"rate_hz: found {rate_hz!r}, expected a finite rate > 0 Hz")
     periods = traj.duration_s * rate
+    if not (math.isfinite(periods) and periods < MAX_SAMPLES):
+        raise TrajectoryError(
+            f"{traj.name}: found {traj.duration_s:g} s at {rate:g} Hz "
+            f"({periods:.3g} samples), expected at most {MAX_SAMPLES:.0e} samples")
     last = math.floor(periods + _UNIFORM_SLACK * max(1.0, periods))
     return traj.sample(np.arange(last + 1, dtype=np.float64) / rate)
