@@ -11,9 +11,19 @@ leg-length coordinates. Derivation: docs/dynamics.md. Public face:
 - ``summarise_forces``: peak and RMS force per leg against the drive's ratings.
 """
 
-from pc_host.dynamics._model import DynamicsModel
-from pc_host.dynamics._perturbation import DelayPerturbation, delay_perturbation
-from pc_host.dynamics._summary import ForceSummary, summarise_forces
+from pathlib import Path
+
+import shared.kinematics.kernels as _shared_kernels
+from shared.numba_cache import drop_stale_caches
+
+# These kernels call each other and shared.kinematics.kernels across modules: numba would
+# keep stale machine code after a change there (see shared.numba_cache).
+_HERE = Path(__file__).parent
+drop_stale_caches(_HERE, [*_HERE.glob("*.py"), Path(_shared_kernels.__file__)])
+
+from pc_host.dynamics._model import DynamicsModel  # noqa: E402
+from pc_host.dynamics._perturbation import DelayPerturbation, delay_perturbation  # noqa: E402
+from pc_host.dynamics._summary import ForceSummary, summarise_forces  # noqa: E402
 
 __all__ = ["DelayPerturbation", "DynamicsModel", "ForceSummary", "delay_perturbation",
            "summarise_forces"]
