@@ -8,8 +8,10 @@ t = [x, y, z0 + z]. With L_i = p_i - b_i, l_i = |L_i| and n_i = L_i / l_i:
     omega   = E(beta, gamma) [alpha_d, beta_d, gamma_d]
     J       = J_twist blockdiag(I, E)                 (l_dot = J X_dot)
 
-Every kernel writes into caller-owned arrays and allocates nothing on the hot path. They are
-plain functions of their arguments (no state, no clock). The module is public so that other
+Every kernel writes its results into caller-owned arrays; the larger ones (forward_into,
+leg_motion_into) take a few small scratch arrays of their own per call (a fraction of a
+microsecond, no Python objects). They are plain functions of their arguments (no state, no
+clock). The module is public so that other
 compiled code (the dynamics model's kernels) can call them from inside numba; Python callers
 use ``Kinematics`` and ``ForwardKinematics`` instead.
 """
