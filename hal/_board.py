@@ -13,7 +13,7 @@ import numpy as np
 
 from hal._port import (ALL_LEGS, AMP_FAULT_SHIFT, N_DAC, N_LEGS, VOLTS_PER_CODE,
                        WATCHDOG_BITTEN, RawInputs, RawPort)
-from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, volts_codes_into
+from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac
 from hal._types import BoardState, Command, Feedback, Status
 from shared.errors import OperationError, SpmError, StartupError
 from shared.kinematics import Kinematics
@@ -32,11 +32,13 @@ class Board:
         self.state = BoardState.UNCONFIGURED
         act = config.machine.actuator
         self.unwrap = EncoderUnwrap(N_LEGS, act.metres_per_count)
-        self.dac = ForceDac(config.hal.scaling.force_per_volt_n_per_v, act.force_peak_n)
+        self.dac = ForceDac(config.hal.scaling.force_per_volt_n_per_v, act.force_peak_n, N_LEGS)
+        self.aux_dac = VoltsDac(N_DAC - N_LEGS)
         self.adc = CurrentAdc(config.hal.scaling.current_per_volt_a_per_v)
         self.feedback = Feedback()
         self.faults = 0              # sticky Status bits
         self.dac_codes = np.zeros(N_DAC, dtype=np.int64)   # as last written
+        self._aux_codes = self.dac_codes[N_LEGS:]          # a view: the spare channels
         self._zero_codes = np.zeros(N_DAC, dtype=np.int64)
         self._raw = RawInputs()
         self._last_read_ns: int | None = None
@@ -148,8 +150,10 @@ class Board:
     def write(self, t_ns: int, period_ns: int, command: Command) -> int:
         """Drive the command for the coming period; returns the Status word of this call.
 
-        Forces are clipped at the peak force and quantised to 12 bits; outside ACTIVE every
-        DAC gets 0 V and the amplifiers are disabled (NOT_ACTIVE).
+        Forces are clipped at the peak force (SATURATED) and quantised to 12 bits; a
+        non-finite force or spare voltage is sent as 0 (BAD_COMMAND); spare voltages are
+        clipped to +-10 V like the converter. Outside ACTIVE every DAC gets 0 V and the
+        amplifiers are disabled (NOT_ACTIVE).
         """
         if self.state is BoardState.UNCONFIGURED or self.state is BoardState.CLOSED:
             return int(Status.NOT_READY) | self.faults
@@ -157,12 +161,16 @@ class Board:
         codes = self.dac_codes
         if self.state is BoardState.ACTIVE:
             result = self.dac.codes_into(command.force_n, codes)
-            if result:
-                status |= _SATURATED if result == ForceDac.SATURATED else _BAD_COMMAND
-            if command.aux_v.any():
-                volts_codes_into(command.aux_v, codes[N_LEGS:])
+            if result:                  # both bits may be set: each reported on its own
+                if result & _DAC_SATURATED:
+                    status |= _SATURATED
+                if result & _DAC_NOT_FINITE:
+                    status |= _BAD_COMMAND
+            if command.aux_v.any():     # NaN counts as "any"
+                if self.aux_dac.codes_into(command.aux_v, self._aux_codes):
+                    status |= _BAD_COMMAND
             else:
-                codes[N_LEGS:] = 0
+                self._aux_codes[:] = 0
             enable = ALL_LEGS if command.enable else 0
         else:
             codes[:] = 0
@@ -196,3 +204,4 @@ _IO_ERROR, _WATCHDOG, _AMPLIFIER, _ENCODER = (int(Status.IO_ERROR), int(Status.W
                                               int(Status.AMPLIFIER), int(Status.ENCODER))
 _SATURATED, _BAD_COMMAND, _NOT_ACTIVE = (int(Status.SATURATED), int(Status.BAD_COMMAND),
                                          int(Status.NOT_ACTIVE))
+_DAC_SATURATED, _DAC_NOT_FINITE = ForceDac.SATURATED, ForceDac.NOT_FINITE

@@ -62,23 +62,26 @@ class ForceDac:
 
     code = round(F / force_per_volt / volts_per_code), limited to the codes of +-peak force
     and to the converter's range (-2048..2047); ``force_of_codes`` is the inverse on codes.
+    ``codes_into`` returns bit flags, both may be set: SATURATED (a requested force was
+    beyond +-peak: clipped), NOT_FINITE (a non-finite force: sent as 0 N).
     """
 
     OK, SATURATED, NOT_FINITE = 0, 1, 2
 
-    def __init__(self, force_per_volt_n_per_v: float, force_peak_n: float):
+    def __init__(self, force_per_volt_n_per_v: float, force_peak_n: float, n: int = 8):
         self.force_per_volt = float(force_per_volt_n_per_v)
         self.force_peak_n = float(force_peak_n)
         self.codes_per_newton = 1.0 / (self.force_per_volt * VOLTS_PER_CODE)
         peak_codes = np.floor(self.force_peak_n * self.codes_per_newton + 1e-9)
         self.code_high = float(min(peak_codes, CODE_MAX))
         self.code_low = float(max(-peak_codes, CODE_MIN))
-        self._f = np.zeros(8)
-        self._g = np.zeros(8)
+        self._f = np.zeros(n)
+        self._g = np.zeros(n)
+        self._bad = np.zeros(n, dtype=bool)
 
     def codes_into(self, force_n: np.ndarray, out: np.ndarray) -> int:
-        """Codes of ``force_n`` (n <= 8,) into ``out[:n]`` (int64); returns OK, SATURATED
-        (a force beyond the limits was clipped) or NOT_FINITE (those forces sent as 0 N)."""
+        """Codes of ``force_n`` (n <= 8,) into ``out[:n]`` (int64); returns the flags
+        (OK, or SATURATED and/or NOT_FINITE). Allocates nothing."""
         n = len(force_n)
         f, g = self._f[:n], self._g[:n]
         np.multiply(force_n, self.codes_per_newton, out=f)
@@ -87,11 +90,15 @@ class ForceDac:
         worst = g.max()             # NaN propagates
         status = self.OK
         if not worst <= self.code_high:   # rare path: clip, or zero what is not finite
-            status = self.SATURATED
-            finite = np.isfinite(f)
-            if not finite.all():
-                f[~finite] = 0.0
-                status = self.NOT_FINITE
+            bad = self._bad[:n]
+            np.isfinite(force_n, out=bad)
+            np.logical_not(bad, out=bad)
+            if bad.any():
+                status |= self.NOT_FINITE
+                np.copyto(f, 0.0, where=bad)
+                np.copyto(g, 0.0, where=bad)
+            if g.max() > self.code_high:
+                status |= self.SATURATED
             np.minimum(f, self.code_high, out=f)
             np.maximum(f, self.code_low, out=f)
         out[:n] = f
@@ -102,13 +109,32 @@ class ForceDac:
         return np.asarray(codes, float) / self.codes_per_newton
 
 
-def volts_codes_into(volts: np.ndarray, out: np.ndarray) -> None:
-    """Volts -> DAC codes, rounded and clipped to the converter's range (NaN -> 0 V)."""
-    v = np.nan_to_num(np.asarray(volts, float) * (1.0 / VOLTS_PER_CODE))
-    np.rint(v, out=v)
-    np.minimum(v, CODE_MAX, out=v)
-    np.maximum(v, CODE_MIN, out=v)
-    out[:] = v
+class VoltsDac:
+    """Volts -> DAC codes for the spare channels: rounded and clipped to the converter's
+    range (+-10 V, as the converter itself would); a non-finite voltage is sent as 0 V and
+    reported (NOT_FINITE). Preallocated: ``codes_into`` allocates nothing."""
+
+    OK, NOT_FINITE = 0, ForceDac.NOT_FINITE
+
+    def __init__(self, n: int):
+        self._v = np.zeros(n)
+        self._bad = np.zeros(n, dtype=bool)
+
+    def codes_into(self, volts: np.ndarray, out: np.ndarray) -> int:
+        """Codes of ``volts`` (n,) into ``out`` (n,) int64; returns OK or NOT_FINITE."""
+        v, bad = self._v, self._bad
+        status = self.OK
+        np.isfinite(volts, out=bad)
+        np.multiply(volts, 1.0 / VOLTS_PER_CODE, out=v)
+        if not bad.all():
+            status = self.NOT_FINITE
+            np.logical_not(bad, out=bad)
+            np.copyto(v, 0.0, where=bad)
+        np.rint(v, out=v)
+        np.minimum(v, CODE_MAX, out=v)
+        np.maximum(v, CODE_MIN, out=v)
+        out[:] = v
+        return status
 
 
 class CurrentAdc:

@@ -35,8 +35,8 @@ class Status(enum.IntFlag):
     WATCHDOG = 1 << 1        # sticky: the board's DAC watchdog fired
     AMPLIFIER = 1 << 2       # sticky: an amplifier reported a fault (see amp_fault_mask)
     ENCODER = 1 << 3         # sticky: a counter moved implausibly fast (see encoder_fault_mask)
-    SATURATED = 1 << 8       # this write: a force was clipped at the peak force
-    BAD_COMMAND = 1 << 9     # this write: a non-finite force, sent as 0 N
+    SATURATED = 1 << 8       # this write: a force beyond the peak force was clipped to it
+    BAD_COMMAND = 1 << 9     # this write: a non-finite force or spare voltage, sent as 0
     NOT_ACTIVE = 1 << 10     # this write: the board is not ACTIVE, outputs forced to 0 V
     NOT_READY = 1 << 11      # this call: unconfigured or closed; nothing was done
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from hal import Board, Command, Status
 from hal.loopback import LoopbackPort
@@ -50,3 +51,32 @@ def test_read_and_write_before_configure_and_after_close():
     cmd = Command()
     cmd.force_n[:] = np.nan
     assert board.write(0, 1, cmd) == Status.NOT_READY
+
+
+def _active_loopback():
+    config = load_config(None, ["hal.board=loopback"])
+    board = Board(LoopbackPort(config), config)
+    board.configure(0)
+    board.activate()
+    return board
+
+
+def test_non_finite_spare_volts_are_zero_and_flagged():
+    board = _active_loopback()
+    cmd = Command()
+    for aux, volts in (([np.inf, -np.inf], [0.0, 0.0]), ([np.nan, 1.0], [0.0, 1.0])):
+        cmd.aux_v[:] = aux
+        assert board.write(0, 1_000_000, cmd) & Status.BAD_COMMAND
+        assert board.read(0, 1_000_000).dac_v[6:] == pytest.approx(volts, abs=0.005)
+    cmd.aux_v[:] = [12.0, -12.0]                    # finite: clipped to the rails, no flag
+    assert board.write(0, 1_000_000, cmd) & Status.BAD_COMMAND == 0
+    board.close()
+
+
+def test_saturated_and_bad_command_are_reported_together():
+    board = _active_loopback()
+    cmd = Command()
+    cmd.force_n[:] = [np.nan, 5000.0, 0, 0, 0, 0]   # NaN on one leg, 5 kN on another
+    status = board.write(0, 1_000_000, cmd)
+    assert status & Status.BAD_COMMAND and status & Status.SATURATED
+    board.close()

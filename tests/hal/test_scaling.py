@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hal import VOLTS_PER_CODE, CurrentAdc, EncoderUnwrap, ForceDac
+from hal import VOLTS_PER_CODE, CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac
 
 MOD = 1 << 24
 MPC = 0.025 / 12000
@@ -88,3 +88,21 @@ def test_adc_codes_to_amperes():
     adc.volts_into(np.array([2047, -2048, 1024]), volts)
     assert volts == pytest.approx([10.0 - VOLTS_PER_CODE, -10.0, 5.0])
     assert adc.amps_into(volts, amps) == pytest.approx(volts * 0.8)
+
+
+def test_dac_reports_saturation_and_non_finite_independently(dac):
+    codes = np.zeros(3, dtype=np.int64)
+    status = dac.codes_into(np.array([np.nan, 5000.0, 10.0]), codes)
+    assert status == ForceDac.SATURATED | ForceDac.NOT_FINITE     # neither hides the other
+    assert codes.tolist() == [0, 2047, 28]
+
+
+def test_spare_dac_volts_non_finite_are_zero_and_reported():
+    aux = VoltsDac(2)
+    codes = np.full(2, 7, dtype=np.int64)
+    assert aux.codes_into(np.array([np.inf, -np.inf]), codes) == VoltsDac.NOT_FINITE
+    assert codes.tolist() == [0, 0]                  # not full scale
+    assert aux.codes_into(np.array([np.nan, 1.0]), codes) == VoltsDac.NOT_FINITE
+    assert codes.tolist() == [0, 205]
+    assert aux.codes_into(np.array([12.0, -1e300]), codes) == VoltsDac.OK   # the rails
+    assert codes.tolist() == [2047, -2048]
