@@ -75,6 +75,8 @@ class ForceDac:
         peak_codes = np.floor(self.force_peak_n * self.codes_per_newton + 1e-9)
         self.code_high = float(min(peak_codes, CODE_MAX))
         self.code_low = float(max(-peak_codes, CODE_MIN))
+        # Up to this |force| a code needs no clipping and nothing is flagged: the fast path.
+        self._fast_limit_n = min(self.force_peak_n, self.code_high / self.codes_per_newton)
         self._f = np.zeros(n)
         self._g = np.zeros(n)
         self._bad = np.zeros(n, dtype=bool)
@@ -84,20 +86,23 @@ class ForceDac:
         (OK, or SATURATED and/or NOT_FINITE). Allocates nothing."""
         n = len(force_n)
         f, g = self._f[:n], self._g[:n]
+        np.abs(force_n, out=g)
+        worst = g.max()                       # NaN propagates
         np.multiply(force_n, self.codes_per_newton, out=f)
         np.rint(f, out=f)
-        np.abs(f, out=g)
-        worst = g.max()             # NaN propagates
         status = self.OK
-        if not worst <= self.code_high:   # rare path: clip, or zero what is not finite
+        if not worst <= self._fast_limit_n:   # rare path: clip, zero what is not finite
             bad = self._bad[:n]
-            np.isfinite(force_n, out=bad)
+            np.isfinite(g, out=bad)
             np.logical_not(bad, out=bad)
             if bad.any():
                 status |= self.NOT_FINITE
                 np.copyto(f, 0.0, where=bad)
                 np.copyto(g, 0.0, where=bad)
-            if g.max() > self.code_high:
+            # Saturation is about the force asked for, not the code: a force within +-peak
+            # whose code falls beyond the converter's last code (720 N -> 2048) is clipped
+            # to that code silently, as a quantisation edge.
+            if g.max() > self.force_peak_n:
                 status |= self.SATURATED
             np.minimum(f, self.code_high, out=f)
             np.maximum(f, self.code_low, out=f)

@@ -106,3 +106,26 @@ def test_spare_dac_volts_non_finite_are_zero_and_reported():
     assert codes.tolist() == [0, 205]
     assert aux.codes_into(np.array([12.0, -1e300]), codes) == VoltsDac.OK   # the rails
     assert codes.tolist() == [2047, -2048]
+
+
+def test_saturation_compares_the_requested_force_with_the_peak(dac):
+    """Not the code with the converter's last code: 720 N (= peak) rounds to code 2048 and is
+    clipped to 2047 as a quantisation edge, not a saturation; 720.01 N is one."""
+    codes = np.zeros(1, dtype=np.int64)
+    for force, code in ((720.0, 2047), (719.9, 2047), (-720.0, -2048), (-719.9, -2048)):
+        assert dac.codes_into(np.array([force]), codes) == ForceDac.OK, force
+        assert codes[0] == code
+    for force in (720.01, -720.01):
+        assert dac.codes_into(np.array([force]), codes) == ForceDac.SATURATED
+    weak = ForceDac(72.0, 700.0)       # its peak code (1991) lies within the converter's range
+    assert weak.codes_into(np.array([700.0]), codes) == ForceDac.OK and codes[0] == 1991
+    assert weak.codes_into(np.array([700.1]), codes) == ForceDac.SATURATED and codes[0] == 1991
+
+
+@given(f=st.floats(-3000.0, 3000.0))
+def test_saturated_exactly_when_beyond_the_peak(f):
+    dac = ForceDac(72.0, 720.0)
+    codes = np.zeros(1, dtype=np.int64)
+    status = dac.codes_into(np.array([f]), codes)
+    assert (status == ForceDac.SATURATED) == (abs(f) > 720.0)
+    assert -2048 <= codes[0] <= 2047 and abs(dac.force_of_codes(codes)[0]) <= 720.0
