@@ -122,7 +122,9 @@ class Board:
             return fb
         delta = self.unwrap.update(raw.counters)
         if self._last_read_ns is not None:
-            limit = 2 + self._max_counts_per_ns * max(t_ns - self._last_read_ns, 0)
+            # The time the legs had to move: the caller's time since the last read, but never
+            # less than one period (in lockstep t_ns may stand still or go back).
+            limit = 2 + self._max_counts_per_ns * max(t_ns - self._last_read_ns, period_ns)
             np.abs(delta, out=self._abs_delta)
             if self._abs_delta.max() > limit:
                 fb.encoder_fault_mask |= int(np.dot(self._abs_delta > limit, _BITS))

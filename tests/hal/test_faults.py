@@ -111,3 +111,18 @@ def test_bad_fault_arguments_are_refused(make_sim):
         board.port.faults.encoder_jump(0, 10)
     with pytest.raises(ValueError, match="channel"):
         board.port.faults.dac_stuck(8, 1.0)
+
+
+def test_encoder_plausibility_allows_a_period_whatever_the_callers_t_ns(make_sim):
+    """Lockstep with t_ns standing still (or going back): the platform sinks at ~0.4 m/s
+    (no brakes) and moves a period's worth per cycle; no counter is flagged for it."""
+    board = make_sim("plant.amplifier.brake_force_n=0")
+    for k in range(60):
+        t_ns = 0 if k < 40 else -k * PERIOD_NS
+        fb = board.read(t_ns, PERIOD_NS)
+        board.write(t_ns, PERIOD_NS, Command())
+    assert board.port.plant.leg_rates().mean() < -0.2      # it really moves
+    assert fb.status & Status.ENCODER == 0 and fb.encoder_fault_mask == 0
+    board.port.faults.encoder_jump(3, 1500)                # a real jump is still seen
+    fb = board.read(t_ns, PERIOD_NS)
+    assert fb.status & Status.ENCODER and fb.encoder_fault_mask == 0b100
