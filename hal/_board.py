@@ -48,25 +48,60 @@ class Board:
 
     # ---- lifecycle (not real time) -------------------------------------------------------
     def configure(self, t_ns: int = 0) -> None:
-        """Open the port, take the first reading, set the zero offsets from the reference
-        pose ``[hal.homing] reference_pose``; outputs at 0 V. UNCONFIGURED -> INACTIVE."""
+        """Open the port, take the first reading, check that the outputs are at rest, set the
+        zero offsets from the reference pose ``[hal.homing] reference_pose``.
+        UNCONFIGURED -> INACTIVE. Raises StartupError naming the backend; after a failure
+        past ``open`` the port is closed again and the board stays UNCONFIGURED."""
         self._require(BoardState.UNCONFIGURED, "configure")
+        name = self.port.name
         try:
             self.port.open(t_ns)
         except SpmError:
             raise
         except Exception as exc:  # a driver's own exception: say which board failed
-            raise StartupError(f"board {self.port.name!r}: open failed: {exc}") from exc
-        if not self.port.read_inputs(t_ns, self._raw):
-            raise StartupError(f"board {self.port.name!r}: the first read failed")
-        self.unwrap.start(self._raw.counters)
-        reference = Kinematics(self.config.machine.geometry).leg_lengths(
-            np.asarray(self.config.hal.homing.reference_pose, float))
-        self.unwrap.set_position(reference)
+            raise StartupError(f"board {name!r}: open failed: {exc}") from exc
+        try:
+            self._first_reading(t_ns)
+        except BaseException as exc:
+            self._release_after_failure(exc)
+            if isinstance(exc, SpmError) or not isinstance(exc, Exception):
+                raise
+            raise StartupError(f"board {name!r}: configure failed after open: "
+                               f"{type(exc).__name__}: {exc}") from exc
         # No write here: open() left the outputs at 0 V, and a write would arm the watchdog
         # before the servo loop runs (it would bite while the process is still starting).
         self._last_read_ns = None
         self.state = BoardState.INACTIVE
+
+    def _first_reading(self, t_ns: int) -> None:
+        name, raw = self.port.name, self._raw
+        try:
+            ok = self.port.read_inputs(t_ns, raw)
+        except Exception as exc:
+            raise StartupError(f"board {name!r}: the first read raised "
+                               f"{type(exc).__name__}: {exc}") from exc
+        if not ok:
+            why = "the port reports an I/O error" if self.port.io_error else \
+                "read_inputs returned False without setting io_error"
+            raise StartupError(f"board {name!r}: the first read failed ({why})")
+        # INACTIVE means no command reaches the motors: check it on the pins, not on trust.
+        if raw.dac_readback_codes.any() or raw.amp_enabled:
+            volts = ", ".join(f"{v:.3g}" for v in raw.dac_readback_codes * VOLTS_PER_CODE)
+            raise StartupError(
+                f"board {name!r}: after open the outputs are not at rest: DAC readback "
+                f"[{volts}] V, amplifier enables 0b{raw.amp_enabled:06b}; expected 0 V on "
+                "every DAC and no enable (open() must drive them so)")
+        self.unwrap.start(raw.counters)
+        reference = Kinematics(self.config.machine.geometry).leg_lengths(
+            np.asarray(self.config.hal.homing.reference_pose, float))
+        self.unwrap.set_position(reference)
+
+    def _release_after_failure(self, exc: BaseException) -> None:
+        try:
+            self.port.close()
+        except Exception as close_exc:   # keep the first failure; mention the second
+            exc.add_note(f"closing board {self.port.name!r} afterwards failed too: "
+                         f"{type(close_exc).__name__}: {close_exc}")
 
     def activate(self) -> None:
         """INACTIVE -> ACTIVE: from the next write, commands reach the amplifiers."""

@@ -53,6 +53,15 @@ def test_lifecycle_and_its_transitions(board_config, clock):
     assert b.write(clock.now_ns(), PERIOD_NS, Command()) & Status.NOT_READY
 
 
+def test_outputs_are_at_rest_right_after_configure(board, clock):
+    """INACTIVE from the start: the first read after configure (no write yet) shows 0 V on
+    every DAC and no amplifier enabled. (Board.configure refuses a board that does not.)"""
+    fb = board.read(clock.now_ns(), PERIOD_NS)
+    assert np.all(fb.dac_v == 0.0), fb.dac_v
+    assert fb.amp_enabled == 0
+    assert fb.status & STICKY == 0, Status(fb.status)
+
+
 def test_feedback_after_configure_is_plausible(board, clock, board_config):
     fb = cycle(board, clock, Command(), 3)
     g = board_config.machine.geometry

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hal import Board, Command, Status
+from hal import Board, BoardState, Command, Status
 from hal.loopback import LoopbackPort
 from shared.config import load_config
+from shared.errors import StartupError
 
 
 class FlakyPort(LoopbackPort):
@@ -80,3 +81,59 @@ def test_saturated_and_bad_command_are_reported_together():
     status = board.write(0, 1_000_000, cmd)
     assert status & Status.BAD_COMMAND and status & Status.SATURATED
     board.close()
+
+
+class FirstReadFails(LoopbackPort):
+    """Opens, then cannot read; counts its closes."""
+    def __init__(self, config):
+        super().__init__(config)
+        self.closes = 0
+        self.read_error = None
+
+    def read_inputs(self, t_ns, inputs):
+        if self.read_error is not None:
+            raise self.read_error
+        self.io_error = True
+        return False
+
+    def close(self):
+        self.closes += 1
+        super().close()
+
+
+class OpenKeepsOutputs(LoopbackPort):
+    """open() leaves stale outputs of a previous session on the pins."""
+    def open(self, t_ns):
+        super().open(t_ns)
+        self._dac[:2] = [1000, -500]
+        self._enable = 0b000011
+
+
+def test_a_failed_first_read_closes_the_port_and_says_why():
+    config = load_config(None, ["hal.board=loopback"])
+    port = FirstReadFails(config)
+    board = Board(port, config)
+    with pytest.raises(StartupError, match=r"board 'loopback': the first read failed "
+                                           r"\(the port reports an I/O error\)"):
+        board.configure(0)
+    assert port.closes == 1 and not port._open
+    assert board.state is BoardState.UNCONFIGURED        # may be configured again
+    port.read_error = RuntimeError("bus hung")
+    with pytest.raises(StartupError, match="first read raised RuntimeError: bus hung"):
+        board.configure(0)
+    assert port.closes == 2
+    board.close()
+    assert port.closes == 2 and board.state is BoardState.CLOSED
+
+
+def test_configure_refuses_outputs_that_are_not_at_rest():
+    config = load_config(None, ["hal.board=loopback"])
+    port = OpenKeepsOutputs(config)
+    port.name = "stale"
+    board = Board(port, config)
+    with pytest.raises(StartupError) as info:
+        board.configure(0)
+    text = str(info.value)
+    assert "board 'stale'" in text and "not at rest" in text
+    assert "4.88" in text and "-2.44" in text and "0b000011" in text     # what was found
+    assert not port._open and board.state is BoardState.UNCONFIGURED
