@@ -103,7 +103,7 @@ class LoopbackPort(RawPort):
 
     # ---- the loopback's "hardware" (a real driver has none of this) -----------------------
     def _run_until(self, t_ns: int) -> None:
-        if self._armed and not self._bitten and t_ns - self._last_write_ns > self.timeout_ns:
+        if self._armed and not self._bitten and t_ns - self._last_write_ns >= self.timeout_ns:
             self._run(self._last_write_ns + self.timeout_ns)
             self._bitten = True
             self._dac[:] = 0

@@ -161,7 +161,7 @@ class SimPort(RawPort):
 
     # ---- time ------------------------------------------------------------------------
     def _check_watchdog(self, t_ns: int) -> None:
-        if self.armed and not self.bitten and t_ns - self.last_write_ns > self.timeout_ns:
+        if self.armed and not self.bitten and t_ns - self.last_write_ns >= self.timeout_ns:
             self._bite()
 
     def _bite(self) -> None:
@@ -183,8 +183,8 @@ class SimPort(RawPort):
     def _advance_to(self, target_ns: int) -> None:
         """Advance the plant to plant time ``target_ns``; the watchdog fires on the way."""
         plant = self.plant
-        if self.armed and not self.bitten and plant.time_ns < self.deadline_ns < target_ns:
-            plant.advance(self.deadline_ns - plant.time_ns, self.amplifiers)
+        if self.armed and not self.bitten and self.deadline_ns <= target_ns:
+            plant.advance(self.deadline_ns - plant.time_ns, self.amplifiers)  # none if past
             self._bite()
         plant.advance(target_ns - plant.time_ns, self.amplifiers)
 

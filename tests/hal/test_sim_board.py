@@ -174,3 +174,46 @@ def test_a_diverged_plant_is_an_io_error_not_an_exception(make_sim, tmp_path, mo
     board.port.plant.data.qvel[:] = 1e12             # blow the simulation up
     fb, _ = run(board, lambda fb: cmd, 0, 3)
     assert fb.status & Status.IO_ERROR
+
+
+def _driving(board, force_n=300.0):
+    board.activate()
+    cmd = Command()
+    cmd.enable = True
+    cmd.force_n[:] = force_n
+    board.read(0, PERIOD_NS)
+    board.write(0, PERIOD_NS, cmd)
+    return cmd
+
+
+def test_realtime_watchdog_bites_when_a_call_lands_exactly_on_its_deadline(make_sim):
+    board = make_sim("hal.sim.mode=realtime")
+    timeout_ns = round(board.config.hal.watchdog.timeout_s * 1e9)
+    _driving(board)
+    fb = board.read(timeout_ns, PERIOD_NS)           # exactly at the deadline
+    assert fb.status & Status.WATCHDOG and np.all(fb.dac_v == 0.0)
+    assert board.port.bitten_at_ns == timeout_ns
+    fb = board.read(20_000_000, PERIOD_NS)           # and later: still bitten, drives off
+    assert fb.status & Status.WATCHDOG and fb.amp_enabled == 0
+    assert board.port.amplifiers.active_mask == 0
+    assert abs(board.port.plant.leg_rates()).max() < 1e-3     # braked, not driven
+
+
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_a_write_exactly_on_the_deadline_comes_too_late(make_sim, mode):
+    board = make_sim(f"hal.sim.mode={mode}")
+    cmd = _driving(board)
+    board.write(round(board.config.hal.watchdog.timeout_s * 1e9), PERIOD_NS, cmd)
+    fb = board.read(board.port.plant.time_ns, PERIOD_NS)
+    assert fb.status & Status.WATCHDOG and np.all(fb.dac_v == 0.0)
+
+
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_watchdog_with_the_timeout_equal_to_the_period_bites_in_a_stall(make_sim, mode):
+    board = make_sim(f"hal.sim.mode={mode}", "hal.watchdog.timeout_s=0.001")
+    _driving(board)
+    fb = board.read(100 * PERIOD_NS, PERIOD_NS)      # the loop stalls for 100 ms
+    assert fb.status & Status.WATCHDOG and np.all(fb.dac_v == 0.0)
+    if mode == "realtime":
+        assert board.port.bitten_at_ns == PERIOD_NS  # at its time, inside the catch-up
+        assert abs(board.port.plant.leg_rates()).max() < 1e-3
