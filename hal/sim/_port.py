@@ -9,17 +9,21 @@ settling, bus latency, the motors' electrical dynamics, backlash, thermal drift.
 
 Time (the board reads no clock; ``t_ns`` comes from the caller):
 
-- ``lockstep``: each write advances the plant by exactly its ``period_ns`` with the new
+- ``lockstep``: each write advances the plant by exactly its ``period_ns`` under the new
   outputs; reads do not advance it. Deterministic whatever the t_ns values.
-- ``realtime``: the plant follows t_ns (plant time = t_ns - t_ns at ``open``). A read or write later than the plant first
-  advances it to t_ns under the outputs held since the last write (so a late servo tick has
-  its physical consequence); a write then advances it one period ahead under the new
-  outputs. Per cycle the plant advances by the time elapsed since the last write. A gap
-  longer than ``[hal.sim] max_catchup_s`` is simulated only up to that (``skipped_ns``).
+- ``realtime``: the plant follows t_ns (plant time = t_ns - t_ns at ``open``), lazily: every
+  read or write first advances the plant to its own t_ns under the outputs on the pins now
+  (those of the previous write), and a write then only latches its outputs, which act from
+  that instant. So the read at t sees the machine at t, and the servo's compute delay
+  (read -> write) is in the loop, as on the machine: a late write leaves the old command
+  acting longer. A gap longer than ``[hal.sim] max_catchup_s`` is simulated only up to that;
+  the rest is lost (``skipped_ns``).
 
-Plant time is 0 at ``open``. The watchdog runs on t_ns: in lockstep a read or write more
-than the timeout after the last write finds it bitten; in realtime the bite lands at its
-exact time inside the catch-up (the outputs act until then).
+The watchdog runs on t_ns: it fires once ``[hal.watchdog] timeout_s`` has elapsed since the
+last write (a call exactly on the deadline finds it bitten). In lockstep the call that finds
+it expired bites; in realtime the bite lands at its exact time inside the catch-up (the
+outputs act until then), or, if the deadline fell in a skipped part of a gap, where the
+simulated part ends.
 """
 
 from __future__ import annotations
@@ -93,7 +97,7 @@ class SimPort(RawPort):
         self.armed = False
         self.last_write_ns = t_ns
         self.epoch_ns = t_ns           # realtime: plant time = t_ns - epoch_ns
-        self.deadline_ns = 0           # plant time at which the watchdog fires
+        self.deadline_ns = 0           # caller's time (t_ns) at which the watchdog fires
         self._drive()
 
     def close(self) -> None:
@@ -113,10 +117,7 @@ class SimPort(RawPort):
 
     # ---- registers -------------------------------------------------------------------
     def read_inputs(self, t_ns: int, inputs: RawInputs) -> bool:
-        if self.realtime:
-            self._catch_up(t_ns)        # bites on the way if the deadline falls in the gap
-        else:
-            self._check_watchdog(t_ns)
+        self._to_time(t_ns)
         if self.faults.next_ns <= self.plant.time_ns:
             self.faults.apply_due(self.plant.time_ns)
             self._drive()
@@ -134,23 +135,18 @@ class SimPort(RawPort):
 
     def write_outputs(self, t_ns: int, period_ns: int, dac_codes: np.ndarray,
                       amp_enable: int) -> bool:
-        if self.realtime:
-            self._catch_up(t_ns)
-        else:
-            self._check_watchdog(t_ns)
+        self._to_time(t_ns)                # realtime: the old outputs act until now
         if not self.bitten:
             self.written_codes[:] = dac_codes
             self.enable = amp_enable
             self.last_write_ns = t_ns
             self.armed = True
-            self.deadline_ns = self.plant.time_ns + self.timeout_ns
+            self.deadline_ns = t_ns + self.timeout_ns
         if self.faults.next_ns <= self.plant.time_ns:
             self.faults.apply_due(self.plant.time_ns)
         self._drive()
-        if self.realtime:
-            self._advance_to(t_ns - self.epoch_ns + period_ns)
-        else:
-            self._advance_to(self.plant.time_ns + period_ns)
+        if not self.realtime:              # lockstep: one period under the new outputs
+            self.plant.advance(period_ns, self.amplifiers)
         return True
 
     def stick_dac(self, channel: int, volts: float) -> None:
@@ -160,8 +156,11 @@ class SimPort(RawPort):
         self._drive()
 
     # ---- time ------------------------------------------------------------------------
-    def _check_watchdog(self, t_ns: int) -> None:
-        if self.armed and not self.bitten and t_ns - self.last_write_ns >= self.timeout_ns:
+    def _to_time(self, t_ns: int) -> None:
+        """Bring the board to the caller's time: the watchdog, and in realtime the plant."""
+        if self.realtime:
+            self._catch_up(t_ns)
+        elif self.armed and not self.bitten and t_ns >= self.deadline_ns:
             self._bite()
 
     def _bite(self) -> None:
@@ -172,21 +171,22 @@ class SimPort(RawPort):
         self._drive()
 
     def _catch_up(self, t_ns: int) -> None:
-        target = t_ns - self.epoch_ns
-        gap = target - self.plant.time_ns
-        if gap > self.max_catchup_ns:      # the host stole the CPU: lose the excess
-            self.skipped_ns += gap - self.max_catchup_ns
-            self.epoch_ns += gap - self.max_catchup_ns
-            target = t_ns - self.epoch_ns
-        self._advance_to(target)
-
-    def _advance_to(self, target_ns: int) -> None:
-        """Advance the plant to plant time ``target_ns``; the watchdog fires on the way."""
+        """Realtime: advance the plant to plant time t_ns - epoch under the present outputs,
+        biting on the way at the watchdog's deadline; beyond ``max_catchup`` the rest of the
+        gap is lost (the host stole the CPU): skipped_ns, and the epoch moves on."""
         plant = self.plant
-        if self.armed and not self.bitten and self.deadline_ns <= target_ns:
-            plant.advance(self.deadline_ns - plant.time_ns, self.amplifiers)  # none if past
+        target = t_ns - self.epoch_ns
+        bite_at = (self.deadline_ns - self.epoch_ns
+                   if self.armed and not self.bitten and t_ns >= self.deadline_ns else None)
+        excess = target - plant.time_ns - self.max_catchup_ns
+        if excess > 0:
+            self.skipped_ns += excess
+            self.epoch_ns += excess
+            target -= excess
+        if bite_at is not None:            # in the skipped part: where the simulation ends
+            plant.advance(min(bite_at, target) - plant.time_ns, self.amplifiers)
             self._bite()
-        plant.advance(target_ns - plant.time_ns, self.amplifiers)
+        plant.advance(target - plant.time_ns, self.amplifiers)
 
     def _drive(self) -> None:
         """Propagate registers to the pins: DAC outputs, amplifier inputs, brakes."""

@@ -81,16 +81,39 @@ def test_lockstep_advances_exactly_one_period_per_write(make_sim):
     assert board.port.plant.time_ns == 4 * PERIOD_NS
 
 
-def test_realtime_advances_by_the_time_elapsed_since_the_last_write(make_sim):
-    board = make_sim("hal.sim.mode=realtime", t_ns=1_000_000_000)
-    plant, t0 = board.port.plant, 1_000_000_000
-    for late_ns in (0, 0, 2_300_000, 0):           # the third tick comes 2.3 ms late
-        t = t0 + late_ns
+def test_realtime_plant_is_at_each_calls_own_time(make_sim):
+    """Lazy: a read or write advances the plant to its own t_ns, never beyond; so the read
+    at t sees the machine at t, not a period ahead, whatever the compute delay."""
+    t_open = 1_000_000_000
+    board = make_sim("hal.sim.mode=realtime", t_ns=t_open)
+    plant, t = board.port.plant, t_open
+    for late_ns, compute_ns in ((0, 100_000), (0, 600_000), (2_300_000, 300_000), (0, 0)):
+        t += late_ns                                  # the third tick comes 2.3 ms late
         board.read(t, PERIOD_NS)
-        assert plant.time_ns >= t - 1_000_000_000   # a read sees the plant at its own time
-        board.write(t, PERIOD_NS, Command())
-        assert plant.time_ns == t - 1_000_000_000 + PERIOD_NS
-        t0 = t + PERIOD_NS
+        assert plant.time_ns == t - t_open
+        board.write(t + compute_ns, PERIOD_NS, Command())
+        assert plant.time_ns == t + compute_ns - t_open
+        t += PERIOD_NS
+
+
+def test_realtime_a_command_written_late_acts_only_from_its_write_time(make_sim):
+    """Both boards read at 0 (drives off, brakes on) and command 400 N a leg; one writes at
+    0, the other 0.6 ms later (its compute delay). At 1 ms the late one has pushed for 0.4 ms
+    instead of 1 ms: its legs move at about 0.4 of the speed, and not at all before."""
+    rates = []
+    for write_ns in (0, 600_000):
+        board = make_sim("hal.sim.mode=realtime")
+        board.activate()
+        cmd = Command()
+        cmd.enable = True
+        cmd.force_n[:] = 400.0
+        board.read(0, PERIOD_NS)
+        board.write(write_ns, PERIOD_NS, cmd)
+        assert np.abs(board.port.plant.leg_rates()).max() < 1e-4     # nothing acted yet
+        board.read(PERIOD_NS, PERIOD_NS)
+        rates.append(board.port.plant.leg_rates().mean())
+    assert rates[0] > 0.005
+    assert rates[1] / rates[0] == pytest.approx(0.4, abs=0.05)
 
 
 def test_a_late_tick_holds_the_old_force_longer(make_sim):
@@ -134,8 +157,10 @@ def test_realtime_catch_up_is_bounded(make_sim):
     board.read(0, PERIOD_NS)
     board.write(0, PERIOD_NS, Command())
     board.read(2_000_000_000, PERIOD_NS)             # the host took the CPU for 2 s
-    assert board.port.plant.time_ns == PERIOD_NS + 100_000_000
-    assert board.port.skipped_ns == 2_000_000_000 - PERIOD_NS - 100_000_000
+    assert board.port.plant.time_ns == 100_000_000
+    assert board.port.skipped_ns == 2_000_000_000 - 100_000_000
+    board.read(2_001_000_000, PERIOD_NS)             # and the plant follows t_ns again
+    assert board.port.plant.time_ns == 101_000_000
 
 
 def test_adc_noise(make_sim):
@@ -217,3 +242,19 @@ def test_watchdog_with_the_timeout_equal_to_the_period_bites_in_a_stall(make_sim
     if mode == "realtime":
         assert board.port.bitten_at_ns == PERIOD_NS  # at its time, inside the catch-up
         assert abs(board.port.plant.leg_rates()).max() < 1e-3
+
+
+def test_realtime_watchdog_counts_the_skipped_part_of_a_gap(make_sim):
+    """The watchdog measures the caller's time, skipped or not: a deadline in the part of a
+    gap beyond max_catchup bites where the simulated part ends."""
+    board = make_sim("hal.sim.mode=realtime", "hal.sim.max_catchup_s=0.002")
+    _driving(board)
+    fb = board.read(100 * PERIOD_NS, PERIOD_NS)      # deadline 5 ms, simulated only 2 ms
+    assert fb.status & Status.WATCHDOG and board.port.bitten_at_ns == 2 * PERIOD_NS
+    board = make_sim("hal.sim.mode=realtime", "hal.sim.max_catchup_s=0.01",
+                     "hal.watchdog.timeout_s=0.05")
+    _driving(board)
+    assert not board.read(30 * PERIOD_NS, PERIOD_NS).status & Status.WATCHDOG   # 20 ms lost
+    assert not board.read(40 * PERIOD_NS, PERIOD_NS).status & Status.WATCHDOG
+    assert board.read(50 * PERIOD_NS, PERIOD_NS).status & Status.WATCHDOG       # 50 ms on
+    assert board.port.bitten_at_ns == 30 * PERIOD_NS
