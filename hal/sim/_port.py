@@ -10,7 +10,8 @@ settling, bus latency, the motors' electrical dynamics, backlash, thermal drift.
 Time (the board reads no clock; ``t_ns`` comes from the caller):
 
 - ``lockstep``: each write advances the plant by exactly its ``period_ns`` under the new
-  outputs; reads do not advance it. Deterministic whatever the t_ns values.
+  outputs; reads do not advance it. Deterministic whatever the t_ns values. A period longer
+  than ``[hal.sim] max_catchup_s`` is clamped to it and the rest counted in ``skipped_ns``.
 - ``realtime``: the plant follows t_ns (plant time = t_ns - t_ns at ``open``), lazily: every
   read or write first advances the plant to its own t_ns under the outputs on the pins now
   (those of the previous write), and a write then only latches its outputs, which act from
@@ -146,7 +147,11 @@ class SimPort(RawPort):
             self.faults.apply_due(self.plant.time_ns)
         self._drive()
         if not self.realtime:              # lockstep: one period under the new outputs
-            self.plant.advance(period_ns, self.amplifiers)
+            step_ns = period_ns
+            if step_ns > self.max_catchup_ns:      # e.g. a unit slip: clamped, counted
+                self.skipped_ns += step_ns - self.max_catchup_ns
+                step_ns = self.max_catchup_ns
+            self.plant.advance(step_ns, self.amplifiers)
         return True
 
     def stick_dac(self, channel: int, volts: float) -> None:

@@ -56,12 +56,13 @@ class HomingConfig:
 class SimConfig:
     """Numerical settings of the simulated board (not physics: see [plant])."""
 
-    mode: str = param("lockstep", "", "lockstep: one period per write; realtime: the time "
-                      "elapsed since the last write", choices=("lockstep", "realtime"))
+    mode: str = param("lockstep", "", "lockstep: one period per write; realtime: the plant "
+                      "follows the caller's t_ns", choices=("lockstep", "realtime"))
     timestep_s: float = param(0.0005, "s", "longest plant substep", gt=0, le=0.0005)
     integrator: str = param("euler", "", "MuJoCo integrator",
                             choices=("euler", "implicitfast", "rk4"))
-    max_catchup_s: float = param(0.2, "s", "longest gap simulated in one call (realtime)",
+    max_catchup_s: float = param(0.2, "s", "longest plant time one call simulates (realtime: "
+                                 "a gap; lockstep: a period); the rest is skipped",
                                  gt=0, le=10.0)
     closure_timeconst_steps: float = param(2.0, "steps", "loop-closure solref time constant",
                                            ge=2.0)

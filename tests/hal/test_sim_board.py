@@ -258,3 +258,15 @@ def test_realtime_watchdog_counts_the_skipped_part_of_a_gap(make_sim):
     assert not board.read(40 * PERIOD_NS, PERIOD_NS).status & Status.WATCHDOG
     assert board.read(50 * PERIOD_NS, PERIOD_NS).status & Status.WATCHDOG       # 50 ms on
     assert board.port.bitten_at_ns == 30 * PERIOD_NS
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_huge_period_is_clamped_to_max_catchup(make_sim, mode):
+    """period_ns = 2 s (a unit slip): no call simulates more than max_catchup_s."""
+    board = make_sim(f"hal.sim.mode={mode}", "hal.sim.max_catchup_s=0.1")
+    board.write(0, 2_000_000_000, Command())
+    if mode == "lockstep":
+        assert board.port.plant.time_ns == 100_000_000
+        assert board.port.skipped_ns == 1_900_000_000
+    else:                                   # a write never advances beyond its own t_ns
+        assert board.port.plant.time_ns == 0 and board.port.skipped_ns == 0
