@@ -13,8 +13,9 @@ from shared.config import load_config
 
 def pytest_addoption(parser) -> None:
     group = parser.getgroup("board", "board conformance (hal.conformance)")
-    group.addoption("--board", default=None,
-                    help="backend name (or module:Class) to run the board suite against")
+    group.addoption("--board", action="append", default=None,
+                    help="backend name (or module:Class) to run the board suite against; "
+                         "may be given more than once")
     group.addoption("--board-config", default=None, help="configuration file for that board")
 
 
@@ -42,9 +43,8 @@ class WallClock:
 
 
 def board_names(config) -> list[str]:
-    """The boards to run: the --board option, else the built-in boards."""
-    name = config.getoption("--board", default=None)
-    return [name] if name else ["sim", "loopback"]
+    """The boards to run: the --board options, else the built-in boards."""
+    return list(config.getoption("--board", default=None) or ["sim", "loopback"])
 
 
 def pytest_generate_tests(metafunc) -> None:

@@ -5,6 +5,8 @@ Every test keeps the amplifiers disabled, so a real machine does not move.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -149,24 +151,87 @@ def test_spare_dac_channels(board, clock):
     assert fb.dac_v[7] == pytest.approx(-10.0)
 
 
-def test_watchdog_zeroes_the_outputs_until_reset(board, clock, board_config):
+class Calls:
+    """Servo calls that keep track of the longest time the board may have gone without a
+    write: from the start of the last write to the end of each later call (an upper bound,
+    exact on a virtual clock). On the wall clock a VM or the OS may stall the test for longer
+    than the watchdog's timeout; the assertions that need "no bite" then step aside."""
+
+    def __init__(self, board, clock):
+        self.board, self.clock = board, clock
+        self.write_start_ns = None      # disarmed until the first write
+        self.write_end_ns = None
+        self.longest_ns = 0
+
+    def read(self):
+        fb = self.board.read(self.clock.now_ns(), PERIOD_NS)
+        self._seen()
+        return fb
+
+    def write(self, command):
+        start = self.clock.now_ns()
+        status = self.board.write(start, PERIOD_NS, command)
+        self._seen()
+        self.write_start_ns, self.write_end_ns = start, self.clock.now_ns()
+        return status
+
+    def cycles(self, command, n):
+        for _ in range(n):
+            self.read()
+            self.write(command)
+            self.clock.sleep_ns(PERIOD_NS)
+        return self.read()
+
+    def since_write_ns(self):
+        """Time since the last write ended: a lower bound of the board's gap."""
+        return self.clock.now_ns() - self.write_end_ns
+
+    def _seen(self):
+        if self.write_start_ns is not None:
+            self.longest_ns = max(self.longest_ns, self.clock.now_ns() - self.write_start_ns)
+
+
+def _no_bite_expected(calls, timeout_ns, what):
+    """True if every gap stayed below the timeout; else say why the check is skipped."""
+    if calls.longest_ns < timeout_ns:
+        return True
+    warnings.warn(f"{what}: not checked, a gap of {calls.longest_ns / 1e6:.3f} ms reached the "
+                  f"watchdog timeout of {timeout_ns / 1e6:.3f} ms (the test was stalled)")
+    return False
+
+
+def test_watchdog_bites_at_its_timeout_and_holds_until_reset(board, clock, board_config):
+    """Not refreshed for 0.8 x timeout: no bite; for 1.2 x timeout: 0 V on every DAC, the
+    WATCHDOG bit, and writes do not revive the outputs until reset_faults."""
+    timeout_ns = round(board_config.hal.watchdog.timeout_s * 1e9)
     board.activate()
     cmd = Command()
     cmd.force_n[:] = 100.0
-    fb = cycle(board, clock, cmd, 3)
-    assert np.all(fb.dac_v[:6] != 0.0) and fb.status & Status.WATCHDOG == 0
-    clock.sleep_ns(3 * round(board_config.hal.watchdog.timeout_s * 1e9))   # the loop stalls
-    fb = board.read(clock.now_ns(), PERIOD_NS)
-    assert np.all(fb.dac_v == 0.0)
-    assert fb.status & Status.WATCHDOG
-    fb = cycle(board, clock, cmd, 2)          # writes after a bite do not revive the outputs
+    calls = Calls(board, clock)
+    fb = calls.cycles(cmd, 3)
+    if _no_bite_expected(calls, timeout_ns, "outputs while refreshed"):
+        assert np.all(fb.dac_v[:6] != 0.0) and fb.status & Status.WATCHDOG == 0
+    calls.write(cmd)
+    clock.sleep_ns(timeout_ns * 8 // 10)                 # the loop stalls: 0.8 x timeout
+    fb = calls.read()
+    if _no_bite_expected(calls, timeout_ns, "no bite before the timeout"):
+        assert fb.status & Status.WATCHDOG == 0, "the watchdog bit before its timeout"
+        assert np.allclose(fb.dac_v[:6], expected_volts(board, cmd.force_n))
+    clock.sleep_ns(timeout_ns * 4 // 10)                 # 1.2 x timeout since the write
+    assert calls.since_write_ns() >= timeout_ns * 12 // 10
+    fb = calls.read()
+    assert fb.status & Status.WATCHDOG, "no bite 1.2 x the timeout after the last write"
+    assert np.all(fb.dac_v == 0.0) and fb.amp_enabled == 0
+    fb = calls.cycles(cmd, 2)                  # writes after a bite do not revive the outputs
     assert np.all(fb.dac_v == 0.0) and fb.status & Status.WATCHDOG
     board.deactivate(clock.now_ns())
     board.reset_faults(clock.now_ns())
     board.activate()
-    fb = cycle(board, clock, cmd, 2)
-    assert fb.status & STICKY == 0
-    assert np.allclose(fb.dac_v[:6], expected_volts(board, cmd.force_n))
+    calls = Calls(board, clock)                # re-armed by the first write
+    fb = calls.cycles(cmd, 2)
+    if _no_bite_expected(calls, timeout_ns, "outputs after reset"):
+        assert fb.status & STICKY == 0, Status(fb.status)
+        assert np.allclose(fb.dac_v[:6], expected_volts(board, cmd.force_n))
 
 
 def test_timer_counts_in_range(board, clock):

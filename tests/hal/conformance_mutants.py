@@ -1,0 +1,77 @@
+"""Broken loopback boards, each with one defect the conformance suite must catch
+(tests/hal/test_conformance_catches.py runs the suite against them in a subprocess)."""
+
+from __future__ import annotations
+
+from hal.loopback import LoopbackPort
+
+
+class EarlyBite(LoopbackPort):
+    """The watchdog bites after 0.3 x the configured timeout."""
+    def __init__(self, config):
+        super().__init__(config)
+        self.timeout_ns = self.timeout_ns * 3 // 10
+
+
+class LateBite(LoopbackPort):
+    """The watchdog bites after 2 x the configured timeout."""
+    def __init__(self, config):
+        super().__init__(config)
+        self.timeout_ns *= 2
+
+
+class NoWatchdog(LoopbackPort):
+    def _run_until(self, t_ns):
+        self._run(t_ns)
+
+
+class OpenKeepsOutputs(LoopbackPort):
+    """open() leaves the outputs of a previous session on the pins."""
+    def open(self, t_ns):
+        super().open(t_ns)
+        self._dac[:] = 1000
+        self._enable = 0b111111
+
+
+class EnableIgnored(LoopbackPort):
+    """The amplifiers are enabled whatever is written."""
+    def write_outputs(self, t_ns, period_ns, dac_codes, amp_enable):
+        return super().write_outputs(t_ns, period_ns, dac_codes, 0b111111)
+
+
+class ReadbackEchoes(LoopbackPort):
+    """Reports the codes last written, not the pins (wrong after a bite)."""
+    _shadow = None
+
+    def write_outputs(self, t_ns, period_ns, dac_codes, amp_enable):
+        self._shadow = dac_codes.copy()
+        return super().write_outputs(t_ns, period_ns, dac_codes, amp_enable)
+
+    def read_inputs(self, t_ns, inputs):
+        ok = super().read_inputs(t_ns, inputs)
+        if self._shadow is not None:
+            inputs.dac_readback_codes[:] = self._shadow
+        return ok
+
+
+class ResetKeepsBite(LoopbackPort):
+    def reset(self, t_ns):
+        self.io_error = False
+
+
+class WallLoopback(LoopbackPort):
+    """A correct board on the wall clock (the suite sleeps for real)."""
+    needs_wall_clock = True
+
+
+# mutant -> the suite test that must fail for it (None: the board must pass)
+EXPECTED_FAILURES = {
+    "hal.loopback:LoopbackPort": None,
+    "EarlyBite": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
+    "LateBite": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
+    "NoWatchdog": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
+    "OpenKeepsOutputs": "test_outputs_are_at_rest_right_after_configure",
+    "EnableIgnored": "test_inactive_board_drives_zero_volts",
+    "ReadbackEchoes": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
+    "ResetKeepsBite": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
+}

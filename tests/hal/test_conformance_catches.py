@@ -1,0 +1,65 @@
+"""The conformance suite against broken boards (tests/hal/conformance_mutants.py): each
+defect fails the test meant for it, a correct board passes, on a virtual and a wall clock."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conformance_mutants import EXPECTED_FAILURES
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+
+
+def _board(name: str) -> str:
+    return name if ":" in name else f"conformance_mutants:{name}"
+
+
+def _run(args: list[str], timeout_s: float = 300) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), str(HERE)]))
+    return subprocess.run([sys.executable, *args], cwd=REPO, env=env, capture_output=True,
+                          text=True, timeout=timeout_s)
+
+
+def _failed(output: str) -> dict[str, set[str]]:
+    """board -> the suite tests that failed or errored for it (pytest's -ra summary)."""
+    found: dict[str, set[str]] = {}
+    for test, board in re.findall(r"^(?:FAILED|ERROR) \S*::(\w+)\[([^\]]+)\]", output, re.M):
+        found.setdefault(board, set()).add(test)
+    return found
+
+
+@pytest.fixture(scope="module")
+def virtual_clock_run():
+    boards = [arg for name in EXPECTED_FAILURES for arg in ("--board", _board(name))]
+    done = _run(["-m", "pytest", "hal/conformance/suite.py", "-p", "hal.conformance.plugin",
+                 "-p", "no:cacheprovider", "-q", *boards])
+    return done.stdout + done.stderr
+
+
+@pytest.mark.parametrize("mutant", sorted(EXPECTED_FAILURES))
+def test_the_suite_catches_each_defect(virtual_clock_run, mutant):
+    board = _board(mutant)
+    failed = _failed(virtual_clock_run).get(board, set())
+    expected = EXPECTED_FAILURES[mutant]
+    lines = "\n".join(line for line in virtual_clock_run.splitlines() if board in line)
+    if expected is None:
+        assert not failed, lines
+    else:
+        assert expected in failed, f"{board}: the suite failed only {sorted(failed)}\n{lines}"
+
+
+def test_a_correct_board_passes_on_the_wall_clock(tmp_path):
+    """Real sleeps; a timeout long enough for this VM's stalls (the suite steps aside from
+    "no bite" checks when a gap exceeded it anyway)."""
+    config = tmp_path / "wall.toml"
+    config.write_text("[hal.watchdog]\ntimeout_s = 0.5\n")
+    done = _run(["-m", "hal.conformance", _board("WallLoopback"), "--config", str(config), "-q"])
+    assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
+    assert re.search(r"\b\d+ passed\b", done.stdout)
