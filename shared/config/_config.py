@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from shared.config._hal import HalConfig, PlantConfig
+from shared.config._hal import HalConfig, PlantConfig, pose_stroke_problems
 from shared.config._machine import Actuator, Geometry, Leg, Machine, Platform, World
 from shared.config._schema import section
 from shared.config._solver import KinematicsSettings
+from shared.errors import Problem
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,3 +32,11 @@ class Config:
     def machine(self) -> Machine:
         """The nominal machine."""
         return Machine(self.geometry, self.platform, self.leg, self.actuator, self.world)
+
+    def _check(self) -> list[Problem]:
+        """Rules across sections: the board's reference pose must lie within the nominal
+        machine's stroke, or the zero offsets would be nonsense. (``hal.sim.initial_pose``
+        is checked against the plant's true geometry when the simulated board opens: the
+        loader resolves the true machine only after these checks.)"""
+        return pose_stroke_problems("hal.homing.reference_pose", self.geometry,
+                                    self.hal.homing.reference_pose, "[geometry]")

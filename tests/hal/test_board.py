@@ -8,7 +8,9 @@ import pytest
 from hal import Board, BoardState, Command, Status
 from hal.loopback import LoopbackPort
 from shared.config import load_config
-from shared.errors import StartupError
+from shared.config._hal import pose_leg_lengths_m
+from shared.errors import ConfigError, StartupError
+from shared.kinematics import Kinematics
 
 
 class FlakyPort(LoopbackPort):
@@ -137,3 +139,21 @@ def test_configure_refuses_outputs_that_are_not_at_rest():
     assert "board 'stale'" in text and "not at rest" in text
     assert "4.88" in text and "-2.44" in text and "0b000011" in text     # what was found
     assert not port._open and board.state is BoardState.UNCONFIGURED
+
+
+def test_a_reference_pose_outside_the_stroke_is_a_config_error():
+    with pytest.raises(ConfigError) as info:
+        load_config(None, ["hal.homing.reference_pose=[0, 0, 5, 0, 0, 0]"])
+    (problem,) = info.value.problems
+    assert problem.key == "hal.homing.reference_pose"
+    assert "leg 1 5.556 m" in problem.found and "0.51..0.71 m" in problem.expected
+    tilted = "[0.01, 0, 0.03, 0, 0.05, 0]"              # within the stroke: accepted
+    assert load_config(None, [f"hal.homing.reference_pose={tilted}"])
+
+
+def test_the_config_check_uses_the_same_leg_lengths_as_the_kinematics():
+    geometry = load_config().geometry
+    rng = np.random.default_rng(3)
+    for pose in rng.uniform([-.1, -.1, -.1, -.3, -.3, -.5], [.1, .1, .1, .3, .3, .5], (20, 6)):
+        assert np.allclose(pose_leg_lengths_m(geometry, pose),
+                           Kinematics(geometry).leg_lengths(pose), atol=1e-12)
