@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hal import (COUNTER_BITS, STICKY, TIMER_BITS, VOLTS_PER_CODE, BoardState, Command,
-                 Status, create_board)
+                 RawInputs, Status, create_board)
 from shared.errors import OperationError
 from shared.kinematics import Kinematics
 
@@ -253,3 +253,18 @@ def test_deactivate_and_close_drive_zero(board, clock):
     board.deactivate(clock.now_ns())
     fb = board.read(clock.now_ns(), PERIOD_NS)
     assert np.all(fb.dac_v == 0.0) and fb.amp_enabled == 0
+    board.activate()                             # outputs on again, then close from ACTIVE
+    fb = cycle(board, clock, cmd, 2)
+    assert np.all(fb.dac_v[:6] != 0.0)
+    port, closes = board.port, []
+    port_close = port.close
+    port.close = lambda: (closes.append(clock.now_ns()), port_close())[1]
+    board.close()
+    board.close()
+    assert board.state is BoardState.CLOSED and len(closes) == 1   # released, once
+    assert board.read(clock.now_ns(), PERIOD_NS).status & Status.NOT_READY
+    assert board.write(clock.now_ns(), PERIOD_NS, cmd) & Status.NOT_READY
+    raw = RawInputs()
+    if port.read_inputs(clock.now_ns(), raw):   # a port that still answers after close
+        assert not raw.dac_readback_codes.any() and raw.amp_enabled == 0, \
+            "close() left outputs on the pins"

@@ -67,8 +67,10 @@ class FaultInjector:
             self.dac_stuck(c.channel, c.volts, c.at_s)
         if faults.amplifier.enabled:
             self.amplifier_fault(faults.amplifier.leg, faults.amplifier.at_s)
-        if faults.disturbance.duration_s > 0:
-            self._port.plant.disturbances.append(Disturbance.from_config(faults.disturbance))
+        if faults.disturbance.duration_s > 0:       # scheduled and logged like the API's
+            c = faults.disturbance
+            self.disturbance(c.force_n, c.torque_nm, c.duration_s, at_s=c.start_s,
+                             sine_force_n=c.sine_force_n, sine_frequency_hz=c.sine_frequency_hz)
 
     # ---- applied by the port -----------------------------------------------------------
     def _add(self, at_s, kind, args) -> None:

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from hal.loopback import LoopbackPort
+from hal.sim import SimPort
 
 
 class EarlyBite(LoopbackPort):
@@ -59,6 +60,12 @@ class ResetKeepsBite(LoopbackPort):
         self.io_error = False
 
 
+class SimCloseKeepsOutputs(SimPort):
+    """close() leaves the DACs and the enables as they were."""
+    def close(self):
+        pass
+
+
 class WallLoopback(LoopbackPort):
     """A correct board on the wall clock (the suite sleeps for real)."""
     needs_wall_clock = True
@@ -74,4 +81,6 @@ EXPECTED_FAILURES = {
     "EnableIgnored": "test_inactive_board_drives_zero_volts",
     "ReadbackEchoes": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
     "ResetKeepsBite": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
+    "SimCloseKeepsOutputs": "test_deactivate_and_close_drive_zero",
+    "hal.sim:SimPort": None,
 }

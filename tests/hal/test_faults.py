@@ -81,13 +81,21 @@ def test_amplifier_fault_latches_until_reset(make_sim):
     assert fb.amp_fault_mask == 0 and fb.amp_enabled == 0b111111
 
 
-def test_extra_disturbance(make_sim):
-    board = make_sim()
+@pytest.mark.parametrize("source", ["api", "config"])
+def test_extra_disturbance(make_sim, source):
+    extra = (["plant.faults.disturbance.force_n=[0, 0, -400]",
+              "plant.faults.disturbance.start_s=0.02", "plant.faults.disturbance.duration_s=0.1"]
+             if source == "config" else [])
+    board = make_sim(*extra)
     command_of = holding(board, kp=1e5)
     _, t_ns = run(board, command_of, 0, 20)
     quiet = np.abs(board.port.plant.pose()).max()
-    board.port.faults.disturbance(force_n=[0, 0, -400], duration_s=0.1)
+    if source == "api":
+        board.port.faults.disturbance(force_n=[0, 0, -400], duration_s=0.1)
     fb, t_ns = run(board, command_of, t_ns, 80)
+    ((applied_ns, kind, args),) = board.port.faults.log        # both paths are logged
+    assert kind == "disturbance" and applied_ns == 20 * PERIOD_NS
+    assert list(args[0]) == [0, 0, -400] and args[-1] == 100_000_000
     lengths = board.port.plant.pm.neutral_lengths_m
     sag = lengths - fb.leg_length_m
     assert np.all(sag > 400e-6)            # ~67 N a leg against kp = 1e5 N/m: ~0.6 mm

@@ -9,6 +9,7 @@ import pytest
 from conftest import hold_command, run, static_forces
 from hal.sim._plant import Plant
 from hal.sim.mujoco_model import build_platform_model
+from pc_host.dynamics import DynamicsModel     # tests may import pc_host; hal/ may not
 from shared.config import load_config
 from shared.kinematics import Kinematics, universal_joint_axes
 
@@ -98,6 +99,11 @@ def test_default_solref_would_sag(machine):
 
 
 def test_neutral_held_by_a_leg_pd_stays_within_10_um(make_sim):
+    """The plant holds still where it is told to. The feedforward is an oracle, not a
+    controller: static_forces solves the plant's own (true, frictionless) forward dynamics
+    for the forces that hold it at rest, which no controller knows; a stiff leg PD takes up
+    the rest (dry friction, quantisation). What this tests is the plant and the board's
+    data path (no drift, no creep of the closure), not the quality of a control law."""
     board = make_sim()
     lengths = board.port.plant.leg_lengths().copy()
     board.activate()
@@ -113,9 +119,8 @@ def test_neutral_held_by_a_leg_pd_stays_within_10_um(make_sim):
 def test_open_loop_forces_of_a_known_motion_are_followed(machine):
     """Independent check of the plant: the controller-side dynamics model's forces, applied
     open loop, reproduce its motion (no friction in either; forces at substep midpoints)."""
-    dynamics = pytest.importorskip("pc_host.dynamics")
     nominal = load_config().machine
-    model = dynamics.DynamicsModel(nominal)
+    model = DynamicsModel(nominal)
     kin = Kinematics(nominal.geometry)
     amp = np.array([0.02, -0.015, 0.02, 0.05, -0.04, 0.06])
     w = 2 * np.pi * np.array([1.1, 0.9, 1.3, 0.7, 1.2, 1.0])
