@@ -11,13 +11,18 @@ Codes are two's-complement: DAC and ADC codes run -2048..2047 for -10 V..+10 V -
 
 Rules for a port (the conformance suite checks them):
 
-- ``open`` may be slow and may raise StartupError; ``read_inputs`` and ``write_outputs``
-  run every servo cycle, must not raise and must not allocate much; on an I/O failure they
-  return False and set the sticky ``io_error`` flag.
-- The watchdog is the board's: if ``write_outputs`` is not called for longer than the
-  timeout given to the constructor (``[hal.watchdog] timeout_s``), the DACs go to 0 V and
-  the amplifier enables drop, and stay so (status bit WATCHDOG_BITTEN) until ``reset``.
+- ``open`` may be slow and may raise StartupError; it leaves every DAC at 0 V and every
+  enable off (``Board.configure`` checks that on the first read and refuses the board
+  otherwise).
+- ``read_inputs`` and ``write_outputs`` run every servo cycle, must not raise and must not
+  allocate much (the suite bounds what 200 cycles allocate, with tracemalloc); on an I/O
+  failure they return False and set the sticky ``io_error`` flag.
+- The watchdog is the board's: once ``write_outputs`` has not been called for the timeout
+  given in the config (``[hal.watchdog] timeout_s``), the DACs go to 0 V and the amplifier
+  enables drop, and stay so (status bit WATCHDOG_BITTEN) until ``reset`` (the suite checks
+  it holds off at 0.8 x and bites by 1.2 x the timeout).
 - ``read_inputs`` reports the DAC outputs as they are (readback), not as they were written.
+- ``close`` leaves 0 V and no enable on the pins.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""``python -m hal.conformance NAME [--config FILE] [pytest options]``: run the suite."""
+"""``python -m hal.conformance NAME [--config FILE | --config=FILE] [pytest options]``:
+run the board conformance suite against backend NAME (or a ``module:Class`` path)."""
 
 from __future__ import annotations
 
@@ -21,11 +22,22 @@ def main(argv: list[str] | None = None) -> int:
     except StartupError as exc:
         print(exc, file=sys.stderr)
         return 2
-    if "--config" in rest:
-        rest[rest.index("--config")] = "--board-config"
+    return int(pytest.main(pytest_args(name, rest)))
+
+
+def pytest_args(name: str, rest: list[str]) -> list[str]:
+    """pytest's arguments for board ``name``; ``--config FILE`` and ``--config=FILE`` become
+    the plugin's ``--board-config``, the rest goes to pytest as it is."""
+    passed = []
+    for arg in rest:
+        if arg == "--config":
+            arg = "--board-config"
+        elif arg.startswith("--config="):
+            arg = "--board-config=" + arg.partition("=")[2]
+        passed.append(arg)
     suite = Path(__file__).with_name("suite.py")
-    return int(pytest.main([str(suite), "-p", "hal.conformance.plugin", "--board", name,
-                            "-p", "no:cacheprovider", *rest]))
+    return [str(suite), "-p", "hal.conformance.plugin", "--board", name,
+            "-p", "no:cacheprovider", *passed]
 
 
 if __name__ == "__main__":

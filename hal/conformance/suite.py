@@ -5,6 +5,7 @@ Every test keeps the amplifiers disabled, so a real machine does not move.
 
 from __future__ import annotations
 
+import tracemalloc
 import warnings
 
 import numpy as np
@@ -232,6 +233,35 @@ def test_watchdog_bites_at_its_timeout_and_holds_until_reset(board, clock, board
     if _no_bite_expected(calls, timeout_ns, "outputs after reset"):
         assert fb.status & STICKY == 0, Status(fb.status)
         assert np.allclose(fb.dac_v[:6], expected_volts(board, cmd.force_n))
+
+
+def test_read_and_write_do_not_allocate_much(board, clock):
+    """The hot path allocates little and keeps nothing: over 200 cycles (after a warm-up)
+    the memory traced by tracemalloc grows by less than NET_BYTES and never peaks more than
+    PEAK_BYTES above the start. Generous bounds (the built-in boards stay near 2 kB): they
+    catch per-cycle scratch arrays of real size and leaks, not a stray Python object."""
+    board.activate()
+    cmd = Command()                 # enable stays False
+    cmd.force_n[:] = 100.0
+    cmd.aux_v[:] = [1.0, -1.0]
+    cycle(board, clock, cmd, 20)
+    started = not tracemalloc.is_tracing()
+    if started:
+        tracemalloc.start()
+    try:
+        tracemalloc.reset_peak()
+        before, _ = tracemalloc.get_traced_memory()
+        cycle(board, clock, cmd, 200)
+        after, peak = tracemalloc.get_traced_memory()
+    finally:
+        if started:
+            tracemalloc.stop()
+    assert after - before < NET_BYTES, f"{after - before} bytes kept by 200 cycles"
+    assert peak - before < PEAK_BYTES, f"{peak - before} bytes allocated at once in 200 cycles"
+
+
+NET_BYTES = 64 * 1024
+PEAK_BYTES = 256 * 1024
 
 
 def test_timer_counts_in_range(board, clock):

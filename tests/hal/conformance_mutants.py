@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from hal.loopback import LoopbackPort
 from hal.sim import SimPort
 
@@ -66,6 +68,23 @@ class SimCloseKeepsOutputs(SimPort):
         pass
 
 
+class AllocHeavy(LoopbackPort):
+    """Allocates 4 MB of scratch memory every read."""
+    def read_inputs(self, t_ns, inputs):
+        scratch = [np.ones(10_000) for _ in range(50)]
+        inputs.timer_ticks = len(scratch)
+        return super().read_inputs(t_ns, inputs)
+
+
+class Leaky(LoopbackPort):
+    """Keeps 8 kB of every write."""
+    kept: list = []
+
+    def write_outputs(self, t_ns, period_ns, dac_codes, amp_enable):
+        self.kept.append(np.ones(1000))
+        return super().write_outputs(t_ns, period_ns, dac_codes, amp_enable)
+
+
 class WallLoopback(LoopbackPort):
     """A correct board on the wall clock (the suite sleeps for real)."""
     needs_wall_clock = True
@@ -82,5 +101,7 @@ EXPECTED_FAILURES = {
     "ReadbackEchoes": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
     "ResetKeepsBite": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
     "SimCloseKeepsOutputs": "test_deactivate_and_close_drive_zero",
+    "AllocHeavy": "test_read_and_write_do_not_allocate_much",
+    "Leaky": "test_read_and_write_do_not_allocate_much",
     "hal.sim:SimPort": None,
 }

@@ -57,9 +57,25 @@ def test_the_suite_catches_each_defect(virtual_clock_run, mutant):
 
 def test_a_correct_board_passes_on_the_wall_clock(tmp_path):
     """Real sleeps; a timeout long enough for this VM's stalls (the suite steps aside from
-    "no bite" checks when a gap exceeded it anyway)."""
+    "no bite" checks when a gap exceeded it anyway). The --config=FILE form, too."""
     config = tmp_path / "wall.toml"
     config.write_text("[hal.watchdog]\ntimeout_s = 0.5\n")
-    done = _run(["-m", "hal.conformance", _board("WallLoopback"), "--config", str(config), "-q"])
+    done = _run(["-m", "hal.conformance", _board("WallLoopback"), f"--config={config}", "-q"])
     assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
     assert re.search(r"\b\d+ passed\b", done.stdout)
+
+
+def test_the_command_takes_both_forms_of_config():
+    from hal.conformance.__main__ import pytest_args
+    for given in (["--config", "m.toml"], ["--config=m.toml"]):
+        args = pytest_args("sim", [*given, "-x"])
+        assert " ".join(args).endswith("--board sim -p no:cacheprovider " +
+                                       " ".join(a.replace("--config", "--board-config")
+                                                for a in given) + " -x")
+
+
+def test_the_simulated_board_passes_in_realtime_mode(tmp_path):
+    config = tmp_path / "realtime.toml"
+    config.write_text('[hal.sim]\nmode = "realtime"\n')
+    done = _run(["-m", "hal.conformance", "sim", "--config", str(config), "-q"])
+    assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
