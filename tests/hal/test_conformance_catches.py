@@ -10,7 +10,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from conformance_mutants import EXPECTED_FAILURES
 
 HERE = Path(__file__).resolve().parent
