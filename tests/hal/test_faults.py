@@ -7,6 +7,7 @@ import pytest
 
 from conftest import PERIOD_NS, hold_command, run
 from hal import STICKY, Command, Status
+from shared.errors import StartupError
 
 
 def holding(board, kp=2e5):
@@ -134,3 +135,8 @@ def test_encoder_plausibility_allows_a_period_whatever_the_callers_t_ns(make_sim
     board.port.faults.encoder_jump(3, 1500)                # a real jump is still seen
     fb = board.read(t_ns, PERIOD_NS)
     assert fb.status & Status.ENCODER and fb.encoder_fault_mask == 0b100
+
+
+def test_a_dac_stuck_from_power_up_refuses_to_configure(make_sim):
+    with pytest.raises(StartupError, match=r"outputs are not at rest: DAC readback \[1.5,"):
+        make_sim("plant.faults.dac_stuck.enabled=true", "plant.faults.dac_stuck.volts=1.5")
