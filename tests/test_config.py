@@ -162,6 +162,8 @@ def test_unknown_keys_are_named_with_their_full_path(tmp_path):
     ("hal.board=5", "hal.board", "5", "a string"),
     ("geometry=3", "geometry", "3", "a table"),
     ("plant.machine=1", "plant.machine", "an unknown key", "platform"),
+    ("kinematics.fk_condition_limit=20", "kinematics.fk_condition_limit", "20",
+     "neutral pose's condition 26.6"),
     ('platform.com_m=["0", "0", "0.1"]', "platform.com_m", "'0'", "an array of numbers"),
     ("platform.com_m=[true, false, true]", "platform.com_m", "True", "an array of numbers"),
     ("kinematics.fk_max_iterations=" + "9" * 400, "kinematics.fk_max_iterations", "999",

@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from shared.config._machine import MACHINE_SECTIONS
 from shared.config._schema import param, section
 from shared.errors import Problem
-
 
 # ---- [hal] -------------------------------------------------------------------------------
 
@@ -209,7 +209,7 @@ class PlantConfig:
     """
 
     # Tables the loader takes before building this section (overrides of the machine).
-    EXTRA_KEYS = ("geometry", "platform", "leg", "actuator", "world")
+    EXTRA_KEYS = MACHINE_SECTIONS
 
     coulomb_friction_n: np.ndarray = param([10.0] * 6, "N", "dry friction of each leg", shape=(6,),
                                            ge=0)

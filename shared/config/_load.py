@@ -7,8 +7,8 @@ problem in every layer is collected and raised together as one :class:`ConfigErr
 from __future__ import annotations
 
 import copy
-import json
 import dataclasses
+import json
 import tomllib
 from collections.abc import Sequence
 from pathlib import Path
