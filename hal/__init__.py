@@ -18,11 +18,26 @@ Imports: ``shared`` only.
 
 from hal._board import Board
 from hal._port import (
-    ADC_BITS, COUNTER_BITS, DAC_BITS, FULL_SCALE_V, N_ADC, N_COUNTERS, N_DAC, N_LEGS,
-    TIMER_BITS, VOLTS_PER_CODE, WATCHDOG_BITTEN, RawInputs, RawPort,
+    ADC_BITS,
+    COUNTER_BITS,
+    DAC_BITS,
+    FULL_SCALE_V,
+    N_ADC,
+    N_COUNTERS,
+    N_DAC,
+    N_LEGS,
+    TIMER_BITS,
+    VOLTS_PER_CODE,
+    WATCHDOG_BITTEN,
+    RawInputs,
+    RawPort,
 )
 from hal._registry import (
-    BUILTIN_BOARDS, ENTRY_POINT_GROUP, available_boards, create_board, load_port_class,
+    BUILTIN_BOARDS,
+    ENTRY_POINT_GROUP,
+    available_boards,
+    create_board,
+    load_port_class,
 )
 from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac
 from hal._types import STICKY, BoardState, Command, Feedback, Status

@@ -11,8 +11,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from hal._port import (ALL_LEGS, AMP_FAULT_SHIFT, N_DAC, N_LEGS, VOLTS_PER_CODE,
-                       WATCHDOG_BITTEN, RawInputs, RawPort)
+from hal._port import (
+    ALL_LEGS,
+    AMP_FAULT_SHIFT,
+    N_DAC,
+    N_LEGS,
+    VOLTS_PER_CODE,
+    WATCHDOG_BITTEN,
+    RawInputs,
+    RawPort,
+)
 from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac
 from hal._types import BoardState, Command, Feedback, Status
 from shared.errors import OperationError, SpmError, StartupError

@@ -13,8 +13,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from hal._port import (N_ADC, N_COUNTERS, N_DAC, N_LEGS, TIMER_BITS, WATCHDOG_BITTEN,
-                       RawInputs, RawPort)
+from hal._port import (
+    N_ADC,
+    N_COUNTERS,
+    N_DAC,
+    N_LEGS,
+    TIMER_BITS,
+    WATCHDOG_BITTEN,
+    RawInputs,
+    RawPort,
+)
 
 COUNTS_PER_S_PER_V = 10_000.0
 _COUNTER_MASK = (1 << 24) - 1

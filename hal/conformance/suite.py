@@ -11,8 +11,17 @@ import warnings
 import numpy as np
 import pytest
 
-from hal import (COUNTER_BITS, STICKY, TIMER_BITS, VOLTS_PER_CODE, BoardState, Command,
-                 RawInputs, Status, create_board)
+from hal import (
+    COUNTER_BITS,
+    STICKY,
+    TIMER_BITS,
+    VOLTS_PER_CODE,
+    BoardState,
+    Command,
+    RawInputs,
+    Status,
+    create_board,
+)
 from shared.errors import OperationError
 from shared.kinematics import Kinematics
 

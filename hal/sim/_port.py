@@ -31,8 +31,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from hal._port import (AMP_FAULT_SHIFT, N_DAC, N_LEGS, TIMER_BITS, VOLTS_PER_CODE,
-                       WATCHDOG_BITTEN, RawInputs, RawPort)
+from hal._port import (
+    AMP_FAULT_SHIFT,
+    N_DAC,
+    N_LEGS,
+    TIMER_BITS,
+    VOLTS_PER_CODE,
+    WATCHDOG_BITTEN,
+    RawInputs,
+    RawPort,
+)
 from shared.errors import StartupError
 from shared.kinematics import Kinematics
 

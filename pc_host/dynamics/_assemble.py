@@ -17,11 +17,27 @@ import numpy as np
 from numba import njit
 
 from pc_host.dynamics._kernels import (
-    geometry_into, platform_twist, twist_jacobian_inverse, views, wrench_into,
+    geometry_into,
+    platform_twist,
+    twist_jacobian_inverse,
+    views,
+    wrench_into,
 )
 from pc_host.dynamics._params import (
-    COM_P, DAMPING, DIST_C, DIST_R, GRAVITY, INERTIA_C_A, INERTIA_C_T, INERTIA_P, INERTIA_R_A,
-    INERTIA_R_T, MASS_A, MASS_C, MASS_P, MASS_R,
+    COM_P,
+    DAMPING,
+    DIST_C,
+    DIST_R,
+    GRAVITY,
+    INERTIA_C_A,
+    INERTIA_C_T,
+    INERTIA_P,
+    INERTIA_R_A,
+    INERTIA_R_T,
+    MASS_A,
+    MASS_C,
+    MASS_P,
+    MASS_R,
 )
 
 

@@ -22,8 +22,17 @@ import numpy as np
 from numba import njit
 
 from pc_host.dynamics._params import (
-    COM_P, DIST_C, DIST_R, INERTIA_C_A, INERTIA_C_T, INERTIA_P, INERTIA_R_A, INERTIA_R_T,
-    MASS_C, MASS_P, MASS_R,
+    COM_P,
+    DIST_C,
+    DIST_R,
+    INERTIA_C_A,
+    INERTIA_C_T,
+    INERTIA_P,
+    INERTIA_R_A,
+    INERTIA_R_T,
+    MASS_C,
+    MASS_P,
+    MASS_R,
 )
 from shared.kinematics import kernels as kk
 

@@ -51,7 +51,7 @@ def test_power_balance_can_fail(default_machine):
     """Dropping the damping loss from the balance breaks it (the test sees c l_dot)."""
     spec = "paper"
     residual, scale = power_residual(default_machine, spec, TRAJECTORIES[spec][::10])
-    model, kin = DynamicsModel(default_machine), Kinematics(default_machine.geometry)
+    kin = Kinematics(default_machine.geometry)
     s = load_trajectory(spec).sample(TRAJECTORIES[spec][::10])
     _, ld, _ = kin.leg_motion(s.pose, s.pose_rate, s.pose_acc)
     loss = default_machine.actuator.damping_ns_per_m * np.sum(ld * ld, axis=1)

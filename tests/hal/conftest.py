@@ -9,7 +9,11 @@ import pytest
 
 from hal import Command, create_board
 from hal.conformance.plugin import (  # noqa: F401  (hooks and fixtures of the suite)
-    board, board_config, clock, pytest_addoption, pytest_generate_tests,
+    board,
+    board_config,
+    clock,
+    pytest_addoption,
+    pytest_generate_tests,
 )
 from shared.config import load_config
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import PERIOD_NS, hold_command, run
+
 from hal import STICKY, Command, Status
 from shared.errors import StartupError
 

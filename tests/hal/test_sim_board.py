@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import PERIOD_NS, hold_command, run
+
 from hal import Command, Status
 from shared.errors import StartupError
 from shared.kinematics import Kinematics
