@@ -45,7 +45,8 @@ from hal._types import STICKY, BoardState, Command, Feedback, Status
 __all__ = [
     "ADC_BITS", "BUILTIN_BOARDS", "COUNTER_BITS", "DAC_BITS", "ENTRY_POINT_GROUP",
     "FULL_SCALE_V", "N_ADC", "N_COUNTERS", "N_DAC", "N_LEGS", "STICKY", "TIMER_BITS",
-    "VOLTS_PER_CODE", "WATCHDOG_BITTEN", "Board", "BoardState", "Command", "CurrentAdc", "EncoderUnwrap",
+    "VOLTS_PER_CODE", "WATCHDOG_BITTEN", "Board", "BoardState", "Command", "CurrentAdc",
+    "EncoderUnwrap",
     "Feedback", "ForceDac", "RawInputs", "RawPort", "Status", "VoltsDac", "available_boards",
     "create_board", "load_port_class",
 ]
