@@ -34,8 +34,14 @@ def test_ik_matches_an_independent_reference(config, kin, pose):
     assert np.allclose(kin.leg_lengths(pose), reference_lengths(config, pose), atol=1e-14)
 
 
+@settings(max_examples=50, deadline=None)
+@given(poses)
+def test_the_configs_numpy_ik_agrees_with_the_compiled_one(config, kin, pose):
+    assert np.allclose(config.geometry.leg_lengths_m(pose), kin.leg_lengths(pose), atol=1e-14)
+
+
 def test_neutral_legs(config, kin):
-    assert np.allclose(kin.leg_lengths(np.zeros(6)), config.geometry.neutral_leg_lengths_m())
+    assert np.allclose(kin.leg_lengths(np.zeros(6)), config.geometry.leg_lengths_m())
 
 
 def test_batch_equals_one_by_one(kin):

@@ -42,7 +42,6 @@ from hal._port import (
     RawPort,
 )
 from shared.errors import StartupError
-from shared.kinematics import Kinematics
 
 _TIMER_MASK = (1 << TIMER_BITS) - 1
 
@@ -77,7 +76,6 @@ class SimPort(RawPort):
 
         cfg, plant_cfg = self.config, self.config.plant
         sim, true = cfg.hal.sim, plant_cfg.machine
-        _check_initial_pose(sim.initial_pose, true.geometry)
         self.plant = Plant(true, plant_cfg.coulomb_friction_n, max_step_s=sim.timestep_s,
                            integrator=sim.integrator,
                            closure_timeconst_steps=sim.closure_timeconst_steps,
@@ -215,15 +213,3 @@ class SimPort(RawPort):
             self._brakes_released = amps.active_mask
             self.plant.set_brakes(~amps.active)
 
-
-def _check_initial_pose(pose: np.ndarray, geometry) -> None:
-    """StartupError unless every leg of the power-up pose lies within the true stroke."""
-    lengths = Kinematics(geometry).leg_lengths(np.asarray(pose, float))
-    lo, hi = geometry.leg_length_min_m, geometry.leg_length_max_m
-    outside = np.flatnonzero((lengths < lo) | (lengths > hi))
-    if outside.size:
-        found = ", ".join(f"leg {i + 1} {lengths[i]:.4g} m" for i in outside)
-        raise StartupError(
-            f"board 'sim': hal.sim.initial_pose: found a pose with leg lengths {found}, "
-            f"expected every leg within the stroke {lo:g}..{hi:g} m of the plant's geometry "
-            "([geometry] with the [plant.geometry] overrides)")

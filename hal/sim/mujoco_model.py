@@ -4,7 +4,7 @@ Model (all SI, base frame at the centre of the base joints' plane, z up):
 
 - the platform is a free body whose frame is O_u (at neutral: [0, 0, neutral_height_m]);
 - leg i is a cylinder on a two-hinge universal joint at base joint b_i and a rod on a slide
-  joint inside it; the hinge axes follow ``shared.kinematics.universal_joint_axes``: the
+  joint inside it; the hinge axes follow ``shared.kinematics.universal_joint_frames``: the
   first, a1_i = e_z x n0_i / |.|, fixed in the base; the second, n0_i x a1_i at neutral,
   carried by the first; the cylinder frame has z along the neutral leg direction n0_i;
 - the slide coordinate *is* the leg length (joint ``ref`` = neutral length, rod frame at the
@@ -31,7 +31,7 @@ import numpy as np
 
 from shared.config import Machine
 from shared.errors import ConfigError, Problem
-from shared.kinematics import euler_rate_matrix, rotation_matrix, universal_joint_axes
+from shared.kinematics import euler_rate_matrix, rotation_matrix, universal_joint_frames
 
 INTEGRATORS = {"euler": "Euler", "rk4": "RK4", "implicit": "implicit",
                "implicitfast": "implicitfast"}
@@ -191,11 +191,8 @@ def build_platform_model(machine: Machine, *, timestep_s: float,
                                    "one of " + ", ".join(INTEGRATORS))], "MuJoCo plant")
     friction = np.zeros(6) if coulomb_friction_n is None else np.asarray(coulomb_friction_n, float)
     g = machine.geometry
-    n0 = g.platform_joints_m + [0.0, 0.0, g.neutral_height_m] - g.base_joints_m
-    lengths = np.linalg.norm(n0, axis=1)
-    n0 = n0 / lengths[:, None]
-    a1 = universal_joint_axes(g)
-    frames = np.stack([np.column_stack([a1[i], np.cross(n0[i], a1[i]), n0[i]]) for i in range(6)])
+    lengths = g.leg_lengths_m()
+    frames = universal_joint_frames(g).transpose(0, 2, 1)   # columns: local -> base
     xml = _xml(machine, timestep_s, friction, integrator, closure_timeconst_steps,
                closure_impedance, end_stops, frames, lengths)
     try:

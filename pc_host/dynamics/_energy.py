@@ -19,7 +19,7 @@ from shared.kinematics import Kinematics, euler_rate_matrix
 
 def energy(machine: Machine, frames: np.ndarray, pose: np.ndarray,
            pose_rate: np.ndarray) -> tuple[float, float]:
-    """(kinetic, potential), J, at one state; frames (6,3,3) from _params.joint_frames."""
+    """(kinetic, potential), J, at one state; ``frames`` (6,3,3): universal_joint_frames."""
     g = machine.world.gravity_mps2
     plat, cyl, rod = machine.platform, machine.leg.cylinder, machine.leg.rod
     kin = Kinematics(machine.geometry)

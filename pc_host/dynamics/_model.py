@@ -6,8 +6,9 @@ import numpy as np
 
 from pc_host.dynamics import _assemble as asm
 from pc_host.dynamics._kernels import WORK_SIZE
-from pc_host.dynamics._params import joint_frames, pack_parameters
+from pc_host.dynamics._params import pack_parameters
 from shared.config import Machine
+from shared.kinematics import universal_joint_frames
 
 
 def _vec6(x, what: str) -> np.ndarray:
@@ -47,7 +48,7 @@ class DynamicsModel:
         self._base = np.ascontiguousarray(g.base_joints_m, dtype=float)
         self._plat = np.ascontiguousarray(g.platform_joints_m, dtype=float)
         self._z0 = float(g.neutral_height_m)
-        self._frames = joint_frames(machine)
+        self._frames = universal_joint_frames(machine.geometry)
         self._prm = pack_parameters(machine)
         self._work = np.zeros(WORK_SIZE)
 

@@ -1,7 +1,8 @@
-"""The machine's inertias packed for the compiled kernels, and the legs' joint frames.
+"""The machine's inertias packed for the compiled kernels.
 
-Everything here is computed once per machine and never changes: the kernels read a flat
-float64 parameter vector (indices below) and the frames of the legs' universal joints.
+Computed once per machine and never changed: the kernels read a flat float64 parameter
+vector (indices below) and the frames of the legs' universal joints
+(``shared.kinematics.universal_joint_frames``).
 """
 
 from __future__ import annotations
@@ -9,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from shared.config import Machine
-from shared.kinematics import universal_joint_axes
 
 # Indices into the parameter vector (all SI).
 MASS_P = 0  # platform + payload mass, kg
@@ -50,23 +50,3 @@ def pack_parameters(machine: Machine) -> np.ndarray:
     p.setflags(write=False)
     return p
 
-
-def joint_frames(machine: Machine) -> np.ndarray:
-    """Frames of the six universal joints, (6, 3, 3): rows e1, e2, e3 of each leg.
-
-    e1 = a1 (first hinge, fixed in the base), e2 = n0 x a1 (second hinge at neutral),
-    e3 = n0 (neutral leg direction); right-handed, e1 x e2 = e3. With the hinge angles
-    theta1 about e1 and then theta2 about the carried second axis, the leg direction is
-    n = sin(t2) e1 - cos(t2) sin(t1) e2 + cos(t2) cos(t1) e3.
-    """
-    g = machine.geometry
-    top = np.asarray(g.platform_joints_m) + np.array([0.0, 0.0, g.neutral_height_m])
-    n0 = top - np.asarray(g.base_joints_m)
-    n0 /= np.linalg.norm(n0, axis=1, keepdims=True)
-    a1 = universal_joint_axes(g)
-    frames = np.empty((6, 3, 3))
-    frames[:, 0] = a1
-    frames[:, 1] = np.cross(n0, a1)
-    frames[:, 2] = n0
-    frames.setflags(write=False)
-    return frames

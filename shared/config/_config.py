@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from shared.config._hal import HalConfig, PlantConfig, pose_stroke_problems
+from shared.config._hal import HalConfig, PlantConfig
 from shared.config._machine import Actuator, Geometry, Leg, Machine, Platform, World
 from shared.config._schema import section
 from shared.config._solver import KinematicsSettings
@@ -41,22 +41,17 @@ class Config:
 
     def _check(self) -> list[Problem]:
         """Rules across sections: the board's reference pose must lie within the nominal
-        machine's stroke, or the zero offsets would be nonsense. (``hal.sim.initial_pose``
-        is checked against the plant's true geometry when the simulated board opens: the
-        loader resolves the true machine only after these checks.)"""
-        return [*pose_stroke_problems("hal.homing.reference_pose", self.geometry,
-                                      self.hal.homing.reference_pose, "[geometry]"),
+        machine's stroke, or the zero offsets would be nonsense. (``hal.sim.initial_pose`` is
+        checked against the plant's true geometry by the loader, once it has resolved it.)"""
+        return [*self.geometry.stroke_problems("hal.homing.reference_pose",
+                                               self.hal.homing.reference_pose, "[geometry]"),
                 *self._condition_problems()]
 
     def _condition_problems(self) -> list[Problem]:
         """The FK's singularity bound must leave room above the neutral pose's own condition
         (same measure as the solver: 1-norm of J, which is [n_i, a_i x n_i] at neutral), or
         the forward kinematics would call the machine singular where it stands."""
-        g = self.geometry
-        top = g.platform_joints_m + np.array([0.0, 0.0, g.neutral_height_m])
-        n = top - g.base_joints_m
-        n /= np.linalg.norm(n, axis=1, keepdims=True)
-        neutral = float(np.linalg.cond(np.hstack([n, np.cross(g.platform_joints_m, n)]), 1))
+        neutral = float(np.linalg.cond(self.geometry.neutral_jacobian(), 1))
         limit = self.kinematics.fk_condition_limit
         if limit < _CONDITION_MARGIN * neutral:
             return [Problem("kinematics.fk_condition_limit", f"{limit:g}",

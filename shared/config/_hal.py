@@ -14,7 +14,6 @@ import numpy as np
 
 from shared.config._machine import MACHINE_SECTIONS
 from shared.config._schema import param, section
-from shared.errors import Problem
 
 # ---- [hal] -------------------------------------------------------------------------------
 
@@ -85,32 +84,6 @@ class HalConfig:
     encoder: EncoderConfig = section(EncoderConfig, "encoder plausibility")
     homing: HomingConfig = section(HomingConfig, "zero offsets of the counters")
     sim: SimConfig = section(SimConfig, "simulated board (numerics)")
-
-
-def pose_leg_lengths_m(geometry, pose) -> np.ndarray:
-    """Leg lengths (6,), m, of platform pose ``pose`` (6,) on ``geometry``: the closed-form
-    inverse kinematics in plain numpy, for validation only (shared.kinematics holds the
-    compiled one, but it imports shared.config; tests/hal checks the two agree)."""
-    x, y, z, alpha, beta, gamma = np.asarray(pose, float)
-    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
-    cg, sg = np.cos(gamma), np.sin(gamma)
-    rot = np.array([[cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa],   # Rz Ry Rx
-                    [sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa],
-                    [-sb, cb * sa, cb * ca]])
-    top = geometry.platform_joints_m @ rot.T + np.array([x, y, z + geometry.neutral_height_m])
-    return np.linalg.norm(top - geometry.base_joints_m, axis=1)
-
-
-def pose_stroke_problems(key: str, geometry, pose, whose: str) -> list[Problem]:
-    """A Problem for ``key`` if a leg of ``pose`` lies outside the stroke of ``geometry``."""
-    lengths = pose_leg_lengths_m(geometry, pose)
-    lo, hi = geometry.leg_length_min_m, geometry.leg_length_max_m
-    outside = np.flatnonzero((lengths < lo) | (lengths > hi))
-    if not outside.size:
-        return []
-    found = ", ".join(f"leg {i + 1} {lengths[i]:.4g} m" for i in outside)
-    return [Problem(key, f"a pose with leg lengths {found}",
-                    f"every leg within the stroke {lo:g}..{hi:g} m of {whose}")]
 
 
 # ---- [plant] -----------------------------------------------------------------------------

@@ -89,7 +89,14 @@ def resolve(raw: dict[str, Any], problems: list[Problem]) -> Config | None:
         sections[name] = build(cls, true_raw[name], f"plant.{name}", problems)
     if problems:
         return None
-    plant = dataclasses.replace(config.plant, machine=Machine(**sections))
+    true = Machine(**sections)
+    # The simulated board powers up at this pose: it must fit the plant's own stroke.
+    problems += true.geometry.stroke_problems(
+        "hal.sim.initial_pose", config.hal.sim.initial_pose,
+        "the plant ([geometry] with the [plant.geometry] overrides)")
+    if problems:
+        return None
+    plant = dataclasses.replace(config.plant, machine=true)
     return dataclasses.replace(config, plant=plant)
 
 

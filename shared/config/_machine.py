@@ -40,10 +40,47 @@ class Geometry:
     leg_length_min_m: float = param(0.51, "m", "shortest leg (joint centre to joint centre)", gt=0)
     leg_length_max_m: float = param(0.71, "m", "longest leg (joint centre to joint centre)", gt=0)
 
-    def neutral_leg_lengths_m(self) -> np.ndarray:
-        """Leg lengths at the neutral pose, shape (6,), m."""
-        top = self.platform_joints_m + np.array([0.0, 0.0, self.neutral_height_m])
+    def leg_lengths_m(self, pose: np.ndarray | None = None) -> np.ndarray:
+        """Leg lengths (6,), m, at ``pose`` (6,) (default: neutral).
+
+        The closed-form inverse kinematics in plain numpy, for validation and set-up; the
+        compiled one for the hot path is ``shared.kinematics`` (tests check they agree).
+        """
+        if pose is None:
+            return np.linalg.norm(self._neutral_legs(), axis=1)
+        x, y, z, alpha, beta, gamma = np.asarray(pose, float)
+        ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+        cg, sg = np.cos(gamma), np.sin(gamma)
+        rot = np.array([[cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa],  # Rz Ry Rx
+                        [sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa],
+                        [-sb, cb * sa, cb * ca]])
+        top = self.platform_joints_m @ rot.T + np.array([x, y, z + self.neutral_height_m])
         return np.linalg.norm(top - self.base_joints_m, axis=1)
+
+    def neutral_leg_directions(self) -> np.ndarray:
+        """Unit vectors n0_i (6, 3) from each base joint to its platform joint at neutral."""
+        legs = self._neutral_legs()
+        return legs / np.linalg.norm(legs, axis=1, keepdims=True)
+
+    def neutral_jacobian(self) -> np.ndarray:
+        """J (6, 6) at neutral, rows [n0_i, a_i x n0_i] (the pose and twist forms agree there)."""
+        n = self.neutral_leg_directions()
+        return np.hstack([n, np.cross(self.platform_joints_m, n)])
+
+    def stroke_problems(self, key: str, pose: np.ndarray, whose: str) -> list[Problem]:
+        """A Problem for ``key`` if a leg of ``pose`` lies outside this geometry's stroke."""
+        lengths = self.leg_lengths_m(pose)
+        lo, hi = self.leg_length_min_m, self.leg_length_max_m
+        outside = np.flatnonzero((lengths < lo) | (lengths > hi))
+        if not outside.size:
+            return []
+        found = ", ".join(f"leg {i + 1} {lengths[i]:.4g} m" for i in outside)
+        return [Problem(key, f"a pose with leg lengths {found}",
+                        f"every leg within the stroke {lo:g}..{hi:g} m of {whose}")]
+
+    def _neutral_legs(self) -> np.ndarray:
+        return self.platform_joints_m + np.array([0.0, 0.0, self.neutral_height_m]) \
+            - self.base_joints_m
 
     def _check(self) -> list[Problem]:
         problems = []
@@ -60,7 +97,7 @@ class Geometry:
             problems.append(Problem("leg_length_min_m, geometry.leg_length_max_m",
                                     f"{self.leg_length_min_m:g} m and {self.leg_length_max_m:g} m",
                                     "leg_length_min_m < leg_length_max_m"))
-        lengths = self.neutral_leg_lengths_m()
+        lengths = self.leg_lengths_m()
         outside = [i for i, length in enumerate(lengths)
                    if not self.leg_length_min_m < length < self.leg_length_max_m]
         if outside and not problems:  # an empty stroke says it all
@@ -70,8 +107,7 @@ class Geometry:
                 f"strictly between leg_length_min_m = {self.leg_length_min_m:g} m and "
                 f"leg_length_max_m = {self.leg_length_max_m:g} m"))
         if not problems:
-            top = self.platform_joints_m + np.array([0.0, 0.0, self.neutral_height_m])
-            n = (top - self.base_joints_m) / lengths[:, None]
+            n = self.neutral_leg_directions()
             # The universal joint's first axis is e_z x n0 (shared.kinematics): undefined for
             # a vertical leg, and a vertical leg at neutral is a poor design anyway.
             vertical = np.flatnonzero(np.hypot(n[:, 0], n[:, 1]) < 1e-3)
@@ -81,8 +117,7 @@ class Geometry:
                     "no vertical leg at neutral (base and platform joint of a leg apart in xy)"))
                 return problems
             # The neutral pose must not be a singular configuration: rows [n_i, a_i x n_i].
-            jac = np.hstack([n, np.cross(self.platform_joints_m, n)])
-            cond = np.linalg.cond(jac)
+            cond = np.linalg.cond(self.neutral_jacobian())
             if not cond < 1e6:
                 problems.append(Problem("base_joints_m, platform_joints_m",
                                         f"a singular neutral pose (Jacobian condition {cond:.3g})",

@@ -9,8 +9,8 @@ from shared.kinematics._model import (
     Kinematics,
     euler_rate_matrix,
     rotation_matrix,
-    universal_joint_axes,
+    universal_joint_frames,
 )
 
 __all__ = ["FkResult", "FkStatus", "ForwardKinematics", "Kinematics", "euler_rate_matrix",
-           "rotation_matrix", "universal_joint_axes"]
+           "rotation_matrix", "universal_joint_frames"]

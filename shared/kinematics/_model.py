@@ -120,17 +120,22 @@ def euler_rate_matrix(beta: float, gamma: float) -> np.ndarray:
     return out
 
 
-def universal_joint_axes(geometry: Geometry) -> np.ndarray:
-    """First (base-fixed) hinge axis of each leg's universal joint, (6, 3) unit vectors.
+def universal_joint_frames(geometry: Geometry) -> np.ndarray:
+    """Frames of the legs' universal joints, (6, 3, 3): rows e1, e2, e3 of each leg (base
+    frame, right-handed, e1 x e2 = e3).
 
-    Convention shared by the dynamics model and the simulated plant: at neutral the cylinder's
-    axis is the neutral leg direction n0_i; the first hinge axis a1_i = e_z x n0_i / |e_z x n0_i|
-    (horizontal, normal to the leg), fixed in the base; the second hinge axis is n0_i x a1_i at
-    neutral, carried by the first hinge. The cylinder cannot spin about its axis relative to
-    this joint, so its axial angular velocity is theta1_d (a1_i . n_i), zero only at neutral.
+    The convention shared by the dynamics model and the simulated plant: e3 = n0_i, the
+    neutral leg direction (the cylinder's axis at neutral); e1 = e_z x n0_i / |e_z x n0_i|,
+    the first hinge axis, horizontal and fixed in the base; e2 = n0_i x e1, the second hinge
+    axis at neutral, carried by the first hinge. The cylinder cannot spin about its axis
+    relative to this joint, so its axial angular velocity is theta1_d (e1 . n_i), zero only
+    at neutral. With the hinge angles theta1 about e1, then theta2 about the carried axis,
+    the leg direction is n = sin(t2) e1 - cos(t2) sin(t1) e2 + cos(t2) cos(t1) e3. (A
+    vertical neutral leg, where e1 is undefined, is rejected by the config.)
     """
-    top = geometry.platform_joints_m + np.array([0.0, 0.0, geometry.neutral_height_m])
-    n0 = top - geometry.base_joints_m
-    n0 /= np.linalg.norm(n0, axis=1, keepdims=True)
-    a1 = np.cross(np.array([0.0, 0.0, 1.0]), n0)
-    return a1 / np.linalg.norm(a1, axis=1, keepdims=True)
+    n0 = geometry.neutral_leg_directions()
+    e1 = np.cross(np.array([0.0, 0.0, 1.0]), n0)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    frames = np.stack([e1, np.cross(n0, e1), n0], axis=1)
+    frames.setflags(write=False)
+    return frames

@@ -8,7 +8,6 @@ import pytest
 from hal import Board, BoardState, Command, Status
 from hal.loopback import LoopbackPort
 from shared.config import load_config
-from shared.config._hal import pose_leg_lengths_m
 from shared.errors import ConfigError, StartupError
 from shared.kinematics import Kinematics
 
@@ -155,5 +154,5 @@ def test_the_config_check_uses_the_same_leg_lengths_as_the_kinematics():
     geometry = load_config().geometry
     rng = np.random.default_rng(3)
     for pose in rng.uniform([-.1, -.1, -.1, -.3, -.3, -.5], [.1, .1, .1, .3, .3, .5], (20, 6)):
-        assert np.allclose(pose_leg_lengths_m(geometry, pose),
+        assert np.allclose(geometry.leg_lengths_m(pose),
                            Kinematics(geometry).leg_lengths(pose), atol=1e-12)

@@ -7,7 +7,7 @@ import pytest
 from conftest import PERIOD_NS, hold_command, run
 
 from hal import Command, Status
-from shared.errors import StartupError
+from shared.errors import ConfigError
 from shared.kinematics import Kinematics
 
 
@@ -273,12 +273,14 @@ def test_a_huge_period_is_clamped_to_max_catchup(make_sim, mode):
         assert board.port.plant.time_ns == 0 and board.port.skipped_ns == 0
 
 
-def test_an_initial_pose_outside_the_true_stroke_refuses_to_start(make_sim):
-    with pytest.raises(StartupError, match=r"board 'sim': hal.sim.initial_pose: found a pose "
-                                           r"with leg lengths leg 1 5.556 m.*0.51..0.71 m"):
+def test_an_initial_pose_outside_the_true_stroke_is_a_config_error(make_sim):
+    with pytest.raises(ConfigError) as info:
         make_sim("hal.sim.initial_pose=[0, 0, 5, 0, 0, 0]")
+    (problem,) = info.value.problems
+    assert problem.key == "hal.sim.initial_pose"
+    assert "leg 1 5.556 m" in problem.found and "0.51..0.71 m of the plant" in problem.expected
     high = "hal.sim.initial_pose=[0, 0, 0.14, 0, 0, 0]"       # legs 0.73 m: beyond 0.71 m
-    with pytest.raises(StartupError, match="hal.sim.initial_pose"):
+    with pytest.raises(ConfigError, match="hal.sim.initial_pose"):
         make_sim(high)
     board = make_sim(high, "plant.geometry.leg_length_max_m=0.75")   # the true stroke counts
     assert board.port.plant.pose()[2] == pytest.approx(0.14)

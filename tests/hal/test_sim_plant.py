@@ -11,7 +11,7 @@ from hal.sim._plant import Plant
 from hal.sim.mujoco_model import build_platform_model
 from pc_host.dynamics import DynamicsModel  # tests may import pc_host; hal/ may not
 from shared.config import load_config
-from shared.kinematics import Kinematics, universal_joint_axes
+from shared.kinematics import Kinematics, universal_joint_frames
 
 RNG = np.random.default_rng(7)
 POSES = [np.zeros(6)] + [RNG.uniform([-.03, -.03, -.03, -.08, -.08, -.1],
@@ -31,9 +31,12 @@ def pm(machine):
 def test_model_structure(pm, machine):
     m = pm.model
     assert (m.nq, m.nv, m.nu, m.neq) == (25, 24, 6, 6)     # 6 + 6 x 3 dof, 6 connects
-    a1 = universal_joint_axes(machine.geometry)
-    assert np.allclose(pm.hinge_axes_m[:, 0], a1)
-    assert np.allclose(pm.neutral_lengths_m, machine.geometry.neutral_leg_lengths_m())
+    frames = universal_joint_frames(machine.geometry)
+    assert np.allclose(pm.hinge_axes_m[:, 0], frames[:, 0])
+    assert np.allclose(pm.hinge_axes_m[:, 1], frames[:, 1])
+    # against the compiled inverse kinematics, not the numpy one the builder uses
+    assert np.allclose(pm.neutral_lengths_m,
+                       Kinematics(machine.geometry).leg_lengths(np.zeros(6)), atol=1e-14)
     assert m.body_mass[pm.platform_body] == machine.platform.mass_kg
     assert np.allclose(m.dof_armature[pm.slide_dof], machine.actuator.reflected_inertia_kg)
     assert np.allclose(m.dof_damping[pm.slide_dof], machine.actuator.damping_ns_per_m)
