@@ -88,7 +88,7 @@ class Encoders:
         self.counts_per_metre = 1.0 / float(metres_per_count)
         self.mask = (1 << COUNTER_BITS) - 1
         self.offset = np.asarray(powerup_counts, np.int64) - self._whole(lengths_m)
-        self.frozen = np.zeros(N_LEGS, dtype=bool)
+        self.counting = np.ones(N_LEGS, dtype=bool)      # False: the counter is frozen
         self.value = np.zeros(N_LEGS, dtype=np.int64)
         self._fresh = np.zeros(N_LEGS, dtype=np.int64)
         self._x = np.zeros(N_LEGS)
@@ -105,7 +105,7 @@ class Encoders:
         fresh[:] = x
         fresh += self.offset
         np.bitwise_and(fresh, self.mask, out=fresh)
-        np.copyto(self.value, fresh, where=~self.frozen)
+        np.copyto(self.value, fresh, where=self.counting)
         out[:] = self.value
         return out
 
@@ -113,7 +113,7 @@ class Encoders:
         self.offset[leg] += int(counts)
 
     def freeze(self, leg: int) -> None:
-        self.frozen[leg] = True
+        self.counting[leg] = False
 
 
 class Adc:

@@ -59,7 +59,6 @@ class ForwardKinematics:
         self.cond_limit = float(settings.fk_condition_limit)
         self._last = np.zeros(6)
         self._pose = np.empty(6)
-        self._lengths = np.empty(6)
         self._diag = np.empty(3)
         self.reset(start_pose)
 
@@ -87,15 +86,14 @@ class ForwardKinematics:
         """Pose from six leg lengths starting at ``guess``; updates the warm start on success."""
         # The kernel does no bounds checks: exactly six lengths and a (6,) start, no broadcast.
         try:
-            lengths = np.asarray(lengths_m, dtype=float)
+            lengths = np.ascontiguousarray(lengths_m, dtype=float)
             start = np.ascontiguousarray(guess, dtype=float)
         except (ValueError, TypeError):
             lengths = start = np.empty(0)
         if lengths.shape != (6,) or start.shape != (6,):
             pose = start.copy() if start.shape == (6,) else np.full(6, np.nan)
             return FkResult(pose, 0, float("nan"), FkStatus.INVALID_INPUT)
-        self._lengths[:] = lengths
-        status = k.forward_into(self._lengths, start, self.base,
+        status = k.forward_into(lengths, start, self.base,
                                 self.plat, self.z0, self.lmin, self.lmax, self.tol,
                                 self.max_iter, self.div_limit, self.cond_limit, self._pose,
                                 self._diag)
