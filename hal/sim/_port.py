@@ -104,7 +104,6 @@ class SimPort(RawPort):
         self.bitten = False
         self.bitten_at_ns = -1         # plant time of the last bite
         self.armed = False
-        self.last_write_ns = t_ns
         self.epoch_ns = t_ns           # realtime: plant time = t_ns - epoch_ns
         self.deadline_ns = 0           # caller's time (t_ns) at which the watchdog fires
         self._drive()
@@ -148,7 +147,6 @@ class SimPort(RawPort):
         if not self.bitten:
             self.written_codes[:] = dac_codes
             self.enable = amp_enable
-            self.last_write_ns = t_ns
             self.armed = True
             self.deadline_ns = t_ns + self.timeout_ns
         if self.faults.next_ns <= self.plant.time_ns:

@@ -52,16 +52,6 @@ class DynamicsModel:
         self._prm = pack_parameters(machine)
         self._work = np.zeros(WORK_SIZE)
 
-    @property
-    def parameters(self) -> np.ndarray:
-        """The packed parameter vector (read-only; indices in pc_host.dynamics._params)."""
-        return self._prm
-
-    @property
-    def joint_frames(self) -> np.ndarray:
-        """Universal-joint frames (6, 3, 3): rows e1 (first hinge), e2, e3 = n0 of each leg."""
-        return self._frames
-
     # -- hot path ---------------------------------------------------------------------------
 
     def mvg_into(self, pose: np.ndarray, pose_rate: np.ndarray, m_out: np.ndarray,
