@@ -42,7 +42,6 @@ class Kinematics:
         self.base = np.ascontiguousarray(geometry.base_joints_m, dtype=float)
         self.plat = np.ascontiguousarray(geometry.platform_joints_m, dtype=float)
         self.z0 = float(geometry.neutral_height_m)
-        self.stroke_m = (float(geometry.leg_length_min_m), float(geometry.leg_length_max_m))
 
     def leg_lengths(self, pose: np.ndarray) -> np.ndarray:
         """Closed-form inverse kinematics: lengths (6,) or (N, 6), m."""
