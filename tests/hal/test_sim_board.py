@@ -16,6 +16,17 @@ def idle(board):
     return lambda fb: cmd
 
 
+def _driving(board, force_n=300.0, write_ns=0):
+    """Activate, read at 0 and write ``force_n`` on every leg at ``write_ns``; the command."""
+    board.activate()
+    cmd = Command()
+    cmd.enable = True
+    cmd.force_n[:] = force_n
+    board.read(0, PERIOD_NS)
+    board.write(write_ns, PERIOD_NS, cmd)
+    return cmd
+
+
 def test_power_up_counts_are_arbitrary_and_the_reference_pose_zeroes_them(make_sim):
     a, b = make_sim("hal.sim.seed=1"), make_sim("hal.sim.seed=2")
     fa, fb = a.read(0, PERIOD_NS), b.read(0, PERIOD_NS)
@@ -104,12 +115,7 @@ def test_realtime_a_command_written_late_acts_only_from_its_write_time(make_sim)
     rates = []
     for write_ns in (0, 600_000):
         board = make_sim("hal.sim.mode=realtime")
-        board.activate()
-        cmd = Command()
-        cmd.enable = True
-        cmd.force_n[:] = 400.0
-        board.read(0, PERIOD_NS)
-        board.write(write_ns, PERIOD_NS, cmd)
+        _driving(board, 400.0, write_ns)
         assert np.abs(board.port.plant.leg_rates()).max() < 1e-4     # nothing acted yet
         board.read(PERIOD_NS, PERIOD_NS)
         rates.append(board.port.plant.leg_rates().mean())
@@ -122,12 +128,7 @@ def test_a_late_tick_holds_the_old_force_longer(make_sim):
     ends = []
     for late_ns in (0, 4_000_000):
         board = make_sim("hal.sim.mode=realtime", "hal.watchdog.timeout_s=0.02")
-        board.activate()
-        cmd = Command()
-        cmd.enable = True
-        cmd.force_n[:] = 400.0                       # pushes every leg out
-        board.read(0, PERIOD_NS)
-        board.write(0, PERIOD_NS, cmd)
+        cmd = _driving(board, 400.0)                 # pushes every leg out
         cmd.force_n[:] = 0.0
         t = PERIOD_NS + late_ns
         board.read(t, PERIOD_NS)
@@ -140,12 +141,7 @@ def test_a_late_tick_holds_the_old_force_longer(make_sim):
 
 def test_realtime_watchdog_bites_inside_a_long_gap(make_sim):
     board = make_sim("hal.sim.mode=realtime")
-    board.activate()
-    cmd = Command()
-    cmd.enable = True
-    cmd.force_n[:] = 300.0
-    board.read(0, PERIOD_NS)
-    board.write(0, PERIOD_NS, cmd)
+    _driving(board)
     fb = board.read(50_000_000, PERIOD_NS)          # the loop stalls for 50 ms
     assert fb.status & Status.WATCHDOG and np.all(fb.dac_v == 0.0)
     assert board.port.plant.time_ns == 50_000_000
@@ -200,16 +196,6 @@ def test_a_diverged_plant_is_an_io_error_not_an_exception(make_sim, tmp_path, mo
     board.port.plant.data.qvel[:] = 1e12             # blow the simulation up
     fb, _ = run(board, lambda fb: cmd, 0, 3)
     assert fb.status & Status.IO_ERROR
-
-
-def _driving(board, force_n=300.0):
-    board.activate()
-    cmd = Command()
-    cmd.enable = True
-    cmd.force_n[:] = force_n
-    board.read(0, PERIOD_NS)
-    board.write(0, PERIOD_NS, cmd)
-    return cmd
 
 
 def test_realtime_watchdog_bites_when_a_call_lands_exactly_on_its_deadline(make_sim):
