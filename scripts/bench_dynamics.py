@@ -15,6 +15,7 @@ import argparse
 import time
 
 import numpy as np
+from _timing import per_call_us, summary  # scripts/_timing.py
 
 from pc_host.dynamics import DynamicsModel
 from pc_host.trajectory import PaperTrajectory, sample_uniform
@@ -24,22 +25,8 @@ from shared.kinematics import ForwardKinematics, Kinematics
 TARGET_US = 150.0
 
 
-def timed(fn, args_list, repeat: int) -> np.ndarray:
-    """Wall time of each call in microseconds, ``repeat`` passes over ``args_list``."""
-    out = np.empty(repeat * len(args_list))
-    k = 0
-    for _ in range(repeat):
-        for args in args_list:
-            t0 = time.perf_counter_ns()
-            fn(*args)
-            out[k] = (time.perf_counter_ns() - t0) / 1e3
-            k += 1
-    return out
 
 
-def summary(name: str, us: np.ndarray) -> str:
-    return (f"{name:<40} median {np.median(us):8.2f} us   p99 {np.percentile(us, 99):8.2f} us"
-            f"   max {us.max():9.1f} us   ({us.size} calls)")
 
 
 def main() -> None:
@@ -62,13 +49,13 @@ def main() -> None:
 
     print(f"paper trajectory at 1 kHz: {len(sample)} states, {args.repeat} passes")
     states = [(poses[i], rates[i]) for i in range(len(sample))]
-    into_us = timed(lambda p, r: model.mvg_into(p, r, m, v, g), states, args.repeat)
-    mvg_us = timed(model.mvg, states, args.repeat)
-    forces_us = timed(lambda p, r, a: model.forces_into(p, r, a, u),
+    into_us = per_call_us(lambda p, r: model.mvg_into(p, r, m, v, g), states, args.repeat)
+    mvg_us = per_call_us(model.mvg, states, args.repeat)
+    forces_us = per_call_us(lambda p, r, a: model.forces_into(p, r, a, u),
                       [(poses[i], rates[i], accs[i]) for i in range(len(sample))], args.repeat)
 
 
-    fk_us = timed(fk.solve, [(ell,) for ell in lengths], args.repeat)  # warm along the path
+    fk_us = per_call_us(fk.solve, [(ell,) for ell in lengths], args.repeat)  # warm along the path
     print(summary("M, V, G (mvg_into, no allocation)", into_us))
     print(summary("M, V, G (mvg, new arrays)", mvg_us))
     print(summary("forces u(X, X_dot, X_ddot) (forces_into)", forces_us))

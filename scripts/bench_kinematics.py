@@ -13,6 +13,7 @@ import argparse
 import time
 
 import numpy as np
+from _timing import per_call_us, summary  # scripts/_timing.py
 
 from pc_host.trajectory import PaperTrajectory, sample_uniform
 from shared.config import load_config
@@ -21,14 +22,6 @@ from shared.kinematics import ForwardKinematics, Kinematics
 DEG = np.pi / 180.0
 
 
-def per_call_us(fn, args_list) -> np.ndarray:
-    """Wall time of each call in microseconds."""
-    out = np.empty(len(args_list))
-    for i, args in enumerate(args_list):
-        t0 = time.perf_counter_ns()
-        fn(*args)
-        out[i] = (time.perf_counter_ns() - t0) / 1e3
-    return out
 
 
 def numpy_newton_step(config, pose, la):
@@ -48,9 +41,6 @@ def numpy_newton_step(config, pose, la):
     return pose - np.linalg.solve(2 * l[:, None] * jac, l * l - la * la)
 
 
-def summary(name: str, us: np.ndarray) -> str:
-    return (f"{name:<38} median {np.median(us):8.2f} us   p99 {np.percentile(us, 99):8.2f} us"
-            f"   ({us.size} calls)")
 
 
 def main() -> None:

@@ -22,6 +22,7 @@ import time
 
 import mujoco
 import numpy as np
+from _timing import summary  # scripts/_timing.py
 
 from hal import Command, create_board
 from shared.config import load_config
@@ -36,10 +37,6 @@ VARIANTS = [
 ]
 
 
-def summary(name: str, us: np.ndarray) -> str:
-    p = np.percentile(us, [50, 90, 99])
-    return (f"  {name:12s} median {p[0]:7.1f}  p90 {p[1]:7.1f}  p99 {p[2]:7.1f}  "
-            f"max {us.max():8.1f} us")
 
 
 def bench(overrides: list[str], cycles: int) -> float:

@@ -1,0 +1,30 @@
+"""What the benchmarks share: wall time per call, and one line of statistics.
+
+Wall clock on a shared, noisy machine: read medians and compare ratios taken in one run.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def per_call_us(fn, args_list, repeat: int = 1) -> np.ndarray:
+    """Wall time of each call ``fn(*args)`` in microseconds, ``repeat`` passes over the list."""
+    out = np.empty(repeat * len(args_list))
+    k = 0
+    for _ in range(repeat):
+        for args in args_list:
+            t0 = time.perf_counter_ns()
+            fn(*args)
+            out[k] = (time.perf_counter_ns() - t0) / 1e3
+            k += 1
+    return out
+
+
+def summary(name: str, us: np.ndarray, width: int = 40) -> str:
+    """``name  median .. p90 .. p99 .. max .. us (N calls)`` for the samples ``us``."""
+    p50, p90, p99 = np.percentile(us, [50, 90, 99])
+    return (f"{name:<{width}} median {p50:8.2f}  p90 {p90:8.2f}  p99 {p99:8.2f}  "
+            f"max {us.max():9.1f} us  ({us.size} calls)")
