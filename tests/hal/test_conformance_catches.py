@@ -10,14 +10,15 @@ import sys
 from pathlib import Path
 
 import pytest
-from conformance_mutants import EXPECTED_FAILURES
+
+from tests.hal.conformance_mutants import EXPECTED_FAILURES
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 
 
 def _board(name: str) -> str:
-    return name if ":" in name else f"conformance_mutants:{name}"
+    return name if ":" in name else f"tests.hal.conformance_mutants:{name}"
 
 
 def _run(args: list[str], timeout_s: float = 300) -> subprocess.CompletedProcess:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import PERIOD_NS, hold_command, run
 
 from hal import STICKY, Command, Status
 from shared.errors import StartupError
+from tests.hal.sim_helpers import PERIOD_NS, hold_command, run
 
 
 def holding(board, kp=2e5):

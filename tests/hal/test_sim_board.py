@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import PERIOD_NS, hold_command, run
 
 from hal import Command, Status
 from shared.errors import ConfigError
 from shared.kinematics import Kinematics
+from tests.hal.sim_helpers import PERIOD_NS, hold_command, run
 
 
 def idle(board):

@@ -5,13 +5,13 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from conftest import hold_command, run, static_forces
 
 from hal.sim._plant import Plant
 from hal.sim.mujoco_model import build_platform_model
 from pc_host.dynamics import DynamicsModel  # tests may import pc_host; hal/ may not
 from shared.config import load_config
 from shared.kinematics import Kinematics, universal_joint_frames
+from tests.hal.sim_helpers import hold_command, run, static_forces
 
 RNG = np.random.default_rng(7)
 POSES = [np.zeros(6)] + [RNG.uniform([-.03, -.03, -.03, -.08, -.08, -.1],

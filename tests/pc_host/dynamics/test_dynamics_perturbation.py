@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dyn_cases import paper_states, random_states
 
 from pc_host.dynamics import DynamicsModel, delay_perturbation
+from tests.pc_host.dynamics.dyn_cases import paper_states, random_states
 
 
 def test_identical_values_give_zero(default_machine):

@@ -5,11 +5,11 @@ potential energy by virtual work."""
 from __future__ import annotations
 
 import numpy as np
-from dyn_cases import random_states
 
 from pc_host.dynamics import DynamicsModel
 from shared.config import load_config
 from shared.kinematics import Kinematics
+from tests.pc_host.dynamics.dyn_cases import random_states
 
 
 def test_mass_matrix_is_symmetric_positive_definite(machine):

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dyn_cases import paper_states, random_states
-from mujoco_reference import MujocoReference
 
 from pc_host.dynamics import DynamicsModel
+from tests.pc_host.dynamics.dyn_cases import paper_states, random_states
+from tests.pc_host.dynamics.mujoco_reference import MujocoReference
 
 REL_TOL = 1e-6
 

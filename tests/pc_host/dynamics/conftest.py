@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
-from dyn_cases import MACHINES
 
 from shared.config import load_config
+from tests.pc_host.dynamics.dyn_cases import MACHINES
 
 
 @pytest.fixture(scope="session", params=sorted(MACHINES))

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dyn_cases import random_states
 
 from pc_host.dynamics import DynamicsModel
+from tests.pc_host.dynamics.dyn_cases import random_states
 
 
 def test_batches_equal_single_calls(machine):

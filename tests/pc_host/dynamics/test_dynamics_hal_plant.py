@@ -12,11 +12,15 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from dyn_cases import paper_states, random_states
-from mujoco_reference import ChainLayout, closed_chain_forces, rotation_and_rates
 
 from hal.sim.mujoco_model import build_platform_model
 from pc_host.dynamics import DynamicsModel
+from tests.pc_host.dynamics.dyn_cases import paper_states, random_states
+from tests.pc_host.dynamics.mujoco_reference import (
+    ChainLayout,
+    closed_chain_forces,
+    rotation_and_rates,
+)
 
 
 def _plant(machine):
