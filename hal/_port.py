@@ -31,15 +31,13 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-N_COUNTERS = 6
+from shared.records import N_ADC, N_COUNTERS, N_DAC, N_LEGS  # the records' shapes
+
 COUNTER_BITS = 24
-N_DAC = 8
 DAC_BITS = 12
-N_ADC = 16
 ADC_BITS = 12
 FULL_SCALE_V = 10.0
 TIMER_BITS = 18
-N_LEGS = 6
 CODE_MIN = -(1 << (DAC_BITS - 1))      # -2048
 CODE_MAX = (1 << (DAC_BITS - 1)) - 1   # +2047
 VOLTS_PER_CODE = FULL_SCALE_V / (1 << (DAC_BITS - 1))  # 4.88 mV, DAC and ADC alike

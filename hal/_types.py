@@ -5,9 +5,7 @@ from __future__ import annotations
 
 import enum
 
-import numpy as np
-
-from hal._port import N_ADC, N_DAC, N_LEGS
+from shared.records import BOARD_COMMAND, BOARD_FEEDBACK, RecordView
 
 
 class BoardState(enum.Enum):
@@ -48,23 +46,21 @@ class Status(enum.IntFlag):
 STICKY = Status.sticky()
 
 
-class Command:
-    """One cycle's command, preallocated: fill the arrays in place.
+class Command(RecordView):
+    """One cycle's command: a view on a ``shared.records.BOARD_COMMAND`` record; fill it in
+    place each cycle.
 
     force_n (6,): leg forces, N (clipped at the amplifiers' peak force); enable: amplifiers
     on; aux_v (2,): the spare DAC channels 6..7, V.
     """
 
-    __slots__ = ("force_n", "enable", "aux_v")
-
-    def __init__(self) -> None:
-        self.force_n = np.zeros(N_LEGS)
-        self.enable = False
-        self.aux_v = np.zeros(N_DAC - N_LEGS)
+    DTYPE = BOARD_COMMAND
+    __slots__ = ()
 
 
-class Feedback:
-    """One cycle's feedback, preallocated and overwritten by every ``read`` (copy to keep).
+class Feedback(RecordView):
+    """One cycle's feedback: a view on a ``shared.records.BOARD_FEEDBACK`` record, overwritten
+    by every ``read`` (copy ``feedback.record`` to keep it).
 
     t_ns, period_ns: the read's time and period; leg_length_m (6,): joint-to-joint leg
     lengths, m; counts (6,) int64: unwrapped counter values; raw_counts (6,) int64: 24-bit;
@@ -73,21 +69,5 @@ class Feedback:
     amp_enabled, amp_fault_mask, encoder_fault_mask: bit i for leg i+1; status: Status bits.
     """
 
-    __slots__ = ("t_ns", "period_ns", "leg_length_m", "counts", "raw_counts", "adc_v",
-                 "motor_current_a", "dac_v", "timer_ticks", "amp_enabled", "amp_fault_mask",
-                 "encoder_fault_mask", "status")
-
-    def __init__(self) -> None:
-        self.t_ns = 0
-        self.period_ns = 0
-        self.leg_length_m = np.zeros(N_LEGS)
-        self.counts = np.zeros(N_LEGS, dtype=np.int64)
-        self.raw_counts = np.zeros(N_LEGS, dtype=np.int64)
-        self.adc_v = np.zeros(N_ADC)
-        self.motor_current_a = np.zeros(N_LEGS)
-        self.dac_v = np.zeros(N_DAC)
-        self.timer_ticks = 0
-        self.amp_enabled = 0
-        self.amp_fault_mask = 0
-        self.encoder_fault_mask = 0
-        self.status = 0
+    DTYPE = BOARD_FEEDBACK
+    __slots__ = ()
