@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import sys
-from collections.abc import Sequence
 from pathlib import Path
-from typing import TextIO
 
 import numpy as np
 
-from pc_host.trajectory import TrajectorySample, load_trajectory, sample_uniform
+from pc_host.trajectory import (
+    CsvTrajectory,
+    TrajectorySample,
+    load_trajectory,
+    sample_uniform,
+)
 from shared.config import Config, load_config
 from shared.kinematics import Kinematics
 
@@ -30,28 +32,6 @@ def config_parent() -> argparse.ArgumentParser:
 def config_from_args(args: argparse.Namespace) -> Config:
     """The configuration the options ask for; raises ConfigError listing every problem."""
     return load_config(args.config, args.overrides)
-
-
-def write_csv(path: str | Path, header: Sequence[str], columns: Sequence[np.ndarray],
-              formats: Sequence[str] | None = None) -> None:
-    """Write equal-length columns under ``header`` to ``path`` ('-' for standard output).
-
-    Floats are written with 17 significant digits so that files round-trip exactly.
-    """
-    n = len(columns[0])
-    if formats is None:
-        formats = ["%.17g"] * len(columns)
-    if str(path) == "-":
-        _write_rows(sys.stdout, header, columns, formats, n)
-        return
-    with open(path, "w", newline="") as f:
-        _write_rows(f, header, columns, formats, n)
-
-
-def _write_rows(f: TextIO, header, columns, formats, n: int) -> None:
-    f.write(",".join(header) + "\n")
-    for i in range(n):
-        f.write(",".join(fmt % col[i] for fmt, col in zip(formats, columns)) + "\n")
 
 
 def leg_names(prefix: str) -> list[str]:
@@ -74,10 +54,13 @@ def add_trajectory_arguments(parser: argparse.ArgumentParser, output: bool) -> N
 
 
 def sampled_legs(args: argparse.Namespace) -> tuple[Config, TrajectorySample, np.ndarray,
-                                                    np.ndarray, np.ndarray]:
-    """(config, trajectory sample, l, l_dot, l_ddot) of the command's TRAJ at --rate-hz."""
+                                                    np.ndarray, np.ndarray, list[str]]:
+    """(config, trajectory sample, l, l_dot, l_ddot, the files read) of the command's TRAJ
+    at --rate-hz."""
     config = config_from_args(args)
-    sample = sample_uniform(load_trajectory(args.trajectory), args.rate_hz)
+    traj = load_trajectory(args.trajectory)
+    sample = sample_uniform(traj, args.rate_hz)
     l, ld, ldd = Kinematics(config.geometry).leg_motion(sample.pose, sample.pose_rate,
                                                         sample.pose_acc)
-    return config, sample, l, ld, ldd
+    files = [traj.source] if isinstance(traj, CsvTrajectory) else []
+    return config, sample, l, ld, ldd, files

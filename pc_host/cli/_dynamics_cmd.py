@@ -7,7 +7,8 @@ import sys
 
 import numpy as np
 
-from pc_host.cli._common import add_trajectory_arguments, leg_names, sampled_legs, write_csv
+from pc_host.cli._common import add_trajectory_arguments, leg_names, sampled_legs
+from pc_host.csv_table import write_csv_file
 from pc_host.dynamics import DynamicsModel, summarise_forces
 
 
@@ -26,11 +27,12 @@ def add_parser(subparsers, parents) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the forces CSV and the summary; 0 if within the peak force, 1 if not."""
-    config, sample, l, ld, ldd = sampled_legs(args)
+    config, sample, l, ld, ldd, files = sampled_legs(args)
     forces = DynamicsModel(config.machine).forces(sample.pose, sample.pose_rate,
                                                   sample.pose_acc)
     header = ["t", *leg_names("l"), *leg_names("ld"), *leg_names("ldd"), *leg_names("f")]
-    write_csv(args.output, header, [sample.t_s, *l.T, *ld.T, *ldd.T, *forces.T])
+    write_csv_file(args.output, header, [sample.t_s, *l.T, *ld.T, *ldd.T, *forces.T],
+                   inputs=files)
     bad = ~np.isfinite(forces).all(axis=1)
     if bad.any():
         k = int(np.flatnonzero(bad)[0])

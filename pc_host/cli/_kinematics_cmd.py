@@ -13,9 +13,8 @@ from pc_host.cli._common import (
     config_from_args,
     leg_names,
     sampled_legs,
-    write_csv,
 )
-from pc_host.csv_table import CsvSchema, read_csv_file
+from pc_host.csv_table import CsvSchema, check_output_path, read_csv_file, write_csv_file
 from shared.kinematics import FkStatus, ForwardKinematics
 
 LEG_SCHEMA = CsvSchema(required=("t", *leg_names("l")),
@@ -42,9 +41,9 @@ def add_parser(subparsers, parents) -> None:
 
 
 def run_ik(args: argparse.Namespace) -> int:
-    config, sample, l, ld, ldd = sampled_legs(args)
+    config, sample, l, ld, ldd, files = sampled_legs(args)
     header = ["t", *leg_names("l"), *leg_names("ld"), *leg_names("ldd")]
-    write_csv(args.output, header, [sample.t_s, *l.T, *ld.T, *ldd.T])
+    write_csv_file(args.output, header, [sample.t_s, *l.T, *ld.T, *ldd.T], inputs=files)
     lo, hi = config.geometry.leg_length_min_m, config.geometry.leg_length_max_m
     outside = (l < lo) | (l > hi)
     if outside.any():
@@ -57,23 +56,26 @@ def run_ik(args: argparse.Namespace) -> int:
 
 def run_fk(args: argparse.Namespace) -> int:
     config = config_from_args(args)
+    check_output_path(args.output, [args.legs])
     table = read_csv_file(args.legs, LEG_SCHEMA)
     table.check_increasing("t")
     lengths = table.stack(leg_names("l"))
     solver = ForwardKinematics(config.geometry, config.kinematics)
     n = len(table.lines)
     poses = np.empty((n, 6))
-    iterations = np.empty(n, dtype=int)
+    iterations = np.empty(n, dtype=np.int64)
     residual = np.empty(n)
-    status = np.empty(n, dtype=object)
+    codes = np.empty(n, dtype=np.int8)
     for i in range(n):
         result = solver.solve(lengths[i])
         poses[i], iterations[i], residual[i] = result.pose, result.iterations, result.residual_m
-        status[i] = result.status.name.lower()
-    write_csv(args.output, ["t", *POSE_NAMES, "iterations", "residual_m", "status"],
-              [table.columns["t"], *poses.T, iterations, residual, status],
-              ["%.17g"] * 7 + ["%d", "%.3e", "%s"])
-    converged = status == FkStatus.CONVERGED.name.lower()
+        codes[i] = result.status
+    converged = codes == FkStatus.CONVERGED
+    poses[~converged] = np.nan        # a failed row has no pose: never the last iterate's
+    names = np.array([s.name.lower() for s in FkStatus], dtype=object)
+    write_csv_file(args.output, ["t", *POSE_NAMES, "iterations", "residual_m", "status"],
+                   [table.columns["t"], *poses.T, iterations, residual, names[codes]],
+                   ["%.17g"] * 7 + ["%d", "%.3e", "%s"], inputs=[args.legs])
     failed = np.flatnonzero(~converged)
     worst = f"{residual[converged].max():.2e} m" if converged.any() else "none"
     print(f"spm fk: {n} rows; iterations median {np.median(iterations):g}, "
@@ -81,8 +83,19 @@ def run_fk(args: argparse.Namespace) -> int:
           f"largest converged residual {worst}", file=sys.stderr)
     if failed.size:
         i = int(failed[0])
-        print(f"spm fk: {failed.size} row(s) did not converge; first: row {table.lines[i]} "
-              f"(t = {table.columns['t'][i]:g} s): {status[i]}, residual {residual[i]:.3e} m",
-              file=sys.stderr)
+        print(f"spm fk: {failed.size} row(s) did not converge (pose NaN); first: row "
+              f"{table.lines[i]} (t = {table.columns['t'][i]:g} s): {names[codes[i]]}"
+              f"{_why(config, lengths[i], residual[i])}", file=sys.stderr)
         return 1
     return 0
+
+
+def _why(config, lengths_m: np.ndarray, residual_m: float) -> str:
+    """What made a row fail, for the message: lengths off the stroke, else the residual."""
+    g = config.geometry
+    lo, hi = g.leg_length_min_m, g.leg_length_max_m
+    outside = [j for j in range(6) if not lo <= lengths_m[j] <= hi]
+    if outside:
+        legs = ", ".join(f"leg {j + 1} {lengths_m[j]:.6g} m" for j in outside)
+        return f": {legs} outside the stroke {lo:g}..{hi:g} m"
+    return f", residual {residual_m:.3e} m"

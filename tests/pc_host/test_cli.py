@@ -39,7 +39,11 @@ def test_fk_reports_rows_that_fail(tmp_path, capsys):
                     "0.001,0.6,0.6,0.6,0.6,0.6,0.95\n")
     assert main(["fk", str(legs), "-o", str(tmp_path / "p.csv")]) == 1
     err = capsys.readouterr().err
-    assert "1 row(s) did not converge; first: row 3 (t = 0.001 s): invalid_input" in err
+    assert ("1 row(s) did not converge (pose NaN); first: row 3 (t = 0.001 s): invalid_input: "
+            "leg 6 0.95 m outside the stroke 0.51..0.71 m") in err
+    rows = (tmp_path / "p.csv").read_text().splitlines()
+    assert rows[2].split(",")[1:7] == ["nan"] * 6 and rows[2].endswith(",invalid_input")
+    assert "nan" not in rows[1]
 
 
 @pytest.mark.parametrize("text, message", [

@@ -1,0 +1,96 @@
+"""Writing numeric CSV tables in chunks, through a temporary file renamed at the end.
+
+An output is written beside its final name as a hidden temporary file and renamed over it only
+once complete, so an interrupted run (Ctrl-C, a full disk, a crash) never leaves a
+half-written file under the final name, and a file that names one of the inputs is refused
+before anything is written.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+
+from pc_host.csv_table._read import CsvError
+
+_CHUNK_ROWS = 1 << 16
+
+
+def write_csv_file(path: str | os.PathLike[str], header: Sequence[str],
+                   columns: Sequence[np.ndarray], formats: Sequence[str] | None = None,
+                   inputs: Iterable[str | os.PathLike[str]] = ()) -> None:
+    """Write equal-length columns under ``header`` to ``path`` ('-' for standard output).
+
+    Floats are written with 17 significant digits (``%.17g``) so that files round-trip
+    exactly; ``formats`` gives another %-format per column. ``inputs`` are the files the
+    command read: an output naming one of them is refused (CsvError) before anything is
+    written. The file appears under its name only when complete. Rows are bounded by what
+    was read or sampled (``MAX_ROWS``, ``trajectory.MAX_SAMPLES``).
+    """
+    n = len(columns[0]) if columns else 0
+    if len(header) != len(columns) or any(len(c) != n for c in columns):
+        raise ValueError(f"write_csv_file: {len(header)} names for {len(columns)} columns of "
+                         f"lengths {[len(c) for c in columns]}, expected equal counts")
+    formats = list(formats) if formats is not None else ["%.17g"] * len(columns)
+    if str(path) == "-":
+        _write_rows(sys.stdout, header, columns, formats, n)
+        return
+    target = Path(path)
+    check_output_path(target, inputs)
+    folder = target.parent if str(target.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=folder)
+    try:
+        with os.fdopen(fd, "w", newline="") as f:
+            _write_rows(f, header, columns, formats, n)
+        os.chmod(tmp, _mode_for(target))
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def check_output_path(path: str | os.PathLike[str],
+                      inputs: Iterable[str | os.PathLike[str]]) -> None:
+    """CsvError if output ``path`` is one of the ``inputs`` (the same file, by any name);
+    call it before long work, so that the refusal comes first."""
+    if str(path) == "-":
+        return
+    target = Path(path)
+    for source in inputs:
+        src = Path(source)
+        try:
+            same = target.exists() and src.exists() and os.path.samefile(target, src)
+        except OSError:
+            same = False
+        if same:
+            raise CsvError(f"-o {target}: found the input file {src} itself, expected another "
+                           "file (writing it would destroy the input)")
+
+
+def _mode_for(target: Path) -> int:
+    """The mode a plain open() would give the file: the old file's, else 0666 less umask."""
+    try:
+        return target.stat().st_mode & 0o7777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
+def _write_rows(f: TextIO, header: Sequence[str], columns: Sequence[np.ndarray],
+                formats: Sequence[str], n: int) -> None:
+    f.write(",".join(header) + "\n")
+    row = ",".join(formats)
+    for start in range(0, n, _CHUNK_ROWS):
+        chunk = zip(*(np.asarray(c[start:start + _CHUNK_ROWS]).tolist() for c in columns))
+        f.write("\n".join(row % values for values in chunk))
+        f.write("\n")
