@@ -114,6 +114,14 @@ class _Parser:
 
     def feed(self, text: str, first_line: int) -> None:
         """Parse whole lines ``text`` whose first is line ``first_line`` (1-based)."""
+        if self.names and "#" not in text and text.strip():
+            # The common chunk: data rows only, one a line; numpy parses the text as it is.
+            count = text.count("\n") + 1
+            block = self._fast(text, count)
+            if block is not None:
+                self._store(block, np.arange(first_line, first_line + count),
+                            lambda k: text.split("\n")[k])
+                return
         kept = [(first_line + i, line) for i, line in enumerate(text.split("\n"))
                 if line.strip() and not line.lstrip().startswith("#")]
         if not self.names and kept:
@@ -124,36 +132,40 @@ class _Parser:
             self.lines = np.empty(rows, dtype=np.int64)
         if not kept:
             return
-        n, start = len(kept), self.rows
-        if start + n > self.max_rows:
-            raise CsvError(f"{self.source}: found more than {self.max_rows} data rows, expected "
-                           f"at most {self.max_rows} (the row cap: split the file)")
-        block = self._fast(kept)
+        self._check_cap(len(kept))
+        block = self._fast("\n".join(line for _, line in kept), len(kept))
         if block is None:
             block = np.array([_row(line, no, self.names, self.source) for no, line in kept])
-        self._check_finite(block, kept)
-        self.table[start:start + n] = block
-        self.lines[start:start + n] = [no for no, _ in kept]
-        self.rows += n
+        self._store(block, [no for no, _ in kept], lambda k: kept[k][1])
 
-    def _fast(self, kept: list[tuple[int, str]]) -> np.ndarray | None:
-        """The block by numpy's C parser; None where it refuses (the slow path says why)."""
-        text = "\n".join(line for _, line in kept)
+    def _check_cap(self, n: int) -> None:
+        if self.rows + n > self.max_rows:
+            raise CsvError(f"{self.source}: found more than {self.max_rows} data rows, expected "
+                           f"at most {self.max_rows} (the row cap: split the file)")
+
+    def _fast(self, text: str, rows: int) -> np.ndarray | None:
+        """``rows`` rows by numpy's C parser; None where it refuses or finds another count
+        (a blank line, a bad row: the per-line path then says which)."""
         try:
             block = np.loadtxt(io.StringIO(text), delimiter=",", quotechar='"', comments=None,
                                dtype=np.float64, ndmin=2)
         except ValueError:
             return None
-        return block if block.shape == (len(kept), len(self.names)) else None
+        return block if block.shape == (rows, len(self.names)) else None
 
-    def _check_finite(self, block: np.ndarray, kept: list[tuple[int, str]]) -> None:
+    def _store(self, block: np.ndarray, line_numbers, line_of) -> None:
+        """Check and keep a parsed block; ``line_of(k)`` is the text of its row k."""
+        n = len(block)
+        self._check_cap(n)
         bad = ~np.isfinite(block)
         if bad.any():
             k, col = map(int, np.argwhere(bad)[0])
-            no, line = kept[k]
-            text = next(csv.reader([line]))[col].strip()
-            raise CsvError(f"{self.source}: row {no}, column {self.names[col]!r}: found "
-                           f"{text!r}, expected a finite number")
+            field = next(csv.reader([line_of(k)]))[col].strip()
+            raise CsvError(f"{self.source}: row {line_numbers[k]}, column "
+                           f"{self.names[col]!r}: found {field!r}, expected a finite number")
+        self.table[self.rows:self.rows + n] = block
+        self.lines[self.rows:self.rows + n] = line_numbers
+        self.rows += n
 
     def finish(self) -> CsvTable:
         if not self.names:
