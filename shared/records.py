@@ -97,15 +97,12 @@ SERVO_FEEDBACK = _record([
     ("faults", _U8),                    # latched fault word
 ])
 
-# The servo's and supervisor's own status of one tick (telemetry, timing reports).
+# The servo's and supervisor's own status of one tick, beside its SERVO_FEEDBACK (which holds
+# the tick, its time, the state and the faults): timing and what the tick worked from.
 SERVO_STATUS = _record([
-    ("tick", _I8),
-    ("t_ns", _I8),                      # the tick's deadline
-    ("lateness_ns", _I8),               # wake-up minus deadline
+    ("lateness_ns", _I8),               # wake-up minus the tick's deadline
     ("exec_ns", _I8),                   # read -> write time of the tick
     ("overruns", _I8),                  # ticks so far whose work missed the next deadline
-    ("state", _I4),                     # supervisor state
-    ("faults", _U8),                    # latched fault word
     ("board_status", _I8),              # hal.Status of the tick's read | write
     ("model_tick", _I8),                # tick of the dynamics model used (-1: the start model)
     ("model_age_ticks", _I8),           # tick - model_tick
@@ -113,9 +110,21 @@ SERVO_STATUS = _record([
     ("fifo_level", _I4),                # setpoints waiting in the FIFO after this tick
 ])
 
+# One tick of telemetry, DSP -> PC through the telemetry ring (and on to zenoh, traces).
+TELEMETRY = _record([
+    ("feedback", SERVO_FEEDBACK),       # tick, time, l, l_dot, u, s, e, state, faults
+    ("status", SERVO_STATUS),           # timing, model age, FIFO level
+    ("setpoint", SETPOINT),             # the setpoint the law tracked this tick
+    ("u_request_n", _F8, _LEGS),        # the law's forces before the force limit
+    ("true_l_m", _F8, _LEGS),           # the plant's true leg lengths (simulated board only)
+    ("true_pose_m_rad", _F8, _LEGS),    # the plant's true pose (simulated board only)
+    ("truth_valid", np.uint8),          # 1: the two above come from the board's truth
+])
+
 RECORDS: dict[str, np.dtype] = {
     "board_feedback": BOARD_FEEDBACK, "board_command": BOARD_COMMAND, "setpoint": SETPOINT,
     "dynamics": DYNAMICS, "servo_feedback": SERVO_FEEDBACK, "servo_status": SERVO_STATUS,
+    "telemetry": TELEMETRY,
 }
 
 
