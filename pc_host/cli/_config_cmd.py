@@ -7,9 +7,12 @@ import sys
 import typing
 
 from rich.console import Console
+from rich.padding import Padding
 from rich.table import Table
+from rich.text import Text
 
 from pc_host.cli._common import config_from_args
+from pc_host.cli._console import stdout_console
 from shared.config import Config, config_to_toml, describe
 from shared.config._schema import to_plain
 
@@ -32,13 +35,16 @@ def run_show(args: argparse.Namespace) -> int:
     return 0
 
 
+# Below this many columns the five-column table wraps every cell to a few letters a line:
+# each key is then a heading line and its meaning indented under it.
+_TABLE_MIN_WIDTH = 120
+_TITLE = "configuration keys (plant.<section>.* may override any machine key)"
+
+
 def run_describe(args: argparse.Namespace, console: Console | None = None) -> int:
-    console = console or Console()
+    console = console or stdout_console()
     values = _flatten(to_plain(config_from_args(args)))
-    table = Table(title="configuration keys (plant.<section>.* may override any machine key)")
-    table.add_column("key", no_wrap=True)
-    for column in ("value", "unit", "allowed", "meaning"):
-        table.add_column(column, overflow="fold")
+    rows = []
     for key, spec in describe(Config):
         if not key.startswith(args.prefix):
             continue
@@ -47,8 +53,25 @@ def run_describe(args: argparse.Namespace, console: Console | None = None) -> in
         allowed = spec.expected("").strip()
         if spec.unit:
             allowed = allowed.replace(f"[{spec.unit}]", "").strip()
-        table.add_row(key, shown, spec.unit, allowed, spec.doc)
-    console.print(table)
+        rows.append((key, shown, spec.unit, allowed, spec.doc))
+    if console.width >= _TABLE_MIN_WIDTH:
+        table = Table(title=_TITLE)
+        table.add_column("key", no_wrap=True)
+        for column in ("value", "unit", "allowed", "meaning"):
+            table.add_column(column, overflow="fold")
+        for row in rows:
+            table.add_row(*row)
+        console.print(table)
+        return 0
+    console.print(Text(_TITLE, style="bold"))
+    for key, shown, unit, allowed, doc in rows:
+        head = Text(key, style="bold")
+        head.append(f" = {shown}" + (f" {unit}" if unit else ""))
+        if allowed:
+            head.append(f"  ({allowed})", style="dim")
+        console.print(head)
+        if doc:
+            console.print(Padding(Text(doc), (0, 0, 0, 4)))
     return 0
 
 

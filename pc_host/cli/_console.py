@@ -1,0 +1,44 @@
+"""The terminal of every command: rich consoles that never read user text as markup and that
+treat a closed pipe as the reader's choice, not an error.
+
+Markup is off (``markup=False``): paths, config values, units such as ``[s]`` and any text
+a user supplied are shown as they are, never parsed as rich tags (``[/]`` would raise,
+``[red]`` would vanish). The commands' own colours are styles on ``rich.text.Text`` objects.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from rich.console import Console
+from rich.text import Text
+
+
+class CliConsole(Console):
+    """A Console with markup and auto-highlighting off whose broken pipe is BrokenPipeError.
+
+    rich's own reaction to a broken pipe is SystemExit(1), the exit code of "violation found";
+    raising BrokenPipeError instead lets ``spm``'s main turn it into exit 0 (``spm check
+    paper | head``)."""
+
+    def __init__(self, **kwargs):
+        kwargs.setdefault("markup", False)
+        kwargs.setdefault("highlight", False)
+        super().__init__(**kwargs)
+
+    def on_broken_pipe(self) -> None:
+        self.quiet = True
+        raise BrokenPipeError
+
+
+def stdout_console() -> CliConsole:
+    return CliConsole()
+
+
+def stderr_console() -> CliConsole:
+    return CliConsole(file=sys.stderr)
+
+
+def styled(text: str, style: str) -> Text:
+    """``text`` (shown as it is) in ``style``, e.g. styled("VIOLATED", "red")."""
+    return Text(text, style=style)
