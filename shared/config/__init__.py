@@ -6,6 +6,7 @@ all problems are reported together in one :class:`shared.errors.ConfigError`.
 """
 
 from shared.config._config import Config
+from shared.config._dsp import WATCHDOG_MIN_PERIODS, DspConfig
 from shared.config._hal import HalConfig, PlantConfig
 from shared.config._layout import circle_points, paired_hexapod_joints
 from shared.config._load import config_to_toml, default_layer, load_config
@@ -24,7 +25,8 @@ from shared.config._schema import Spec, describe, frozen_array, param, section
 from shared.config._solver import KinematicsSettings
 
 __all__ = [
-    "MACHINE_SECTIONS", "Actuator", "Config", "Cylinder", "Geometry", "HalConfig",
+    "MACHINE_SECTIONS", "WATCHDOG_MIN_PERIODS", "Actuator", "Config", "Cylinder", "DspConfig",
+    "Geometry", "HalConfig",
     "KinematicsSettings", "Leg", "Machine", "Platform", "PlantConfig", "Rod", "Spec", "World",
     "circle_points", "config_to_toml", "default_layer", "describe", "frozen_array",
     "load_config", "paired_hexapod_joints", "param", "section",

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from shared.config._dsp import DspConfig, watchdog_problems
 from shared.config._hal import HalConfig, PlantConfig
 from shared.config._machine import Actuator, Geometry, Leg, Machine, Platform, World
 from shared.config._schema import section
@@ -31,6 +32,7 @@ class Config:
     actuator: Actuator = section(Actuator, "ball-screw actuators and drives")
     world: World = section(World, "gravity")
     kinematics: KinematicsSettings = section(KinematicsSettings, "forward-kinematics solver")
+    dsp: DspConfig = section(DspConfig, "servo loop timing")
     hal: HalConfig = section(HalConfig, "board backend")
     plant: PlantConfig = section(PlantConfig, "simulated plant (true parameters)")
 
@@ -42,10 +44,12 @@ class Config:
     def _check(self) -> list[Problem]:
         """Rules across sections: the board's reference pose must lie within the nominal
         machine's stroke, or the zero offsets would be nonsense. (``hal.sim.initial_pose`` is
-        checked against the plant's true geometry by the loader, once it has resolved it.)"""
+        checked against the plant's true geometry by the loader, once it has resolved it.)
+        The board's watchdog must outlast the servo period with margin (see _dsp)."""
         return [*self.geometry.stroke_problems("hal.homing.reference_pose",
                                                self.hal.homing.reference_pose, "[geometry]"),
-                *self._condition_problems()]
+                *self._condition_problems(),
+                *watchdog_problems(self.dsp, self.hal.watchdog.timeout_s)]
 
     def _condition_problems(self) -> list[Problem]:
         """The FK's singularity bound must leave room above the neutral pose's own condition

@@ -32,8 +32,9 @@ class ScalingConfig:
 class WatchdogConfig:
     """The board's DAC watchdog: outputs forced to 0 V when not refreshed in time."""
 
-    timeout_s: float = param(0.005, "s", "DACs go to 0 V this long after the last write",
-                             gt=0, le=1.0)
+    # 5 periods of the default [dsp] period_ns; the loader refuses less than 2 periods.
+    timeout_s: float = param(0.005, "s", "DACs go to 0 V this long after the last write "
+                             "(>= 2 x dsp.period_ns)", gt=0, le=1.0)
 
 
 @dataclass(frozen=True, eq=False)

@@ -221,13 +221,15 @@ def test_a_write_exactly_on_the_deadline_comes_too_late(make_sim, mode):
 
 
 @pytest.mark.parametrize("mode", ["realtime", "lockstep"])
-def test_watchdog_with_the_timeout_equal_to_the_period_bites_in_a_stall(make_sim, mode):
-    board = make_sim(f"hal.sim.mode={mode}", "hal.watchdog.timeout_s=0.001")
+def test_watchdog_with_the_shortest_timeout_bites_in_a_stall(make_sim, mode):
+    """Two periods, the least the config allows (timeout == period would bite a punctual
+    loop: a write exactly on the deadline is too late)."""
+    board = make_sim(f"hal.sim.mode={mode}", "hal.watchdog.timeout_s=0.002")
     _driving(board)
     fb = board.read(100 * PERIOD_NS, PERIOD_NS)      # the loop stalls for 100 ms
     assert fb.status & Status.WATCHDOG and np.all(fb.dac_v == 0.0)
     if mode == "realtime":
-        assert board.port.bitten_at_ns == PERIOD_NS  # at its time, inside the catch-up
+        assert board.port.bitten_at_ns == 2 * PERIOD_NS  # at its time, inside the catch-up
         assert abs(board.port.plant.leg_rates()).max() < 1e-3
 
 
