@@ -3,11 +3,10 @@ fixtures ``board_config``, ``clock`` and ``board`` (a configured Board, closed a
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
 from hal import BoardState, create_board, load_port_class
+from shared.clock import VirtualClock, WallClock
 from shared.config import load_config
 
 
@@ -17,29 +16,6 @@ def pytest_addoption(parser) -> None:
                     help="backend name (or module:Class) to run the board suite against; "
                          "may be given more than once")
     group.addoption("--board-config", default=None, help="configuration file for that board")
-
-
-class VirtualClock:
-    """Time for a board that takes time only from its caller: sleeping is instant."""
-
-    def __init__(self) -> None:
-        self.t_ns = 1_000_000_000
-
-    def now_ns(self) -> int:
-        return self.t_ns
-
-    def sleep_ns(self, dt_ns: int) -> None:
-        self.t_ns += int(dt_ns)
-
-
-class WallClock:
-    """The wall clock, for real hardware (its watchdog runs on its own oscillator)."""
-
-    def now_ns(self) -> int:
-        return time.perf_counter_ns()
-
-    def sleep_ns(self, dt_ns: int) -> None:
-        time.sleep(dt_ns * 1e-9)
 
 
 def board_names(config) -> list[str]:
@@ -61,7 +37,9 @@ def board_config(request, board_name):
 @pytest.fixture
 def clock(board_config):
     cls = load_port_class(board_config.hal.board)
-    return WallClock() if cls.needs_wall_clock else VirtualClock()
+    # Real hardware keeps its own time: real sleeps. Else time passes only when the suite
+    # says (sleeping is instant), from an arbitrary non-zero start.
+    return WallClock() if cls.needs_wall_clock else VirtualClock(1_000_000_000)
 
 
 @pytest.fixture

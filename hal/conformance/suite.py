@@ -29,12 +29,19 @@ PERIOD_NS = 1_000_000
 
 
 def cycle(board, clock, command, n=1):
-    """n servo cycles (read, write, wait one period); returns the last feedback."""
+    """n servo cycles (read, write, wait for the next period); returns the last feedback."""
+    deadline = clock.now_ns()
     for _ in range(n):
         fb = board.read(clock.now_ns(), PERIOD_NS)
         board.write(clock.now_ns(), PERIOD_NS, command)
-        clock.sleep_ns(PERIOD_NS)
+        deadline += PERIOD_NS
+        clock.sleep_until_ns(deadline)
     return board.read(clock.now_ns(), PERIOD_NS) if n else fb
+
+
+def wait_ns(clock, dt_ns):
+    """Let at least ``dt_ns`` pass from now (a stall of the loop)."""
+    clock.sleep_until_ns(clock.now_ns() + dt_ns)
 
 
 def expected_volts(board, force_n):
@@ -186,10 +193,12 @@ class Calls:
         return status
 
     def cycles(self, command, n):
+        deadline = self.clock.now_ns()
         for _ in range(n):
             self.read()
             self.write(command)
-            self.clock.sleep_ns(PERIOD_NS)
+            deadline += PERIOD_NS
+            self.clock.sleep_until_ns(deadline)
         return self.read()
 
     def since_write_ns(self):
@@ -222,12 +231,12 @@ def test_watchdog_bites_at_its_timeout_and_holds_until_reset(board, clock, board
     if _no_bite_expected(calls, timeout_ns, "outputs while refreshed"):
         assert np.all(fb.dac_v[:6] != 0.0) and fb.status & Status.WATCHDOG == 0
     calls.write(cmd)
-    clock.sleep_ns(timeout_ns * 8 // 10)                 # the loop stalls: 0.8 x timeout
+    wait_ns(clock, timeout_ns * 8 // 10)                 # the loop stalls: 0.8 x timeout
     fb = calls.read()
     if _no_bite_expected(calls, timeout_ns, "no bite before the timeout"):
         assert fb.status & Status.WATCHDOG == 0, "the watchdog bit before its timeout"
         assert np.allclose(fb.dac_v[:6], expected_volts(board, cmd.force_n))
-    clock.sleep_ns(timeout_ns * 4 // 10)                 # 1.2 x timeout since the write
+    wait_ns(clock, timeout_ns * 4 // 10)                 # 1.2 x timeout since the write
     assert calls.since_write_ns() >= timeout_ns * 12 // 10
     fb = calls.read()
     assert fb.status & Status.WATCHDOG, "no bite 1.2 x the timeout after the last write"
@@ -277,7 +286,7 @@ def test_timer_counts_in_range(board, clock):
     ticks = []
     for _ in range(5):
         ticks.append(board.read(clock.now_ns(), PERIOD_NS).timer_ticks)
-        clock.sleep_ns(PERIOD_NS)
+        wait_ns(clock, PERIOD_NS)
     assert all(0 <= t < 1 << TIMER_BITS for t in ticks)
     if not board.port.needs_wall_clock:     # virtual time: exactly the elapsed ticks
         rate = board.port.timer_hz * PERIOD_NS // 1_000_000_000
