@@ -19,6 +19,8 @@ Imports: ``shared`` only.
 from hal._board import Board
 from hal._port import (
     ADC_BITS,
+    CODE_MAX,
+    CODE_MIN,
     COUNTER_BITS,
     DAC_BITS,
     FULL_SCALE_V,
@@ -31,6 +33,10 @@ from hal._port import (
     WATCHDOG_BITTEN,
     RawInputs,
     RawPort,
+    code_to_volts,
+    codes_to_volts_into,
+    volts_to_code,
+    volts_to_codes_into,
 )
 from hal._registry import (
     BUILTIN_BOARDS,
@@ -41,12 +47,16 @@ from hal._registry import (
 )
 from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac
 from hal._types import STICKY, BoardState, Command, Feedback, Status
+from hal._watchdog import BoardTimer, SoftwareWatchdog
 
 __all__ = [
-    "ADC_BITS", "BUILTIN_BOARDS", "COUNTER_BITS", "DAC_BITS", "ENTRY_POINT_GROUP",
+    "ADC_BITS", "BUILTIN_BOARDS", "CODE_MAX", "CODE_MIN", "COUNTER_BITS", "DAC_BITS",
+    "ENTRY_POINT_GROUP",
     "FULL_SCALE_V", "N_ADC", "N_COUNTERS", "N_DAC", "N_LEGS", "STICKY", "TIMER_BITS",
     "VOLTS_PER_CODE", "WATCHDOG_BITTEN", "Board", "BoardState", "Command", "CurrentAdc",
     "EncoderUnwrap",
     "Feedback", "ForceDac", "RawInputs", "RawPort", "Status", "VoltsDac", "available_boards",
     "create_board", "load_port_class",
+    "BoardTimer", "SoftwareWatchdog", "code_to_volts", "codes_to_volts_into", "volts_to_code",
+    "volts_to_codes_into",
 ]

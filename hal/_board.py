@@ -16,10 +16,11 @@ from hal._port import (
     AMP_FAULT_SHIFT,
     N_DAC,
     N_LEGS,
-    VOLTS_PER_CODE,
     WATCHDOG_BITTEN,
     RawInputs,
     RawPort,
+    code_to_volts,
+    codes_to_volts_into,
 )
 from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac
 from hal._types import BoardState, Command, Feedback, Status
@@ -94,7 +95,7 @@ class Board:
             raise StartupError(f"board {name!r}: the first read failed ({why})")
         # INACTIVE means no command reaches the motors: check it on the pins, not on trust.
         if raw.dac_readback_codes.any() or raw.amp_enabled:
-            volts = ", ".join(f"{v:.3g}" for v in raw.dac_readback_codes * VOLTS_PER_CODE)
+            volts = ", ".join(f"{v:.3g}" for v in code_to_volts(raw.dac_readback_codes))
             raise StartupError(
                 f"board {name!r}: after open the outputs are not at rest: DAC readback "
                 f"[{volts}] V, amplifier enables 0b{raw.amp_enabled:06b}; expected 0 V on "
@@ -178,7 +179,7 @@ class Board:
         fb.raw_counts[:] = raw.counters
         self.adc.volts_into(raw.adc_codes, fb.adc_v)
         self.adc.amps_into(fb.adc_v[:N_LEGS], fb.motor_current_a)
-        np.multiply(raw.dac_readback_codes, VOLTS_PER_CODE, out=fb.dac_v)
+        codes_to_volts_into(raw.dac_readback_codes, fb.dac_v)
         fb.timer_ticks = raw.timer_ticks
         fb.amp_enabled = raw.amp_enabled
         amp = (raw.status >> AMP_FAULT_SHIFT) & ALL_LEGS

@@ -50,6 +50,35 @@ AMP_FAULT_SHIFT = 0                    # bits 0..5: amplifier i reports a fault
 WATCHDOG_BITTEN = 1 << 8               # the DAC watchdog has fired; outputs forced to 0 V
 
 
+# Volts <-> codes, DAC and ADC alike, written once. The *_into forms allocate nothing (the
+# servo cycle's path); ``work`` is a float scratch array of the same shape, may be ``volts``.
+def volts_to_code(volts: float) -> int:
+    """The converter code nearest ``volts`` (finite), limited to CODE_MIN..CODE_MAX."""
+    return int(min(max(round(volts / VOLTS_PER_CODE), CODE_MIN), CODE_MAX))
+
+
+def code_to_volts(code):
+    """The voltage of a code (int or integer array) -> float or float array, V."""
+    return code * VOLTS_PER_CODE
+
+
+def volts_to_codes_into(volts: np.ndarray, out: np.ndarray, work: np.ndarray) -> np.ndarray:
+    """Codes (n,) int64 of finite ``volts`` (n,) into ``out``: nearest, limited to the range."""
+    np.divide(volts, VOLTS_PER_CODE, out=work)
+    np.rint(work, out=work)
+    np.minimum(work, CODE_MAX, out=work)
+    np.maximum(work, CODE_MIN, out=work)
+    out[:] = work
+    return out
+
+
+def codes_to_volts_into(codes: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Volts (n,) of ``codes`` (n,) into ``out`` (float)."""
+    out[:] = codes               # not np.multiply(codes, ..., out=out): it casts via a buffer
+    out *= VOLTS_PER_CODE
+    return out
+
+
 class RawInputs:
     """One cycle's raw inputs, preallocated and filled in place by ``read_inputs``.
 

@@ -7,7 +7,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from hal._port import CODE_MAX, CODE_MIN, COUNTER_BITS, VOLTS_PER_CODE
+from hal._port import (
+    CODE_MAX,
+    CODE_MIN,
+    COUNTER_BITS,
+    VOLTS_PER_CODE,
+    codes_to_volts_into,
+    volts_to_codes_into,
+)
 
 
 class EncoderUnwrap:
@@ -130,15 +137,12 @@ class VoltsDac:
         v, bad = self._v, self._bad
         status = self.OK
         np.isfinite(volts, out=bad)
-        np.multiply(volts, 1.0 / VOLTS_PER_CODE, out=v)
+        v[:] = volts
         if not bad.all():
             status = self.NOT_FINITE
             np.logical_not(bad, out=bad)
             np.copyto(v, 0.0, where=bad)
-        np.rint(v, out=v)
-        np.minimum(v, CODE_MAX, out=v)
-        np.maximum(v, CODE_MIN, out=v)
-        out[:] = v
+        volts_to_codes_into(v, out, v)
         return status
 
 
@@ -150,8 +154,7 @@ class CurrentAdc:
 
     @staticmethod
     def volts_into(codes: np.ndarray, out: np.ndarray) -> np.ndarray:
-        np.multiply(codes, VOLTS_PER_CODE, out=out)
-        return out
+        return codes_to_volts_into(codes, out)
 
     def amps_into(self, volts: np.ndarray, out: np.ndarray) -> np.ndarray:
         np.multiply(volts, self.amps_per_volt, out=out)

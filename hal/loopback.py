@@ -4,7 +4,8 @@ board driver (docs/writing-a-board-driver.md).
 Its DAC outputs are wired back: ADC channel i reads DAC channel i (0..7), and while a leg's
 amplifier is enabled its counter runs at ``COUNTS_PER_S_PER_V`` counts per second per volt
 on its DAC (an ideal velocity-mode drive). The watchdog, the 24-bit wrap and the 18-bit
-timer behave as on the real board. It does not model forces, a plant or noise: use it to
+timer behave as on the real board (the watchdog and the timer are hal's software ones, as a
+driver for a board without them uses them). It does not model forces, a plant or noise: use it to
 exercise the DSP's loop, supervisor and I/O path without MuJoCo, and copy it to write a
 driver: every line marked ``# HW:`` is where a real driver talks to its board instead.
 """
@@ -14,19 +15,20 @@ from __future__ import annotations
 import numpy as np
 
 from hal._port import (
+    COUNTER_BITS,
     N_ADC,
     N_COUNTERS,
     N_DAC,
     N_LEGS,
-    TIMER_BITS,
     WATCHDOG_BITTEN,
     RawInputs,
     RawPort,
+    codes_to_volts_into,
 )
+from hal._watchdog import BoardTimer, SoftwareWatchdog
 
 COUNTS_PER_S_PER_V = 10_000.0
-_COUNTER_MASK = (1 << 24) - 1
-_TIMER_MASK = (1 << TIMER_BITS) - 1
+_COUNTER_MASK = (1 << COUNTER_BITS) - 1
 
 
 class LoopbackPort(RawPort):
@@ -44,9 +46,10 @@ class LoopbackPort(RawPort):
         self._dac = np.zeros(N_DAC, dtype=np.int64)
         self._enable = 0
         self._counts = np.zeros(N_COUNTERS)
-        self._last_write_ns = 0
-        self._armed = False
-        self._bitten = False
+        self._volts = np.zeros(N_LEGS)
+        self._watchdog = SoftwareWatchdog(self.timeout_ns)   # HW: the board's own
+        self._timer = BoardTimer(self.timer_hz)              # HW: the board's own
+        self._t_ns = 0
         self._open = False
 
     def open(self, t_ns: int) -> None:
@@ -61,6 +64,7 @@ class LoopbackPort(RawPort):
         self._counts[:] = rng.integers(0, 1 << 24, N_COUNTERS)   # arbitrary at power-up
         self._dac[:] = 0
         self._enable = 0
+        self._watchdog.reset()                 # disarmed until the first write
         self._t_ns = t_ns
         self._open = True
 
@@ -75,8 +79,8 @@ class LoopbackPort(RawPort):
         inputs.adc_codes[:N_DAC] = self._dac
         inputs.adc_codes[N_DAC:N_ADC] = 0
         inputs.dac_readback_codes[:] = self._dac
-        inputs.timer_ticks = (t_ns * self.timer_hz // 1_000_000_000) & _TIMER_MASK
-        inputs.status = WATCHDOG_BITTEN if self._bitten else 0
+        inputs.timer_ticks = self._timer.ticks(t_ns)
+        inputs.status = WATCHDOG_BITTEN if self._watchdog.bitten else 0
         inputs.amp_enabled = self._enable
         return True
 
@@ -85,21 +89,18 @@ class LoopbackPort(RawPort):
         if not self._open:
             self.io_error = True
             return False
-        self._run_until(t_ns)
-        if not self._bitten:
+        self._run_until(t_ns)                 # a write on or after the deadline is too late
+        if self._watchdog.refresh(t_ns):
             # HW: one block write of the DAC registers and the enable bits; it also
             # refreshes the board's watchdog.
             self._dac[:] = dac_codes
             self._enable = amp_enable
-            self._last_write_ns = t_ns
-            self._armed = True
         return True
 
     def reset(self, t_ns: int) -> None:
         super().reset(t_ns)
         # HW: re-arm the watchdog, clear the amplifiers' fault latches.
-        self._bitten = False
-        self._armed = False
+        self._watchdog.reset()
         self._dac[:] = 0
         self._enable = 0
 
@@ -111,9 +112,10 @@ class LoopbackPort(RawPort):
 
     # ---- the loopback's "hardware" (a real driver has none of this) -----------------------
     def _run_until(self, t_ns: int) -> None:
-        if self._armed and not self._bitten and t_ns - self._last_write_ns >= self.timeout_ns:
-            self._run(self._last_write_ns + self.timeout_ns)
-            self._bitten = True
+        watchdog = self._watchdog
+        if watchdog.expired(t_ns):            # it bit at its deadline, not at this call
+            self._run(watchdog.deadline_ns)
+            watchdog.bite()
             self._dac[:] = 0
             self._enable = 0
         self._run(t_ns)
@@ -123,5 +125,5 @@ class LoopbackPort(RawPort):
         self._t_ns = max(t_ns, self._t_ns)
         if self._enable and dt:
             on = (self._enable >> np.arange(N_LEGS)) & 1
-            volts = self._dac[:N_LEGS] * (10.0 / 2048)
+            volts = codes_to_volts_into(self._dac[:N_LEGS], self._volts)
             self._counts += on * volts * COUNTS_PER_S_PER_V * dt

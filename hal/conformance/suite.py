@@ -20,6 +20,7 @@ from hal import (
     Command,
     RawInputs,
     Status,
+    code_to_volts,
     create_board,
 )
 from shared.errors import OperationError
@@ -47,7 +48,7 @@ def wait_ns(clock, dt_ns):
 def expected_volts(board, force_n):
     """DAC volts the device logic must produce for ``force_n``: rounded, limited codes."""
     codes = np.rint(np.asarray(force_n) * board.dac.codes_per_newton)
-    return np.clip(codes, board.dac.code_low, board.dac.code_high) * VOLTS_PER_CODE
+    return code_to_volts(np.clip(codes, board.dac.code_low, board.dac.code_high))
 
 
 def test_lifecycle_and_its_transitions(board_config, clock):
@@ -142,8 +143,8 @@ def test_forces_beyond_the_peak_saturate(board, clock, board_config):
     cmd.force_n[:] = [peak * 2, -peak * 2, peak * 1.01, 10, -10, 0]
     assert board.write(clock.now_ns(), PERIOD_NS, cmd) & Status.SATURATED
     fb = board.read(clock.now_ns(), PERIOD_NS)
-    assert fb.dac_v[0] == pytest.approx(board.dac.code_high * VOLTS_PER_CODE)
-    assert fb.dac_v[1] == pytest.approx(board.dac.code_low * VOLTS_PER_CODE)
+    assert fb.dac_v[0] == pytest.approx(code_to_volts(board.dac.code_high))
+    assert fb.dac_v[1] == pytest.approx(code_to_volts(board.dac.code_low))
     assert np.all(np.abs(fb.dac_v[:3]) * board.dac.force_per_volt <= peak)
 
 

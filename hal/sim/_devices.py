@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from hal._port import CODE_MAX, CODE_MIN, COUNTER_BITS, N_ADC, N_LEGS, VOLTS_PER_CODE
+from hal._port import COUNTER_BITS, N_ADC, N_LEGS, volts_to_codes_into
 
 _BITS = 1 << np.arange(N_LEGS)
 ALL_ON = (1 << N_LEGS) - 1
@@ -138,9 +138,4 @@ class Adc:
             v[:] = 0.0
         np.multiply(force_n, self.volts_per_newton, out=self._f)
         v[:N_LEGS] += self._f
-        v *= 1.0 / VOLTS_PER_CODE
-        np.rint(v, out=v)
-        np.minimum(v, CODE_MAX, out=v)
-        np.maximum(v, CODE_MIN, out=v)
-        out[:] = v
-        return out
+        return volts_to_codes_into(v, out, v)

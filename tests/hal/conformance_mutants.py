@@ -13,14 +13,14 @@ class EarlyBite(LoopbackPort):
     """The watchdog bites after 0.3 x the configured timeout."""
     def __init__(self, config):
         super().__init__(config)
-        self.timeout_ns = self.timeout_ns * 3 // 10
+        self._watchdog.timeout_ns = self.timeout_ns * 3 // 10
 
 
 class LateBite(LoopbackPort):
     """The watchdog bites after 2 x the configured timeout."""
     def __init__(self, config):
         super().__init__(config)
-        self.timeout_ns *= 2
+        self._watchdog.timeout_ns = self.timeout_ns * 2
 
 
 class NoWatchdog(LoopbackPort):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hal import STICKY, Command, Status
+from hal import STICKY, Command, Status, volts_to_code
 from shared.errors import StartupError
 from tests.hal.sim_helpers import PERIOD_NS, hold_command, run
 
@@ -55,7 +55,7 @@ def test_stuck_dac(make_sim):
     fb, t_ns = run(board, command_of, t_ns, 10)
     fb = board.read(t_ns, PERIOD_NS)
     assert fb.dac_v[3] == pytest.approx(1.5, abs=0.005)
-    assert board.dac_codes[3] != round(1.5 / (10 / 2048))    # the write asked for else
+    assert board.dac_codes[3] != volts_to_code(1.5)    # the write asked for else
     amps = 1.5 * 72.0 / board.config.plant.amplifier.force_per_amp_n_per_a
     assert fb.motor_current_a[3] == pytest.approx(amps, abs=0.05)   # the drive follows the pin
     board.deactivate(t_ns)                                   # stuck even against the zeroing

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hal import Command, Status
+from hal import VOLTS_PER_CODE, Command, Status, code_to_volts
 from shared.errors import ConfigError
 from shared.kinematics import Kinematics
 from tests.hal.sim_helpers import PERIOD_NS, hold_command, run
@@ -61,7 +61,7 @@ def test_current_monitors_read_the_amplifier_force(make_sim):
     fb = board.read(t_ns, PERIOD_NS)
     force = board.port.amplifiers.force_n
     expected = force / board.config.plant.amplifier.force_per_amp_n_per_a
-    lsb_a = 10.0 / 2048 * board.config.hal.scaling.current_per_volt_a_per_v
+    lsb_a = VOLTS_PER_CODE * board.config.hal.scaling.current_per_volt_a_per_v
     assert np.all(np.abs(fb.motor_current_a - expected) < 5 * lsb_a)
     assert np.all(fb.motor_current_a > 1.0)
 
@@ -80,7 +80,7 @@ def test_amplifier_gain_saturation_and_lag(make_sim):
     cmd.force_n[:] = 5000.0
     board.write(PERIOD_NS, PERIOD_NS, cmd)
     assert np.allclose(board.port.amplifiers.target_n,
-                       min(70.0 * board.dac.code_high * 10 / 2048, 720.0))
+                       min(70.0 * code_to_volts(board.dac.code_high), 720.0))
 
 
 def test_lockstep_advances_exactly_one_period_per_write(make_sim):

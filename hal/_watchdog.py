@@ -1,0 +1,68 @@
+"""A software DAC watchdog and the board's free-running timer, on the caller's ``t_ns``.
+
+For drivers whose board lacks either (and for the built-in ``sim`` and ``loopback`` boards):
+the port refreshes the watchdog on every write and asks it, on every call, whether it has
+expired; when it has, the port forces its outputs to 0 V, drops the enables and bites it,
+which latches until ``reset``. No clock is read: time comes with each call.
+"""
+
+from __future__ import annotations
+
+from hal._port import TIMER_BITS
+
+
+class SoftwareWatchdog:
+    """Expires ``timeout_ns`` after the last refresh; a bite latches until ``reset``.
+
+    Disarmed until the first ``refresh`` (a board that has never been written keeps its
+    outputs at 0 V anyway). The deadline is exclusive: a call landing exactly on it finds the
+    watchdog expired, so a write exactly one timeout after the last one comes too late.
+    """
+
+    __slots__ = ("timeout_ns", "deadline_ns", "armed", "bitten")
+
+    def __init__(self, timeout_ns: int):
+        if timeout_ns <= 0:
+            raise ValueError(f"SoftwareWatchdog: found timeout_ns = {timeout_ns}, expected > 0")
+        self.timeout_ns = int(timeout_ns)
+        self.deadline_ns = 0        # caller's time at which it expires, once armed
+        self.armed = False
+        self.bitten = False
+
+    def refresh(self, t_ns: int) -> bool:
+        """A write at ``t_ns``: the deadline moves to ``t_ns + timeout_ns``. False (and no
+        effect) once bitten. Call ``expired`` first: a late write must not revive it."""
+        if self.bitten:
+            return False
+        self.armed = True
+        self.deadline_ns = t_ns + self.timeout_ns
+        return True
+
+    def expired(self, t_ns: int) -> bool:
+        """True if armed, not yet bitten, and ``t_ns`` has reached the deadline."""
+        return self.armed and not self.bitten and t_ns >= self.deadline_ns
+
+    def bite(self) -> None:
+        """Latch the bite (the port zeroes its outputs): refreshes are ignored until reset."""
+        self.bitten = True
+
+    def reset(self) -> None:
+        """Clear a bite and disarm: the next refresh arms it again."""
+        self.bitten = False
+        self.armed = False
+
+
+class BoardTimer:
+    """A free-running ``bits``-bit counter at ``hz``, read at the caller's ``t_ns``."""
+
+    __slots__ = ("hz", "mask")
+
+    def __init__(self, hz: int, bits: int = TIMER_BITS):
+        if hz <= 0 or bits <= 0:
+            raise ValueError(f"BoardTimer: found hz = {hz}, bits = {bits}, expected both > 0")
+        self.hz = int(hz)
+        self.mask = (1 << bits) - 1
+
+    def ticks(self, t_ns: int) -> int:
+        """The counter at ``t_ns``: whole ticks since t = 0, modulo 2^bits."""
+        return (t_ns * self.hz // 1_000_000_000) & self.mask
