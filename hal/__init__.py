@@ -6,7 +6,7 @@ codes, enables, watchdog) that each backend implements, and the device logic in 
 written once above it. Backends are chosen by name (``[hal] board``) through the registry;
 ``sim`` (hal.sim) is the built-in simulated board driving a MuJoCo plant.
 
-    board = create_board(config)       # UNCONFIGURED
+    board = create_board(config, timing="realtime")   # UNCONFIGURED ("lockstep": harness)
     board.configure(t_ns)              # INACTIVE: feedback valid, outputs 0 V
     board.activate()                   # ACTIVE
     fb = board.read(t_ns, period_ns)   # every cycle
@@ -29,6 +29,7 @@ from hal._port import (
     N_DAC,
     N_LEGS,
     TIMER_BITS,
+    TIMINGS,
     VOLTS_PER_CODE,
     WATCHDOG_BITTEN,
     RawInputs,
@@ -52,7 +53,7 @@ from hal._watchdog import BoardTimer, SoftwareWatchdog
 __all__ = [
     "ADC_BITS", "BUILTIN_BOARDS", "CODE_MAX", "CODE_MIN", "COUNTER_BITS", "DAC_BITS",
     "ENTRY_POINT_GROUP",
-    "FULL_SCALE_V", "N_ADC", "N_COUNTERS", "N_DAC", "N_LEGS", "STICKY", "TIMER_BITS",
+    "FULL_SCALE_V", "N_ADC", "N_COUNTERS", "N_DAC", "N_LEGS", "STICKY", "TIMER_BITS", "TIMINGS",
     "VOLTS_PER_CODE", "WATCHDOG_BITTEN", "Board", "BoardState", "Command", "CurrentAdc",
     "EncoderUnwrap",
     "Feedback", "ForceDac", "RawInputs", "RawPort", "Status", "VoltsDac", "available_boards",

@@ -115,6 +115,7 @@ class Board:
     def activate(self) -> None:
         """INACTIVE -> ACTIVE: from the next write, commands reach the amplifiers."""
         self._require(BoardState.INACTIVE, "activate")
+        self.port.on_activate()
         self.state = BoardState.ACTIVE
 
     def deactivate(self, t_ns: int) -> None:

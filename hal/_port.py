@@ -40,6 +40,7 @@ ADC_BITS = 12
 FULL_SCALE_V = 10.0
 TIMER_BITS = 18
 N_LEGS = 6
+TIMINGS = ("realtime", "lockstep")     # RawPort.timing
 CODE_MIN = -(1 << (DAC_BITS - 1))      # -2048
 CODE_MAX = (1 << (DAC_BITS - 1)) - 1   # +2047
 VOLTS_PER_CODE = FULL_SCALE_V / (1 << (DAC_BITS - 1))  # 4.88 mV, DAC and ADC alike
@@ -105,12 +106,19 @@ class RawPort(ABC):
     Constructed by the registry as ``PortClass(config)`` with the whole resolved Config;
     the constructor must be cheap and must not touch hardware (vendor libraries load in
     ``open``). Class attribute ``needs_wall_clock``: True for real hardware, whose watchdog
-    and timer run on the wall clock (the conformance suite then sleeps for real).
+    and timer run on the wall clock (the conformance suite then sleeps for real); such a
+    port runs only in ``"realtime"`` timing.
+
+    ``timing`` is chosen by whoever runs the board (``create_board(config, timing=...)``)
+    and set before ``open``: ``"realtime"``, the caller's ``t_ns`` is the time (wall clock
+    or virtual); ``"lockstep"``, a port that models time (the simulated plant) advances it by
+    exactly each write's ``period_ns``. A port without a model of time treats both alike.
     """
 
     name: str = "?"
     needs_wall_clock: bool = True
     timer_hz: int = 1
+    timing: str = "realtime"
 
     def __init__(self, config) -> None:
         self.config = config
@@ -139,6 +147,11 @@ class RawPort(ABC):
     def reset(self, t_ns: int) -> None:
         """Re-arm the watchdog, clear latched amplifier faults and io_error (not real time)."""
         self.io_error = False
+
+    def on_activate(self) -> None:
+        """``Board.activate`` calls it (not real time): the servo loop starts with the next
+        read or write. A port whose model keeps its own clock starts that clock there (the
+        simulated plant in realtime). Default: nothing."""
 
     @abstractmethod
     def close(self) -> None:

@@ -21,7 +21,7 @@ import importlib
 from importlib.metadata import entry_points
 
 from hal._board import Board
-from hal._port import RawPort
+from hal._port import TIMINGS, RawPort
 from shared.errors import StartupError
 
 ENTRY_POINT_GROUP = "spm.hal.boards"
@@ -78,13 +78,22 @@ def load_port_class(name: str) -> type[RawPort]:
     return cls
 
 
-def create_board(config, name: str | None = None) -> Board:
+def create_board(config, name: str | None = None, *, timing: str = "realtime") -> Board:
     """An UNCONFIGURED Board on backend ``name`` (default ``config.hal.board``).
 
-    Call ``configure()`` next (that is where the port opens and vendor libraries load).
+    ``timing`` is the runner's: ``"realtime"`` (the real-time loop: time is the caller's
+    ``t_ns``) or ``"lockstep"`` (the lock-step harness: a simulated plant advances one write's
+    period per write); a board that needs the wall clock refuses ``"lockstep"``. Call
+    ``configure()`` next (that is where the port opens and vendor libraries load).
     """
     name = config.hal.board if name is None else name
+    if timing not in TIMINGS:
+        raise StartupError(f"board {name!r}: timing {timing!r}, expected one of "
+                           f"{', '.join(map(repr, TIMINGS))}")
     cls = load_port_class(name)
+    if timing == "lockstep" and cls.needs_wall_clock:
+        raise StartupError(f"board {name!r}: cannot run in lock-step: its watchdog and timer "
+                           "run on the wall clock (needs_wall_clock); use timing='realtime'")
     try:
         port = cls(config)
     except StartupError:
@@ -93,4 +102,5 @@ def create_board(config, name: str | None = None) -> Board:
         raise StartupError(f"board {name!r}: constructing {cls.__name__} failed: "
                            f"{type(exc).__name__}: {exc}") from exc
     port.name = name
+    port.timing = timing
     return Board(port, config)

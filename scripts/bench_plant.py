@@ -40,7 +40,7 @@ VARIANTS = [
 
 
 def bench(overrides: list[str], cycles: int) -> float:
-    board = create_board(load_config(None, overrides))
+    board = create_board(load_config(None, overrides), timing="lockstep")
     board.configure(0)
     board.activate()
     plant = board.port.plant

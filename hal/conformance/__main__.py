@@ -1,5 +1,6 @@
-"""``python -m hal.conformance NAME [--config FILE | --config=FILE] [pytest options]``:
-run the board conformance suite against backend NAME (or a ``module:Class`` path)."""
+"""``python -m hal.conformance NAME [--config FILE] [--timing realtime|lockstep] [pytest
+options]``: run the board conformance suite against backend NAME (or a ``module:Class``
+path). ``--config=FILE`` and ``--timing=T`` work too."""
 
 from __future__ import annotations
 
@@ -26,14 +27,14 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def pytest_args(name: str, rest: list[str]) -> list[str]:
-    """pytest's arguments for board ``name``; ``--config FILE`` and ``--config=FILE`` become
-    the plugin's ``--board-config``, the rest goes to pytest as it is."""
+    """pytest's arguments for board ``name``; ``--config`` and ``--timing`` (either form)
+    become the plugin's ``--board-config`` and ``--board-timing``, the rest goes to pytest
+    as it is."""
     passed = []
     for arg in rest:
-        if arg == "--config":
-            arg = "--board-config"
-        elif arg.startswith("--config="):
-            arg = "--board-config=" + arg.partition("=")[2]
+        for ours in ("--config", "--timing"):
+            if arg == ours or arg.startswith(ours + "="):
+                arg = "--board-" + arg[2:]
         passed.append(arg)
     suite = Path(__file__).with_name("suite.py")
     return [str(suite), "-p", "hal.conformance.plugin", "--board", name,

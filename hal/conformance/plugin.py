@@ -1,11 +1,12 @@
-"""Pytest plugin of the conformance suite: ``--board NAME``, ``--board-config FILE`` and the
-fixtures ``board_config``, ``clock`` and ``board`` (a configured Board, closed afterwards)."""
+"""Pytest plugin of the conformance suite: ``--board NAME``, ``--board-config FILE``,
+``--board-timing realtime|lockstep`` and the fixtures ``board_config``, ``clock``, ``timing``
+and ``board`` (a configured Board, closed afterwards)."""
 
 from __future__ import annotations
 
 import pytest
 
-from hal import BoardState, create_board, load_port_class
+from hal import TIMINGS, BoardState, create_board, load_port_class
 from shared.clock import VirtualClock, WallClock
 from shared.config import load_config
 
@@ -16,6 +17,9 @@ def pytest_addoption(parser) -> None:
                     help="backend name (or module:Class) to run the board suite against; "
                          "may be given more than once")
     group.addoption("--board-config", default=None, help="configuration file for that board")
+    group.addoption("--board-timing", default=None, choices=TIMINGS,
+                    help="the board's timing (default: the one matching the clock: realtime "
+                         "on the wall clock, lockstep on the virtual clock)")
 
 
 def board_names(config) -> list[str]:
@@ -43,8 +47,17 @@ def clock(board_config):
 
 
 @pytest.fixture
-def board(board_config, clock):
-    b = create_board(board_config)
+def timing(request, clock):
+    """The timing the board runs in: --board-timing, else the one matching the clock."""
+    chosen = request.config.getoption("--board-timing", default=None)
+    if chosen is not None:
+        return chosen
+    return "realtime" if isinstance(clock, WallClock) else "lockstep"
+
+
+@pytest.fixture
+def board(board_config, clock, timing):
+    b = create_board(board_config, timing=timing)
     b.configure(clock.now_ns())
     try:
         yield b

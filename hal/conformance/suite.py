@@ -51,8 +51,8 @@ def expected_volts(board, force_n):
     return code_to_volts(np.clip(codes, board.dac.code_low, board.dac.code_high))
 
 
-def test_lifecycle_and_its_transitions(board_config, clock):
-    b = create_board(board_config)
+def test_lifecycle_and_its_transitions(board_config, clock, timing):
+    b = create_board(board_config, timing=timing)
     assert b.state is BoardState.UNCONFIGURED
     assert b.read(clock.now_ns(), PERIOD_NS).status & Status.NOT_READY
     with pytest.raises(OperationError):

@@ -1,5 +1,6 @@
-"""The simulated board's devices between its registers and the plant: servo amplifiers,
-encoder counters, ADC inputs. Each is a small state machine over (6,) arrays."""
+"""The simulated board's devices between its registers and the plant: DAC pins, servo
+amplifiers, encoder counters, ADC inputs, each a small state machine over (6,) or (8,) arrays,
+and ``SimDevices``, the set of them that the port drives and the fault injector acts on."""
 
 from __future__ import annotations
 
@@ -7,7 +8,15 @@ import math
 
 import numpy as np
 
-from hal._port import COUNTER_BITS, N_ADC, N_LEGS, volts_to_codes_into
+from hal._port import (
+    COUNTER_BITS,
+    N_ADC,
+    N_DAC,
+    N_LEGS,
+    codes_to_volts_into,
+    volts_to_code,
+    volts_to_codes_into,
+)
 
 _BITS = 1 << np.arange(N_LEGS)
 ALL_ON = (1 << N_LEGS) - 1
@@ -17,6 +26,31 @@ def mask_to_bool(mask: int, out: np.ndarray) -> np.ndarray:
     """Bit mask -> (6,) bool, written into ``out``."""
     np.not_equal(np.bitwise_and(mask, _BITS), 0, out=out)
     return out
+
+
+class DacPins:
+    """The eight DAC outputs as the pins carry them: the codes last written, except on a
+    stuck channel, which holds its own code whatever is written (the watchdog's zeroing
+    included)."""
+
+    def __init__(self):
+        self.written = np.zeros(N_DAC, dtype=np.int64)   # the DAC registers
+        self.out = np.zeros(N_DAC, dtype=np.int64)       # what the pins carry
+        self.volts = np.zeros(N_DAC)                     # the same, V
+        self.stuck = np.zeros(N_DAC, dtype=bool)
+        self.stuck_codes = np.zeros(N_DAC, dtype=np.int64)
+
+    def stick(self, channel: int, volts: float) -> None:
+        """DAC ``channel`` holds ``volts`` (rounded to its code) from the next ``update``."""
+        self.stuck[channel] = True
+        self.stuck_codes[channel] = volts_to_code(volts)
+
+    def update(self) -> np.ndarray:
+        """Registers -> pins; returns the pins' volts (8,)."""
+        out = self.out
+        out[:] = self.written
+        np.copyto(out, self.stuck_codes, where=self.stuck)
+        return codes_to_volts_into(out, self.volts)
 
 
 class Amplifiers:
@@ -139,3 +173,34 @@ class Adc:
         np.multiply(force_n, self.volts_per_newton, out=self._f)
         v[:N_LEGS] += self._f
         return volts_to_codes_into(v, out, v)
+
+
+class SimDevices:
+    """The hardware behind the simulated board's registers, built by ``SimPort.open``:
+    ``plant`` (the true machine), ``dacs``, ``amplifiers``, ``encoders``, ``adc``, and the
+    amplifier-enable lines as driven (``enable``, bit mask). ``drive`` propagates the DAC
+    registers and the enables to the pins, the amplifiers and the holding brakes."""
+
+    def __init__(self, plant, dacs: DacPins, amplifiers: Amplifiers, encoders: Encoders,
+                 adc: Adc):
+        self.plant = plant
+        self.dacs = dacs
+        self.amplifiers = amplifiers
+        self.encoders = encoders
+        self.adc = adc
+        self.enable = 0
+        self._brakes_released = -1     # unknown: set on the first drive
+
+    def drive(self) -> None:
+        volts = self.dacs.update()
+        amps = self.amplifiers
+        amps.command(volts[:N_LEGS], self.enable)
+        if amps.active_mask != self._brakes_released:     # brakes grip unless driven
+            self._brakes_released = amps.active_mask
+            self.plant.set_brakes(~amps.active)
+
+    def outputs_off(self) -> None:
+        """0 V in every DAC register and no enable (a bite, a reset, close); then drive."""
+        self.dacs.written[:] = 0
+        self.enable = 0
+        self.drive()

@@ -3,48 +3,15 @@ under the amplifiers' forces, with external disturbances and motor brakes."""
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
+from hal.sim._disturbance import Disturbance
 from hal.sim.mujoco_model import PlatformModel, build_platform_model
 
 _BADQPOS, _BADQVEL, _BADQACC = (int(mujoco.mjtWarning.mjWARN_BADQPOS),
                                 int(mujoco.mjtWarning.mjWARN_BADQVEL),
                                 int(mujoco.mjtWarning.mjWARN_BADQACC))
-
-
-class Disturbance:
-    """A wrench on the platform at its COM (base axes), on for [start_ns, stop_ns) of plant
-    time: constant force/torque plus a sinusoidal force (phase 0 at the start)."""
-
-    __slots__ = ("force_n", "torque_nm", "sine_force_n", "omega", "start_ns", "stop_ns")
-
-    def __init__(self, force_n=(0, 0, 0), torque_nm=(0, 0, 0), sine_force_n=(0, 0, 0),
-                 sine_frequency_hz=0.0, start_ns=0, duration_ns=0):
-        self.force_n = np.asarray(force_n, float).copy()
-        self.torque_nm = np.asarray(torque_nm, float).copy()
-        self.sine_force_n = np.asarray(sine_force_n, float).copy()
-        self.omega = 2.0 * math.pi * float(sine_frequency_hz)
-        self.start_ns = int(start_ns)
-        self.stop_ns = int(start_ns) + int(duration_ns)
-
-    @classmethod
-    def from_config(cls, c, start_ns=None) -> "Disturbance":
-        return cls(c.force_n, c.torque_nm, c.sine_force_n, c.sine_frequency_hz,
-                   round(c.start_s * 1e9) if start_ns is None else start_ns,
-                   round(c.duration_s * 1e9))
-
-    def add_into(self, t_ns: int, wrench: np.ndarray) -> bool:
-        """Add the wrench (6,) [force, torque] at plant time ``t_ns``; False if off."""
-        if not self.start_ns <= t_ns < self.stop_ns:
-            return False
-        wrench[:3] += self.force_n
-        if self.omega:
-            wrench[:3] += self.sine_force_n * math.sin(self.omega * (t_ns - self.start_ns) * 1e-9)
-        wrench[3:] += self.torque_nm
-        return True
 
 
 class Plant:

@@ -7,48 +7,48 @@ current monitors with noise), an 18-bit timer, and faults injected through that 
 What it does not model: quadrature errors and index pulses, converter non-linearity and
 settling, bus latency, the motors' electrical dynamics, backlash, thermal drift.
 
-Time (the board reads no clock; ``t_ns`` comes from the caller):
+Time (the board reads no clock; ``t_ns`` comes from the caller; the runner chooses the
+timing with ``create_board(config, timing=...)``):
 
 - ``lockstep``: each write advances the plant by exactly its ``period_ns`` under the new
   outputs; reads do not advance it. Deterministic whatever the t_ns values. A period longer
   than ``[hal.sim] max_catchup_s`` is clamped to it and the rest counted in ``skipped_ns``.
-- ``realtime``: the plant follows t_ns (plant time = t_ns - t_ns at ``open``), lazily: every
-  read or write first advances the plant to its own t_ns under the outputs on the pins now
-  (those of the previous write), and a write then only latches its outputs, which act from
-  that instant. So the read at t sees the machine at t, and the servo's compute delay
+- ``realtime``: the plant follows t_ns, lazily, from the first read or write after the board
+  is first activated (plant time = t_ns - t_ns of that call + plant time then; until then
+  the plant stands still, so a slow configure is not simulated as a gap): every read or
+  write first advances the plant to its own t_ns under the outputs on the pins now (those
+  of the previous write), and a write then only latches its outputs, which act from that
+  instant. So the read at t sees the machine at t, and the servo's compute delay
   (read -> write) is in the loop, as on the machine: a late write leaves the old command
   acting longer. A gap longer than ``[hal.sim] max_catchup_s`` is simulated only up to that;
   the rest is lost (``skipped_ns``).
 
-The watchdog runs on t_ns: it fires once ``[hal.watchdog] timeout_s`` has elapsed since the
-last write (a call exactly on the deadline finds it bitten). In lockstep the call that finds
-it expired bites; in realtime the bite lands at its exact time inside the catch-up (the
-outputs act until then), or, if the deadline fell in a skipped part of a gap, where the
-simulated part ends.
+The watchdog (hal.SoftwareWatchdog) runs on t_ns: it fires once ``[hal.watchdog] timeout_s``
+has elapsed since the last write (a call exactly on the deadline finds it bitten). In
+lockstep, and in realtime before the plant's clock runs, the call that finds it expired
+bites; in realtime the bite lands at its exact time inside the catch-up (the outputs act
+until then), or, if the deadline fell in a skipped part of a gap, where the simulated part
+ends.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from hal._port import (
-    AMP_FAULT_SHIFT,
-    N_DAC,
-    N_LEGS,
-    TIMER_BITS,
-    VOLTS_PER_CODE,
-    WATCHDOG_BITTEN,
-    RawInputs,
-    RawPort,
-)
+from hal._port import AMP_FAULT_SHIFT, N_LEGS, WATCHDOG_BITTEN, RawInputs, RawPort
+from hal._watchdog import BoardTimer, SoftwareWatchdog
+from hal.sim._faults import FaultInjector
 from shared.errors import StartupError
-
-_TIMER_MASK = (1 << TIMER_BITS) - 1
 
 
 class SimPort(RawPort):
-    """The built-in ``sim`` backend. After ``open``: ``plant`` (true state), ``faults``
-    (injection API), ``amplifiers``, ``encoders``, ``adc`` (the devices)."""
+    """The built-in ``sim`` backend.
+
+    ``inject``: the fault-injection API (schedules from ``[plant.faults]`` and
+    ``[plant.disturbance]`` already in it); ``watchdog``; ``skipped_ns``; ``bitten_at_ns``
+    (plant time of the last bite, -1: none). After ``open``: ``devices`` (SimDevices: the
+    plant, DAC pins, amplifiers, encoders, ADC) and, for short, ``plant`` and ``amplifiers``.
+    """
 
     name = "sim"
     needs_wall_clock = False
@@ -56,12 +56,27 @@ class SimPort(RawPort):
     def __init__(self, config):
         super().__init__(config)
         sim = config.hal.sim
-        self.realtime = sim.mode == "realtime"
         self.timer_hz = int(sim.timer_hz)
-        self.timeout_ns = round(config.hal.watchdog.timeout_s * 1e9)
         self.max_catchup_ns = round(sim.max_catchup_s * 1e9)
-        self.plant = None
+        self.watchdog = SoftwareWatchdog(round(config.hal.watchdog.timeout_s * 1e9))
+        self.timer = BoardTimer(self.timer_hz)
+        self.inject = FaultInjector()
+        self.inject.from_config(config.plant)
+        self.devices = None            # SimDevices, built by open (MuJoCo loads there)
         self.skipped_ns = 0
+        self.bitten_at_ns = -1
+        self._epoch_ns = None          # realtime, once running: plant time = t_ns - epoch
+        self._starting = False         # realtime: the next call starts the plant's clock
+
+    @property
+    def plant(self):
+        """The true machine (``devices.plant``); None before ``open``."""
+        return None if self.devices is None else self.devices.plant
+
+    @property
+    def amplifiers(self):
+        """The servo amplifiers (``devices.amplifiers``); None before ``open``."""
+        return None if self.devices is None else self.devices.amplifiers
 
     # ---- lifecycle -------------------------------------------------------------------
     def open(self, t_ns: int) -> None:
@@ -70,144 +85,114 @@ class SimPort(RawPort):
         except ModuleNotFoundError as exc:
             raise StartupError(f"board 'sim': needs the Python package {exc.name!r} "
                                "(pip install mujoco)") from exc
-        from hal.sim._devices import Adc, Amplifiers, Encoders
-        from hal.sim._faults import FaultInjector
-        from hal.sim._plant import Disturbance
+        from hal.sim._devices import Adc, Amplifiers, DacPins, Encoders, SimDevices
 
         cfg, plant_cfg = self.config, self.config.plant
-        sim, true = cfg.hal.sim, plant_cfg.machine
-        self.plant = Plant(true, plant_cfg.coulomb_friction_n, max_step_s=sim.timestep_s,
-                           integrator=sim.integrator,
-                           closure_timeconst_steps=sim.closure_timeconst_steps,
-                           closure_impedance=sim.closure_impedance,
-                           brake_force_n=plant_cfg.amplifier.brake_force_n)
-        self.plant.set_pose(np.asarray(sim.initial_pose, float))
+        sim, true, amp = cfg.hal.sim, plant_cfg.machine, plant_cfg.amplifier
+        plant = Plant(true, plant_cfg.coulomb_friction_n, max_step_s=sim.timestep_s,
+                      integrator=sim.integrator,
+                      closure_timeconst_steps=sim.closure_timeconst_steps,
+                      closure_impedance=sim.closure_impedance,
+                      brake_force_n=amp.brake_force_n)
+        plant.set_pose(np.asarray(sim.initial_pose, float))
         rng = np.random.default_rng(sim.seed)
-        amp = plant_cfg.amplifier
-        self.amplifiers = Amplifiers(amp.force_per_volt_n_per_v, true.actuator.force_peak_n,
-                                     amp.lag_s)
-        self.encoders = Encoders(true.actuator.metres_per_count, self.plant.leg_lengths(),
-                                 rng.integers(0, 1 << 24, N_LEGS))
-        self.adc = Adc(1.0 / cfg.hal.scaling.current_per_volt_a_per_v,
-                       1.0 / amp.force_per_amp_n_per_a, plant_cfg.adc.noise_rms_v, rng)
-        if plant_cfg.disturbance.duration_s > 0:
-            self.plant.disturbances.append(Disturbance.from_config(plant_cfg.disturbance))
-        self.faults = FaultInjector(self)
-        self.faults.from_config(plant_cfg.faults)
-        self.written_codes = np.zeros(N_DAC, dtype=np.int64)
-        self.out_codes = np.zeros(N_DAC, dtype=np.int64)    # what the DAC pins carry
-        self.stuck = np.zeros(N_DAC, dtype=bool)
-        self.stuck_codes = np.zeros(N_DAC, dtype=np.int64)
-        self._volts = np.zeros(N_LEGS)
-        self._brakes_released = -1     # unknown: set on the first _drive
-        self.enable = 0
-        self.bitten = False
-        self.bitten_at_ns = -1         # plant time of the last bite
-        self.armed = False
-        self.epoch_ns = t_ns           # realtime: plant time = t_ns - epoch_ns
-        self.deadline_ns = 0           # caller's time (t_ns) at which the watchdog fires
-        self._drive()
+        self.devices = SimDevices(
+            plant, DacPins(),
+            Amplifiers(amp.force_per_volt_n_per_v, true.actuator.force_peak_n, amp.lag_s),
+            Encoders(true.actuator.metres_per_count, plant.leg_lengths(),
+                     rng.integers(0, 1 << 24, N_LEGS)),
+            Adc(1.0 / cfg.hal.scaling.current_per_volt_a_per_v,
+                1.0 / amp.force_per_amp_n_per_a, plant_cfg.adc.noise_rms_v, rng))
+        self.devices.drive()
+
+    def on_activate(self) -> None:
+        if self.timing == "realtime" and self._epoch_ns is None:
+            self._starting = True
 
     def close(self) -> None:
-        if self.plant is not None:
-            self.written_codes[:] = 0
-            self.enable = 0
-            self._drive()
+        if self.devices is not None:
+            self.devices.outputs_off()
 
     def reset(self, t_ns: int) -> None:
         super().reset(t_ns)
-        self.bitten = False
-        self.armed = False
-        self.written_codes[:] = 0
-        self.enable = 0
-        self.amplifiers.reset()
-        self._drive()
+        self.watchdog.reset()
+        self.devices.amplifiers.reset()
+        self.devices.outputs_off()
 
     # ---- registers -------------------------------------------------------------------
     def read_inputs(self, t_ns: int, inputs: RawInputs) -> bool:
+        dev = self.devices
+        if dev is None:                  # not open: nothing to read
+            self.io_error = True
+            return False
         self._to_time(t_ns)
-        if self.faults.next_ns <= self.plant.time_ns:
-            self.faults.apply_due(self.plant.time_ns)
-            self._drive()
-        self.encoders.sample(self.plant.leg_lengths(), inputs.counters)
-        self.adc.sample(self.amplifiers.force_n, inputs.adc_codes)
-        inputs.dac_readback_codes[:] = self.out_codes
-        inputs.timer_ticks = (t_ns * self.timer_hz // 1_000_000_000) & _TIMER_MASK
-        inputs.status = ((self.amplifiers.fault << AMP_FAULT_SHIFT)
-                         | (WATCHDOG_BITTEN if self.bitten else 0))
-        inputs.amp_enabled = self.amplifiers.enabled & ~self.amplifiers.fault
-        if self.plant.diverged:          # the board's "hardware" is broken: an I/O error
+        plant, amps = dev.plant, dev.amplifiers
+        if self.inject.next_ns <= plant.time_ns:
+            self.inject.apply_due(plant.time_ns, dev)
+            dev.drive()
+        dev.encoders.sample(plant.leg_lengths(), inputs.counters)
+        dev.adc.sample(amps.force_n, inputs.adc_codes)
+        inputs.dac_readback_codes[:] = dev.dacs.out
+        inputs.timer_ticks = self.timer.ticks(t_ns)
+        inputs.status = ((amps.fault << AMP_FAULT_SHIFT)
+                         | (WATCHDOG_BITTEN if self.watchdog.bitten else 0))
+        inputs.amp_enabled = amps.enabled & ~amps.fault
+        if plant.diverged:               # the board's "hardware" is broken: an I/O error
             self.io_error = True
             return False
         return True
 
     def write_outputs(self, t_ns: int, period_ns: int, dac_codes: np.ndarray,
                       amp_enable: int) -> bool:
+        dev = self.devices
+        if dev is None:
+            self.io_error = True
+            return False
         self._to_time(t_ns)                # realtime: the old outputs act until now
-        if not self.bitten:
-            self.written_codes[:] = dac_codes
-            self.enable = amp_enable
-            self.armed = True
-            self.deadline_ns = t_ns + self.timeout_ns
-        if self.faults.next_ns <= self.plant.time_ns:
-            self.faults.apply_due(self.plant.time_ns)
-        self._drive()
-        if not self.realtime:              # lockstep: one period under the new outputs
+        if self.watchdog.refresh(t_ns):    # a bitten watchdog ignores writes until reset
+            dev.dacs.written[:] = dac_codes
+            dev.enable = amp_enable
+        plant = dev.plant
+        if self.inject.next_ns <= plant.time_ns:
+            self.inject.apply_due(plant.time_ns, dev)
+        dev.drive()
+        if self.timing == "lockstep":      # one period under the new outputs
             step_ns = period_ns
             if step_ns > self.max_catchup_ns:      # e.g. a unit slip: clamped, counted
                 self.skipped_ns += step_ns - self.max_catchup_ns
                 step_ns = self.max_catchup_ns
-            self.plant.advance(step_ns, self.amplifiers)
+            plant.advance(step_ns, dev.amplifiers)
         return True
-
-    def stick_dac(self, channel: int, volts: float) -> None:
-        """DAC ``channel`` holds ``volts`` from now (fault injection)."""
-        self.stuck[channel] = True
-        self.stuck_codes[channel] = int(np.clip(round(volts / VOLTS_PER_CODE), -2048, 2047))
-        self._drive()
 
     # ---- time ------------------------------------------------------------------------
     def _to_time(self, t_ns: int) -> None:
         """Bring the board to the caller's time: the watchdog, and in realtime the plant."""
-        if self.realtime:
+        if self._starting:                 # the first call after activate: the clock starts
+            self._starting = False
+            self._epoch_ns = t_ns - self.devices.plant.time_ns
+        if self._epoch_ns is not None:
             self._catch_up(t_ns)
-        elif self.armed and not self.bitten and t_ns >= self.deadline_ns:
+        elif self.watchdog.expired(t_ns):
             self._bite()
 
     def _bite(self) -> None:
-        self.bitten = True
-        self.bitten_at_ns = self.plant.time_ns
-        self.written_codes[:] = 0
-        self.enable = 0
-        self._drive()
+        self.watchdog.bite()
+        self.bitten_at_ns = self.devices.plant.time_ns
+        self.devices.outputs_off()
 
     def _catch_up(self, t_ns: int) -> None:
         """Realtime: advance the plant to plant time t_ns - epoch under the present outputs,
         biting on the way at the watchdog's deadline; beyond ``max_catchup`` the rest of the
         gap is lost (the host stole the CPU): skipped_ns, and the epoch moves on."""
-        plant = self.plant
-        target = t_ns - self.epoch_ns
-        bite_at = (self.deadline_ns - self.epoch_ns
-                   if self.armed and not self.bitten and t_ns >= self.deadline_ns else None)
+        plant, amps, watchdog = self.devices.plant, self.devices.amplifiers, self.watchdog
+        target = t_ns - self._epoch_ns
+        bite_at = watchdog.deadline_ns - self._epoch_ns if watchdog.expired(t_ns) else None
         excess = target - plant.time_ns - self.max_catchup_ns
         if excess > 0:
             self.skipped_ns += excess
-            self.epoch_ns += excess
+            self._epoch_ns += excess
             target -= excess
         if bite_at is not None:            # in the skipped part: where the simulation ends
-            plant.advance(min(bite_at, target) - plant.time_ns, self.amplifiers)
+            plant.advance(min(bite_at, target) - plant.time_ns, amps)
             self._bite()
-        plant.advance(target - plant.time_ns, self.amplifiers)
-
-    def _drive(self) -> None:
-        """Propagate registers to the pins: DAC outputs, amplifier inputs, brakes."""
-        out = self.out_codes
-        out[:] = self.written_codes
-        np.copyto(out, self.stuck_codes, where=self.stuck)
-        np.multiply(out[:N_LEGS], VOLTS_PER_CODE, out=self._volts)
-        amps = self.amplifiers
-        amps.command(self._volts, self.enable)
-        if amps.active_mask != self._brakes_released:
-            self._brakes_released = amps.active_mask
-            self.plant.set_brakes(~amps.active)
-
+        plant.advance(target - plant.time_ns, amps)

@@ -55,10 +55,9 @@ class HomingConfig:
 
 @dataclass(frozen=True, eq=False)
 class SimConfig:
-    """Numerical settings of the simulated board (not physics: see [plant])."""
+    """Numerical settings of the simulated board (not physics: see [plant]). Its timing,
+    lock-step or real time, is the runner's choice (hal.create_board), not a setting."""
 
-    mode: str = param("lockstep", "", "lockstep: one period per write; realtime: the plant "
-                      "follows the caller's t_ns", choices=("lockstep", "realtime"))
     timestep_s: float = param(0.0005, "s", "longest plant substep", gt=0, le=0.0005)
     integrator: str = param("euler", "", "MuJoCo integrator",
                             choices=("euler", "implicitfast", "rk4"))
@@ -113,7 +112,10 @@ class AdcConfig:
 @dataclass(frozen=True, eq=False)
 class DisturbanceConfig:
     """An external wrench on the platform at its COM (base axes): a step plus a sine, on
-    from ``start_s`` for ``duration_s`` of plant time (duration 0: never)."""
+    from ``start_s`` for ``duration_s`` of plant time (duration 0: never). Scheduled like
+    the injected faults: it starts at the first read or write at or after ``start_s``, and
+    its sine's phase counts from there. The one disturbance section: a load the controller
+    must reject is part of the plant's world, not a fault of the board."""
 
     force_n: np.ndarray = param([0.0] * 3, "N", "constant force", shape=(3,))
     torque_nm: np.ndarray = param([0.0] * 3, "N m", "constant torque", shape=(3,))
@@ -170,7 +172,6 @@ class FaultsConfig:
     encoder_freeze: EncoderFreezeFault = section(EncoderFreezeFault)
     dac_stuck: DacStuckFault = section(DacStuckFault)
     amplifier: AmplifierFault = section(AmplifierFault)
-    disturbance: DisturbanceConfig = section(DisturbanceConfig, "an extra disturbance")
 
 
 @dataclass(frozen=True, eq=False)

@@ -13,6 +13,7 @@ from hal.conformance.plugin import (  # noqa: F401  (hooks and fixtures of the s
     clock,
     pytest_addoption,
     pytest_generate_tests,
+    timing,
 )
 from tests.hal.sim_helpers import sim_config
 
@@ -22,8 +23,8 @@ def make_sim():
     """Factory of configured simulated boards (closed at teardown)."""
     made = []
 
-    def make(*overrides: str, t_ns: int = 0):
-        b = create_board(sim_config("hal.board=sim", *overrides))
+    def make(*overrides: str, t_ns: int = 0, timing: str = "lockstep"):
+        b = create_board(sim_config("hal.board=sim", *overrides), timing=timing)
         b.configure(t_ns)
         made.append(b)
         return b

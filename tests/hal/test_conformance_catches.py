@@ -65,17 +65,36 @@ def test_a_correct_board_passes_on_the_wall_clock(tmp_path):
     assert re.search(r"\b\d+ passed\b", done.stdout)
 
 
-def test_the_command_takes_both_forms_of_config():
+def test_the_command_takes_both_forms_of_config_and_timing():
     from hal.conformance.__main__ import pytest_args
-    for given in (["--config", "m.toml"], ["--config=m.toml"]):
+    for given in (["--config", "m.toml"], ["--config=m.toml"], ["--timing", "realtime"],
+                  ["--timing=lockstep"]):
         args = pytest_args("sim", [*given, "-x"])
         assert " ".join(args).endswith("--board sim -p no:cacheprovider " +
                                        " ".join(a.replace("--config", "--board-config")
+                                                .replace("--timing", "--board-timing")
                                                 for a in given) + " -x")
 
 
-def test_the_simulated_board_passes_in_realtime_mode(tmp_path):
-    config = tmp_path / "realtime.toml"
-    config.write_text('[hal.sim]\nmode = "realtime"\n')
-    done = _run(["-m", "hal.conformance", "sim", "--config", str(config), "-q"])
+@pytest.mark.parametrize("given", [["--timing", "realtime"], ["--timing=realtime"]])
+def test_the_simulated_board_passes_in_realtime_timing(given):
+    done = _run(["-m", "hal.conformance", "sim", *given, "-q"])
     assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
+    assert re.search(r"\b\d+ passed\b", done.stdout)
+
+
+def test_the_timing_reaches_the_board(tmp_path):
+    """The suite's board runs in the timing matching its clock (virtual: lockstep, wall:
+    realtime), or in the one --board-timing asks for."""
+    probe = tmp_path / "test_probe.py"
+    probe.write_text("def test_probe(board, board_name):\n"
+                     "    print(f'TIMING {board_name} {board.port.timing}')\n")
+    found = set()
+    for extra in ([], ["--board-timing", "realtime"]):
+        done = _run(["-m", "pytest", str(probe), "-p", "hal.conformance.plugin", "-s", "-q",
+                     "-p", "no:cacheprovider", "--board", "sim", "--board",
+                     _board("WallLoopback"), *extra])
+        assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
+        found |= {(len(extra), *m) for m in re.findall(r"TIMING (\S+) (\w+)", done.stdout)}
+    assert found == {(0, "sim", "lockstep"), (0, _board("WallLoopback"), "realtime"),
+                     (2, "sim", "realtime"), (2, _board("WallLoopback"), "realtime")}

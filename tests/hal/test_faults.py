@@ -22,7 +22,7 @@ def test_encoder_jump(make_sim, source):
              if source == "config" else [])
     board = make_sim(*extra)
     if source == "api":
-        board.port.faults.encoder_jump(leg=2, counts=-1500, at_s=0.02)
+        board.port.inject.encoder_jump(leg=2, counts=-1500, at_s=0.02)
     before, t_ns = run(board, lambda fb: Command(), 0, 15)
     before_counts, before_l = before.counts.copy(), before.leg_length_m.copy()
     fb, _ = run(board, lambda fb: Command(), t_ns, 15)
@@ -35,7 +35,7 @@ def test_encoder_jump(make_sim, source):
 
 def test_encoder_freeze(make_sim):
     board = make_sim("plant.amplifier.brake_force_n=0")     # the platform sinks meanwhile
-    board.port.faults.encoder_freeze(leg=5)
+    board.port.inject.encoder_freeze(leg=5)
     first, t_ns = run(board, lambda fb: Command(), 0, 2)
     frozen = first.raw_counts.copy()
     fb, _ = run(board, lambda fb: Command(), t_ns, 100)
@@ -66,7 +66,7 @@ def test_amplifier_fault_latches_until_reset(make_sim):
     board = make_sim()
     command_of = holding(board)
     _, t_ns = run(board, command_of, 0, 5)
-    board.port.faults.amplifier_fault(leg=4)
+    board.port.inject.amplifier_fault(leg=4)
     fb, t_ns = run(board, command_of, t_ns, 3)
     fb = board.read(t_ns, PERIOD_NS)
     assert fb.status & Status.AMPLIFIER and fb.amp_fault_mask == 0b1000
@@ -84,17 +84,17 @@ def test_amplifier_fault_latches_until_reset(make_sim):
 
 @pytest.mark.parametrize("source", ["api", "config"])
 def test_extra_disturbance(make_sim, source):
-    extra = (["plant.faults.disturbance.force_n=[0, 0, -400]",
-              "plant.faults.disturbance.start_s=0.02", "plant.faults.disturbance.duration_s=0.1"]
+    extra = (["plant.disturbance.force_n=[0, 0, -400]",
+              "plant.disturbance.start_s=0.02", "plant.disturbance.duration_s=0.1"]
              if source == "config" else [])
     board = make_sim(*extra)
     command_of = holding(board, kp=1e5)
     _, t_ns = run(board, command_of, 0, 20)
     quiet = np.abs(board.port.plant.pose()).max()
     if source == "api":
-        board.port.faults.disturbance(force_n=[0, 0, -400], duration_s=0.1)
+        board.port.inject.disturbance(force_n=[0, 0, -400], duration_s=0.1)
     fb, t_ns = run(board, command_of, t_ns, 80)
-    ((applied_ns, kind, args),) = board.port.faults.log        # both paths are logged
+    ((applied_ns, kind, args),) = board.port.inject.log        # both paths are logged
     assert kind == "disturbance" and applied_ns == 20 * PERIOD_NS
     assert list(args[0]) == [0, 0, -400] and args[-1] == 100_000_000
     lengths = board.port.plant.pm.neutral_lengths_m
@@ -108,18 +108,18 @@ def test_extra_disturbance(make_sim, source):
 
 def test_faults_are_logged_with_their_plant_time(make_sim):
     board = make_sim()
-    board.port.faults.encoder_jump(1, 10, at_s=0.0035)
+    board.port.inject.encoder_jump(1, 10, at_s=0.0035)
     run(board, lambda fb: Command(), 0, 6)
-    ((t_ns, kind, _),) = board.port.faults.log
+    ((t_ns, kind, _),) = board.port.inject.log
     assert kind == "encoder_jump" and t_ns == 4 * PERIOD_NS     # the first read after 3.5 ms
 
 
 def test_bad_fault_arguments_are_refused(make_sim):
     board = make_sim()
     with pytest.raises(ValueError, match="leg"):
-        board.port.faults.encoder_jump(0, 10)
+        board.port.inject.encoder_jump(0, 10)
     with pytest.raises(ValueError, match="channel"):
-        board.port.faults.dac_stuck(8, 1.0)
+        board.port.inject.dac_stuck(8, 1.0)
 
 
 def test_encoder_plausibility_allows_a_period_whatever_the_callers_t_ns(make_sim):
@@ -132,7 +132,7 @@ def test_encoder_plausibility_allows_a_period_whatever_the_callers_t_ns(make_sim
         board.write(t_ns, PERIOD_NS, Command())
     assert board.port.plant.leg_rates().mean() < -0.2      # it really moves
     assert fb.status & Status.ENCODER == 0 and fb.encoder_fault_mask == 0
-    board.port.faults.encoder_jump(3, 1500)                # a real jump is still seen
+    board.port.inject.encoder_jump(3, 1500)                # a real jump is still seen
     fb = board.read(t_ns, PERIOD_NS)
     assert fb.status & Status.ENCODER and fb.encoder_fault_mask == 0b100
 

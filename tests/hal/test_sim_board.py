@@ -97,7 +97,8 @@ def test_realtime_plant_is_at_each_calls_own_time(make_sim):
     """Lazy: a read or write advances the plant to its own t_ns, never beyond; so the read
     at t sees the machine at t, not a period ahead, whatever the compute delay."""
     t_open = 1_000_000_000
-    board = make_sim("hal.sim.mode=realtime", t_ns=t_open)
+    board = make_sim(t_ns=t_open, timing="realtime")
+    board.activate()                                  # the plant's clock starts at t_open
     plant, t = board.port.plant, t_open
     for late_ns, compute_ns in ((0, 100_000), (0, 600_000), (2_300_000, 300_000), (0, 0)):
         t += late_ns                                  # the third tick comes 2.3 ms late
@@ -114,7 +115,7 @@ def test_realtime_a_command_written_late_acts_only_from_its_write_time(make_sim)
     instead of 1 ms: its legs move at about 0.4 of the speed, and not at all before."""
     rates = []
     for write_ns in (0, 600_000):
-        board = make_sim("hal.sim.mode=realtime")
+        board = make_sim(timing="realtime")
         _driving(board, 400.0, write_ns)
         assert np.abs(board.port.plant.leg_rates()).max() < 1e-4     # nothing acted yet
         board.read(PERIOD_NS, PERIOD_NS)
@@ -127,7 +128,7 @@ def test_a_late_tick_holds_the_old_force_longer(make_sim):
     """In realtime the previous command acts during the lateness, as on the machine."""
     ends = []
     for late_ns in (0, 4_000_000):
-        board = make_sim("hal.sim.mode=realtime", "hal.watchdog.timeout_s=0.02")
+        board = make_sim("hal.watchdog.timeout_s=0.02", timing="realtime")
         cmd = _driving(board, 400.0)                 # pushes every leg out
         cmd.force_n[:] = 0.0
         t = PERIOD_NS + late_ns
@@ -140,7 +141,7 @@ def test_a_late_tick_holds_the_old_force_longer(make_sim):
 
 
 def test_realtime_watchdog_bites_inside_a_long_gap(make_sim):
-    board = make_sim("hal.sim.mode=realtime")
+    board = make_sim(timing="realtime")
     _driving(board)
     fb = board.read(50_000_000, PERIOD_NS)          # the loop stalls for 50 ms
     assert fb.status & Status.WATCHDOG and np.all(fb.dac_v == 0.0)
@@ -150,7 +151,8 @@ def test_realtime_watchdog_bites_inside_a_long_gap(make_sim):
 
 
 def test_realtime_catch_up_is_bounded(make_sim):
-    board = make_sim("hal.sim.mode=realtime", "hal.sim.max_catchup_s=0.1")
+    board = make_sim("hal.sim.max_catchup_s=0.1", timing="realtime")
+    board.activate()
     board.read(0, PERIOD_NS)
     board.write(0, PERIOD_NS, Command())
     board.read(2_000_000_000, PERIOD_NS)             # the host took the CPU for 2 s
@@ -199,7 +201,7 @@ def test_a_diverged_plant_is_an_io_error_not_an_exception(make_sim, tmp_path, mo
 
 
 def test_realtime_watchdog_bites_when_a_call_lands_exactly_on_its_deadline(make_sim):
-    board = make_sim("hal.sim.mode=realtime")
+    board = make_sim(timing="realtime")
     timeout_ns = round(board.config.hal.watchdog.timeout_s * 1e9)
     _driving(board)
     fb = board.read(timeout_ns, PERIOD_NS)           # exactly at the deadline
@@ -213,7 +215,7 @@ def test_realtime_watchdog_bites_when_a_call_lands_exactly_on_its_deadline(make_
 
 @pytest.mark.parametrize("mode", ["realtime", "lockstep"])
 def test_a_write_exactly_on_the_deadline_comes_too_late(make_sim, mode):
-    board = make_sim(f"hal.sim.mode={mode}")
+    board = make_sim(timing=mode)
     cmd = _driving(board)
     board.write(round(board.config.hal.watchdog.timeout_s * 1e9), PERIOD_NS, cmd)
     fb = board.read(board.port.plant.time_ns, PERIOD_NS)
@@ -224,7 +226,7 @@ def test_a_write_exactly_on_the_deadline_comes_too_late(make_sim, mode):
 def test_watchdog_with_the_shortest_timeout_bites_in_a_stall(make_sim, mode):
     """Two periods, the least the config allows (timeout == period would bite a punctual
     loop: a write exactly on the deadline is too late)."""
-    board = make_sim(f"hal.sim.mode={mode}", "hal.watchdog.timeout_s=0.002")
+    board = make_sim("hal.watchdog.timeout_s=0.002", timing=mode)
     _driving(board)
     fb = board.read(100 * PERIOD_NS, PERIOD_NS)      # the loop stalls for 100 ms
     assert fb.status & Status.WATCHDOG and np.all(fb.dac_v == 0.0)
@@ -236,12 +238,12 @@ def test_watchdog_with_the_shortest_timeout_bites_in_a_stall(make_sim, mode):
 def test_realtime_watchdog_counts_the_skipped_part_of_a_gap(make_sim):
     """The watchdog measures the caller's time, skipped or not: a deadline in the part of a
     gap beyond max_catchup bites where the simulated part ends."""
-    board = make_sim("hal.sim.mode=realtime", "hal.sim.max_catchup_s=0.002")
+    board = make_sim("hal.sim.max_catchup_s=0.002", timing="realtime")
     _driving(board)
     fb = board.read(100 * PERIOD_NS, PERIOD_NS)      # deadline 5 ms, simulated only 2 ms
     assert fb.status & Status.WATCHDOG and board.port.bitten_at_ns == 2 * PERIOD_NS
-    board = make_sim("hal.sim.mode=realtime", "hal.sim.max_catchup_s=0.01",
-                     "hal.watchdog.timeout_s=0.05")
+    board = make_sim("hal.sim.max_catchup_s=0.01", "hal.watchdog.timeout_s=0.05",
+                     timing="realtime")
     _driving(board)
     assert not board.read(30 * PERIOD_NS, PERIOD_NS).status & Status.WATCHDOG   # 20 ms lost
     assert not board.read(40 * PERIOD_NS, PERIOD_NS).status & Status.WATCHDOG
@@ -252,7 +254,7 @@ def test_realtime_watchdog_counts_the_skipped_part_of_a_gap(make_sim):
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_a_huge_period_is_clamped_to_max_catchup(make_sim, mode):
     """period_ns = 2 s (a unit slip): no call simulates more than max_catchup_s."""
-    board = make_sim(f"hal.sim.mode={mode}", "hal.sim.max_catchup_s=0.1")
+    board = make_sim("hal.sim.max_catchup_s=0.1", timing=mode)
     board.write(0, 2_000_000_000, Command())
     if mode == "lockstep":
         assert board.port.plant.time_ns == 100_000_000
