@@ -26,18 +26,22 @@ from hal import (
 from shared.errors import OperationError
 from shared.kinematics import Kinematics
 
-PERIOD_NS = 1_000_000
+
+def period(board) -> int:
+    """The servo period the suite cycles at: the board's ``[dsp] period_ns``, ns (the
+    watchdog's timeout is at least two of them)."""
+    return board.config.dsp.period_ns
 
 
 def cycle(board, clock, command, n=1):
     """n servo cycles (read, write, wait for the next period); returns the last feedback."""
-    deadline = clock.now_ns()
+    period_ns, deadline = period(board), clock.now_ns()
     for _ in range(n):
-        fb = board.read(clock.now_ns(), PERIOD_NS)
-        board.write(clock.now_ns(), PERIOD_NS, command)
-        deadline += PERIOD_NS
+        fb = board.read(clock.now_ns(), period_ns)
+        board.write(clock.now_ns(), period_ns, command)
+        deadline += period_ns
         clock.sleep_until_ns(deadline)
-    return board.read(clock.now_ns(), PERIOD_NS) if n else fb
+    return board.read(clock.now_ns(), period_ns) if n else fb
 
 
 def wait_ns(clock, dt_ns):
@@ -54,7 +58,7 @@ def expected_volts(board, force_n):
 def test_lifecycle_and_its_transitions(board_config, clock, timing):
     b = create_board(board_config, timing=timing)
     assert b.state is BoardState.UNCONFIGURED
-    assert b.read(clock.now_ns(), PERIOD_NS).status & Status.NOT_READY
+    assert b.read(clock.now_ns(), period(b)).status & Status.NOT_READY
     with pytest.raises(OperationError):
         b.activate()
     b.configure(clock.now_ns())
@@ -70,13 +74,13 @@ def test_lifecycle_and_its_transitions(board_config, clock, timing):
     b.close()
     b.close()
     assert b.state is BoardState.CLOSED
-    assert b.write(clock.now_ns(), PERIOD_NS, Command()) & Status.NOT_READY
+    assert b.write(clock.now_ns(), period(b), Command()) & Status.NOT_READY
 
 
 def test_outputs_are_at_rest_right_after_configure(board, clock):
     """INACTIVE from the start: the first read after configure (no write yet) shows 0 V on
     every DAC and no amplifier enabled. (Board.configure refuses a board that does not.)"""
-    fb = board.read(clock.now_ns(), PERIOD_NS)
+    fb = board.read(clock.now_ns(), period(board))
     assert np.all(fb.dac_v == 0.0), fb.dac_v
     assert fb.amp_enabled == 0
     assert fb.status & STICKY == 0, Status(fb.status)
@@ -95,7 +99,7 @@ def test_feedback_after_configure_is_plausible(board, clock, board_config):
 
 
 def test_reference_pose_sets_the_zero_offsets(board, clock, board_config):
-    fb = board.read(clock.now_ns(), PERIOD_NS)
+    fb = board.read(clock.now_ns(), period(board))
     pose = np.asarray(board_config.hal.homing.reference_pose)
     reference = Kinematics(board_config.machine.geometry).leg_lengths(pose)
     step = board_config.machine.actuator.metres_per_count
@@ -103,11 +107,11 @@ def test_reference_pose_sets_the_zero_offsets(board, clock, board_config):
 
 
 def test_counts_and_lengths_agree(board, clock, board_config):
-    fb = board.read(clock.now_ns(), PERIOD_NS)
+    fb = board.read(clock.now_ns(), period(board))
     assert np.all((fb.counts - fb.raw_counts) % (1 << COUNTER_BITS) == 0)
     target = fb.leg_length_m + 0.001 * np.arange(6)
     board.home(target)
-    fb = board.read(clock.now_ns(), PERIOD_NS)
+    fb = board.read(clock.now_ns(), period(board))
     step = board_config.machine.actuator.metres_per_count
     assert np.allclose(fb.leg_length_m, target, atol=3 * step)
 
@@ -117,9 +121,9 @@ def test_inactive_board_drives_zero_volts(board, clock):
     cmd.force_n[:] = [100, -200, 300, -400, 500, -600]
     cmd.aux_v[:] = [1.0, -1.0]
     cmd.enable = True          # refused: the board is INACTIVE
-    status = board.write(clock.now_ns(), PERIOD_NS, cmd)
+    status = board.write(clock.now_ns(), period(board), cmd)
     assert status & Status.NOT_ACTIVE
-    fb = board.read(clock.now_ns(), PERIOD_NS)
+    fb = board.read(clock.now_ns(), period(board))
     assert np.all(fb.dac_v == 0.0)
     assert fb.amp_enabled == 0
 
@@ -129,9 +133,9 @@ def test_active_board_quantises_forces_to_the_dac(board, clock):
     cmd = Command()          # enable stays False: the amplifiers ignore the DACs
     for force in ([0.0, 1.0, -1.0, 100.0, -250.5, 719.0], [0.17, -0.17, 0.18, 360.0, -1e-3, 5]):
         cmd.force_n[:] = force
-        assert board.write(clock.now_ns(), PERIOD_NS, cmd) & (Status.SATURATED |
+        assert board.write(clock.now_ns(), period(board), cmd) & (Status.SATURATED |
                                                                Status.BAD_COMMAND) == 0
-        fb = board.read(clock.now_ns(), PERIOD_NS)
+        fb = board.read(clock.now_ns(), period(board))
         assert np.allclose(fb.dac_v[:6], expected_volts(board, force), atol=1e-12)
         assert fb.amp_enabled == 0
 
@@ -141,8 +145,8 @@ def test_forces_beyond_the_peak_saturate(board, clock, board_config):
     peak = board_config.machine.actuator.force_peak_n
     cmd = Command()
     cmd.force_n[:] = [peak * 2, -peak * 2, peak * 1.01, 10, -10, 0]
-    assert board.write(clock.now_ns(), PERIOD_NS, cmd) & Status.SATURATED
-    fb = board.read(clock.now_ns(), PERIOD_NS)
+    assert board.write(clock.now_ns(), period(board), cmd) & Status.SATURATED
+    fb = board.read(clock.now_ns(), period(board))
     assert fb.dac_v[0] == pytest.approx(code_to_volts(board.dac.code_high))
     assert fb.dac_v[1] == pytest.approx(code_to_volts(board.dac.code_low))
     assert np.all(np.abs(fb.dac_v[:3]) * board.dac.force_per_volt <= peak)
@@ -152,9 +156,9 @@ def test_non_finite_forces_become_zero_and_never_raise(board, clock):
     board.activate()
     cmd = Command()
     cmd.force_n[:] = [np.nan, np.inf, -np.inf, 50.0, 0.0, 0.0]
-    status = board.write(clock.now_ns(), PERIOD_NS, cmd)
+    status = board.write(clock.now_ns(), period(board), cmd)
     assert status & Status.BAD_COMMAND
-    fb = board.read(clock.now_ns(), PERIOD_NS)
+    fb = board.read(clock.now_ns(), period(board))
     assert np.all(fb.dac_v[:3] == 0.0)
     assert fb.dac_v[3] == pytest.approx(expected_volts(board, [50.0])[0])
 
@@ -163,8 +167,8 @@ def test_spare_dac_channels(board, clock):
     board.activate()
     cmd = Command()
     cmd.aux_v[:] = [2.5, -12.0]
-    board.write(clock.now_ns(), PERIOD_NS, cmd)
-    fb = board.read(clock.now_ns(), PERIOD_NS)
+    board.write(clock.now_ns(), period(board), cmd)
+    fb = board.read(clock.now_ns(), period(board))
     assert fb.dac_v[6] == pytest.approx(2.5, abs=VOLTS_PER_CODE)
     assert fb.dac_v[7] == pytest.approx(-10.0)
 
@@ -182,13 +186,13 @@ class Calls:
         self.longest_ns = 0
 
     def read(self):
-        fb = self.board.read(self.clock.now_ns(), PERIOD_NS)
+        fb = self.board.read(self.clock.now_ns(), period(self.board))
         self._seen()
         return fb
 
     def write(self, command):
         start = self.clock.now_ns()
-        status = self.board.write(start, PERIOD_NS, command)
+        status = self.board.write(start, period(self.board), command)
         self._seen()
         self.write_start_ns, self.write_end_ns = start, self.clock.now_ns()
         return status
@@ -198,7 +202,7 @@ class Calls:
         for _ in range(n):
             self.read()
             self.write(command)
-            deadline += PERIOD_NS
+            deadline += period(self.board)
             self.clock.sleep_until_ns(deadline)
         return self.read()
 
@@ -286,11 +290,11 @@ PEAK_BYTES = 256 * 1024
 def test_timer_counts_in_range(board, clock):
     ticks = []
     for _ in range(5):
-        ticks.append(board.read(clock.now_ns(), PERIOD_NS).timer_ticks)
-        wait_ns(clock, PERIOD_NS)
+        ticks.append(board.read(clock.now_ns(), period(board)).timer_ticks)
+        wait_ns(clock, period(board))
     assert all(0 <= t < 1 << TIMER_BITS for t in ticks)
     if not board.port.needs_wall_clock:     # virtual time: exactly the elapsed ticks
-        rate = board.port.timer_hz * PERIOD_NS // 1_000_000_000
+        rate = board.port.timer_hz * period(board) // 1_000_000_000
         assert all((b - a) % (1 << TIMER_BITS) == rate for a, b in zip(ticks, ticks[1:]))
 
 
@@ -300,7 +304,7 @@ def test_deactivate_and_close_drive_zero(board, clock):
     cmd.force_n[:] = 200.0
     cycle(board, clock, cmd, 2)
     board.deactivate(clock.now_ns())
-    fb = board.read(clock.now_ns(), PERIOD_NS)
+    fb = board.read(clock.now_ns(), period(board))
     assert np.all(fb.dac_v == 0.0) and fb.amp_enabled == 0
     board.activate()                             # outputs on again, then close from ACTIVE
     fb = cycle(board, clock, cmd, 2)
@@ -311,8 +315,8 @@ def test_deactivate_and_close_drive_zero(board, clock):
     board.close()
     board.close()
     assert board.state is BoardState.CLOSED and len(closes) == 1   # released, once
-    assert board.read(clock.now_ns(), PERIOD_NS).status & Status.NOT_READY
-    assert board.write(clock.now_ns(), PERIOD_NS, cmd) & Status.NOT_READY
+    assert board.read(clock.now_ns(), period(board)).status & Status.NOT_READY
+    assert board.write(clock.now_ns(), period(board), cmd) & Status.NOT_READY
     raw = RawInputs()
     if port.read_inputs(clock.now_ns(), raw):   # a port that still answers after close
         assert not raw.dac_readback_codes.any() and raw.amp_enabled == 0, \

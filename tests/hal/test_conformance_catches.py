@@ -98,3 +98,13 @@ def test_the_timing_reaches_the_board(tmp_path):
         found |= {(len(extra), *m) for m in re.findall(r"TIMING (\S+) (\w+)", done.stdout)}
     assert found == {(0, "sim", "lockstep"), (0, _board("WallLoopback"), "realtime"),
                      (2, "sim", "realtime"), (2, _board("WallLoopback"), "realtime")}
+
+
+def test_the_suite_cycles_at_the_configured_period(tmp_path):
+    """A 0.25 ms servo period with a 0.5 ms watchdog (the shortest the config allows): the
+    suite's cycles at 1 ms would bite it."""
+    config = tmp_path / "fast.toml"
+    config.write_text("[dsp]\nperiod_ns = 250000\n[hal.watchdog]\ntimeout_s = 0.0005\n")
+    done = _run(["-m", "hal.conformance", "loopback", "--config", str(config), "-q"])
+    assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
+    assert re.search(r"\b14 passed\b", done.stdout)
