@@ -11,15 +11,16 @@ Run it against any backend, installed or not, with one command::
 (or, in this repository, ``pytest tests/hal/test_conformance.py --board NAME``; ``--board``
 may be given more than once).
 
-The suite cycles at the config's ``[dsp] period_ns`` and is safe on a real machine: it
-never enables the amplifiers. It checks the lifecycle and its meaning (zero outputs right after configure, outside ACTIVE and after
-close), DAC quantisation and saturation through the readback, non-finite commands, the
-watchdog's timeout (no bite at 0.8 x, a bite by 1.2 x, held until reset), the counters'
-consistency with the unwrapped counts, the timer, that read and write never raise, and that
-they allocate little (tracemalloc over 200 cycles, generous bounds). A backend whose class
-sets ``needs_wall_clock = True`` (real hardware) is run on the wall clock, with real sleeps,
-in ``realtime`` timing; any other on a virtual clock (shared.clock.VirtualClock), in
-``lockstep`` timing unless ``--timing`` says otherwise. On the wall clock the suite measures
-the gaps between its calls and skips, with a warning, a "no bite" check whose gaps reached
-the timeout (a stalled test), instead of asserting on jitter.
+The suite cycles at the config's ``[dsp] period_ns`` and is safe on a real machine: it never
+enables the amplifiers. It checks the lifecycle and its meaning (zero outputs right after
+configure, outside ACTIVE and after close), DAC quantisation and saturation through the
+readback, non-finite commands, the watchdog's timeout (no bite at 0.8 x, a bite by 1.2 x,
+held until reset), the counters' consistency with the unwrapped counts, the timer, that read
+and write never raise, and that they allocate little (tracemalloc over 200 cycles, generous
+bounds). A backend whose class sets ``needs_wall_clock = True`` (real hardware) is run on
+the wall clock, with real sleeps, in ``realtime`` timing; any other on a virtual clock
+(shared.clock.VirtualClock), in ``lockstep`` timing unless ``--timing`` says otherwise. On
+the wall clock the suite measures the gaps between its calls and skips, with a warning, a
+"no bite" check whose gaps reached the timeout (a stalled test), instead of asserting on
+jitter.
 """
