@@ -20,7 +20,8 @@ Rules for a port (the conformance suite checks them):
 - The watchdog is the board's: once ``write_outputs`` has not been called for the timeout
   given in the config (``[hal.watchdog] timeout_s``), the DACs go to 0 V and the amplifier
   enables drop, and stay so (status bit WATCHDOG_BITTEN) until ``reset`` (the suite checks
-  it holds off at 0.8 x and bites by 1.2 x the timeout).
+  it holds off at 0.8 x and bites by 1.2 x the timeout). A board without one emulates it
+  with hal.SoftwareWatchdog on the t_ns it is given (and its timer with hal.BoardTimer).
 - ``read_inputs`` reports the DAC outputs as they are (readback), not as they were written.
 - ``close`` leaves 0 V and no enable on the pins.
 """
