@@ -20,7 +20,8 @@ Rules for a port (the conformance suite checks them):
 - The watchdog is the board's: once ``write_outputs`` has not been called for the timeout
   given in the config (``[hal.watchdog] timeout_s``), the DACs go to 0 V and the amplifier
   enables drop, and stay so (status bit WATCHDOG_BITTEN) until ``reset`` (the suite checks
-  it holds off at 0.8 x and bites by 1.2 x the timeout).
+  it holds off at 0.8 x and bites by 1.2 x the timeout). A board without one emulates it
+  with hal.SoftwareWatchdog on the t_ns it is given (and its timer with hal.BoardTimer).
 - ``read_inputs`` reports the DAC outputs as they are (readback), not as they were written.
 - ``close`` leaves 0 V and no enable on the pins.
 """
@@ -38,6 +39,7 @@ DAC_BITS = 12
 ADC_BITS = 12
 FULL_SCALE_V = 10.0
 TIMER_BITS = 18
+TIMINGS = ("realtime", "lockstep")     # RawPort.timing
 CODE_MIN = -(1 << (DAC_BITS - 1))      # -2048
 CODE_MAX = (1 << (DAC_BITS - 1)) - 1   # +2047
 VOLTS_PER_CODE = FULL_SCALE_V / (1 << (DAC_BITS - 1))  # 4.88 mV, DAC and ADC alike
@@ -46,6 +48,35 @@ ALL_LEGS = (1 << N_LEGS) - 1
 # Status word bits of RawInputs.status.
 AMP_FAULT_SHIFT = 0                    # bits 0..5: amplifier i reports a fault
 WATCHDOG_BITTEN = 1 << 8               # the DAC watchdog has fired; outputs forced to 0 V
+
+
+# Volts <-> codes, DAC and ADC alike, written once. The *_into forms allocate nothing (the
+# servo cycle's path); ``work`` is a float scratch array of the same shape, may be ``volts``.
+def volts_to_code(volts: float) -> int:
+    """The converter code nearest ``volts`` (finite), limited to CODE_MIN..CODE_MAX."""
+    return int(min(max(round(volts / VOLTS_PER_CODE), CODE_MIN), CODE_MAX))
+
+
+def code_to_volts(code):
+    """The voltage of a code (int or integer array) -> float or float array, V."""
+    return code * VOLTS_PER_CODE
+
+
+def volts_to_codes_into(volts: np.ndarray, out: np.ndarray, work: np.ndarray) -> np.ndarray:
+    """Codes (n,) int64 of finite ``volts`` (n,) into ``out``: nearest, limited to the range."""
+    np.divide(volts, VOLTS_PER_CODE, out=work)
+    np.rint(work, out=work)
+    np.minimum(work, CODE_MAX, out=work)
+    np.maximum(work, CODE_MIN, out=work)
+    out[:] = work
+    return out
+
+
+def codes_to_volts_into(codes: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Volts (n,) of ``codes`` (n,) into ``out`` (float)."""
+    out[:] = codes               # not np.multiply(codes, ..., out=out): it casts via a buffer
+    out *= VOLTS_PER_CODE
+    return out
 
 
 class RawInputs:
@@ -74,12 +105,19 @@ class RawPort(ABC):
     Constructed by the registry as ``PortClass(config)`` with the whole resolved Config;
     the constructor must be cheap and must not touch hardware (vendor libraries load in
     ``open``). Class attribute ``needs_wall_clock``: True for real hardware, whose watchdog
-    and timer run on the wall clock (the conformance suite then sleeps for real).
+    and timer run on the wall clock (the conformance suite then sleeps for real); such a
+    port runs only in ``"realtime"`` timing.
+
+    ``timing`` is chosen by whoever runs the board (``create_board(config, timing=...)``)
+    and set before ``open``: ``"realtime"``, the caller's ``t_ns`` is the time (wall clock
+    or virtual); ``"lockstep"``, a port that models time (the simulated plant) advances it by
+    exactly each write's ``period_ns``. A port without a model of time treats both alike.
     """
 
     name: str = "?"
     needs_wall_clock: bool = True
     timer_hz: int = 1
+    timing: str = "realtime"
 
     def __init__(self, config) -> None:
         self.config = config
@@ -108,6 +146,11 @@ class RawPort(ABC):
     def reset(self, t_ns: int) -> None:
         """Re-arm the watchdog, clear latched amplifier faults and io_error (not real time)."""
         self.io_error = False
+
+    def on_activate(self) -> None:
+        """``Board.activate`` calls it (not real time): the servo loop starts with the next
+        read or write. A port whose model keeps its own clock starts that clock there (the
+        simulated plant in realtime). Default: nothing."""
 
     @abstractmethod
     def close(self) -> None:

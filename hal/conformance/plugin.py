@@ -1,13 +1,13 @@
-"""Pytest plugin of the conformance suite: ``--board NAME``, ``--board-config FILE`` and the
-fixtures ``board_config``, ``clock`` and ``board`` (a configured Board, closed afterwards)."""
+"""Pytest plugin of the conformance suite: ``--board NAME``, ``--board-config FILE``,
+``--board-timing realtime|lockstep`` and the fixtures ``board_config``, ``clock``, ``timing``
+and ``board`` (a configured Board, closed afterwards)."""
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
-from hal import BoardState, create_board, load_port_class
+from hal import TIMINGS, BoardState, create_board, load_port_class
+from shared.clock import VirtualClock, WallClock
 from shared.config import load_config
 
 
@@ -17,29 +17,9 @@ def pytest_addoption(parser) -> None:
                     help="backend name (or module:Class) to run the board suite against; "
                          "may be given more than once")
     group.addoption("--board-config", default=None, help="configuration file for that board")
-
-
-class VirtualClock:
-    """Time for a board that takes time only from its caller: sleeping is instant."""
-
-    def __init__(self) -> None:
-        self.t_ns = 1_000_000_000
-
-    def now_ns(self) -> int:
-        return self.t_ns
-
-    def sleep_ns(self, dt_ns: int) -> None:
-        self.t_ns += int(dt_ns)
-
-
-class WallClock:
-    """The wall clock, for real hardware (its watchdog runs on its own oscillator)."""
-
-    def now_ns(self) -> int:
-        return time.perf_counter_ns()
-
-    def sleep_ns(self, dt_ns: int) -> None:
-        time.sleep(dt_ns * 1e-9)
+    group.addoption("--board-timing", default=None, choices=TIMINGS,
+                    help="the board's timing (default: the one matching the clock: realtime "
+                         "on the wall clock, lockstep on the virtual clock)")
 
 
 def board_names(config) -> list[str]:
@@ -61,12 +41,23 @@ def board_config(request, board_name):
 @pytest.fixture
 def clock(board_config):
     cls = load_port_class(board_config.hal.board)
-    return WallClock() if cls.needs_wall_clock else VirtualClock()
+    # Real hardware keeps its own time: real sleeps. Else time passes only when the suite
+    # says (sleeping is instant), from an arbitrary non-zero start.
+    return WallClock() if cls.needs_wall_clock else VirtualClock(1_000_000_000)
 
 
 @pytest.fixture
-def board(board_config, clock):
-    b = create_board(board_config)
+def timing(request, clock):
+    """The timing the board runs in: --board-timing, else the one matching the clock."""
+    chosen = request.config.getoption("--board-timing", default=None)
+    if chosen is not None:
+        return chosen
+    return "realtime" if isinstance(clock, WallClock) else "lockstep"
+
+
+@pytest.fixture
+def board(board_config, clock, timing):
+    b = create_board(board_config, timing=timing)
     b.configure(clock.now_ns())
     try:
         yield b
