@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from shared import geometry
 from shared.config import Geometry
 from shared.kinematics import kernels as k
 
@@ -90,7 +91,7 @@ class Kinematics:
     def twist_jacobian(self, pose: np.ndarray) -> np.ndarray:
         """J_t (6,6) with l_dot = J_t [v; omega], v of O_u and omega in the base frame."""
         _, r, n, _ = self.legs(pose)
-        return np.hstack([n, np.cross(r, n)])
+        return geometry.twist_jacobian(r, n)
 
     def pose_rate(self, pose: np.ndarray, leg_rates: np.ndarray) -> np.ndarray:
         """Velocity forward kinematics X_dot = J^-1 l_dot (6,), at one pose.
@@ -100,41 +101,7 @@ class Kinematics:
         return np.linalg.solve(self.jacobian(pose), np.asarray(leg_rates, dtype=float))
 
     def condition(self, pose: np.ndarray) -> float:
-        """1-norm condition number of J at one pose: the measure of the FK's singularity limit
-        (``kinematics.fk_condition_limit``) and of ``spm check``."""
-        return float(np.linalg.cond(self.jacobian(pose), 1))
-
-
-def rotation_matrix(alpha: float, beta: float, gamma: float) -> np.ndarray:
-    """R = Rz(gamma) Ry(beta) Rx(alpha), (3,3)."""
-    out = np.empty((3, 3))
-    k.rotation_into(float(alpha), float(beta), float(gamma), out)
-    return out
-
-
-def euler_rate_matrix(beta: float, gamma: float) -> np.ndarray:
-    """E (3,3) with omega = E [alpha_d, beta_d, gamma_d] in the base frame (alpha plays no part)."""
-    out = np.empty((3, 3))
-    k.euler_rate_into(float(beta), float(gamma), out)
-    return out
-
-
-def universal_joint_frames(geometry: Geometry) -> np.ndarray:
-    """Frames of the legs' universal joints, (6, 3, 3): rows e1, e2, e3 of each leg (base
-    frame, right-handed, e1 x e2 = e3).
-
-    The convention shared by the dynamics model and the simulated plant: e3 = n0_i, the
-    neutral leg direction (the cylinder's axis at neutral); e1 = e_z x n0_i / |e_z x n0_i|,
-    the first hinge axis, horizontal and fixed in the base; e2 = n0_i x e1, the second hinge
-    axis at neutral, carried by the first hinge. The cylinder cannot spin about its axis
-    relative to this joint, so its axial angular velocity is theta1_d (e1 . n_i), zero only
-    at neutral. With the hinge angles theta1 about e1, then theta2 about the carried axis,
-    the leg direction is n = sin(t2) e1 - cos(t2) sin(t1) e2 + cos(t2) cos(t1) e3. (A
-    vertical neutral leg, where e1 is undefined, is rejected by the config.)
-    """
-    n0 = geometry.neutral_leg_directions()
-    e1 = np.cross(np.array([0.0, 0.0, 1.0]), n0)
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    frames = np.stack([e1, np.cross(n0, e1), n0], axis=1)
-    frames.setflags(write=False)
-    return frames
+        """1-norm condition number of J at one pose (``shared.geometry.condition_number``): the
+        measure of the FK's singularity limit (``kinematics.fk_condition_limit``) and of
+        ``spm check``."""
+        return float(geometry.condition_number(self.jacobian(pose)))
