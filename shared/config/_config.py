@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
+from shared import geometry
 from shared.config._hal import HalConfig, PlantConfig
 from shared.config._machine import Actuator, Geometry, Leg, Machine, Platform, World
 from shared.config._schema import section
@@ -49,9 +48,9 @@ class Config:
 
     def _condition_problems(self) -> list[Problem]:
         """The FK's singularity bound must leave room above the neutral pose's own condition
-        (same measure as the solver: 1-norm of J, which is [n_i, a_i x n_i] at neutral), or
-        the forward kinematics would call the machine singular where it stands."""
-        neutral = float(np.linalg.cond(self.geometry.neutral_jacobian(), 1))
+        (``shared.geometry.condition_number``, the solver's measure), or the forward
+        kinematics would call the machine singular where it stands."""
+        neutral = float(geometry.condition_number(self.geometry.neutral_jacobian()))
         limit = self.kinematics.fk_condition_limit
         if limit < _CONDITION_MARGIN * neutral:
             return [Problem("kinematics.fk_condition_limit", f"{limit:g}",

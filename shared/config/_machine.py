@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from shared import geometry
 from shared.config._layout import paired_hexapod_joints
 from shared.config._schema import param, section
 from shared.errors import Problem
@@ -21,6 +22,12 @@ _BASE, _PLATFORM = paired_hexapod_joints()
 # the paper's 74 kg payload (solid cylinder r 0.20 m, h 0.30 m standing on the plate).
 _PLATFORM_COM_Z_M = 0.1222
 _PLATFORM_INERTIA = np.diag([1.870, 1.870, 1.949])
+# A neutral Jacobian whose condition number (shared.geometry's 1-norm measure) reaches this
+# is singular for the config: the bound asks only for full rank in floating point, far above
+# any usable machine (the default: 26.6) and far below a truly singular J (~1e16 or inf).
+# Until issue 7 it was applied to the 2-norm condition; the two differ by at most a factor 6
+# for a 6x6 matrix, so it separates the same layouts.
+_SINGULAR_CONDITION = 1e6
 
 
 def _fmt(a: np.ndarray) -> str:
@@ -41,46 +48,31 @@ class Geometry:
     leg_length_max_m: float = param(0.71, "m", "longest leg (joint centre to joint centre)", gt=0)
 
     def leg_lengths_m(self, pose: np.ndarray | None = None) -> np.ndarray:
-        """Leg lengths (6,), m, at ``pose`` (6,) (default: neutral).
+        """Leg lengths (6,) or (..., 6), m, at ``pose`` (6,) or (..., 6) (default: neutral).
 
-        The closed-form inverse kinematics in plain numpy, for validation and set-up; the
-        compiled one for the hot path is ``shared.kinematics`` (tests check they agree).
+        ``shared.geometry``'s closed-form inverse kinematics (plain numpy), for validation and
+        set-up; the compiled one for the hot path is ``shared.kinematics``.
         """
-        if pose is None:
-            return np.linalg.norm(self._neutral_legs(), axis=1)
-        x, y, z, alpha, beta, gamma = np.asarray(pose, float)
-        ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
-        cg, sg = np.cos(gamma), np.sin(gamma)
-        rot = np.array([[cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa],  # Rz Ry Rx
-                        [sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa],
-                        [-sb, cb * sa, cb * ca]])
-        top = self.platform_joints_m @ rot.T + np.array([x, y, z + self.neutral_height_m])
-        return np.linalg.norm(top - self.base_joints_m, axis=1)
+        return geometry.leg_lengths(self, np.zeros(6) if pose is None else pose)
 
     def neutral_leg_directions(self) -> np.ndarray:
         """Unit vectors n0_i (6, 3) from each base joint to its platform joint at neutral."""
-        legs = self._neutral_legs()
-        return legs / np.linalg.norm(legs, axis=1, keepdims=True)
+        return geometry.neutral_directions(self)
 
     def neutral_jacobian(self) -> np.ndarray:
         """J (6, 6) at neutral, rows [n0_i, a_i x n0_i] (the pose and twist forms agree there)."""
-        n = self.neutral_leg_directions()
-        return np.hstack([n, np.cross(self.platform_joints_m, n)])
+        return geometry.jacobian(self, np.zeros(6))
 
     def stroke_problems(self, key: str, pose: np.ndarray, whose: str) -> list[Problem]:
         """A Problem for ``key`` if a leg of ``pose`` lies outside this geometry's stroke."""
         lengths = self.leg_lengths_m(pose)
         lo, hi = self.leg_length_min_m, self.leg_length_max_m
-        outside = np.flatnonzero((lengths < lo) | (lengths > hi))
+        outside = np.flatnonzero(geometry.outside_stroke(lengths, lo, hi))
         if not outside.size:
             return []
         found = ", ".join(f"leg {i + 1} {lengths[i]:.4g} m" for i in outside)
         return [Problem(key, f"a pose with leg lengths {found}",
                         f"every leg within the stroke {lo:g}..{hi:g} m of {whose}")]
-
-    def _neutral_legs(self) -> np.ndarray:
-        return self.platform_joints_m + np.array([0.0, 0.0, self.neutral_height_m]) \
-            - self.base_joints_m
 
     def _check(self) -> list[Problem]:
         problems = []
@@ -98,9 +90,9 @@ class Geometry:
                                     f"{self.leg_length_min_m:g} m and {self.leg_length_max_m:g} m",
                                     "leg_length_min_m < leg_length_max_m"))
         lengths = self.leg_lengths_m()
-        outside = [i for i, length in enumerate(lengths)
-                   if not self.leg_length_min_m < length < self.leg_length_max_m]
-        if outside and not problems:  # an empty stroke says it all
+        outside = np.flatnonzero(geometry.outside_stroke(
+            lengths, self.leg_length_min_m, self.leg_length_max_m, strict=True))
+        if outside.size and not problems:  # an empty stroke says it all
             found = ", ".join(f"leg {i + 1} {lengths[i]:.6g} m" for i in outside)
             problems.append(Problem(
                 "neutral_height_m", f"neutral leg lengths {found} (from the joints and this)",
@@ -108,7 +100,7 @@ class Geometry:
                 f"leg_length_max_m = {self.leg_length_max_m:g} m"))
         if not problems:
             n = self.neutral_leg_directions()
-            # The universal joint's first axis is e_z x n0 (shared.kinematics): undefined for
+            # The universal joint's first axis is e_z x n0 (shared.geometry): undefined for
             # a vertical leg, and a vertical leg at neutral is a poor design anyway.
             vertical = np.flatnonzero(np.hypot(n[:, 0], n[:, 1]) < 1e-3)
             if vertical.size:
@@ -116,9 +108,9 @@ class Geometry:
                     "", f"leg {vertical[0] + 1} vertical at neutral (within 1 mrad)",
                     "no vertical leg at neutral (base and platform joint of a leg apart in xy)"))
                 return problems
-            # The neutral pose must not be a singular configuration: rows [n_i, a_i x n_i].
-            cond = np.linalg.cond(self.neutral_jacobian())
-            if not cond < 1e6:
+            # The neutral pose must not be a singular configuration (_SINGULAR_CONDITION).
+            cond = geometry.condition_number(self.neutral_jacobian())
+            if not cond < _SINGULAR_CONDITION:
                 problems.append(Problem("base_joints_m, platform_joints_m",
                                         f"a singular neutral pose (Jacobian condition {cond:.3g})",
                                         "a layout whose neutral Jacobian has full rank"))
