@@ -24,7 +24,7 @@ from hal._port import (
 from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac
 from hal._types import BoardState, Command, Feedback, Status
 from shared.errors import OperationError, SpmError, StartupError
-from shared.kinematics import Kinematics
+from shared.geometry import leg_lengths
 
 
 class Board:
@@ -100,8 +100,8 @@ class Board:
                 f"[{volts}] V, amplifier enables 0b{raw.amp_enabled:06b}; expected 0 V on "
                 "every DAC and no enable (open() must drive them so)")
         self.unwrap.start(raw.counters)
-        reference = Kinematics(self.config.machine.geometry).leg_lengths(
-            np.asarray(self.config.hal.homing.reference_pose, float))
+        reference = leg_lengths(self.config.machine.geometry,
+                                self.config.hal.homing.reference_pose)
         self.unwrap.set_position(reference)
 
     def _release_after_failure(self, exc: BaseException) -> None:

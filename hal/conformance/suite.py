@@ -23,7 +23,7 @@ from hal import (
     create_board,
 )
 from shared.errors import OperationError
-from shared.kinematics import Kinematics
+from shared.geometry import leg_lengths
 
 PERIOD_NS = 1_000_000
 
@@ -89,7 +89,7 @@ def test_feedback_after_configure_is_plausible(board, clock, board_config):
 def test_reference_pose_sets_the_zero_offsets(board, clock, board_config):
     fb = board.read(clock.now_ns(), PERIOD_NS)
     pose = np.asarray(board_config.hal.homing.reference_pose)
-    reference = Kinematics(board_config.machine.geometry).leg_lengths(pose)
+    reference = leg_lengths(board_config.machine.geometry, pose)
     step = board_config.machine.actuator.metres_per_count
     assert np.allclose(fb.leg_length_m, reference, atol=3 * step)
 

@@ -4,7 +4,7 @@ Model (all SI, base frame at the centre of the base joints' plane, z up):
 
 - the platform is a free body whose frame is O_u (at neutral: [0, 0, neutral_height_m]);
 - leg i is a cylinder on a two-hinge universal joint at base joint b_i and a rod on a slide
-  joint inside it; the hinge axes follow ``shared.kinematics.universal_joint_frames``: the
+  joint inside it; the hinge axes follow ``shared.geometry.universal_joint_frames``: the
   first, a1_i = e_z x n0_i / |.|, fixed in the base; the second, n0_i x a1_i at neutral,
   carried by the first; the cylinder frame has z along the neutral leg direction n0_i;
 - the slide coordinate *is* the leg length (joint ``ref`` = neutral length, rod frame at the
@@ -29,9 +29,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from shared import geometry
 from shared.config import Machine
 from shared.errors import ConfigError, Problem
-from shared.kinematics import euler_rate_matrix, rotation_matrix, universal_joint_frames
 
 INTEGRATORS = {"euler": "Euler", "rk4": "RK4", "implicit": "implicit",
                "implicitfast": "implicitfast"}
@@ -88,18 +88,15 @@ class PlatformModel:
         derivative (zero if None). Loops are closed exactly, so the plant starts at rest
         (or in motion) without a constraint transient.
         """
-        g = self.machine.geometry
         pose = np.asarray(pose, dtype=float)
         rate = np.zeros(6) if pose_rate is None else np.asarray(pose_rate, dtype=float)
-        rot = rotation_matrix(*pose[3:])
-        omega = euler_rate_matrix(pose[4], pose[5]) @ rate[3:]
-        p = np.array([pose[0], pose[1], g.neutral_height_m + pose[2]])
-        r = g.platform_joints_m @ rot.T                      # (6,3) R a_i
-        leg = p + r - g.base_joints_m                        # (6,3) l_i n_i
-        v = rate[:3] + np.cross(omega, r)                    # (6,3) platform joint velocity
-        length = np.linalg.norm(leg, axis=1)
-        n = leg / length[:, None]
-        n_dot = (v - np.sum(v * n, axis=1)[:, None] * n) / length[:, None]
+        leg = geometry.legs(self.machine.geometry, pose)
+        twist = geometry.platform_twist(pose, rate)
+        move = geometry.leg_velocities(leg, twist)
+        th1, th2, th1d, th2d = geometry.universal_joint_angles(
+            self.cylinder_frames.transpose(0, 2, 1), leg.directions, move.direction_rates)
+        rot, omega = leg.rotation, twist[3:]
+        p = np.array([pose[0], pose[1], self.machine.geometry.neutral_height_m + pose[2]])
 
         qpos = np.array(self.model.qpos0, dtype=float)
         qvel = np.zeros(self.model.nv)
@@ -110,17 +107,10 @@ class PlatformModel:
         qvel[self.free_dof:self.free_dof + 3] = rate[:3]     # linear: world frame
         qvel[self.free_dof + 3:self.free_dof + 6] = rot.T @ omega  # angular: body frame
         for i, a in enumerate(self.legs):
-            # Direction in the cylinder's neutral frame: u = Rx(th1) Ry(th2) e_z
-            #   = [sin th2, -sin th1 cos th2, cos th1 cos th2].
-            u = self.cylinder_frames[i].T @ n[i]
-            ud = self.cylinder_frames[i].T @ n_dot[i]
-            th2 = np.arcsin(np.clip(u[0], -1.0, 1.0))
-            th1 = np.arctan2(-u[1], u[2])
-            qpos[a.hinge1_qpos], qpos[a.hinge2_qpos] = th1, th2
-            qpos[a.slide_qpos] = length[i]
-            qvel[a.hinge1_dof] = (u[1] * ud[2] - ud[1] * u[2]) / (u[1] ** 2 + u[2] ** 2)
-            qvel[a.hinge2_dof] = ud[0] / np.cos(th2)
-            qvel[a.slide_dof] = v[i] @ n[i]
+            qpos[a.hinge1_qpos], qpos[a.hinge2_qpos] = th1[i], th2[i]
+            qpos[a.slide_qpos] = leg.lengths_m[i]
+            qvel[a.hinge1_dof], qvel[a.hinge2_dof] = th1d[i], th2d[i]
+            qvel[a.slide_dof] = move.rates_mps[i]
         return qpos, qvel
 
     def set_state(self, data: mujoco.MjData, pose, pose_rate=None) -> None:
@@ -146,23 +136,20 @@ class PlatformModel:
         q = data.qpos[self.free_qpos:self.free_qpos + 7]
         rot = np.empty(9)
         mujoco.mju_quat2Mat(rot, q[3:])
-        rot = rot.reshape(3, 3)
         out = np.empty(6)
         out[:3] = q[:3]
         out[2] -= self.machine.geometry.neutral_height_m
-        out[3] = np.arctan2(rot[2, 1], rot[2, 2])
-        out[4] = -np.arcsin(np.clip(rot[2, 0], -1.0, 1.0))
-        out[5] = np.arctan2(rot[1, 0], rot[0, 0])
+        out[3:] = geometry.euler_angles(rot.reshape(3, 3))
         return out
 
     def pose_rate(self, data: mujoco.MjData) -> np.ndarray:
         """Platform pose rate (6,): [x_d, y_d, z_d, alpha_d, beta_d, gamma_d], m/s and rad/s."""
         pose = self.pose(data)
-        rot = rotation_matrix(*pose[3:])
+        rot = geometry.rotation_matrix(*pose[3:])
         w_body = data.qvel[self.free_dof + 3:self.free_dof + 6]
         out = np.empty(6)
         out[:3] = data.qvel[self.free_dof:self.free_dof + 3]
-        out[3:] = np.linalg.solve(euler_rate_matrix(pose[4], pose[5]), rot @ w_body)
+        out[3:] = np.linalg.solve(geometry.euler_rate_matrix(pose[4], pose[5]), rot @ w_body)
         return out
 
     def loop_closure_error_m(self, data: mujoco.MjData) -> np.ndarray:
@@ -192,7 +179,7 @@ def build_platform_model(machine: Machine, *, timestep_s: float,
     friction = np.zeros(6) if coulomb_friction_n is None else np.asarray(coulomb_friction_n, float)
     g = machine.geometry
     lengths = g.leg_lengths_m()
-    frames = universal_joint_frames(g).transpose(0, 2, 1)   # columns: local -> base
+    frames = geometry.universal_joint_frames(g).transpose(0, 2, 1)   # columns: local -> base
     xml = _xml(machine, timestep_s, friction, integrator, closure_timeconst_steps,
                closure_impedance, end_stops, frames, lengths)
     try:
