@@ -12,6 +12,7 @@ from rich.table import Table
 from pc_host.cli._common import add_trajectory_arguments, config_from_args
 from pc_host.trajectory import load_trajectory, sample_uniform
 from shared.config import Config
+from shared.geometry import condition_number, jacobian
 from shared.kinematics import Kinematics
 
 # A jump between samples this much larger than the trajectory's own rate explains is a step
@@ -58,7 +59,7 @@ def check(config: Config, t_s: np.ndarray, pose, rate, acc) -> tuple[list[Findin
         _worst("peak leg speed", np.abs(ld), t_s, act.speed_max_mps, "m/s"),
         _worst("peak leg acceleration", np.abs(ldd), t_s, act.acceleration_max_mps2, "m/s^2"),
     ]
-    cond = np.array([np.linalg.cond(kin.jacobian(x), 1) for x in pose])
+    cond = condition_number(jacobian(config.geometry, pose))
     k = int(np.argmax(cond))
     limit = config.kinematics.fk_condition_limit
     findings.append(Finding("worst Jacobian condition (1-norm)", float(cond[k]), float(t_s[k]),

@@ -1,8 +1,8 @@
 """Kinetic and potential energy of the machine, body by body (numpy; for checks, not the hot path).
 
 The cylinder's angular velocity is taken here from the universal joint's hinge angles and
-their rates, a different route from the kernels' (n x n_dot + s n): with n1, n2, n3 the
-leg direction in the joint frame (e1, e2, e3),
+their rates (``shared.geometry.universal_joint_angles``), a different route from the
+kernels' (n x n_dot + s n): with n1, n2, n3 the leg direction in the joint frame (e1, e2, e3),
 
     theta2 = asin(n1),  theta1 = atan2(-n2, n3)
     theta2_d = n1_d / cos(theta2),  theta1_d = (n2 n3_d - n3 n2_d) / (n2^2 + n3^2)
@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from shared import geometry
 from shared.config import Machine
-from shared.kinematics import Kinematics, euler_rate_matrix
 
 
 def energy(machine: Machine, frames: np.ndarray, pose: np.ndarray,
@@ -22,10 +22,13 @@ def energy(machine: Machine, frames: np.ndarray, pose: np.ndarray,
     """(kinetic, potential), J, at one state; ``frames`` (6,3,3): universal_joint_frames."""
     g = machine.world.gravity_mps2
     plat, cyl, rod = machine.platform, machine.leg.cylinder, machine.leg.rod
-    kin = Kinematics(machine.geometry)
-    rot, r, n, l = kin.legs(pose)
-    v = pose_rate[:3]
-    omega = euler_rate_matrix(pose[4], pose[5]) @ pose_rate[3:]
+    leg = geometry.legs(machine.geometry, pose)
+    rot, n, l = leg.rotation, leg.directions, leg.lengths_m
+    twist = geometry.platform_twist(pose, pose_rate)
+    v, omega = twist[:3], twist[3:]
+    move = geometry.leg_velocities(leg, twist)
+    ld = move.rates_mps
+    th1, _, th1d, th2d = geometry.universal_joint_angles(frames, n, move.direction_rates)
     t = np.array([pose[0], pose[1], machine.geometry.neutral_height_m + pose[2]])
 
     rho = rot @ plat.com_m
@@ -35,19 +38,11 @@ def energy(machine: Machine, frames: np.ndarray, pose: np.ndarray,
     potential = plat.mass_kg * g * (t + rho)[2]
 
     base = np.asarray(machine.geometry.base_joints_m)
-    ld = np.einsum("ij,ij->i", n, v + np.cross(omega, r))
     for i in range(6):
         e1, e2, e3 = frames[i]
-        v_p = v + np.cross(omega, r[i])
-        n_dot = (v_p - n[i] * ld[i]) / l[i]
-        n1, n2, n3 = n[i] @ e1, n[i] @ e2, n[i] @ e3
-        n1d, n2d, n3d = n_dot @ e1, n_dot @ e2, n_dot @ e3
-        th1 = np.arctan2(-n2, n3)
-        th2 = np.arcsin(n1)
-        th1d = (n2 * n3d - n3 * n2d) / (n2 * n2 + n3 * n3)
-        th2d = n1d / np.cos(th2)
-        a2 = np.cos(th1) * e2 + np.sin(th1) * e3
-        omega_c = th1d * e1 + th2d * a2
+        v_p, n_dot = move.joint_velocities_mps[i], move.direction_rates[i]
+        a2 = np.cos(th1[i]) * e2 + np.sin(th1[i]) * e3
+        omega_c = th1d[i] * e1 + th2d[i] * a2
         w_axial = omega_c @ n[i]
         w_perp2 = omega_c @ omega_c - w_axial ** 2
         for body, dist, from_top in ((cyl, cyl.com_from_base_joint_m, False),
