@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from shared.config._bodies import payload_platform
 from shared.config._machine import MACHINE_SECTIONS
 from shared.config._schema import param, section
 
@@ -194,24 +195,6 @@ class PlantConfig:
     machine: object = field(default=None, compare=False)
 
 
-def _payload_platform(payload_kg: float, offset_m) -> dict:
-    """Platform keys of the default plate (15 kg disc r 0.25 m x 0.03 m below O_u) with a
-    solid-cylinder payload (r 0.20 m, h 0.30 m, standing on the plate) of ``payload_kg``
-    whose centre is displaced horizontally by ``offset_m`` (2,) from the axis."""
-    parts = [  # (mass, centre, inertia about own centre)
-        (15.0, np.array([0.0, 0.0, -0.015]),
-         np.diag([15.0 * (3 * 0.25**2 + 0.03**2) / 12] * 2 + [15.0 * 0.25**2 / 2])),
-        (payload_kg, np.array([offset_m[0], offset_m[1], 0.15]),
-         np.diag([payload_kg * (3 * 0.20**2 + 0.30**2) / 12] * 2 + [payload_kg * 0.20**2 / 2])),
-    ]
-    mass = sum(m for m, _, _ in parts)
-    com = sum(m * c for m, c, _ in parts) / mass
-    inertia = sum(i + m * (np.dot(c - com, c - com) * np.eye(3) - np.outer(c - com, c - com))
-                  for m, c, i in parts)
-    return {"mass_kg": round(mass, 6), "com_m": np.round(com, 6).tolist(),
-            "inertia_kgm2": np.round(inertia, 6).tolist()}
-
-
 # The default plant's departures from the nominal machine (overrides of machine keys), so
 # that the controller's robustness is exercised by default (see configs/default.toml):
 # payload 74 -> 81.4 kg (+10 %) placed 10 mm off-centre in x (platform 96.4 kg, COM and
@@ -219,6 +202,6 @@ def _payload_platform(payload_kg: float, offset_m) -> dict:
 # 2.0 instead of 1.9 kg. Coulomb friction (10 N per leg, above) is absent from the nominal
 # model altogether.
 DEFAULT_PLANT_OVERRIDES: dict = {
-    "platform": _payload_platform(81.4, (0.010, 0.0)),
+    "platform": payload_platform(81.4, (0.010, 0.0)),
     "actuator": {"damping_ns_per_m": 100.0, "reflected_inertia_kg": 2.0},
 }

@@ -2,7 +2,8 @@
 
 The defaults describe the paper's machine (section 4: 74 kg payload, 200 W servo, 25 mm lead)
 on an assumed geometry: base joints on r = 0.40 m, platform joints on r = 0.25 m, in pairs
-20 deg apart, neutral height 0.55 m, strokes 0.51-0.71 m.
+20 deg apart, neutral height 0.55 m, strokes 0.51-0.71 m; the platform's mass, COM and inertia
+are computed from its parts (``_bodies.payload_platform``).
 """
 
 from __future__ import annotations
@@ -12,21 +13,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from shared import geometry
+from shared.config._bodies import payload_platform
 from shared.config._layout import paired_hexapod_joints
 from shared.config._schema import param, section
 from shared.errors import Problem
 
 _BASE, _PLATFORM = paired_hexapod_joints()
 
-# Moving mass: a 15 kg aluminium plate (disc r 0.25 m, 0.03 m thick, below O_u's plane) plus
-# the paper's 74 kg payload (solid cylinder r 0.20 m, h 0.30 m standing on the plate).
-_PLATFORM_COM_Z_M = 0.1222
-_PLATFORM_INERTIA = np.diag([1.870, 1.870, 1.949])
+# Moving mass: the default plate with the paper's 74 kg payload on its axis.
+_PLATFORM_BODY = payload_platform(74.0)
 # A neutral Jacobian whose condition number (shared.geometry's 1-norm measure) reaches this
 # is singular for the config: the bound asks only for full rank in floating point, far above
 # any usable machine (the default: 26.6) and far below a truly singular J (~1e16 or inf).
-# Until issue 7 it was applied to the 2-norm condition; the two differ by at most a factor 6
-# for a 6x6 matrix, so it separates the same layouts.
+# The 2-norm condition differs from it by at most a factor 6 for a 6x6 matrix: either norm
+# separates the same layouts at this bound.
 _SINGULAR_CONDITION = 1e6
 
 
@@ -135,11 +135,11 @@ def _check_inertia(key: str, inertia: np.ndarray) -> list[Problem]:
 class Platform:
     """The moving platform with its payload, as one rigid body."""
 
-    mass_kg: float = param(89.0, "kg", "plate plus payload", gt=0)
-    com_m: np.ndarray = param([0.0, 0.0, _PLATFORM_COM_Z_M], "m", "COM from O_u, platform frame",
+    mass_kg: float = param(_PLATFORM_BODY["mass_kg"], "kg", "plate plus payload", gt=0)
+    com_m: np.ndarray = param(_PLATFORM_BODY["com_m"], "m", "COM from O_u, platform frame",
                               shape=(3,))
-    inertia_kgm2: np.ndarray = param(_PLATFORM_INERTIA, "kg m^2", "about the COM, platform axes",
-                                     shape=(3, 3))
+    inertia_kgm2: np.ndarray = param(_PLATFORM_BODY["inertia_kgm2"], "kg m^2",
+                                     "about the COM, platform axes", shape=(3, 3))
 
     def _check(self) -> list[Problem]:
         return _check_inertia("inertia_kgm2", self.inertia_kgm2)
