@@ -62,8 +62,9 @@ def test_batch_lengths_and_leg_rates(config, kin, pose_list):
 @given(workspace, workspace)
 def test_the_fk_singularity_limit_measures_geometrys_condition(config, kin, target, start):
     # One Newton step from ``start``: the solver judges J(start) alone, SINGULAR above the
-    # limit and ITERATION_LIMIT below it. A limit 1e-12 either side of shared.geometry's
-    # condition number of J(start) pins the kernel's measure to it.
+    # limit, and below it takes the step (then ITERATION_LIMIT, or CONVERGED if that one step
+    # was enough). A limit 1e-12 either side of shared.geometry's condition number of
+    # J(start) pins the kernel's measure to it.
     assume(in_stroke(config, target))
     start = target + 1e-3 * (start - target)   # near the target: a sane Newton step
     lengths = kin.leg_lengths(target)
@@ -76,4 +77,4 @@ def test_the_fk_singularity_limit_measures_geometrys_condition(config, kin, targ
 
     assume(np.max(np.abs(kin.leg_lengths(start) - lengths)) > 1e-14)  # not converged at once
     assert status(cond * (1 - TOL)) is FkStatus.SINGULAR
-    assert status(cond * (1 + TOL)) is FkStatus.ITERATION_LIMIT
+    assert status(cond * (1 + TOL)) in (FkStatus.ITERATION_LIMIT, FkStatus.CONVERGED)
