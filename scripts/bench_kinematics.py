@@ -16,6 +16,7 @@ import numpy as np
 from _timing import per_call_us, summary  # scripts/_timing.py
 
 from pc_host.trajectory import PaperTrajectory, sample_uniform
+from shared import geometry
 from shared.config import load_config
 from shared.kinematics import ForwardKinematics, Kinematics
 
@@ -26,18 +27,10 @@ DEG = np.pi / 180.0
 
 def numpy_newton_step(config, pose, la):
     """One Newton step of eqs. (1)-(2) in plain numpy (the reference the kernel replaces)."""
-    g = config.geometry
-    a, b, c = pose[3:]
-    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
-    rot = np.array([[cc * cb, cc * sb * sa - sc * ca, cc * sb * ca + sc * sa],
-                    [sc * cb, sc * sb * sa + cc * ca, sc * sb * ca - cc * sa],
-                    [-sb, cb * sa, cb * ca]])
-    r = g.platform_joints_m @ rot.T
-    legs = pose[:3] + np.array([0, 0, g.neutral_height_m]) + r - g.base_joints_m
-    l = np.linalg.norm(legs, axis=1)
-    n = legs / l[:, None]
-    e = np.array([[cc * cb, -sc, 0.0], [sc * cb, cc, 0.0], [-sb, 0.0, 1.0]])
-    jac = np.hstack([n, np.cross(r, n) @ e])
+    leg = geometry.legs(config.geometry, pose)
+    jac = geometry.pose_jacobian(geometry.twist_jacobian(leg.offsets_m, leg.directions),
+                                 pose[4], pose[5])
+    l = leg.lengths_m
     return pose - np.linalg.solve(2 * l[:, None] * jac, l * l - la * la)
 
 
