@@ -37,6 +37,7 @@ class Legs(NamedTuple):
     """The legs of a pose (leading dimensions ``...`` those of the pose)."""
 
     rotation: np.ndarray    # (..., 3, 3) R
+    position_m: np.ndarray  # (..., 3) t = [x, y, z0 + z], O_u in the base frame
     offsets_m: np.ndarray   # (..., 6, 3) r_i = R a_i, platform joint from O_u, base axes
     vectors_m: np.ndarray   # (..., 6, 3) L_i, base joint to platform joint
     lengths_m: np.ndarray   # (..., 6) l_i
@@ -123,7 +124,7 @@ def legs(layout: Layout, pose) -> Legs:
     t = p[..., :3] + np.array([0.0, 0.0, float(layout.neutral_height_m)])
     vectors = t[..., None, :] + offsets - np.asarray(layout.base_joints_m, dtype=float)
     lengths = np.linalg.norm(vectors, axis=-1)
-    return Legs(rot, offsets, vectors, lengths, vectors / lengths[..., None])
+    return Legs(rot, t, offsets, vectors, lengths, vectors / lengths[..., None])
 
 
 def leg_lengths(layout: Layout, pose) -> np.ndarray:

@@ -95,8 +95,7 @@ class PlatformModel:
         move = geometry.leg_velocities(leg, twist)
         th1, th2, th1d, th2d = geometry.universal_joint_angles(
             self.cylinder_frames.transpose(0, 2, 1), leg.directions, move.direction_rates)
-        rot, omega = leg.rotation, twist[3:]
-        p = np.array([pose[0], pose[1], self.machine.geometry.neutral_height_m + pose[2]])
+        rot, p, omega = leg.rotation, leg.position_m, twist[3:]
 
         qpos = np.array(self.model.qpos0, dtype=float)
         qvel = np.zeros(self.model.nv)

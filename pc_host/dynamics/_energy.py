@@ -29,7 +29,7 @@ def energy(machine: Machine, frames: np.ndarray, pose: np.ndarray,
     move = geometry.leg_velocities(leg, twist)
     ld = move.rates_mps
     th1, _, th1d, th2d = geometry.universal_joint_angles(frames, n, move.direction_rates)
-    t = np.array([pose[0], pose[1], machine.geometry.neutral_height_m + pose[2]])
+    t = leg.position_m
 
     rho = rot @ plat.com_m
     v_com = v + np.cross(omega, rho)

@@ -82,6 +82,7 @@ def test_legs_match_an_independent_ik(config, pose):
     assert np.allclose(leg.vectors_m, vectors, atol=1e-15)
     assert np.allclose(leg.lengths_m, np.linalg.norm(vectors, axis=1), atol=1e-15)
     assert np.allclose(leg.directions * leg.lengths_m[:, None], vectors, atol=1e-15)
+    assert np.array_equal(leg.position_m, t)
     assert np.allclose(leg.vectors_m - leg.offsets_m, t - g.base_joints_m, atol=1e-15)
     assert np.array_equal(geo.leg_lengths(g, pose), leg.lengths_m)
 
