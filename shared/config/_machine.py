@@ -25,8 +25,9 @@ _PLATFORM_BODY = payload_platform(74.0)
 # A neutral Jacobian whose condition number (shared.geometry's 1-norm measure) reaches this
 # is singular for the config: the bound asks only for full rank in floating point, far above
 # any usable machine (the default: 26.6) and far below a truly singular J (~1e16 or inf).
-# The 2-norm condition differs from it by at most a factor 6 for a 6x6 matrix: either norm
-# separates the same layouts at this bound.
+# The 2-norm condition (this rule's measure before there was one) is within a factor 6 of
+# the 1-norm one for a 6x6 matrix, so the bound keeps its meaning: only layouts within that
+# factor of it change side (tests/shared/test_config_geometry.py has one).
 _SINGULAR_CONDITION = 1e6
 
 
