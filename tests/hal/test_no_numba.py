@@ -1,7 +1,8 @@
 """The DSP side starts without numba: hal (every module) and the config load numpy only.
 
-numba costs about 0.2 s and 65 MB at import; the DSP process pays for what hal imports, so
-the board's homing lengths and the simulated plant take their geometry from shared.geometry.
+numba costs about 0.15 s and 65 MB at import (``import hal``: 0.28 s and 96 MB with it, 0.13 s
+and 29 MB without); the DSP process pays for what hal imports, so the board's homing lengths
+and the simulated plant take their geometry from shared.geometry.
 """
 
 from __future__ import annotations
