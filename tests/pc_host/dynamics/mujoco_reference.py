@@ -3,7 +3,8 @@
 Closed-chain model built from the Machine: a free platform body (mass, COM, full inertia);
 per leg a cylinder body at b_i (body frame x = a1_i, y = n0_i x a1_i, z = n0_i) on two
 hinges (x, then the carried y: the universal-joint convention of
-shared.kinematics.universal_joint_frames), a rod child body on a slide along z with the
+shared.geometry.universal_joint_frames, written again here so that the oracle shares no code
+with the model under test), a rod child body on a slide along z with the
 actuator's reflected inertia as armature and its viscous friction as damping; each loop
 closed by a ``connect`` equality between the rod's tip site and the platform-joint site.
 No geoms, no contacts, no joint limits, no friction loss.
@@ -28,11 +29,16 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from shared.config import Machine
-from shared.kinematics import universal_joint_frames
 
 
 def _fmt(v) -> str:
     return " ".join(f"{float(x):.17g}" for x in np.ravel(v))
+
+
+def _first_hinge_axes(n0: np.ndarray) -> np.ndarray:
+    """(6, 3) first hinge axes of the universal joints: horizontal, e_z x n0 normalised."""
+    a1 = np.column_stack([-n0[:, 1], n0[:, 0], np.zeros(len(n0))])
+    return a1 / np.linalg.norm(a1, axis=1, keepdims=True)
 
 
 def _diag(body) -> str:
@@ -48,7 +54,7 @@ def reference_xml(machine: Machine) -> str:
     base = np.asarray(g.base_joints_m)
     top = np.asarray(g.platform_joints_m) + [0.0, 0.0, g.neutral_height_m]
     n0 = (top - base) / np.linalg.norm(top - base, axis=1, keepdims=True)
-    a1 = universal_joint_frames(g)[:, 0]
+    a1 = _first_hinge_axes(n0)
     inertia = np.asarray(plat.inertia_kgm2)
     full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2],
             inertia[1, 2]]
@@ -247,7 +253,7 @@ class MujocoReference:
         base = np.asarray(g.base_joints_m)
         top = np.asarray(g.platform_joints_m) + [0.0, 0.0, g.neutral_height_m]
         n0 = (top - base) / np.linalg.norm(top - base, axis=1, keepdims=True)
-        a1 = universal_joint_frames(g)[:, 0]
+        a1 = _first_hinge_axes(n0)
         self.frames = np.stack([a1, np.cross(n0, a1), n0], axis=1)
 
     def solve(self, pose, rate, acc) -> ReferenceSolve:
