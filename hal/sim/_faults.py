@@ -9,14 +9,9 @@ writes, an amplifier-fault input, a platform pushed off course).
 
 from __future__ import annotations
 
-from hal._port import N_DAC, N_LEGS
+from hal._port import N_DAC
 from hal.sim._plant import Disturbance
-
-
-def _leg_index(leg: int) -> int:
-    if not 1 <= int(leg) <= N_LEGS:
-        raise ValueError(f"leg: found {leg!r}, expected 1..{N_LEGS}")
-    return int(leg) - 1
+from shared.names import leg_index as _leg_index
 
 
 class FaultInjector:

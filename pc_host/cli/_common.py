@@ -54,14 +54,6 @@ def _write_rows(f: TextIO, header, columns, formats, n: int) -> None:
         f.write(",".join(fmt % col[i] for fmt, col in zip(formats, columns)) + "\n")
 
 
-def leg_names(prefix: str) -> list[str]:
-    """['l1', ..., 'l6'] style column names for the six legs."""
-    return [f"{prefix}{i}" for i in range(1, 7)]
-
-
-POSE_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
-
-
 def add_trajectory_arguments(parser: argparse.ArgumentParser, output: bool) -> None:
     """TRAJ, --rate-hz and (if ``output``) -o/--output, as every trajectory command takes them."""
     parser.add_argument("trajectory", metavar="TRAJ",

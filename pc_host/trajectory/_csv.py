@@ -7,8 +7,9 @@ import os
 import numpy as np
 
 from pc_host.csv_table import CsvError, CsvSchema, CsvTable, read_csv_file, read_csv_text
+from shared.names import POSE_AXES
 
-from ._sample import POSE_AXES, TrajectoryError, TrajectorySample, as_times
+from ._sample import TrajectoryError, TrajectorySample, as_times
 
 RATE_COLUMNS = tuple("d" + axis for axis in POSE_AXES)
 ACC_COLUMNS = tuple("dd" + axis for axis in POSE_AXES)

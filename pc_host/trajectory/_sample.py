@@ -16,8 +16,6 @@ import numpy as np
 
 from shared.errors import SpmError
 
-POSE_AXES = ("x", "y", "z", "alpha", "beta", "gamma")
-
 # A product duration_s * rate_hz that should be an integer can come out a few ulps below it
 # (0.29 s * 100 Hz = 28.999999999999996); this much slack keeps the last sample.
 _UNIFORM_SLACK = 1e-9

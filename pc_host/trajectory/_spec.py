@@ -20,10 +20,12 @@ import re
 
 import numpy as np
 
+from shared.names import POSE_AXES
+
 from ._csv import CsvTrajectory
 from ._paper import PaperSmoothTrajectory, PaperTrajectory
 from ._ptp import MinimumJerkMove
-from ._sample import POSE_AXES, Trajectory, TrajectoryError
+from ._sample import Trajectory, TrajectoryError
 
 PTP_PREFIX = "ptp:"
 _LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}

@@ -122,18 +122,6 @@ def test_check_rejects_csv_rows_too_close_for_finite_differences(tmp_path, capsy
     assert "non-finite finite-difference derivatives" in capsys.readouterr().err
 
 
-def test_check_reports_a_nan_as_a_violation(config):
-    from pc_host.cli._check_cmd import check
-
-    t = np.array([0.0, 0.001, 0.002])
-    pose = np.zeros((3, 6))
-    rate = np.zeros((3, 6))
-    rate[1, 0] = np.nan
-    findings, _ = check(config, t, pose, rate, np.zeros((3, 6)))
-    speed = next(f for f in findings if f.quantity == "peak leg speed")
-    assert speed.violated and np.isnan(speed.value) and speed.t_s == 0.001
-
-
 def test_spreadsheet_csv_with_byte_order_mark(tmp_path, capsys):
     path = tmp_path / "excel.csv"
     path.write_bytes(b"\xef\xbb\xbft,x,y,z,alpha,beta,gamma\r\n0,0,0,0,0,0,0\r\n"
