@@ -16,6 +16,11 @@ def sim_config(*overrides: str):
     return load_config(None, list(overrides))
 
 
+def injector(board):
+    """The fault injector of a configured sim board (the one place that names the attribute)."""
+    return board.port.faults
+
+
 def run(board, command_of, t_ns: int, n: int, period_ns: int = PERIOD_NS):
     """n servo cycles from t_ns; ``command_of(feedback) -> Command``; returns (fb, t_ns)."""
     fb = None
