@@ -3,7 +3,7 @@
 The plant is built by another module from the same Machine; the same closed-chain solve as in
 test_dynamics_mujoco.py runs on it, with the plant's own consistent joint state (its hinge
 rates are taken as given and checked for loop closure). Agreement bound as there:
-max_j |f_model - f_plant| <= 1e-6 max(1 N, max_j |f_plant|). The main check
+max_j |f_model - f_plant| <= 1e-11 max(1 N, max_j |f_plant|) (measured worst 3.3e-15). The main check
 (test_dynamics_mujoco.py) uses an MJCF written independently in mujoco_reference.py; this one
 ties the model to the plant that the simulated board actually runs.
 """
@@ -50,6 +50,6 @@ def test_agrees_with_the_plant_model(machine):
         assert sol.acceleration_residual < 1e-9
         f = sol.forces_n
         err = np.max(np.abs(model.forces(pose, rate, acc) - f)) / max(1.0, np.max(np.abs(f)))
-        assert err <= 1e-6
+        assert err <= 1e-11          # measured worst 3.3e-15; a tan -> sin slip: 2e-8..3e-7
         worst = max(worst, err)
     print(f"plant model: worst relative force error {worst:.2e}")

@@ -1,6 +1,6 @@
 """Check 1: the model's actuator forces against MuJoCo's closed-chain inverse dynamics.
 
-Agreement measure, per state: max_j |f_model,j - f_mujoco,j| <= 1e-6 * max(1 N, max_j |f_mujoco,j|).
+Agreement measure, per state: max_j |f_model,j - f_mujoco,j| <= 1e-11 * max(1 N, max_j |f_mujoco,j|).
 Both the direct u(X, X_dot, X_ddot) and M l_ddot + V + G (with MuJoCo's own l_ddot) are checked.
 """
 
@@ -13,7 +13,9 @@ from pc_host.dynamics import DynamicsModel
 from tests.pc_host.dynamics.dyn_cases import paper_states, random_states
 from tests.pc_host.dynamics.mujoco_reference import MujocoReference
 
-REL_TOL = 1e-6
+# Measured worst: 5.0e-14 along the paper trajectory, 5.5e-15 at random states (both machines);
+# 1e-11 leaves a margin of 200; a tan -> sin slip in the joint terms gives 2e-8..3e-7.
+REL_TOL = 1e-11
 
 
 @pytest.fixture(scope="module")
