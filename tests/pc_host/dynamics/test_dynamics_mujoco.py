@@ -1,6 +1,7 @@
 """Check 1: the model's actuator forces against MuJoCo's closed-chain inverse dynamics.
 
-Agreement measure, per state: max_j |f_model,j - f_mujoco,j| <= 1e-11 * max(1 N, max_j |f_mujoco,j|).
+Agreement measure, per state:
+max_j |f_model,j - f_mujoco,j| <= 1e-11 * max(1 N, max_j |f_mujoco,j|).
 Both the direct u(X, X_dot, X_ddot) and M l_ddot + V + G (with MuJoCo's own l_ddot) are checked.
 """
 
