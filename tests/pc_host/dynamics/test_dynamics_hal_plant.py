@@ -4,8 +4,8 @@ The plant is built by another module from the same Machine; the same closed-chai
 test_dynamics_mujoco.py runs on it, with the plant's own consistent joint state (its hinge
 rates are taken as given and checked for loop closure). Agreement bound as there:
 max_j |f_model - f_plant| <= 1e-11 max(1 N, max_j |f_plant|) (measured worst 3.3e-15). The
-main check (test_dynamics_mujoco.py) uses an MJCF written independently in mujoco_reference.py; this one
-ties the model to the plant that the simulated board actually runs.
+main check (test_dynamics_mujoco.py) uses an MJCF written independently in
+mujoco_reference.py; this one ties the model to the plant that the simulated board runs.
 """
 
 from __future__ import annotations
