@@ -147,7 +147,8 @@ def test_a_reference_pose_outside_the_stroke_is_a_config_error():
     assert problem.key == "hal.homing.reference_pose"
     assert "leg 1 5.556 m" in problem.found and "0.51..0.71 m" in problem.expected
     tilted = "[0.01, 0, 0.03, 0, 0.05, 0]"              # within the stroke: accepted
-    assert load_config(None, [f"hal.homing.reference_pose={tilted}"])
+    accepted = load_config(None, [f"hal.homing.reference_pose={tilted}"])
+    assert accepted.hal.homing.reference_pose.tolist() == [0.01, 0, 0.03, 0, 0.05, 0]
 
 
 def test_the_config_check_uses_the_same_leg_lengths_as_the_kinematics():

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from pc_host.trajectory import PaperTrajectory, sample_uniform
@@ -25,7 +25,8 @@ def in_stroke(config, lengths):
     return bool(np.all((lengths >= g.leg_length_min_m) & (lengths <= g.leg_length_max_m)))
 
 
-# Poses within +-10 deg and a translation box; those whose legs leave the stroke are skipped.
+# Poses within +-10 deg and a translation box; those whose legs leave the stroke are assumed
+# away (hypothesis draws others instead, and says so if too few are left).
 workspace = st.tuples(
     st.floats(-0.08, 0.08), st.floats(-0.08, 0.08), st.floats(-0.06, 0.06),
     st.floats(-10 * DEG, 10 * DEG), st.floats(-10 * DEG, 10 * DEG),
@@ -36,8 +37,7 @@ workspace = st.tuples(
 @given(workspace)
 def test_cold_start_from_neutral_recovers_every_pose_in_the_stroke(config, kin, pose):
     lengths = kin.leg_lengths(pose)
-    if not in_stroke(config, lengths):
-        return
+    assume(in_stroke(config, lengths))
     result = solver(config).solve(lengths)
     assert result.status is FkStatus.CONVERGED, result
     assert result.residual_m < config.kinematics.fk_tolerance_m
@@ -63,8 +63,7 @@ def test_cold_start_covers_the_corners_of_the_workspace(config, kin):
 @given(workspace, st.lists(st.floats(-1, 1), min_size=6, max_size=6))
 def test_warm_start_from_a_nearby_pose(config, kin, pose, nudge):
     lengths = kin.leg_lengths(pose)
-    if not in_stroke(config, lengths):
-        return
+    assume(in_stroke(config, lengths))
     fk = solver(config)
     fk.reset(pose + np.array(nudge) * np.array([1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3]))
     result = fk.solve(lengths)
