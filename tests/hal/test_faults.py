@@ -102,8 +102,11 @@ def test_extra_disturbance(make_sim, source):
     assert np.all(sag > 400e-6)            # ~67 N a leg against kp = 1e5 N/m: ~0.6 mm
     assert quiet < 5e-6
     fb, t_ns = run(board, command_of, t_ns, 300)            # and recover once it is gone,
-    band = 1.5 * board.config.plant.coulomb_friction_n.max() / 1e5   # to the friction band
-    assert np.abs(fb.leg_length_m - lengths).max() < band < sag.min()
+    # coming back from below without overshoot, each leg sticks near the edge of the friction
+    # band, friction / kp = 0.1 mm below (measured 0.96..0.98 of it; frictionless: 0.04)
+    edge = board.config.plant.coulomb_friction_n / 1e5
+    short = lengths - fb.leg_length_m
+    assert np.all((0.8 * edge < short) & (short < 1.2 * edge)) and edge.max() < sag.min()
 
 
 def test_faults_are_logged_with_their_plant_time(make_sim):

@@ -176,7 +176,8 @@ def test_config_disturbance_pushes_the_platform(make_sim):
         command_of = hold_command(board, board.port.plant.leg_lengths().copy(), kp=1e5)
         run(board, command_of, 0, 250)
         drifts.append(board.port.plant.pose()[0])
-    assert abs(drifts[0]) < 5e-6 < 1e-4 < drifts[1]
+    # Measured 6.697 mm (a frictionless plant: 7.023 mm, 4.9 % more): 1.5 % margin.
+    assert abs(drifts[0]) < 5e-6 and drifts[1] == pytest.approx(6.697e-3, rel=0.015)
 
 
 def test_plant_truth_matches_the_kinematics(make_sim):
