@@ -222,9 +222,34 @@ def test_message_lists_key_found_expected(tmp_path):
     assert "platform.mass_kg: found -3, expected a number > 0 [kg]" in text
 
 
+# The keys without a physical unit, each with what it is instead and why. Every other key
+# must name its unit; a key that gains one, or goes away, leaves this table too.
+UNITLESS = {
+    "kinematics.fk_max_iterations": "count: Newton steps",
+    "kinematics.fk_condition_limit": "dimensionless: a ratio of matrix norms",
+    "hal.board": "enum: a backend's name",
+    "hal.address": "text: a device path or host:port, the backend's to read",
+    "hal.sim.mode": "enum: lockstep | realtime",
+    "hal.sim.integrator": "enum: a MuJoCo integrator's name",
+    "hal.sim.closure_impedance": "dimensionless: MuJoCo's solimp d0, a fraction in (0, 1)",
+    "hal.sim.seed": "count: an integer that names a random stream",
+    "plant.faults.encoder_jump.enabled": "flag",
+    "plant.faults.encoder_jump.leg": "index: leg 1..6",
+    "plant.faults.encoder_freeze.enabled": "flag",
+    "plant.faults.encoder_freeze.leg": "index: leg 1..6",
+    "plant.faults.dac_stuck.enabled": "flag",
+    "plant.faults.dac_stuck.channel": "index: DAC channel 0..7",
+    "plant.faults.amplifier.enabled": "flag",
+    "plant.faults.amplifier.leg": "index: leg 1..6",
+}
+_KINDS = ("dimensionless", "enum", "count", "index", "flag", "text")
+
+
 def test_every_parameter_documents_its_unit_or_is_dimensionless():
     rows = describe(Config)
     assert len(rows) > 25
-    dimensionless = {"kinematics.fk_max_iterations", "kinematics.fk_condition_limit", "hal.board"}
-    for key, spec in rows:
-        assert spec.unit or key in dimensionless or key.startswith(("hal.", "plant.")), key
+    unitless = {key for key, spec in rows if not spec.unit}
+    assert sorted(unitless - set(UNITLESS)) == [], "keys with no unit and no reason here"
+    assert sorted(set(UNITLESS) - unitless) == [], "stale entries: unit given or key gone"
+    for key, why in UNITLESS.items():
+        assert why.split(":")[0] in _KINDS, (key, why)
