@@ -1,4 +1,4 @@
-"""Fixtures shared by the whole suite."""
+"""Fixtures shared by the whole suite, and the pytester plugin for testing our own fixtures."""
 
 from __future__ import annotations
 
@@ -8,8 +8,10 @@ import pytest
 
 from shared.config import Config, load_config
 from shared.kinematics import Kinematics
+from tests.leaks import no_leaks  # noqa: F401  (autouse: no test leaves processes or segments)
 
 REPO = Path(__file__).resolve().parents[1]
+pytest_plugins = ["pytester"]
 
 
 @pytest.fixture(scope="session")

@@ -1,0 +1,109 @@
+"""The leak fixture (tests/leaks.py): it fails a test that leaves a child process or an spm*
+shared-memory segment behind, names it, and removes it; a clean test passes."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from multiprocessing import shared_memory
+
+from tests import leaks
+
+_LEAKY = '''
+import subprocess, sys
+from multiprocessing import shared_memory
+
+import pytest
+
+from tests.leaks import no_leaks  # noqa: F401
+
+SLEEPER = [sys.executable, "-c", "import time; time.sleep(120)"]
+
+
+def test_leaks_a_process():
+    proc = subprocess.Popen(SLEEPER)
+    with open(r"{pidfile}", "w") as f:
+        f.write(str(proc.pid))
+
+
+def test_leaks_a_segment():
+    shared_memory.SharedMemory(name="{name}", create=True, size=64).close()
+
+
+def test_stops_its_process_and_unlinks_its_segment():
+    proc = subprocess.Popen(SLEEPER)
+    segment = shared_memory.SharedMemory(name="{name}_ok", create=True, size=64)
+    proc.kill()
+    proc.wait(timeout=10)
+    segment.close()
+    segment.unlink()
+'''
+
+
+def test_a_leaking_test_fails_naming_what_it_left_and_it_is_removed(pytester, tmp_path):
+    name, pidfile = f"spm_leaktest_{os.getpid()}", tmp_path / "pid"
+    pytester.makepyfile(test_leaky=_LEAKY.format(name=name, pidfile=pidfile))
+    result = pytester.runpytest_inprocess("-p", "no:cacheprovider", "-q")
+    result.assert_outcomes(passed=3, errors=2)
+    out = result.stdout.str()
+    assert "ERROR at teardown of test_leaks_a_process" in out
+    pid = int(pidfile.read_text())
+    assert f"the test left behind (now removed): process {pid} (" in out
+    assert "time.sleep(120)" in out
+    assert all(p.pid != pid for p in leaks.descendants())
+    assert "ERROR at teardown of test_leaks_a_segment" in out
+    assert f"the test left behind (now removed): shared-memory segment /dev/shm/{name}" in out
+    assert not (leaks.SHM_DIR / name).exists()
+
+
+def test_leaks_compares_snapshots_and_ignores_what_was_there_before():
+    before = leaks.snapshot()
+    segment = shared_memory.SharedMemory(name=f"spm_unit_{os.getpid()}", create=True, size=64)
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
+    try:
+        procs, names = leaks.leaks(before, leaks.snapshot())
+        assert [p.pid for p in procs] == [proc.pid] and names == [segment.name]
+        assert leaks.leaks(leaks.snapshot(), leaks.snapshot()) == ([], [])
+        found = leaks.clean_up(before)
+        assert len(found) == 2 and str(proc.pid) in found[0] and segment.name in found[1]
+        assert proc.wait(timeout=10) is not None
+        assert not (leaks.SHM_DIR / segment.name).exists()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+        segment.close()
+
+
+def test_grandchildren_are_found_too():
+    before = leaks.snapshot()
+    code = ("import subprocess, sys, time; "
+            "subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(120)']); "
+            "time.sleep(120)")
+    # Its own process group, so that the finally below kills the grandchild too, whatever
+    # the code under test does.
+    proc = subprocess.Popen([sys.executable, "-c", code], start_new_session=True)
+    try:
+        for _ in range(500):                  # bounded: up to 5 s for the grandchild to start
+            found, _ = leaks.leaks(before, leaks.snapshot())
+            if len(found) == 2:
+                break
+            time.sleep(0.01)
+        assert len(found) == 2 and found[0].pid == proc.pid
+        leaks.clean_up(before)
+        assert leaks.leaks(before, leaks.snapshot()) == ([], [])
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait(timeout=10)
+
+
+def test_unlinking_a_segment_that_is_gone_is_a_no_op():
+    name = f"spm_not_there_{os.getpid()}"
+    leaks.unlink_segment(name)
+    assert not (leaks.SHM_DIR / name).exists()
