@@ -13,6 +13,8 @@ import numpy as np
 from pc_host.trajectory import TrajectorySample, load_trajectory, sample_uniform
 from shared.config import Config, load_config
 from shared.kinematics import Kinematics
+from shared.names import POSE_AXES as POSE_NAMES  # noqa: F401  (the subcommands' column names)
+from shared.names import leg_names  # noqa: F401
 
 
 def config_parent() -> argparse.ArgumentParser:

@@ -7,9 +7,8 @@ import sys
 
 import numpy as np
 
-from pc_host.cli._common import add_trajectory_arguments, sampled_legs, write_csv
+from pc_host.cli._common import add_trajectory_arguments, leg_names, sampled_legs, write_csv
 from pc_host.dynamics import DynamicsModel, summarise_forces
-from shared.names import leg_label, leg_names
 
 
 def add_parser(subparsers, parents) -> None:
@@ -45,13 +44,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {line}", file=sys.stderr)
     over = np.flatnonzero(summary.peak_exceeded)
     if over.size:
-        legs = ", ".join(f"leg {leg_label(j)} {summary.peak_n[j]:.1f} N" for j in over)
+        legs = ", ".join(f"leg {j + 1} {summary.peak_n[j]:.1f} N" for j in over)
         print(f"spm dynamics: peak force exceeded: {legs}; the actuator's peak force is "
               f"{summary.force_peak_n:g} N", file=sys.stderr)
         return 1
     hot = np.flatnonzero(summary.rated_exceeded)
     if hot.size:
-        legs = ", ".join(f"leg {leg_label(j)}" for j in hot)
+        legs = ", ".join(f"leg {j + 1}" for j in hot)
         print(f"spm dynamics: warning: RMS force above the rated {summary.force_rated_n:g} N "
               f"on {legs}", file=sys.stderr)
     return 0

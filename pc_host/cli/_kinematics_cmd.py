@@ -7,10 +7,16 @@ import sys
 
 import numpy as np
 
-from pc_host.cli._common import add_trajectory_arguments, config_from_args, sampled_legs, write_csv
+from pc_host.cli._common import (
+    POSE_NAMES,
+    add_trajectory_arguments,
+    config_from_args,
+    leg_names,
+    sampled_legs,
+    write_csv,
+)
 from pc_host.csv_table import CsvSchema, read_csv_file
 from shared.kinematics import FkStatus, ForwardKinematics
-from shared.names import POSE_AXES, leg_label, leg_names
 
 LEG_SCHEMA = CsvSchema(required=("t", *leg_names("l")),
                        groups=(tuple(leg_names("ld")), tuple(leg_names("ldd"))))
@@ -44,7 +50,7 @@ def run_ik(args: argparse.Namespace) -> int:
     if outside.any():
         k, leg = np.argwhere(outside)[0]
         print(f"spm ik: warning: {int(outside.any(axis=1).sum())} sample(s) outside the stroke, "
-              f"first at t = {sample.t_s[k]:.4f} s, leg {leg_label(leg)}: {l[k, leg]:.6f} m, "
+              f"first at t = {sample.t_s[k]:.4f} s, leg {leg + 1}: {l[k, leg]:.6f} m, "
               f"stroke {lo:g}..{hi:g} m (see spm check)", file=sys.stderr)
     return 0
 
@@ -64,7 +70,7 @@ def run_fk(args: argparse.Namespace) -> int:
         result = solver.solve(lengths[i])
         poses[i], iterations[i], residual[i] = result.pose, result.iterations, result.residual_m
         status[i] = result.status.name.lower()
-    write_csv(args.output, ["t", *POSE_AXES, "iterations", "residual_m", "status"],
+    write_csv(args.output, ["t", *POSE_NAMES, "iterations", "residual_m", "status"],
               [table.columns["t"], *poses.T, iterations, residual, status],
               ["%.17g"] * 7 + ["%d", "%.3e", "%s"])
     converged = status == FkStatus.CONVERGED.name.lower()
