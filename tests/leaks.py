@@ -3,6 +3,11 @@ zenoh sessions. ``tests/conftest.py`` runs ``no_leaks`` around every test.
 
 A snapshot before the test and one after tell what the test started; only that is cleaned
 up (processes terminated, then killed; segments unlinked), and the test fails naming it.
+Processes: the descendants of this process, at any depth. Segments: /dev/shm is shared with
+every other process on the machine (other test runs too), so a new ``spm*`` segment counts
+only if this process created it (``shm_open`` with O_CREAT, recorded below) or one of its
+descendants holds it open or mapped; one that a child created and left when it exited is
+not seen (the child itself is, while it lives).
 
 Zenoh sessions are not checked yet: the project has no zenoh wrapper. When it comes (the
 telemetry layer in ``shared/``), it keeps a registry of its open sessions; add those to
@@ -11,6 +16,7 @@ telemetry layer in ``shared/``), it keeps a registry of its open sessions; add t
 
 from __future__ import annotations
 
+import _posixshmem
 import multiprocessing
 import os
 import signal
@@ -91,22 +97,61 @@ def segments() -> set[str]:
         return set()
 
 
+# Every segment this process creates, in order (names without the leading "/"): the
+# wrapper sits under multiprocessing.shared_memory and anything else that calls shm_open.
+_created: list[str] = []
+_shm_open = _posixshmem.shm_open
+
+
+def _recording_shm_open(path, flags, mode=0o777):
+    fd = _shm_open(path, flags, mode=mode)
+    if flags & os.O_CREAT:
+        _created.append(str(path).lstrip("/"))
+    return fd
+
+
+if _posixshmem.shm_open is not _recording_shm_open:
+    _posixshmem.shm_open = _recording_shm_open
+
+
+def held_segments(pids) -> set[str]:
+    """spm* segments that the processes ``pids`` have open or mapped."""
+    prefix = f"{SHM_DIR}/{SHM_PREFIX}"
+    held = set()
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/maps") as maps:
+                held |= {line.split(None, 5)[5].strip()[len(str(SHM_DIR)) + 1:]
+                         for line in maps if prefix in line}
+            for fd in os.scandir(f"/proc/{pid}/fd"):
+                target = os.readlink(fd.path)
+                if target.startswith(prefix):
+                    held.add(target[len(str(SHM_DIR)) + 1:])
+        except OSError:           # gone meanwhile, or not ours to read
+            continue
+    return {name.removesuffix(" (deleted)") for name in held}
+
+
 @dataclass(frozen=True)
 class Snapshot:
     processes: frozenset[Process]
     segments: frozenset[str]
+    created: int = 0              # len(_created) when taken
 
 
 def snapshot() -> Snapshot:
-    return Snapshot(frozenset(descendants()), frozenset(segments()))
+    return Snapshot(frozenset(descendants()), frozenset(segments()), len(_created))
 
 
 def leaks(before: Snapshot, after: Snapshot) -> tuple[list[Process], list[str]]:
-    """What is in ``after`` and not in ``before``: (processes, segment names)."""
+    """What is in ``after`` and not in ``before`` and is this test's: (processes, segment
+    names). A new segment is the test's if this process created it since ``before`` or a
+    process the test started holds it."""
     helpers = _helpers()
     procs = sorted((p for p in after.processes - before.processes if p.pid not in helpers),
                    key=lambda p: p.pid)
-    return procs, sorted(after.segments - before.segments)
+    ours = set(_created[before.created:after.created]) | held_segments(p.pid for p in procs)
+    return procs, sorted((after.segments - before.segments) & ours)
 
 
 def _gone(p: Process) -> bool:

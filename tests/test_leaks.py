@@ -103,6 +103,41 @@ def test_grandchildren_are_found_too():
         proc.wait(timeout=10)
 
 
+def test_a_segment_someone_else_creates_meanwhile_is_left_alone():
+    """/dev/shm is the machine's: another test run's segment is not this test's leak."""
+    before = leaks.snapshot()
+    other = leaks.SHM_DIR / f"spm_other_{os.getpid()}"
+    other.write_bytes(b"\0" * 64)          # as another process's shm_open would, unseen here
+    try:
+        assert leaks.leaks(before, leaks.snapshot()) == ([], [])
+        assert leaks.clean_up(before) == [] and other.exists()
+    finally:
+        other.unlink()
+
+
+def test_a_segment_a_child_holds_is_found_with_the_child():
+    before = leaks.snapshot()
+    name = f"spm_child_{os.getpid()}"
+    code = ("import sys, time; from multiprocessing import shared_memory; "
+            f"s = shared_memory.SharedMemory(name={name!r}, create=True, size=64); "
+            "print('ready', flush=True); time.sleep(120)")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline() == "ready\n"
+        procs, names = leaks.leaks(before, leaks.snapshot())
+        # the child, and the resource tracker that its shared_memory started below it
+        assert procs[0].pid == proc.pid and len(procs) <= 2 and names == [name]
+        found = leaks.clean_up(before)
+        assert f"shared-memory segment /dev/shm/{name}" in found
+        assert not (leaks.SHM_DIR / name).exists() and proc.poll() is not None
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait(timeout=10)
+        proc.stdout.close()
+        leaks.unlink_segment(name)
+
+
 def test_unlinking_a_segment_that_is_gone_is_a_no_op():
     name = f"spm_not_there_{os.getpid()}"
     leaks.unlink_segment(name)
