@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hal import Command
-from tests.hal.sim_helpers import PERIOD_NS, injector, run, static_forces
+from tests.hal.sim_helpers import PERIOD_NS, injector, run, sim_config, static_forces
 
 NO_FRICTION = "plant.coulomb_friction_n=[0, 0, 0, 0, 0, 0]"
 
@@ -58,7 +58,7 @@ def test_coulomb_friction_acts_while_the_brakes_are_released(make_sim):
     30 N push drives them with 30 - 10 = 20 N, 2/3 of what the frictionless plant gets
     (measured 0.6689..0.6692; the 0.01 margin covers the frictionless plant's own slow drift
     from the static forces, ~1 % of the speed)."""
-    assert make_sim().config.plant.coulomb_friction_n.tolist() == [10.0] * 6
+    assert sim_config().plant.coulomb_friction_n.tolist() == [10.0] * 6
     held, free = _push(make_sim(), 6.0), _push(make_sim(NO_FRICTION), 6.0)
     assert np.abs(held).max() < 1e-6 and free.min() > 5e-3
     rub, slide = _push(make_sim(), 30.0), _push(make_sim(NO_FRICTION), 30.0)
@@ -109,7 +109,7 @@ def test_a_sine_disturbance_starts_at_phase_zero_at_its_own_start(make_sim):
     expected = np.where(t_ns >= start_ns,
                         50.0 * np.sin(2 * np.pi * 20.0 * (t_ns - start_ns) * 1e-9), 0.0)
     assert fx[21] == 0.0 and fx[22] == pytest.approx(50 * math.sin(2 * math.pi * 0.01))
-    assert np.abs(fx - expected).max() < 1e-9
+    assert np.abs(fx - expected).max() < 1e-9      # measured: 0 (the same expression)
 
 
 @pytest.mark.parametrize("noise_v", [0.02, 0.05])

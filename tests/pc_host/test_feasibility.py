@@ -48,13 +48,13 @@ def test_shortest_leg_is_the_minimum_over_time_and_legs(config, kin):
     sample = sample_uniform(PaperSmoothTrajectory(), 200.0)
     lengths = np.array([kin.leg_lengths(x) for x in sample.pose])
     k, leg = np.unravel_index(np.argmin(lengths), lengths.shape)
+    assert lengths.min() < 0.58 < lengths.max() < config.geometry.leg_length_max_m
     for lo, violated in ((config.geometry.leg_length_min_m, False), (0.58, True)):
         c = load_config(overrides=[f"geometry.leg_length_min_m={lo}"])
         shortest = by_quantity(check_trajectory(c, sample))["shortest leg"]
         assert shortest.value == pytest.approx(lengths[k, leg], abs=1e-12)
         assert (shortest.t_s, shortest.leg, shortest.limit) == (sample.t_s[k], leg + 1, lo)
         assert shortest.violated is violated
-        assert lengths.min() < 0.58 < lengths.max() < config.geometry.leg_length_max_m
 
 
 def test_shortest_leg_violation_alone_fails_spm_check(capsys):
