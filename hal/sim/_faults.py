@@ -11,14 +11,9 @@ course). The injector holds the schedule only; the port hands it the devices to 
 
 from __future__ import annotations
 
-from hal._port import N_DAC, N_LEGS
+from hal._port import N_DAC
 from hal.sim._disturbance import Disturbance
-
-
-def _leg_index(leg: int) -> int:
-    if not 1 <= int(leg) <= N_LEGS:
-        raise ValueError(f"leg: found {leg!r}, expected 1..{N_LEGS}")
-    return int(leg) - 1
+from shared.names import leg_index as _leg_index
 
 
 class FaultInjector:

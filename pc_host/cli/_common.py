@@ -15,6 +15,7 @@ from pc_host.trajectory import (
 )
 from shared.config import Config, load_config
 from shared.kinematics import Kinematics
+from shared.names import leg_names  # noqa: F401
 
 
 def config_parent() -> argparse.ArgumentParser:
@@ -34,12 +35,6 @@ def config_from_args(args: argparse.Namespace) -> Config:
     return load_config(args.config, args.overrides)
 
 
-def leg_names(prefix: str) -> list[str]:
-    """['l1', ..., 'l6'] style column names for the six legs."""
-    return [f"{prefix}{i}" for i in range(1, 7)]
-
-
-POSE_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
 
 
 def add_trajectory_arguments(parser: argparse.ArgumentParser, output: bool) -> None:

@@ -36,7 +36,8 @@ def stdout_console() -> CliConsole:
 
 
 def stderr_console() -> CliConsole:
-    return CliConsole(file=sys.stderr)
+    """Messages, one line each whatever the terminal's width (so that grep finds them)."""
+    return CliConsole(file=sys.stderr, soft_wrap=True)
 
 
 def styled(text: str, style: str) -> Text:

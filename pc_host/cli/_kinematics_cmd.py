@@ -8,7 +8,6 @@ import sys
 import numpy as np
 
 from pc_host.cli._common import (
-    POSE_NAMES,
     add_trajectory_arguments,
     config_from_args,
     leg_names,
@@ -16,6 +15,7 @@ from pc_host.cli._common import (
 )
 from pc_host.csv_table import CsvSchema, check_output_path, read_csv_file, write_csv_file
 from shared.kinematics import FkStatus, ForwardKinematics
+from shared.names import POSE_AXES
 
 LEG_SCHEMA = CsvSchema(required=("t", *leg_names("l")),
                        groups=(tuple(leg_names("ld")), tuple(leg_names("ldd"))))
@@ -73,7 +73,7 @@ def run_fk(args: argparse.Namespace) -> int:
     converged = codes == FkStatus.CONVERGED
     poses[~converged] = np.nan        # a failed row has no pose: never the last iterate's
     names = np.array([s.name.lower() for s in FkStatus], dtype=object)
-    write_csv_file(args.output, ["t", *POSE_NAMES, "iterations", "residual_m", "status"],
+    write_csv_file(args.output, ["t", *POSE_AXES, "iterations", "residual_m", "status"],
                    [table.columns["t"], *poses.T, iterations, residual, names[codes]],
                    ["%.17g"] * 7 + ["%d", "%.3e", "%s"], inputs=[args.legs])
     failed = np.flatnonzero(~converged)

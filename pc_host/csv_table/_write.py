@@ -8,6 +8,7 @@ before anything is written.
 
 from __future__ import annotations
 
+import errno
 import os
 import sys
 import tempfile
@@ -43,18 +44,25 @@ def write_csv_file(path: str | os.PathLike[str], header: Sequence[str],
         return
     target = Path(path)
     check_output_path(target, inputs)
-    folder = target.parent if str(target.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=folder)
+    if target.is_dir():
+        raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(target))
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part",
+                                   dir=target.parent)
+    except OSError as exc:   # the message names the file asked for, not the temporary
+        raise OSError(exc.errno, exc.strerror, str(target)) from None
     try:
         with os.fdopen(fd, "w", newline="") as f:
             _write_rows(f, header, columns, formats, n)
         os.chmod(tmp, _mode_for(target))
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except OSError:
             pass
+        if isinstance(exc, OSError) and exc.filename == tmp:
+            raise OSError(exc.errno, exc.strerror, str(target)) from None
         raise
 
 

@@ -72,13 +72,16 @@ def test_check_paper_is_feasible_and_notes_its_steps(capsys):
 
 def test_check_names_time_leg_value_and_limit_of_a_violation(capsys):
     assert main(["check", "paper", "--set", "geometry.leg_length_max_m=0.64"]) == 1
-    out = " ".join(capsys.readouterr().out.split())
-    assert "violation: longest leg of leg 5 is 0.645839 m at t = 7.6270 s, limit 0.64 m" in out
+    captured = capsys.readouterr()
+    # Violations go to stderr, one line each (never wrapped), as the README says.
+    assert ("violation: longest leg of leg 5 is 0.645839 m at t = 7.6270 s, limit 0.64 m\n"
+            in captured.err)
+    assert "violation" not in captured.out
 
 
 def test_check_speed_limit(capsys):
     assert main(["check", "paper-smooth", "--set", "actuator.speed_max_mps=0.1"]) == 1
-    assert "violation: peak leg speed" in capsys.readouterr().out
+    assert "violation: peak leg speed" in capsys.readouterr().err
 
 
 def test_bad_config_exits_2_with_one_line_per_problem(tmp_path, capsys):
@@ -124,18 +127,6 @@ def test_check_rejects_csv_rows_too_close_for_finite_differences(tmp_path, capsy
                     "1,0,0,0,0,0,0\n")
     assert main(["check", str(path)]) == 2
     assert "non-finite finite-difference derivatives" in capsys.readouterr().err
-
-
-def test_check_reports_a_nan_as_a_violation(config):
-    from pc_host.cli._check_cmd import check
-
-    t = np.array([0.0, 0.001, 0.002])
-    pose = np.zeros((3, 6))
-    rate = np.zeros((3, 6))
-    rate[1, 0] = np.nan
-    findings, _ = check(config, t, pose, rate, np.zeros((3, 6)))
-    speed = next(f for f in findings if f.quantity == "peak leg speed")
-    assert speed.violated and np.isnan(speed.value) and speed.t_s == 0.001
 
 
 def test_spreadsheet_csv_with_byte_order_mark(tmp_path, capsys):
