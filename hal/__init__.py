@@ -49,6 +49,7 @@ from hal._registry import (
 from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac
 from hal._types import STICKY, BoardState, Command, Feedback, Status
 from hal._watchdog import BoardTimer, SoftwareWatchdog
+from shared.errors import OperationError, StartupError  # what a driver raises
 
 __all__ = [
     "ADC_BITS", "BUILTIN_BOARDS", "CODE_MAX", "CODE_MIN", "COUNTER_BITS", "DAC_BITS",
@@ -56,7 +57,8 @@ __all__ = [
     "FULL_SCALE_V", "N_ADC", "N_COUNTERS", "N_DAC", "N_LEGS", "STICKY", "TIMER_BITS", "TIMINGS",
     "VOLTS_PER_CODE", "WATCHDOG_BITTEN", "Board", "BoardState", "Command", "CurrentAdc",
     "EncoderUnwrap",
-    "Feedback", "ForceDac", "RawInputs", "RawPort", "Status", "VoltsDac", "available_boards",
+    "Feedback", "ForceDac", "OperationError", "RawInputs", "RawPort", "StartupError", "Status",
+    "VoltsDac", "available_boards",
     "create_board", "load_port_class",
     "BoardTimer", "SoftwareWatchdog", "code_to_volts", "codes_to_volts_into", "volts_to_code",
     "volts_to_codes_into",

@@ -33,6 +33,11 @@ class Board:
 
     ``port``: the backend's RawPort; ``config``: the resolved Config (nominal actuator for
     counts per metre and peak force, ``[hal.*]`` for scaling, watchdog, homing).
+
+    ``port_failures``: how many ``read_inputs``/``write_outputs`` calls failed (returned
+    False or raised) since the board was created; ``last_port_error``: the exception the
+    last raising call raised (None: none raised), kept so that a driver's author sees their
+    own error behind ``Status.IO_ERROR`` (the conformance suite shows it).
     """
 
     def __init__(self, port: RawPort, config):
@@ -50,6 +55,8 @@ class Board:
         self._aux_codes = self.dac_codes[N_LEGS:]          # a view: the spare channels
         self._zero_codes = np.zeros(N_DAC, dtype=np.int64)
         self._raw = RawInputs()
+        self.port_failures = 0
+        self.last_port_error: BaseException | None = None
         self._last_read_ns: int | None = None
         self._abs_delta = np.zeros(N_LEGS, dtype=np.int64)
         # Counts per ns a leg may move between two reads (plus 2 counts of quantisation).
@@ -139,6 +146,22 @@ class Board:
         self._require(BoardState.INACTIVE, "home")
         self.unwrap.set_position(leg_length_m)
 
+    def preset_counters(self, t_ns: int, counts: np.ndarray) -> None:
+        """Load the six hardware counters with ``counts`` (6,), 0..2^24-1, keeping the leg
+        lengths (the zero offsets follow), through the port's optional
+        ``RawPort.preset_counters``. INACTIVE only. Raises NotImplementedError for a board
+        that cannot preset its counters, OperationError if the read after it fails."""
+        self._require(BoardState.INACTIVE, "preset_counters")
+        lengths = self.unwrap.position_into(np.zeros(N_LEGS))
+        self.port.preset_counters(t_ns, np.asarray(counts, dtype=np.int64))
+        raw = self._raw
+        if not self.port.read_inputs(t_ns, raw):
+            raise OperationError(f"board {self.port.name!r}: the read after "
+                                 "preset_counters failed")
+        self.unwrap.start(raw.counters)      # a jump that is no motion: not unwrapped
+        self.unwrap.set_position(lengths)
+        self._last_read_ns = None
+
     def reset_faults(self, t_ns: int) -> None:
         """Clear the sticky faults and re-arm the board (watchdog, amplifier latches).
         INACTIVE only, so that nothing moves when the outputs come back."""
@@ -159,9 +182,11 @@ class Board:
         raw = self._raw
         try:
             ok = self.port.read_inputs(t_ns, raw)
-        except Exception:   # a driver bug must not kill the servo loop: latch it
+        except Exception as exc:   # a driver bug must not kill the servo loop: latch it
+            self.last_port_error = exc     # kept, not formatted: nothing else allocated
             ok = False
         if not ok:
+            self.port_failures += 1
             self.faults |= _IO_ERROR
             fb.status = self.faults
             return fb
@@ -225,8 +250,11 @@ class Board:
             status |= _NOT_ACTIVE
         try:
             ok = self.port.write_outputs(t_ns, period_ns, codes, enable)
-        except Exception:
+        except Exception as exc:
+            self.last_port_error = exc
             ok = False
+        if not ok:
+            self.port_failures += 1
         if not ok or self.port.io_error:
             self.faults |= _IO_ERROR
         return status | self.faults

@@ -24,6 +24,9 @@ Rules for a port (the conformance suite checks them):
   with hal.SoftwareWatchdog on the t_ns it is given (and its timer with hal.BoardTimer).
 - ``read_inputs`` reports the DAC outputs as they are (readback), not as they were written.
 - ``close`` leaves 0 V and no enable on the pins.
+- Optional: ``preset_counters`` loads the counters (the paper's are programmable); the suite
+  presets them near 2^24 and checks that they hold 24 bits. A port without it is reported
+  "not verified" there.
 """
 
 from __future__ import annotations
@@ -146,6 +149,13 @@ class RawPort(ABC):
     def reset(self, t_ns: int) -> None:
         """Re-arm the watchdog, clear latched amplifier faults and io_error (not real time)."""
         self.io_error = False
+
+    def preset_counters(self, t_ns: int, counts: np.ndarray) -> None:
+        """Optional (not real time): load the counters with ``counts`` (6,) int64, each
+        0..2^24-1; the next ``read_inputs`` shows them (plus any motion since). Raise
+        OperationError naming the board if it fails. Default: NotImplementedError, a
+        board that cannot (``Board.preset_counters`` calls it)."""
+        raise NotImplementedError(f"board {self.name!r} cannot preset its counters")
 
     def on_activate(self) -> None:
         """``Board.activate`` calls it (not real time): the servo loop starts with the next

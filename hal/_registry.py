@@ -9,7 +9,8 @@ group ``spm.hal.boards`` (python-can's plugin interface)::
     myboard = "spm_myboard.port:MyBoardPort"
 
 Modules are imported only when their backend is chosen, so a missing vendor library of one
-backend never stops another. A built-in name cannot be taken over by a plugin. A name of
+backend never stops another. A built-in name cannot be taken over by a plugin (nor one
+plugin's name by another's): the plugin is ignored, with a warning naming it. A name of
 the form ``package.module:Class`` loads that class directly (for a driver under
 development, before it is packaged). Every
 failure is a StartupError naming the backend and what is missing.
@@ -18,6 +19,7 @@ failure is a StartupError naming the backend and what is missing.
 from __future__ import annotations
 
 import importlib
+import warnings
 from importlib.metadata import entry_points
 
 from hal._board import Board
@@ -37,14 +39,31 @@ def _plugins() -> dict[str, str]:
     found = {}
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         found.setdefault(ep.name, ep.value)
+        if ep.value != found[ep.name]:
+            _ignored(ep.name, ep.value, f"another plugin's ({found[ep.name]!r})")
     return found
 
 
+_warned: set[tuple[str, str]] = set()    # (name, target) of ignored plugins, warned once
+
+
+def _ignored(name: str, target: str, whose: str) -> None:
+    if (name, target) not in _warned:
+        _warned.add((name, target))
+        warnings.warn(f"board plugin {name!r} = {target!r} (entry-point group "
+                      f"{ENTRY_POINT_GROUP!r}) is ignored: the name is {whose}; register "
+                      "it under another name", stacklevel=3)
+
+
 def available_boards() -> dict[str, str]:
-    """Every known backend name -> its "module:attribute" (built-ins first)."""
+    """Every known backend name -> its "module:attribute" (built-ins first). A plugin
+    whose name is taken is ignored, with a warning (once per plugin)."""
     boards = dict(BUILTIN_BOARDS)
     for name, target in _plugins().items():
-        boards.setdefault(name, target)
+        if name in boards:
+            _ignored(name, target, f"a built-in board's ({boards[name]!r})")
+        else:
+            boards[name] = target
     return boards
 
 

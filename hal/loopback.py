@@ -14,18 +14,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from hal._port import (
+from hal import (
     COUNTER_BITS,
     N_ADC,
     N_COUNTERS,
     N_DAC,
     N_LEGS,
     WATCHDOG_BITTEN,
+    BoardTimer,
     RawInputs,
     RawPort,
+    SoftwareWatchdog,
     codes_to_volts_into,
 )
-from hal._watchdog import BoardTimer, SoftwareWatchdog
 
 COUNTS_PER_S_PER_V = 10_000.0
 _COUNTER_MASK = (1 << COUNTER_BITS) - 1
@@ -103,6 +104,11 @@ class LoopbackPort(RawPort):
         self._watchdog.reset()
         self._dac[:] = 0
         self._enable = 0
+
+    def preset_counters(self, t_ns: int, counts: np.ndarray) -> None:
+        # Optional (the suite checks the 24-bit wrap with it). HW: load the counter registers.
+        self._run_until(t_ns)
+        self._counts[:] = counts
 
     def close(self) -> None:
         # HW: outputs to 0 V, enables off, release the device. Must be idempotent.

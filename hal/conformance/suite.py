@@ -5,6 +5,7 @@ Every test keeps the amplifiers disabled, so a real machine does not move.
 
 from __future__ import annotations
 
+import traceback
 import tracemalloc
 import warnings
 
@@ -44,6 +45,25 @@ def cycle(board, clock, command, n=1):
     return board.read(clock.now_ns(), period_ns) if n else fb
 
 
+def port_report(board) -> str:
+    """What the board's port calls did: how many failed, and the driver's own exception
+    (type, message, where it was raised) if one raised."""
+    exc = board.last_port_error
+    failed = f"{board.port_failures} read_inputs/write_outputs call(s) failed"
+    if exc is None:
+        return (f"{failed}, none raised (returned False; io_error "
+                f"{'set' if board.port.io_error else 'not set'})")
+    where = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
+    at = f" at {where.filename}:{where.lineno} in {where.name}" if where else ""
+    return f"{failed}; the last raised {type(exc).__qualname__}: {exc}{at}"
+
+
+def status_report(board, status: int) -> str:
+    """The status word, with the port's report when it holds IO_ERROR."""
+    text = repr(Status(status))
+    return f"{text}: {port_report(board)}" if status & Status.IO_ERROR else text
+
+
 def wait_ns(clock, dt_ns):
     """Let at least ``dt_ns`` pass from now (a stall of the loop)."""
     clock.sleep_until_ns(clock.now_ns() + dt_ns)
@@ -53,6 +73,13 @@ def expected_volts(board, force_n):
     """DAC volts the device logic must produce for ``force_n``: rounded, limited codes."""
     codes = np.rint(np.asarray(force_n) * board.dac.codes_per_newton)
     return code_to_volts(np.clip(codes, board.dac.code_low, board.dac.code_high))
+
+
+def test_the_board_constructs_and_configures(board_config):
+    """First: a board that cannot be constructed, configured and closed fails here, with
+    the one line that says why (the board_config fixture checks it, once per board), and
+    every other test of that board is skipped as "not run"."""
+    assert board_config.hal.board
 
 
 def test_lifecycle_and_its_transitions(board_config, clock, timing):
@@ -83,7 +110,7 @@ def test_outputs_are_at_rest_right_after_configure(board, clock):
     fb = board.read(clock.now_ns(), period(board))
     assert np.all(fb.dac_v == 0.0), fb.dac_v
     assert fb.amp_enabled == 0
-    assert fb.status & STICKY == 0, Status(fb.status)
+    assert fb.status & STICKY == 0, status_report(board, fb.status)
 
 
 def test_feedback_after_configure_is_plausible(board, clock, board_config):
@@ -95,7 +122,7 @@ def test_feedback_after_configure_is_plausible(board, clock, board_config):
     assert np.all(np.abs(fb.adc_v) <= 10.0)
     assert np.all((fb.raw_counts >= 0) & (fb.raw_counts < 1 << COUNTER_BITS))
     assert 0 <= fb.timer_ticks < 1 << TIMER_BITS
-    assert fb.status & STICKY == 0, Status(fb.status)
+    assert fb.status & STICKY == 0, status_report(board, fb.status)
 
 
 def test_reference_pose_sets_the_zero_offsets(board, clock, board_config):
@@ -254,7 +281,7 @@ def test_watchdog_bites_at_its_timeout_and_holds_until_reset(board, clock, board
     calls = Calls(board, clock)                # re-armed by the first write
     fb = calls.cycles(cmd, 2)
     if _no_bite_expected(calls, timeout_ns, "outputs after reset"):
-        assert fb.status & STICKY == 0, Status(fb.status)
+        assert fb.status & STICKY == 0, status_report(board, fb.status)
         assert np.allclose(fb.dac_v[:6], expected_volts(board, cmd.force_n))
 
 
@@ -285,6 +312,49 @@ def test_read_and_write_do_not_allocate_much(board, clock):
 
 NET_BYTES = 64 * 1024
 PEAK_BYTES = 256 * 1024
+
+
+MANY_CYCLES = 300     # > 200: a port that fails one call in 100 fails here 95 % of the time
+
+
+def test_no_port_call_fails_over_many_cycles(board, clock):
+    """MANY_CYCLES servo cycles (ACTIVE, enables off, a force on every DAC): not one
+    read_inputs or write_outputs fails (returns False or raises). The sticky IO_ERROR bit
+    hides how often a port fails; the board counts each failed call."""
+    board.activate()
+    cmd = Command()
+    cmd.force_n[:] = [50.0, -50.0, 100.0, -100.0, 150.0, -150.0]
+    fb = cycle(board, clock, cmd, MANY_CYCLES)
+    assert board.port_failures == 0, port_report(board)
+    assert fb.status & STICKY == 0, status_report(board, fb.status)
+
+
+# Counter values near 2^24 with distinct high and low bits: a counter narrower than 24 bits
+# cannot hold any of them (it shows them modulo its own range).
+PRESETS = (1 << 24) - np.array([1, 2, 3, 1000, (1 << 16) + 7, (1 << 20) + 3])
+
+
+def test_counters_hold_24_bits(board, clock, board_config):
+    """Preset (RawPort.preset_counters) near 2^24: the counters read back what was loaded
+    (within 2 counts of motion), the leg lengths do not move and the wide counts stay
+    congruent to them (mod 2^24). The amplifiers stay off, so no motion carries a counter
+    across the wrap itself: reading back 24 bits is what shows a narrower counter. A board
+    that cannot preset its counters is reported "not verified" (a skip)."""
+    before = board.read(clock.now_ns(), period(board)).leg_length_m.copy()
+    try:
+        board.preset_counters(clock.now_ns(), PRESETS)
+    except NotImplementedError as exc:
+        pytest.skip(f"not verified: the 24-bit counters ({exc}; implement "
+                    "RawPort.preset_counters to check them)")
+    fb = cycle(board, clock, Command(), 3)
+    half, modulus = 1 << (COUNTER_BITS - 1), 1 << COUNTER_BITS
+    off = (fb.raw_counts - PRESETS + half) % modulus - half
+    assert np.all(np.abs(off) <= 2), \
+        f"counters preset to {PRESETS.tolist()} read {fb.raw_counts.tolist()}"
+    step = board_config.machine.actuator.metres_per_count
+    assert np.allclose(fb.leg_length_m, before, atol=3 * step)
+    assert np.all((fb.counts - fb.raw_counts) % modulus == 0)
+    assert fb.status & STICKY == 0, status_report(board, fb.status)
 
 
 def test_timer_counts_in_range(board, clock):

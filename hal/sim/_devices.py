@@ -143,6 +143,11 @@ class Encoders:
         out[:] = self.value
         return out
 
+    def preset(self, lengths_m: np.ndarray, counts: np.ndarray) -> None:
+        """Load the counters: they show ``counts`` (6,) at the true lengths ``lengths_m``."""
+        self.offset[:] = np.asarray(counts, np.int64) - self._whole(lengths_m)
+        self.value[:] = np.bitwise_and(counts, self.mask)
+
     def jump(self, leg: int, counts: int) -> None:
         self.offset[leg] += int(counts)
 

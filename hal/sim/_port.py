@@ -119,6 +119,11 @@ class SimPort(RawPort):
         self.devices.amplifiers.reset()
         self.devices.outputs_off()
 
+    def preset_counters(self, t_ns: int, counts: np.ndarray) -> None:
+        """The counters are programmable: they show ``counts`` at the present lengths."""
+        self._to_time(t_ns)
+        self.devices.encoders.preset(self.devices.plant.leg_lengths(), counts)
+
     # ---- registers -------------------------------------------------------------------
     def read_inputs(self, t_ns: int, inputs: RawInputs) -> bool:
         dev = self.devices

@@ -3,8 +3,11 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
+from hal import RawPort
 from hal.loopback import LoopbackPort
 from hal.sim import SimPort
 
@@ -85,6 +88,83 @@ class Leaky(LoopbackPort):
         return super().write_outputs(t_ns, period_ns, dac_codes, amp_enable)
 
 
+class BusTimeout(OSError):
+    """A driver's own exception."""
+
+
+class FlakyRead(LoopbackPort):
+    """One read in 10 raises the driver's own BusTimeout (the other nine are fine)."""
+    reads = 0
+
+    def read_inputs(self, t_ns, inputs):
+        self.reads += 1
+        if self.reads % 10 == 0:
+            raise BusTimeout(f"bus timeout on read {self.reads}")
+        return super().read_inputs(t_ns, inputs)
+
+
+class FlakyWrite(LoopbackPort):
+    """One write in 10 fails the way the contract says: False and io_error."""
+    writes = 0
+
+    def write_outputs(self, t_ns, period_ns, dac_codes, amp_enable):
+        self.writes += 1
+        if self.writes % 10 == 0:
+            self.io_error = True
+            return False
+        return super().write_outputs(t_ns, period_ns, dac_codes, amp_enable)
+
+
+class Counter16(LoopbackPort):
+    """Counters that wrap at 16 bits instead of 24."""
+    def read_inputs(self, t_ns, inputs):
+        ok = super().read_inputs(t_ns, inputs)
+        inputs.counters &= 0xFFFF
+        return ok
+
+
+class NoPreset(LoopbackPort):
+    """A correct board that cannot preset its counters: "not verified", not a failure."""
+    preset_counters = RawPort.preset_counters
+
+
+class CtorFails(LoopbackPort):
+    """The constructor raises (a setting it cannot use)."""
+    def __init__(self, config):
+        raise ValueError("address 'nowhere' is not a device path")
+
+
+class OpenFails(LoopbackPort):
+    """open() raises the driver's own error (no board on the bus)."""
+    def open(self, t_ns):
+        raise BusTimeout("no answer from the board at /dev/dsp0")
+
+
+BLOCK_AT_READ = 260      # past the allocation test's 222 reads: only the long test gets here
+
+
+class BlocksInRead(LoopbackPort):
+    """Read number BLOCK_AT_READ blocks (an hour: a hung bus)."""
+    reads = 0
+
+    def read_inputs(self, t_ns, inputs):
+        self.reads += 1
+        if self.reads == BLOCK_AT_READ:
+            time.sleep(3600)
+        return super().read_inputs(t_ns, inputs)
+
+
+class BlocksHard(BlocksInRead):
+    """Blocks like BlocksInRead and swallows the suite's timeout too (a call that does
+    not return even to a signal)."""
+    def read_inputs(self, t_ns, inputs):
+        try:
+            return super().read_inputs(t_ns, inputs)
+        except BaseException:
+            time.sleep(3600)
+            raise
+
+
 class WallLoopback(LoopbackPort):
     """A correct board on the wall clock (the suite sleeps for real)."""
     needs_wall_clock = True
@@ -96,7 +176,7 @@ EXPECTED_FAILURES = {
     "EarlyBite": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
     "LateBite": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
     "NoWatchdog": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
-    "OpenKeepsOutputs": "test_outputs_are_at_rest_right_after_configure",
+    "OpenKeepsOutputs": "test_the_board_constructs_and_configures",   # configure refuses it
     "EnableIgnored": "test_inactive_board_drives_zero_volts",
     "ReadbackEchoes": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
     "ResetKeepsBite": "test_watchdog_bites_at_its_timeout_and_holds_until_reset",
@@ -104,4 +184,11 @@ EXPECTED_FAILURES = {
     "AllocHeavy": "test_read_and_write_do_not_allocate_much",
     "Leaky": "test_read_and_write_do_not_allocate_much",
     "hal.sim:SimPort": None,
+    "FlakyRead": "test_no_port_call_fails_over_many_cycles",
+    "FlakyWrite": "test_no_port_call_fails_over_many_cycles",
+    "Counter16": "test_counters_hold_24_bits",
+    "NoPreset": None,
 }
+
+# Run apart, with a short --board-test-timeout: the suite's deadline stops them.
+BLOCKING = {"BlocksInRead": "test_no_port_call_fails_over_many_cycles"}

@@ -13,6 +13,9 @@ from hal.conformance.plugin import (  # noqa: F401  (hooks and fixtures of the s
     clock,
     pytest_addoption,
     pytest_generate_tests,
+    pytest_runtest_call,
+    pytest_runtest_setup,
+    pytest_runtest_teardown,
     timing,
 )
 from tests.hal.sim_helpers import sim_config

@@ -1,0 +1,70 @@
+"""A deadline for each test of the suite, so that a driver that blocks cannot hang it.
+
+Why a signal and not a thread: a watchdog thread cannot stop the main thread, only ask it
+(``_thread.interrupt_main`` acts at the next bytecode, never inside a blocking call).
+SIGALRM does: its handler runs in the main thread as soon as the blocked system call
+returns with EINTR (sleep, select, read on a device, a socket), and raises there, inside
+the driver's call, so the traceback shows where the driver blocked. The exception is a
+BaseException, not an Exception: ``Board.read``/``write`` catch every Exception of a
+driver (the hot path never raises), and a timeout must get through them.
+
+Two layers, both bounded:
+
+- soft, at ``seconds``: SIGALRM raises SuiteTimeout (a failure of that test; the run goes
+  on with the next one). Main thread on a POSIX system only.
+- hard, as long again later (at most ``HARD_GRACE_S``): for a call that does not return
+  even to a signal (a C extension that retries on EINTR, a held lock, a driver that
+  catches BaseException), faulthandler prints every thread's stack and ends the process
+  (exit code 1). Everywhere.
+"""
+
+from __future__ import annotations
+
+import faulthandler
+import os
+import signal
+import sys
+import threading
+from contextlib import contextmanager
+
+HARD_GRACE_S = 10.0      # at most, after the soft deadline, before the process is ended
+DEFAULT_TIMEOUT_S = 60.0  # per test phase; the built-in boards' tests take < 3 s each
+
+
+# The terminal's stderr as it was when the plugin loaded (``-p`` loads it before pytest
+# captures fd 2): the hard layer's stacks must survive the process it ends.
+_TERMINAL_FD = os.dup(sys.__stderr__.fileno()) if sys.__stderr__ is not None else None
+
+
+class SuiteTimeout(BaseException):
+    """A test of the board suite ran past its deadline (see the module docstring)."""
+
+
+@contextmanager
+def deadline(seconds: float, what: str):
+    """Run the body with a deadline of ``seconds`` (> 0); ``what`` names it in the
+    message (e.g. the test). A non-positive ``seconds`` sets none."""
+    if seconds <= 0:
+        yield
+        return
+    soft = (hasattr(signal, "setitimer")
+            and threading.current_thread() is threading.main_thread())
+    if soft:
+        def expired(signum, frame):
+            raise SuiteTimeout(
+                f"{what}: no return within {seconds:g} s, stopped here (a call into the "
+                f"board that blocks? the traceback shows where; --test-timeout S sets the "
+                f"limit)")
+        previous = signal.signal(signal.SIGALRM, expired)
+        signal.setitimer(signal.ITIMER_REAL, seconds)
+    if _TERMINAL_FD is not None:
+        faulthandler.dump_traceback_later(seconds + min(seconds, HARD_GRACE_S), exit=True,
+                                          file=_TERMINAL_FD)
+    try:
+        yield
+    finally:
+        if _TERMINAL_FD is not None:
+            faulthandler.cancel_dump_traceback_later()
+        if soft:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
