@@ -51,6 +51,7 @@ def deadline(seconds: float, what: str):
             and threading.current_thread() is threading.main_thread())
     if soft:
         def expired(signum, frame):
+            __tracebackhide__ = True     # pytest: the traceback ends in the driver's call
             raise SuiteTimeout(
                 f"{what}: no return within {seconds:g} s, stopped here (a call into the "
                 f"board that blocks? the traceback shows where; --test-timeout S sets the "

@@ -1,5 +1,6 @@
 """The conformance suite against broken boards (tests/hal/conformance_mutants.py): each
-defect fails the test meant for it, a correct board passes, on a virtual and a wall clock."""
+defect fails exactly the test meant for it, a correct board passes, on a virtual and a wall
+clock; a driver that blocks fails its test, not the run."""
 
 from __future__ import annotations
 
@@ -11,7 +12,11 @@ from pathlib import Path
 
 import pytest
 
-from tests.hal.conformance_mutants import EXPECTED_FAILURES
+from tests.hal.conformance_mutants import BLOCKING, EXPECTED_FAILURES
+
+# Mutants whose defect shows in more tests than the one meant for it.
+ALSO_FAILS = {"EnableIgnored": {"test_active_board_quantises_forces_to_the_dac",
+                                "test_deactivate_and_close_drive_zero"}}
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
@@ -39,7 +44,7 @@ def _failed(output: str) -> dict[str, set[str]]:
 def virtual_clock_run():
     boards = [arg for name in EXPECTED_FAILURES for arg in ("--board", _board(name))]
     done = _run(["-m", "pytest", "hal/conformance/suite.py", "-p", "hal.conformance.plugin",
-                 "-p", "no:cacheprovider", "-q", *boards])
+                 "-p", "no:cacheprovider", "-q", "-rfEs", *boards])
     return done.stdout + done.stderr
 
 
@@ -52,7 +57,48 @@ def test_the_suite_catches_each_defect(virtual_clock_run, mutant):
     if expected is None:
         assert not failed, lines
     else:
-        assert expected in failed, f"{board}: the suite failed only {sorted(failed)}\n{lines}"
+        assert failed == {expected} | ALSO_FAILS.get(mutant, set()), \
+            f"{board}: the suite failed {sorted(failed)}\n{lines}"
+
+
+def test_the_drivers_own_exception_is_shown(virtual_clock_run):
+    """Behind Status.IO_ERROR: the driver's exception, its message and where it was raised."""
+    assert re.search(r"30 read_inputs/write_outputs call\(s\) failed; the last raised "
+                     r"BusTimeout: bus timeout on read 300 at \S*conformance_mutants\.py:\d+ "
+                     r"in read_inputs", virtual_clock_run), virtual_clock_run[-3000:]
+    assert re.search(r"30 read_inputs/write_outputs call\(s\) failed, none raised "
+                     r"\(returned False; io_error set\)", virtual_clock_run)
+
+
+def test_a_board_that_cannot_preset_its_counters_is_not_verified(virtual_clock_run):
+    assert re.search(r"SKIPPED \[1\] \S+: not verified: the 24-bit counters \(board "
+                     r"'tests.hal.conformance_mutants:NoPreset' cannot preset its counters",
+                     virtual_clock_run), virtual_clock_run[-3000:]
+
+
+@pytest.mark.parametrize("mutant", sorted(BLOCKING))
+def test_a_blocking_driver_fails_its_test_and_the_run_goes_on(mutant):
+    """The read that blocks for an hour is stopped by the 2 s deadline, inside the driver
+    (the traceback shows the sleep), and the tests after it run."""
+    done = _run(["-m", "pytest", "hal/conformance/suite.py", "-p", "hal.conformance.plugin",
+                 "-p", "no:cacheprovider", "-q", "--board", _board(mutant),
+                 "--board-test-timeout", "2"], timeout_s=120)
+    out = done.stdout + done.stderr
+    assert _failed(out) == {_board(mutant): {BLOCKING[mutant]}}, out[-3000:]
+    assert "SuiteTimeout: " in out and "no return within 2 s" in out
+    assert re.search(r">\s+time\.sleep\(3600\)\n.*SuiteTimeout: .*\n.*\n"
+                     r"tests/hal/conformance_mutants\.py:\d+: SuiteTimeout", out), out[-3000:]
+    assert re.search(r"\b1 failed, \d+ passed\b", out)
+
+
+def test_a_driver_that_swallows_the_timeout_ends_the_run_with_its_stack():
+    """A call that does not return even to the signal: 1 s later (as long again) the
+    process ends, exit code 1, with every thread's stack on stderr (faulthandler)."""
+    done = _run(["-m", "hal.conformance", _board("BlocksHard"), "--test-timeout", "1", "-q"],
+                timeout_s=120)
+    assert done.returncode == 1, (done.stdout + done.stderr)[-3000:]
+    assert re.search(r"Timeout \(0:00:02(\.0+)?\)!", done.stderr), done.stderr[-3000:]
+    assert re.search(r"conformance_mutants\.py\", line \d+ in read_inputs", done.stderr)
 
 
 def test_a_correct_board_passes_on_the_wall_clock(tmp_path):
@@ -107,4 +153,4 @@ def test_the_suite_cycles_at_the_configured_period(tmp_path):
     config.write_text("[dsp]\nperiod_ns = 250000\n[hal.watchdog]\ntimeout_s = 0.0005\n")
     done = _run(["-m", "hal.conformance", "loopback", "--config", str(config), "-q"])
     assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
-    assert re.search(r"\b14 passed\b", done.stdout)
+    assert re.search(r"\b17 passed\b", done.stdout)
