@@ -28,8 +28,9 @@ bits (preset near 2^24 through the optional ``RawPort.preset_counters``; "not ve
 skip, for a board without it), the timer, that read and write never raise, that not one of
 300 cycles' port calls fails (``Board.port_failures``; a failure shows the driver's own
 exception, ``Board.last_port_error``, with where it was raised), and that they allocate
-little (tracemalloc over 200 cycles, generous bounds). A backend whose class sets ``needs_wall_clock = True`` (real hardware) is run on
-the wall clock, with real sleeps, in ``realtime`` timing; any other on a virtual clock
+little (tracemalloc over 200 cycles, generous bounds). A backend whose class sets
+``needs_wall_clock = True`` (real hardware) is run on the wall clock, with real sleeps, in
+``realtime`` timing; any other on a virtual clock
 (shared.clock.VirtualClock), in ``lockstep`` timing unless ``--timing`` says otherwise. On
 the wall clock the suite measures the gaps between its calls and skips, with a warning, a
 "no bite" check whose gaps reached the timeout (a stalled test), instead of asserting on
