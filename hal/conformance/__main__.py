@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
 def _startup_check(name: str, config: str | None, timing: str | None,
                    timeout: str | None) -> str | None:
     """The board's startup problem, one message, under the suite's per-test deadline."""
-    from hal.conformance._deadline import DEFAULT_TIMEOUT_S, SuiteTimeout, deadline
+    from hal.conformance._deadline import DEFAULT_TIMEOUT_S, SuiteTimeout, deadline, raised_at
     from hal.conformance._startup import startup_problem
     try:
         seconds = DEFAULT_TIMEOUT_S if timeout is None else float(timeout)
@@ -51,7 +51,7 @@ def _startup_check(name: str, config: str | None, timing: str | None,
         with deadline(seconds, f"board {name!r}: construct and configure"):
             return startup_problem(name, config, timing)
     except SuiteTimeout as exc:
-        return str(exc)
+        return f"{exc}{raised_at(exc)}"
 
 
 def _option(args: list[str], option: str) -> str | None:

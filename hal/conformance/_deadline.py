@@ -25,6 +25,7 @@ import os
 import signal
 import sys
 import threading
+import traceback
 from contextlib import contextmanager
 
 HARD_GRACE_S = 10.0      # at most, after the soft deadline, before the process is ended
@@ -54,8 +55,8 @@ def deadline(seconds: float, what: str):
             __tracebackhide__ = True     # pytest: the traceback ends in the driver's call
             raise SuiteTimeout(
                 f"{what}: no return within {seconds:g} s, stopped here (a call into the "
-                f"board that blocks? the traceback shows where; --test-timeout S sets the "
-                f"limit)")
+                f"board that blocks? the traceback shows where; --test-timeout S, under "
+                f"pytest --board-test-timeout S, sets the limit)")
         previous = signal.signal(signal.SIGALRM, expired)
         signal.setitimer(signal.ITIMER_REAL, seconds)
     if _TERMINAL_FD is not None:
@@ -69,3 +70,13 @@ def deadline(seconds: float, what: str):
         if soft:
             signal.setitimer(signal.ITIMER_REAL, 0)
             signal.signal(signal.SIGALRM, previous)
+
+
+def raised_at(exc: BaseException) -> str:
+    """" at FILE:LINE in FUNCTION": where ``exc`` was raised (for a SuiteTimeout, the call
+    it stopped, not the signal handler); "" if it carries no traceback."""
+    frames = [f for f in traceback.extract_tb(exc.__traceback__) if f.filename != __file__]
+    if not frames:
+        return ""
+    where = frames[-1]
+    return f" at {where.filename}:{where.lineno} in {where.name}"

@@ -5,7 +5,6 @@ Every test keeps the amplifiers disabled, so a real machine does not move.
 
 from __future__ import annotations
 
-import traceback
 import tracemalloc
 import warnings
 
@@ -24,6 +23,7 @@ from hal import (
     code_to_volts,
     create_board,
 )
+from hal.conformance._deadline import raised_at
 from shared.errors import OperationError
 from shared.geometry import leg_lengths
 
@@ -53,9 +53,7 @@ def port_report(board) -> str:
     if exc is None:
         return (f"{failed}, none raised (returned False; io_error "
                 f"{'set' if board.port.io_error else 'not set'})")
-    where = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
-    at = f" at {where.filename}:{where.lineno} in {where.name}" if where else ""
-    return f"{failed}; the last raised {type(exc).__qualname__}: {exc}{at}"
+    return f"{failed}; the last raised {type(exc).__qualname__}: {exc}{raised_at(exc)}"
 
 
 def status_report(board, status: int) -> str:

@@ -140,6 +140,12 @@ class OpenFails(LoopbackPort):
         raise BusTimeout("no answer from the board at /dev/dsp0")
 
 
+class OpenBlocks(LoopbackPort):
+    """open() never returns (an hour: a board that does not answer)."""
+    def open(self, t_ns):
+        time.sleep(3600)
+
+
 BLOCK_AT_READ = 260      # past the allocation test's 222 reads: only the long test gets here
 
 

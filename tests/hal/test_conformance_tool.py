@@ -45,6 +45,15 @@ def test_a_board_that_does_not_start_is_one_line_and_exit_2(mutant):
                      lines[0]), lines[0]
 
 
+def test_a_board_whose_open_blocks_is_one_line_and_exit_2():
+    done = _run(["-m", "hal.conformance", _board("OpenBlocks"), "--test-timeout=1"],
+                timeout_s=120)
+    assert done.returncode == 2 and done.stdout == "", done.stdout + done.stderr
+    assert re.fullmatch(r"board '\S+OpenBlocks': construct and configure: no return within "
+                        r"1 s, stopped here .* at \S+conformance_mutants\.py:\d+ in open\n",
+                        done.stderr), done.stderr
+
+
 def test_an_unknown_board_or_a_bad_config_is_one_message_and_exit_2(tmp_path):
     done = _run(["-m", "hal.conformance", "no_such_board"], timeout_s=120)
     assert done.returncode == 2 and done.stdout == ""
