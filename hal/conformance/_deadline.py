@@ -34,7 +34,14 @@ DEFAULT_TIMEOUT_S = 60.0  # per test phase; the built-in boards' tests take < 3 
 
 # The terminal's stderr as it was when the plugin loaded (``-p`` loads it before pytest
 # captures fd 2): the hard layer's stacks must survive the process it ends.
-_TERMINAL_FD = os.dup(sys.__stderr__.fileno()) if sys.__stderr__ is not None else None
+def _terminal_fd() -> int | None:
+    try:
+        return os.dup(sys.__stderr__.fileno())
+    except (AttributeError, OSError, ValueError):   # no stderr (an embedded interpreter)
+        return None
+
+
+_TERMINAL_FD = _terminal_fd()
 
 
 class SuiteTimeout(BaseException):
@@ -50,26 +57,30 @@ def deadline(seconds: float, what: str):
         return
     soft = (hasattr(signal, "setitimer")
             and threading.current_thread() is threading.main_thread())
-    if soft:
-        def expired(signum, frame):
-            __tracebackhide__ = True     # pytest: the traceback ends in the driver's call
-            raise SuiteTimeout(
-                f"{what}: no return within {seconds:g} s, stopped here (a call into the "
-                f"board that blocks? the traceback shows where; --test-timeout S, under "
-                f"pytest --board-test-timeout S, sets the limit)")
-        previous = signal.signal(signal.SIGALRM, expired)
-        signal.setitimer(signal.ITIMER_REAL, seconds)
-    if _TERMINAL_FD is not None:
-        faulthandler.dump_traceback_later(seconds + min(seconds, HARD_GRACE_S), exit=True,
-                                          file=_TERMINAL_FD)
-    try:
+
+    def expired(signum, frame):
+        __tracebackhide__ = True     # pytest: the traceback ends in the driver's call
+        raise SuiteTimeout(
+            f"{what}: no return within {seconds:g} s, stopped here (a call into the board "
+            f"that blocks? the traceback shows where; --test-timeout S, under pytest "
+            f"--board-test-timeout S, sets the limit)")
+
+    previous = installed = None
+    try:                 # armed inside the try: an early alarm still disarms everything
+        if soft:
+            previous = signal.signal(signal.SIGALRM, expired)
+            installed = True
+            signal.setitimer(signal.ITIMER_REAL, seconds)
+        if _TERMINAL_FD is not None:
+            faulthandler.dump_traceback_later(seconds + min(seconds, HARD_GRACE_S),
+                                              exit=True, file=_TERMINAL_FD)
         yield
     finally:
         if _TERMINAL_FD is not None:
             faulthandler.cancel_dump_traceback_later()
-        if soft:
+        if installed:    # None: a handler installed from C, not restorable: the default
             signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, previous)
+            signal.signal(signal.SIGALRM, signal.SIG_DFL if previous is None else previous)
 
 
 def raised_at(exc: BaseException) -> str:
