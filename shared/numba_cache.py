@@ -1,41 +1,140 @@
-"""Guard against stale numba caches of kernels compiled across modules.
+"""Stale-cache guard of the compiled kernels: one list of kernel sources, keyed on content.
 
-numba's on-disk cache (``cache=True``) is checked against the timestamp of the module that
-holds the function only. A kernel that calls kernels of *another* module keeps its cached
-machine code when that other module changes, and so silently runs the old code. Packages
-whose kernels call across modules call :func:`drop_stale_caches` before importing them.
+numba's on-disk cache (``cache=True``) stamps each function's cache with the content of the
+module that holds it, and nothing else. A kernel that calls kernels of *another* module
+(the dynamics call ``shared.kinematics.kernels``; the PC cycle calls both) has their machine
+code compiled into its own, so after an edit of the callee's module it would go on running
+the old code, byte-identical output and all.
+
+:func:`install` puts one locator in front of numba's own: for every file in
+:data:`KERNEL_SOURCES` it asks numba's default locators where the cache lives (so
+``NUMBA_CACHE_DIR``, the in-tree ``__pycache__`` and the user-wide cache are all honoured
+exactly as numba chooses them) and stamps the cache with a SHA-256 of the *contents* of
+every file in the list. An edit of any kernel source then invalidates every kernel's cache;
+numba recompiles and overwrites it. Each kernel module calls ``install()`` before its first
+``@njit``. (An explicit ``NUMBA_CACHE_LOCATOR_CLASSES`` replaces numba's list and with it
+this guard: that variable is for numba's own tests, leave it unset.)
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import functools
+import hashlib
+import os
 from pathlib import Path
 
+from numba.core import caching
 
-def drop_stale_caches(package_dir: Path, sources: Iterable[Path]) -> int:
-    """Delete the package's numba cache files if any of ``sources`` is newer than one of them.
+_ROOT = Path(__file__).resolve().parents[1]
 
-    ``package_dir`` is the folder of the compiled modules (its ``__pycache__`` holds the
-    ``*.nbi``/``*.nbc`` files); ``sources`` are every file their kernels are compiled from.
-    Returns how many files were deleted; a cache that cannot be read or deleted is left alone
-    (numba then recompiles or uses it as before).
+# Every module with ``cache=True`` kernels, relative to the repo root, and every module whose
+# contents those kernels are compiled from (the tuple layouts, the parameter indices). A
+# test walks the tree for ``cache=True`` and fails on a module missing here.
+KERNEL_SOURCES = (
+    "shared/numba_cache.py",
+    "shared/kinematics/kernels.py",
+    "shared/kinematics/_tuples.py",
+    "pc_host/dynamics/_params.py",
+    "pc_host/dynamics/_tuples.py",
+    "pc_host/dynamics/_kernels.py",
+    "pc_host/dynamics/_assemble.py",
+    "pc_host/dynamics/_cycle_kernel.py",
+)
+
+
+def kernel_paths() -> tuple[Path, ...]:
+    """Absolute paths of :data:`KERNEL_SOURCES`."""
+    return tuple(_ROOT / p for p in KERNEL_SOURCES)
+
+
+def sources_digest(paths=None) -> bytes:
+    """SHA-256 over the contents of ``paths`` (default: every kernel source), in list order.
+
+    A missing file counts as empty (its name still enters the hash), so that a module not yet
+    written does not break the others' caching.
     """
-    cache = Path(package_dir) / "__pycache__"
-    try:
-        entries = [p for p in cache.iterdir() if p.suffix in (".nbi", ".nbc")]
-        if not entries:
-            return 0
-        oldest = min(p.stat().st_mtime for p in entries if p.suffix == ".nbi")
-        newest = max(Path(s).stat().st_mtime for s in sources)
-    except (OSError, ValueError):
-        return 0
-    if newest <= oldest:
-        return 0
-    deleted = 0
-    for p in entries:
+    paths = kernel_paths() if paths is None else tuple(Path(p) for p in paths)
+    stamps = []
+    for p in paths:
         try:
-            p.unlink()
-            deleted += 1
+            st = os.stat(p)
+            stamps.append((str(p), st.st_mtime_ns, st.st_size))
         except OSError:
-            pass
-    return deleted
+            stamps.append((str(p), -1, -1))
+    return _digest(tuple(stamps))
+
+
+@functools.lru_cache(maxsize=8)
+def _digest(stamps: tuple) -> bytes:
+    # Keyed on (path, mtime, size) like numba's own hash, so an edit during a run re-hashes.
+    h = hashlib.sha256()
+    for path, _, size in stamps:
+        h.update(path.encode())
+        if size >= 0:
+            try:
+                h.update(Path(path).read_bytes())
+            except OSError:
+                pass
+        h.update(b"\0")
+    return h.digest()
+
+
+class KernelSetLocator(caching._CacheLocator):
+    """Numba's own cache location for a kernel module, stamped with all kernel sources."""
+
+    def __init__(self, inner: caching._CacheLocator):
+        self._inner = inner
+
+    def ensure_cache_path(self):
+        self._inner.ensure_cache_path()
+
+    def get_cache_path(self):
+        return self._inner.get_cache_path()
+
+    def get_disambiguator(self):
+        return self._inner.get_disambiguator()
+
+    def get_source_stamp(self):
+        return ("kernel-set-sha256", sources_digest())
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        try:
+            if Path(py_file).resolve() not in kernel_paths():
+                return None
+        except OSError:
+            return None
+        for other in caching.CacheImpl._locator_classes:
+            if other is cls:
+                continue
+            inner = other.from_function(py_func, py_file)
+            if inner is not None:
+                return cls(inner)
+        return None
+
+
+def install() -> None:
+    """Put :class:`KernelSetLocator` first in numba's locator list (idempotent)."""
+    classes = caching.CacheImpl._locator_classes
+    if classes and classes[0] is KernelSetLocator:
+        return
+    if KernelSetLocator in classes:
+        classes.remove(KernelSetLocator)
+    classes.insert(0, KernelSetLocator)
+
+
+def compiled_signatures() -> dict[str, int]:
+    """``module.function -> number of compiled specialisations`` of every numba dispatcher in
+    the kernel modules imported so far; a rise between two calls is a compilation."""
+    import sys
+
+    from numba.core.dispatcher import Dispatcher
+
+    counts = {}
+    for rel in KERNEL_SOURCES:
+        name = rel[:-3].replace("/", ".")
+        module = sys.modules.get(name)
+        for attr, obj in vars(module).items() if module else ():
+            if isinstance(obj, Dispatcher) and obj.__module__ == name:
+                counts[f"{name}.{attr}"] = len(obj.signatures)
+    return counts

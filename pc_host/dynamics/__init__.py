@@ -8,22 +8,17 @@ leg-length coordinates. Derivation: docs/dynamics.md. Public face:
 - ``DynamicsModel(machine)``: ``mvg(pose, rate) -> (M, V, G)``, ``forces(pose, rate, acc)``,
   allocation-free ``mvg_into`` / ``forces_into`` for the host loop, batches, ``energy``;
 - ``delay_perturbation(old, new)``: the percentages of the paper's Fig. 3;
-- ``summarise_forces``: peak and RMS force per leg against the drive's ratings.
+- ``summarise_forces``: peak and RMS force per leg against the drive's ratings;
+- ``warm_up()``: run every compiled kernel once (the import already compiled or loaded them
+  with eager signatures), for processes to call before they report ready.
+
+The kernels' caches are guarded by ``shared.numba_cache`` (content of every kernel source).
 """
 
-from pathlib import Path
-
-import shared.kinematics.kernels as _shared_kernels
-from shared.numba_cache import drop_stale_caches
-
-# These kernels call each other and shared.kinematics.kernels across modules: numba would
-# keep stale machine code after a change there (see shared.numba_cache).
-_HERE = Path(__file__).parent
-drop_stale_caches(_HERE, [*_HERE.glob("*.py"), Path(_shared_kernels.__file__)])
-
-from pc_host.dynamics._model import DynamicsModel  # noqa: E402
-from pc_host.dynamics._perturbation import DelayPerturbation, delay_perturbation  # noqa: E402
-from pc_host.dynamics._summary import ForceSummary, summarise_forces  # noqa: E402
+from pc_host.dynamics._model import DynamicsModel
+from pc_host.dynamics._perturbation import DelayPerturbation, delay_perturbation
+from pc_host.dynamics._summary import ForceSummary, summarise_forces
+from pc_host.dynamics._warm import warm_up
 
 __all__ = ["DelayPerturbation", "DynamicsModel", "ForceSummary", "delay_perturbation",
-           "summarise_forces"]
+           "summarise_forces", "warm_up"]

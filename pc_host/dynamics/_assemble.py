@@ -7,20 +7,23 @@ With J_t the twist Jacobian (l_dot = J_t xi) and M_t the twist-space inertia of 
     G = J_t^-T W(0, 0, g)
     u = J_t^-T W(xi, xid, g) + m_a l_ddot + c l_dot           (the same force, directly)
 
-W is the wrench of _kernels.wrench_into. All kernels use the caller's work buffer
-(_kernels.WORK_SIZE floats) and allocate nothing.
+W is the wrench of _kernels.wrench_into. Every kernel reads the machine from a ``DynModel``
+and works in the caller's ``DynWork`` (``_tuples``), allocating nothing. ``mvg_at_state``
+starts from a leg state already in the work tuple (the PC cycle's, left by the forward
+kinematics); ``mvg_into`` computes that state from a pose first. The entry points have
+eager signatures (C-contiguous float64, see shared.kinematics.kernels): a wrong layout or
+dtype is a TypeError, never a compilation.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 from pc_host.dynamics._kernels import (
-    geometry_into,
+    joint_frames_into,
     platform_twist,
     twist_jacobian_inverse,
-    views,
     wrench_into,
 )
 from pc_host.dynamics._params import (
@@ -39,6 +42,10 @@ from pc_host.dynamics._params import (
     MASS_P,
     MASS_R,
 )
+from pc_host.dynamics._tuples import DYN_MODEL_TYPE, DYN_WORK_TYPE
+from shared.kinematics.kernels import IN_MAT, IN_VEC, MAT, VEC, legs_into
+
+MAT3 = types.Array(types.float64, 3, "C")
 
 
 @njit(cache=True)
@@ -104,18 +111,26 @@ def inertia_twist_into(prm, rot, r, n, l, a2, tan2, mt, tmp):
 
 
 @njit(cache=True)
-def mvg_into(pose, rate, base, plat, z0, frames, prm, m_out, v_out, g_out, wk):
-    """M (6,6), V (6,), G (6,) of eq. (6) at (X, X_dot); False (and NaNs) at a singular pose."""
-    (rot, r, n, l, a2, w, tan2, jt, jinv, scratch, mt, e, edot, xi, xid, wr, ld, ldd, zero,
-     tmp) = views(wk)
-    geometry_into(pose, base, plat, z0, frames, rot, r, n, l, a2, w, tan2)
-    if not twist_jacobian_inverse(r, n, jt, jinv, scratch):
-        m_out[:, :] = np.nan
-        v_out[:] = np.nan
-        g_out[:] = np.nan
-        return False
+def legs_state_into(pose, model, wk):
+    """The leg state at ``pose`` into wk: R, r, n, l, the joints' a2, w, tan2, J_t, J_t^-1.
+
+    False (the state unusable) at an exactly singular pose.
+    """
+    kin = wk.kin
+    legs_into(pose, model.geometry, kin.rot, kin.r, kin.n, kin.l)
+    joint_frames_into(kin.n, model.frames, wk.a2, wk.w, wk.tan2)
+    return twist_jacobian_inverse(kin.r, kin.n, wk.jt, wk.jinv, wk.scratch)
+
+
+@njit(cache=True)
+def mvg_at_state(model, wk, m_out, v_out, g_out):
+    """M (6,6), V (6,), G (6,) from the leg state and the twist wk.xi already in ``wk``."""
+    prm, frames = model.prm, model.frames
+    kin = wk.kin
+    rot, r, n, l = kin.rot, kin.r, kin.n, kin.l
+    a2, w, tan2, jinv, scratch = wk.a2, wk.w, wk.tan2, wk.jinv, wk.scratch
+    zero, wr, ld, ldd = wk.zero, wk.wr, wk.ld, wk.ldd
     zero[:] = 0.0
-    platform_twist(pose, rate, zero, e, edot, xi, xid)
     # G = J_t^-T W(0, 0, g)
     wrench_into(prm, rot, r, n, l, frames, a2, w, tan2, zero, zero, prm[GRAVITY], wr, ld, ldd)
     for j in range(6):
@@ -124,7 +139,8 @@ def mvg_into(pose, rate, base, plat, z0, frames, prm, m_out, v_out, g_out, wk):
             acc += jinv[k, j] * wr[k]
         g_out[j] = acc
     # M_p = J_t^-T M_t J_t^-1
-    inertia_twist_into(prm, rot, r, n, l, a2, tan2, mt, tmp)
+    mt = wk.mt
+    inertia_twist_into(prm, rot, r, n, l, a2, tan2, mt, wk.tmp)
     for k in range(6):
         for j in range(6):
             acc = 0.0
@@ -138,7 +154,7 @@ def mvg_into(pose, rate, base, plat, z0, frames, prm, m_out, v_out, g_out, wk):
                 acc += jinv[m, k] * scratch[m, j]
             m_out[k, j] = acc
     # V = J_t^-T W(xi, 0, 0) - M_p c_l + c l_dot  (ldd <- c_l, ld <- l_dot)
-    wrench_into(prm, rot, r, n, l, frames, a2, w, tan2, xi, zero, 0.0, wr, ld, ldd)
+    wrench_into(prm, rot, r, n, l, frames, a2, w, tan2, wk.xi, zero, 0.0, wr, ld, ldd)
     for j in range(6):
         acc = prm[DAMPING] * ld[j]
         for k in range(6):
@@ -146,20 +162,38 @@ def mvg_into(pose, rate, base, plat, z0, frames, prm, m_out, v_out, g_out, wk):
         v_out[j] = acc
     for j in range(6):
         m_out[j, j] += prm[MASS_A]
-    return True
 
 
 @njit(cache=True)
-def forces_into(pose, rate, acc, base, plat, z0, frames, prm, u_out, wk):
+def _mvg_nan(m_out, v_out, g_out):
+    m_out[:, :] = np.nan
+    v_out[:] = np.nan
+    g_out[:] = np.nan
+
+
+@njit(types.boolean(IN_VEC, IN_VEC, DYN_MODEL_TYPE, DYN_WORK_TYPE, MAT, VEC, VEC), cache=True)
+def mvg_into(pose, rate, model, wk, m_out, v_out, g_out):
+    """M (6,6), V (6,), G (6,) of eq. (6) at (X, X_dot); False (and NaNs) at a singular pose."""
+    if not legs_state_into(pose, model, wk):
+        _mvg_nan(m_out, v_out, g_out)
+        return False
+    wk.zero[:] = 0.0
+    platform_twist(pose, rate, wk.zero, wk.kin.e, wk.kin.edot, wk.xi, wk.xid)
+    mvg_at_state(model, wk, m_out, v_out, g_out)
+    return True
+
+
+@njit(types.boolean(IN_VEC, IN_VEC, IN_VEC, DYN_MODEL_TYPE, DYN_WORK_TYPE, VEC), cache=True)
+def forces_into(pose, rate, acc, model, wk, u_out):
     """u (6,) = the six actuator forces for (X, X_dot, X_ddot); False (NaNs) if singular."""
-    (rot, r, n, l, a2, w, tan2, jt, jinv, scratch, mt, e, edot, xi, xid, wr, ld, ldd, zero,
-     tmp) = views(wk)
-    geometry_into(pose, base, plat, z0, frames, rot, r, n, l, a2, w, tan2)
-    if not twist_jacobian_inverse(r, n, jt, jinv, scratch):
+    if not legs_state_into(pose, model, wk):
         u_out[:] = np.nan
         return False
-    platform_twist(pose, rate, acc, e, edot, xi, xid)
-    wrench_into(prm, rot, r, n, l, frames, a2, w, tan2, xi, xid, prm[GRAVITY], wr, ld, ldd)
+    kin, prm = wk.kin, model.prm
+    platform_twist(pose, rate, acc, kin.e, kin.edot, wk.xi, wk.xid)
+    wrench_into(prm, kin.rot, kin.r, kin.n, kin.l, model.frames, wk.a2, wk.w, wk.tan2, wk.xi,
+                wk.xid, prm[GRAVITY], wk.wr, wk.ld, wk.ldd)
+    jinv, wr, ld, ldd = wk.jinv, wk.wr, wk.ld, wk.ldd
     for j in range(6):
         f = prm[MASS_A] * ldd[j] + prm[DAMPING] * ld[j]
         for k in range(6):
@@ -168,22 +202,21 @@ def forces_into(pose, rate, acc, base, plat, z0, frames, prm, u_out, wk):
     return True
 
 
-@njit(cache=True)
-def forces_batch(poses, rates, accs, base, plat, z0, frames, prm, u_out, wk):
+@njit(types.int64(IN_MAT, IN_MAT, IN_MAT, DYN_MODEL_TYPE, DYN_WORK_TYPE, MAT), cache=True)
+def forces_batch(poses, rates, accs, model, wk, u_out):
     """forces_into over N samples, (N,6) each; returns how many samples were singular."""
     bad = 0
     for s in range(poses.shape[0]):
-        if not forces_into(poses[s], rates[s], accs[s], base, plat, z0, frames, prm, u_out[s], wk):
+        if not forces_into(poses[s], rates[s], accs[s], model, wk, u_out[s]):
             bad += 1
     return bad
 
 
-@njit(cache=True)
-def mvg_batch(poses, rates, base, plat, z0, frames, prm, m_out, v_out, g_out, wk):
+@njit(types.int64(IN_MAT, IN_MAT, DYN_MODEL_TYPE, DYN_WORK_TYPE, MAT3, MAT, MAT), cache=True)
+def mvg_batch(poses, rates, model, wk, m_out, v_out, g_out):
     """mvg_into over N samples: M (N,6,6), V, G (N,6); returns how many were singular."""
     bad = 0
     for s in range(poses.shape[0]):
-        if not mvg_into(poses[s], rates[s], base, plat, z0, frames, prm, m_out[s], v_out[s],
-                        g_out[s], wk):
+        if not mvg_into(poses[s], rates[s], model, wk, m_out[s], v_out[s], g_out[s]):
             bad += 1
     return bad

@@ -36,12 +36,6 @@ from pc_host.dynamics._params import (
 )
 from shared.kinematics import kernels as kk
 
-# Layout of the work buffer: (name, size); see views().
-_WORK = (("rot", 9), ("r", 18), ("n", 18), ("l", 6), ("a2", 18), ("w", 18), ("tan2", 6),
-         ("jt", 36), ("jinv", 36), ("scratch", 36), ("mt", 36), ("e", 9), ("edot", 9),
-         ("xi", 6), ("xid", 6), ("wr", 6), ("ld", 6), ("ldd", 6), ("zero", 6), ("tmp", 36))
-WORK_SIZE = sum(size for _, size in _WORK)
-
 
 @njit(cache=True, inline="always")
 def _cross(ax, ay, az, bx, by, bz):
@@ -49,36 +43,9 @@ def _cross(ax, ay, az, bx, by, bz):
 
 
 @njit(cache=True)
-def views(wk):
-    """Named views into the flat work buffer (WORK_SIZE,), in the order of _WORK."""
-    rot = wk[0:9].reshape((3, 3))
-    r = wk[9:27].reshape((6, 3))
-    n = wk[27:45].reshape((6, 3))
-    l = wk[45:51]
-    a2 = wk[51:69].reshape((6, 3))
-    w = wk[69:87].reshape((6, 3))
-    tan2 = wk[87:93]
-    jt = wk[93:129].reshape((6, 6))
-    jinv = wk[129:165].reshape((6, 6))
-    scratch = wk[165:201].reshape((6, 6))
-    mt = wk[201:237].reshape((6, 6))
-    e = wk[237:246].reshape((3, 3))
-    edot = wk[246:255].reshape((3, 3))
-    xi = wk[255:261]
-    xid = wk[261:267]
-    wr = wk[267:273]
-    ld = wk[273:279]
-    ldd = wk[279:285]
-    zero = wk[285:291]
-    tmp = wk[291:327].reshape((6, 6))
-    return (rot, r, n, l, a2, w, tan2, jt, jinv, scratch, mt, e, edot, xi, xid, wr, ld, ldd,
-            zero, tmp)
-
-
-@njit(cache=True)
-def geometry_into(pose, base, plat, z0, frames, rot, r, n, l, a2, w, tan2):
-    """Legs at ``pose``: R, r_i, n_i, l_i, and each universal joint's a2_i, w_i, tan(theta2_i)."""
-    kk.legs_into(pose, base, plat, z0, rot, r, n, l)
+def joint_frames_into(n, frames, a2, w, tan2):
+    """Each universal joint at leg directions n (6,3): carried axis a2_i, w_i = e1 x a2_i
+    (6,3) and tan(theta2_i) (6,)."""
     for i in range(6):
         n1 = n[i, 0] * frames[i, 0, 0] + n[i, 1] * frames[i, 0, 1] + n[i, 2] * frames[i, 0, 2]
         n2 = n[i, 0] * frames[i, 1, 0] + n[i, 1] * frames[i, 1, 1] + n[i, 2] * frames[i, 1, 2]

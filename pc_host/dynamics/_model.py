@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from pc_host.dynamics import _assemble as asm
-from pc_host.dynamics._kernels import WORK_SIZE
-from pc_host.dynamics._params import pack_parameters
+from pc_host.dynamics._tuples import dyn_model_of, dyn_work
 from shared.config import Machine
-from shared.kinematics import universal_joint_frames
+from shared.kernel_args import refused_argument
 
 
 def _vec6(x, what: str) -> np.ndarray:
@@ -36,21 +35,16 @@ class DynamicsModel:
     Poses X = [x, y, z, alpha, beta, gamma] (m, rad) relative to neutral; X_dot, X_ddot
     are the time derivatives of those six numbers (angle rates, not angular velocity).
 
-    The machine's parameters are fixed at construction; the work arrays are the instance's
-    own, so one instance must not be used by two threads at once. No method reads a clock.
-    At an exactly singular pose (J_t not invertible) results are NaN and the ``*_into``
-    methods return False.
+    The machine's parameters are fixed at construction (``model``, the kernels' DynModel
+    tuple); the work tuple is the instance's own, so one instance must not be used by two
+    threads at once. No method reads a clock. At an exactly singular pose (J_t not
+    invertible) results are NaN and the ``*_into`` methods return False.
     """
 
     def __init__(self, machine: Machine):
         self.machine = machine
-        g = machine.geometry
-        self._base = np.ascontiguousarray(g.base_joints_m, dtype=float)
-        self._plat = np.ascontiguousarray(g.platform_joints_m, dtype=float)
-        self._z0 = float(g.neutral_height_m)
-        self._frames = universal_joint_frames(machine.geometry)
-        self._prm = pack_parameters(machine)
-        self._work = np.zeros(WORK_SIZE)
+        self.model = dyn_model_of(machine)
+        self._work = dyn_work()
 
     # -- hot path ---------------------------------------------------------------------------
 
@@ -58,16 +52,29 @@ class DynamicsModel:
                  v_out: np.ndarray, g_out: np.ndarray) -> bool:
         """M (6,6), V (6,), G (6,) into caller arrays (C-contiguous float64); no allocation.
 
-        ``pose`` and ``pose_rate`` must be C-contiguous float64 (6,). False at a singular pose.
+        ``pose`` and ``pose_rate`` must be C-contiguous float64 (6,) (they may be read-only);
+        anything else is a TypeError naming the argument, never a compilation. False at a
+        singular pose.
         """
-        return asm.mvg_into(pose, pose_rate, self._base, self._plat, self._z0, self._frames,
-                            self._prm, m_out, v_out, g_out, self._work)
+        try:
+            return asm.mvg_into(pose, pose_rate, self.model, self._work, m_out, v_out, g_out)
+        except TypeError:
+            raise refused_argument("DynamicsModel.mvg_into", {
+                "pose": (pose, (6,)), "pose_rate": (pose_rate, (6,)), "m_out": (m_out, (6, 6)),
+                "v_out": (v_out, (6,)), "g_out": (g_out, (6,))}) from None
 
     def forces_into(self, pose: np.ndarray, pose_rate: np.ndarray, pose_acc: np.ndarray,
                     u_out: np.ndarray) -> bool:
-        """Actuator forces u (6,) into a caller array; no allocation. False if singular."""
-        return asm.forces_into(pose, pose_rate, pose_acc, self._base, self._plat, self._z0,
-                               self._frames, self._prm, u_out, self._work)
+        """Actuator forces u (6,) into a caller array; no allocation. False if singular.
+
+        The arrays as for ``mvg_into``; anything else is a TypeError naming the argument.
+        """
+        try:
+            return asm.forces_into(pose, pose_rate, pose_acc, self.model, self._work, u_out)
+        except TypeError:
+            raise refused_argument("DynamicsModel.forces_into", {
+                "pose": (pose, (6,)), "pose_rate": (pose_rate, (6,)),
+                "pose_acc": (pose_acc, (6,)), "u_out": (u_out, (6,))}) from None
 
     # -- convenience ------------------------------------------------------------------------
 
@@ -84,8 +91,7 @@ class DynamicsModel:
             raise ValueError(f"mvg_batch: shapes {p.shape} and {v.shape} differ")
         n = p.shape[0]
         m_out, v_out, g_out = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
-        asm.mvg_batch(p, v, self._base, self._plat, self._z0, self._frames, self._prm,
-                      m_out, v_out, g_out, self._work)
+        asm.mvg_batch(p, v, self.model, self._work, m_out, v_out, g_out)
         return m_out, v_out, g_out
 
     def forces(self, pose, pose_rate, pose_acc) -> np.ndarray:
@@ -100,8 +106,7 @@ class DynamicsModel:
         if not p.shape == v.shape == a.shape:
             raise ValueError(f"forces: shapes {p.shape}, {v.shape}, {a.shape} differ")
         u = np.empty_like(p)
-        asm.forces_batch(p, v, a, self._base, self._plat, self._z0, self._frames, self._prm,
-                         u, self._work)
+        asm.forces_batch(p, v, a, self.model, self._work, u)
         return u
 
     def energy(self, pose, pose_rate) -> tuple[float, float]:
@@ -113,5 +118,5 @@ class DynamicsModel:
         """
         from pc_host.dynamics._energy import energy
 
-        return energy(self.machine, self._frames, _vec6(pose, "pose"),
+        return energy(self.machine, self.model.frames, _vec6(pose, "pose"),
                       _vec6(pose_rate, "pose_rate"))

@@ -2,6 +2,10 @@
 
 Pose X = [x, y, z, alpha, beta, gamma] of O_u relative to neutral (m, rad), R = Rz(gamma)
 Ry(beta) Rx(alpha); base frame at the centre of the base joints' plane, z up.
+
+Importing the package compiles (or loads from numba's cache) every kernel with an eager
+signature; ``warm_up()`` also runs each once, for processes to call before they report
+ready. The kernels take the model tuples ``LegGeometry`` / ``FkSettings`` and a ``KinWork``.
 """
 
 from shared.kinematics._forward import FkResult, FkStatus, ForwardKinematics
@@ -11,6 +15,18 @@ from shared.kinematics._model import (
     rotation_matrix,
     universal_joint_frames,
 )
+from shared.kinematics._tuples import (
+    FkSettings,
+    KinWork,
+    LegGeometry,
+    fk_settings_of,
+    kin_work,
+    leg_geometry,
+    leg_geometry_of,
+)
+from shared.kinematics._warm import warm_up
 
-__all__ = ["FkResult", "FkStatus", "ForwardKinematics", "Kinematics", "euler_rate_matrix",
-           "rotation_matrix", "universal_joint_frames"]
+__all__ = ["FkResult", "FkSettings", "FkStatus", "ForwardKinematics", "KinWork", "Kinematics",
+           "LegGeometry", "euler_rate_matrix", "fk_settings_of",
+           "kin_work", "leg_geometry", "leg_geometry_of", "rotation_matrix",
+           "universal_joint_frames", "warm_up"]

@@ -9,6 +9,7 @@ import numpy as np
 
 from shared.config import Geometry, KinematicsSettings
 from shared.kinematics import kernels as k
+from shared.kinematics._tuples import fk_settings_of, kin_work, leg_geometry_of
 
 
 class FkStatus(enum.IntEnum):
@@ -18,7 +19,7 @@ class FkStatus(enum.IntEnum):
     ITERATION_LIMIT = k.ITERATION_LIMIT  # fk_max_iterations steps without converging
     DIVERGED = k.DIVERGED  # a residual above fk_divergence_limit_m, or not finite
     SINGULAR = k.SINGULAR  # Jacobian 1-norm condition above fk_condition_limit
-    INVALID_INPUT = k.INVALID_INPUT  # NaN, or a length outside the stroke
+    INVALID_INPUT = k.INVALID_INPUT  # NaN, a length outside the stroke, not six numbers
 
 
 @dataclass(frozen=True)
@@ -39,27 +40,35 @@ class FkResult:
         return self.status is FkStatus.CONVERGED
 
 
+def _as_vector(x) -> np.ndarray | None:
+    """C-contiguous float64 (6,) of ``x``, or None if it is not six numbers."""
+    try:
+        a = np.ascontiguousarray(x, dtype=float)
+    except (ValueError, TypeError):
+        return None
+    return a if a.shape == (6,) else None
+
+
 class ForwardKinematics:
     """Warm-started Newton-Raphson solver; holds the last converged pose, nothing else.
 
-    ``solve`` never raises on its inputs: bad ones give a status. A failed solve leaves the
-    warm start where it was, so one bad sample does not poison the next.
+    ``solve_into`` is the hot path: it returns the status (an int, ``FkStatus`` values) and
+    leaves the pose in ``pose`` (6,) and ``[iterations, residual_m, condition]`` in
+    ``diagnostics`` (3,), arrays the solver owns and overwrites on every solve (copy what you
+    keep). ``solve`` / ``solve_from`` wrap the same kernel in an ``FkResult``. None of them
+    raises on its inputs: bad ones give INVALID_INPUT. A failed solve leaves the warm start
+    where it was, so one bad sample does not poison the next. ``model``, ``settings`` are
+    the kernels' tuples (``shared.kinematics.kernels.forward_into``).
     """
 
     def __init__(self, geometry: Geometry, settings: KinematicsSettings,
                  start_pose: np.ndarray | None = None):
-        self.base = np.ascontiguousarray(geometry.base_joints_m, dtype=float)
-        self.plat = np.ascontiguousarray(geometry.platform_joints_m, dtype=float)
-        self.z0 = float(geometry.neutral_height_m)
-        self.lmin = float(geometry.leg_length_min_m)
-        self.lmax = float(geometry.leg_length_max_m)
-        self.tol = float(settings.fk_tolerance_m)
-        self.max_iter = int(settings.fk_max_iterations)
-        self.div_limit = float(settings.fk_divergence_limit_m)
-        self.cond_limit = float(settings.fk_condition_limit)
+        self.model = leg_geometry_of(geometry)
+        self.settings = fk_settings_of(settings)
+        self._work = kin_work()
         self._last = np.zeros(6)
-        self._pose = np.empty(6)
-        self._diag = np.empty(3)
+        self.pose = np.zeros(6)
+        self.diagnostics = np.zeros(3)
         self.reset(start_pose)
 
     @property
@@ -78,26 +87,40 @@ class ForwardKinematics:
             raise ValueError(f"warm-start pose: found {p!r}, expected six finite numbers")
         self._last[:] = p
 
+    def solve_into(self, lengths_m: np.ndarray) -> int:
+        """Solve from six measured leg lengths (m) starting at the warm start; the status.
+
+        Allocation-free for a C-contiguous float64 (6,) input; anything else is converted
+        (slow path) or, if it is not six numbers, INVALID_INPUT.
+        """
+        try:
+            return k.forward_warm_into(lengths_m, self._last, self.model, self.settings,
+                                       self._work, self.pose, self.diagnostics)
+        except TypeError:  # wrong dtype or layout: the compiled signature refused it
+            lengths = _as_vector(lengths_m)
+            if lengths is None:
+                self.pose[:] = self._last
+                self.diagnostics[:] = (0.0, np.nan, np.nan)
+                return k.INVALID_INPUT
+            return k.forward_warm_into(lengths, self._last, self.model, self.settings,
+                                       self._work, self.pose, self.diagnostics)
+
     def solve(self, lengths_m: np.ndarray) -> FkResult:
         """Pose from six measured leg lengths (m), starting from the last converged pose."""
-        return self.solve_from(lengths_m, self._last)
+        return self._result(self.solve_into(lengths_m))
 
     def solve_from(self, lengths_m: np.ndarray, guess: np.ndarray) -> FkResult:
         """Pose from six leg lengths starting at ``guess``; updates the warm start on success."""
-        # The kernel does no bounds checks: exactly six lengths and a (6,) start, no broadcast.
-        try:
-            lengths = np.ascontiguousarray(lengths_m, dtype=float)
-            start = np.ascontiguousarray(guess, dtype=float)
-        except (ValueError, TypeError):
-            lengths = start = np.empty(0)
-        if lengths.shape != (6,) or start.shape != (6,):
-            pose = start.copy() if start.shape == (6,) else np.full(6, np.nan)
+        lengths, start = _as_vector(lengths_m), _as_vector(guess)
+        if lengths is None or start is None:
+            pose = start.copy() if start is not None else np.full(6, np.nan)
             return FkResult(pose, 0, float("nan"), FkStatus.INVALID_INPUT)
-        status = k.forward_into(lengths, start, self.base,
-                                self.plat, self.z0, self.lmin, self.lmax, self.tol,
-                                self.max_iter, self.div_limit, self.cond_limit, self._pose,
-                                self._diag)
+        status = k.forward_into(lengths, start, self.model, self.settings, self._work,
+                                self.pose, self.diagnostics)
         if status == k.CONVERGED:
-            self._last[:] = self._pose
-        return FkResult(self._pose.copy(), int(self._diag[0]), float(self._diag[1]),
+            self._last[:] = self.pose
+        return self._result(status)
+
+    def _result(self, status: int) -> FkResult:
+        return FkResult(self.pose.copy(), int(self.diagnostics[0]), float(self.diagnostics[1]),
                         FkStatus(status))

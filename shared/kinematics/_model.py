@@ -6,6 +6,7 @@ import numpy as np
 
 from shared.config import Geometry
 from shared.kinematics import kernels as k
+from shared.kinematics._tuples import kin_work, leg_geometry_of
 
 
 def _poses(x: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -34,20 +35,20 @@ class Kinematics:
 
     Poses are X = [x, y, z, alpha, beta, gamma] (m, rad) of O_u relative to neutral; leg
     lengths are joint centre to joint centre (m). Methods accept one pose (6,) or N poses
-    (N, 6) and answer in the same form.
+    (N, 6) and answer in the same form. ``model`` is the kernels' LegGeometry tuple; the
+    work tuple is the instance's own, so one instance must not serve two threads at once.
     """
 
     def __init__(self, geometry: Geometry):
         self.geometry = geometry
-        self.base = np.ascontiguousarray(geometry.base_joints_m, dtype=float)
-        self.plat = np.ascontiguousarray(geometry.platform_joints_m, dtype=float)
-        self.z0 = float(geometry.neutral_height_m)
+        self.model = leg_geometry_of(geometry)
+        self._work = kin_work()
 
     def leg_lengths(self, pose: np.ndarray) -> np.ndarray:
         """Closed-form inverse kinematics: lengths (6,) or (N, 6), m."""
         poses, single = _poses(pose)
         out = np.empty((poses.shape[0], 6))
-        k.lengths_batch(poses, self.base, self.plat, self.z0, out)
+        k.lengths_batch(poses, self.model, self._work, out)
         return out[0] if single else out
 
     def leg_motion(self, pose, rate, acc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -59,14 +60,14 @@ class Kinematics:
             raise ValueError(f"leg_motion: shapes {poses.shape}, {rates.shape}, {accs.shape} "
                              "differ, expected the same (N, 6)")
         l, ld, ldd = (np.empty_like(poses) for _ in range(3))
-        k.leg_motion_batch(poses, rates, accs, self.base, self.plat, self.z0, l, ld, ldd)
+        k.leg_motion_batch(poses, rates, accs, self.model, self._work, l, ld, ldd)
         return (l[0], ld[0], ldd[0]) if single else (l, ld, ldd)
 
     def legs(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Leg geometry of one pose: R (3,3), r_i = R a_i (6,3), unit n_i (6,3), l (6,)."""
         p = _one_pose(pose)
         rot, r, n, l = np.empty((3, 3)), np.empty((6, 3)), np.empty((6, 3)), np.empty(6)
-        k.legs_into(p, self.base, self.plat, self.z0, rot, r, n, l)
+        k.legs_into(p, self.model, rot, r, n, l)
         return rot, r, n, l
 
     def jacobian(self, pose: np.ndarray) -> np.ndarray:
@@ -82,10 +83,10 @@ class Kinematics:
         """(J, J_dot), each (6,6), at one pose and pose rate."""
         p = _one_pose(pose)
         v = _one_pose(rate, "pose rate")
-        jac, jdot, scratch = np.empty((6, 6)), np.empty((6, 6)), np.empty((3, 6))
-        k.leg_motion_into(p, v, np.zeros(6), self.base, self.plat, self.z0,
-                          scratch[0], scratch[1], scratch[2], jac, jdot)
-        return jac, jdot
+        lengths = np.empty((3, 6))
+        k.leg_motion_into(p, v, np.zeros(6), self.model, self._work, lengths[0], lengths[1],
+                          lengths[2])
+        return self._work.jac.copy(), self._work.jdot.copy()
 
     def twist_jacobian(self, pose: np.ndarray) -> np.ndarray:
         """J_t (6,6) with l_dot = J_t [v; omega], v of O_u and omega in the base frame."""

@@ -8,18 +8,34 @@ t = [x, y, z0 + z]. With L_i = p_i - b_i, l_i = |L_i| and n_i = L_i / l_i:
     omega   = E(beta, gamma) [alpha_d, beta_d, gamma_d]
     J       = J_twist blockdiag(I, E)                 (l_dot = J X_dot)
 
-Every kernel writes its results into caller-owned arrays; the larger ones (forward_into,
-leg_motion_into) take a few small scratch arrays of their own per call (a fraction of a
-microsecond, no Python objects). They are plain functions of their arguments (no state, no
-clock). The module is public so that other
-compiled code (the dynamics model's kernels) can call them from inside numba; Python callers
-use ``Kinematics`` and ``ForwardKinematics`` instead.
+Every kernel writes its results into caller-owned arrays and allocates nothing: it reads
+the machine from a model tuple (``LegGeometry``, ``FkSettings``) and works in a ``KinWork``
+(see ``_tuples``). They are plain functions of their arguments (no state, no clock).
+
+The entry points that Python calls have eager signatures: C-contiguous float64 arrays
+(inputs may be read-only), the tuples as their builders make them. They are compiled (or
+loaded from the cache) at import and cannot compile again: a non-contiguous or float32
+array is a TypeError, never a compilation on the 1 ms path. The module is public so that
+other compiled code (the dynamics, the PC cycle) can call them from inside numba; Python
+callers use ``Kinematics`` and ``ForwardKinematics`` instead.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+
+from shared import numba_cache
+from shared.kinematics._tuples import FK_SETTINGS_TYPE, KIN_WORK_TYPE, LEG_GEOMETRY_TYPE
+
+numba_cache.install()  # before the first @njit: caches stamped with every kernel source
+
+# Signature parts: C-contiguous float64; IN_* are inputs, which may also be read-only.
+F8 = types.float64
+VEC = types.Array(F8, 1, "C")
+MAT = types.Array(F8, 2, "C")
+IN_VEC = types.Array(F8, 1, "C", readonly=True)
+IN_MAT = types.Array(F8, 2, "C", readonly=True)
 
 CONVERGED = 0
 ITERATION_LIMIT = 1
@@ -28,7 +44,7 @@ SINGULAR = 3
 INVALID_INPUT = 4
 
 
-@njit(cache=True, fastmath=False)
+@njit(types.void(F8, F8, F8, MAT), cache=True)
 def rotation_into(alpha, beta, gamma, out):
     """out (3, 3) <- Rz(gamma) Ry(beta) Rx(alpha)."""
     ca, sa = np.cos(alpha), np.sin(alpha)
@@ -45,7 +61,7 @@ def rotation_into(alpha, beta, gamma, out):
     out[2, 2] = cb * ca
 
 
-@njit(cache=True)
+@njit(types.void(F8, F8, MAT), cache=True)
 def euler_rate_into(beta, gamma, out):
     """out (3, 3) <- E with omega = E [alpha_d, beta_d, gamma_d] (base frame, rad/s)."""
     cb, sb = np.cos(beta), np.sin(beta)
@@ -77,10 +93,11 @@ def euler_rate_dot_into(beta, gamma, beta_d, gamma_d, out):
     out[2, 2] = 0.0
 
 
-@njit(cache=True)
-def legs_into(pose, base, plat, z0, rot, r, n, lengths):
+@njit(types.void(IN_VEC, LEG_GEOMETRY_TYPE, MAT, MAT, MAT, VEC), cache=True)
+def legs_into(pose, geo, rot, r, n, lengths):
     """Leg geometry at ``pose`` (6,): rot (3,3), r_i = R a_i (6,3), unit n_i (6,3), l_i (6,)."""
     rotation_into(pose[3], pose[4], pose[5], rot)
+    base, plat = geo.base_m, geo.platform_m
     for i in range(6):
         s = 0.0
         for k in range(3):
@@ -88,7 +105,7 @@ def legs_into(pose, base, plat, z0, rot, r, n, lengths):
             r[i, k] = rk
             lk = pose[k] + rk - base[i, k]
             if k == 2:
-                lk += z0
+                lk += geo.z0_m
             n[i, k] = lk
             s += lk * lk
         length = np.sqrt(s)
@@ -109,69 +126,61 @@ def jacobian_from_legs(r, n, e, jac):
             jac[i, 3 + k] = c0 * e[0, k] + c1 * e[1, k] + c2 * e[2, k]
 
 
-@njit(cache=True)
-def leg_motion_into(pose, rate, acc, base, plat, z0, l, ld, ldd, jac, jdot):
-    """Lengths, rates, accelerations of the legs (each (6,)); J and J_dot (6,6) of the pose.
+@njit(types.void(IN_VEC, IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, KIN_WORK_TYPE, VEC, VEC, VEC),
+      cache=True)
+def leg_motion_into(pose, rate, acc, geo, wk, l, ld, ldd):
+    """Lengths, rates, accelerations of the legs (each (6,)); wk.jac, wk.jdot <- J, J_dot.
 
     l_dd = J X_dd + J_dot X_dot, with J_dot the exact time derivative of J along ``rate``.
     """
-    rot = np.empty((3, 3))
-    r = np.empty((6, 3))
-    n = np.empty((6, 3))
-    e = np.empty((3, 3))
-    edot = np.empty((3, 3))
-    legs_into(pose, base, plat, z0, rot, r, n, l)
+    r, n, e, edot, jac, jdot = wk.r, wk.n, wk.e, wk.edot, wk.jac, wk.jdot
+    legs_into(pose, geo, wk.rot, r, n, l)
     euler_rate_into(pose[4], pose[5], e)
     euler_rate_dot_into(pose[4], pose[5], rate[4], rate[5], edot)
     jacobian_from_legs(r, n, e, jac)
-    w = e @ rate[3:]
+    w0 = e[0, 0] * rate[3] + e[0, 1] * rate[4] + e[0, 2] * rate[5]
+    w1 = e[1, 0] * rate[3] + e[1, 1] * rate[4] + e[1, 2] * rate[5]
+    w2 = e[2, 0] * rate[3] + e[2, 1] * rate[4] + e[2, 2] * rate[5]
     for i in range(6):
-        ld[i] = 0.0
+        ldi = 0.0
         for k in range(6):
-            ld[i] += jac[i, k] * rate[k]
-        # Velocities of the platform joint: v + omega x r, and of the leg direction.
-        rd = np.empty(3)
-        rd[0] = w[1] * r[i, 2] - w[2] * r[i, 1]
-        rd[1] = w[2] * r[i, 0] - w[0] * r[i, 2]
-        rd[2] = w[0] * r[i, 1] - w[1] * r[i, 0]
-        nd = np.empty(3)
-        for k in range(3):
-            nd[k] = (rate[k] + rd[k] - n[i, k] * ld[i]) / l[i]
+            ldi += jac[i, k] * rate[k]
+        ld[i] = ldi
+        rx, ry, rz = r[i, 0], r[i, 1], r[i, 2]
+        nx, ny, nz = n[i, 0], n[i, 1], n[i, 2]
+        # Velocities of the platform joint's offset (omega x r) and of the leg direction.
+        rdx, rdy, rdz = w1 * rz - w2 * ry, w2 * rx - w0 * rz, w0 * ry - w1 * rx
+        ndx = (rate[0] + rdx - nx * ldi) / l[i]
+        ndy = (rate[1] + rdy - ny * ldi) / l[i]
+        ndz = (rate[2] + rdz - nz * ldi) / l[i]
+        jdot[i, 0], jdot[i, 1], jdot[i, 2] = ndx, ndy, ndz
         # d/dt (r x n) = r_dot x n + r x n_dot
-        c = np.empty(3)
-        c[0] = r[i, 1] * n[i, 2] - r[i, 2] * n[i, 1]
-        c[1] = r[i, 2] * n[i, 0] - r[i, 0] * n[i, 2]
-        c[2] = r[i, 0] * n[i, 1] - r[i, 1] * n[i, 0]
-        cd = np.empty(3)
-        cd[0] = rd[1] * n[i, 2] - rd[2] * n[i, 1] + r[i, 1] * nd[2] - r[i, 2] * nd[1]
-        cd[1] = rd[2] * n[i, 0] - rd[0] * n[i, 2] + r[i, 2] * nd[0] - r[i, 0] * nd[2]
-        cd[2] = rd[0] * n[i, 1] - rd[1] * n[i, 0] + r[i, 0] * nd[1] - r[i, 1] * nd[0]
+        c0, c1, c2 = ry * nz - rz * ny, rz * nx - rx * nz, rx * ny - ry * nx
+        cd0 = rdy * nz - rdz * ny + ry * ndz - rz * ndy
+        cd1 = rdz * nx - rdx * nz + rz * ndx - rx * ndz
+        cd2 = rdx * ny - rdy * nx + rx * ndy - ry * ndx
         for k in range(3):
-            jdot[i, k] = nd[k]
-            jdot[i, 3 + k] = (cd[0] * e[0, k] + cd[1] * e[1, k] + cd[2] * e[2, k]
-                              + c[0] * edot[0, k] + c[1] * edot[1, k] + c[2] * edot[2, k])
-        ldd[i] = 0.0
+            jdot[i, 3 + k] = (cd0 * e[0, k] + cd1 * e[1, k] + cd2 * e[2, k]
+                              + c0 * edot[0, k] + c1 * edot[1, k] + c2 * edot[2, k])
+        lddi = 0.0
         for k in range(6):
-            ldd[i] += jac[i, k] * acc[k] + jdot[i, k] * rate[k]
+            lddi += jac[i, k] * acc[k] + jdot[i, k] * rate[k]
+        ldd[i] = lddi
 
 
-@njit(cache=True)
-def leg_motion_batch(poses, rates, accs, base, plat, z0, l, ld, ldd):
+@njit(types.void(IN_MAT, IN_MAT, IN_MAT, LEG_GEOMETRY_TYPE, KIN_WORK_TYPE, MAT, MAT, MAT),
+      cache=True)
+def leg_motion_batch(poses, rates, accs, geo, wk, l, ld, ldd):
     """leg_motion_into over N samples: poses, rates, accs (N,6) -> l, ld, ldd (N,6)."""
-    jac = np.empty((6, 6))
-    jdot = np.empty((6, 6))
     for s in range(poses.shape[0]):
-        leg_motion_into(poses[s], rates[s], accs[s], base, plat, z0, l[s], ld[s], ldd[s], jac, jdot)
+        leg_motion_into(poses[s], rates[s], accs[s], geo, wk, l[s], ld[s], ldd[s])
 
 
-@njit(cache=True)
-def lengths_batch(poses, base, plat, z0, out):
+@njit(types.void(IN_MAT, LEG_GEOMETRY_TYPE, KIN_WORK_TYPE, MAT), cache=True)
+def lengths_batch(poses, geo, wk, out):
     """Leg lengths (N,6) of poses (N,6)."""
-    rot = np.empty((3, 3))
-    r = np.empty((6, 3))
-    n = np.empty((6, 3))
     for s in range(poses.shape[0]):
-        legs_into(poses[s], base, plat, z0, rot, r, n, out[s])
+        legs_into(poses[s], geo, wk.rot, wk.r, wk.n, out[s])
 
 
 @njit(cache=True)
@@ -221,54 +230,54 @@ def norm1(a):
     return best
 
 
-@njit(cache=True)
-def forward_into(la, guess, base, plat, z0, lmin, lmax, tol, max_iter, div_limit, cond_limit,
-                 pose, diag):
+@njit(types.int64(IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, KIN_WORK_TYPE, VEC,
+                   VEC), cache=True)
+def forward_into(la, guess, geo, fk, wk, pose, diag):
     """Newton-Raphson forward kinematics, eqs. (1)-(2): X <- X - [2 diag(l) J]^-1 (l^2 - la^2).
 
     la (6,) measured lengths (m); guess (6,) start pose; pose (6,) <- the solution (or the
     last iterate on failure). diag (3,) <- [iterations, residual_m, condition]. Returns a
     status code (CONVERGED ... INVALID_INPUT); DIVERGED when a step leaves a residual above
-    div_limit or anything is not finite. J is the derivative of l with respect to X
-    itself (angles included), so each step is a true Newton step: convergence is quadratic.
+    fk.divergence_limit_m or anything is not finite. J is the derivative of l with respect
+    to X itself (angles included), so each step is a true Newton step: convergence is
+    quadratic. On CONVERGED, wk.rot, wk.r, wk.n, wk.l hold the legs at ``pose``.
     """
-    for k in range(6):
-        pose[k] = guess[k]
     diag[0] = 0.0
     diag[1] = np.nan
     diag[2] = np.nan
+    # No bounds checks in compiled code: anything but six of each is refused here.
+    if guess.shape[0] != 6 or pose.shape[0] != 6 or diag.shape[0] < 3:
+        return INVALID_INPUT
+    for k in range(6):
+        pose[k] = guess[k]
+    if la.shape[0] != 6:
+        return INVALID_INPUT
     for i in range(6):
-        if not (lmin <= la[i] <= lmax) or not np.isfinite(guess[i]):  # NaN fails both
+        # NaN fails both comparisons
+        if not (geo.length_min_m <= la[i] <= geo.length_max_m) or not np.isfinite(guess[i]):
             return INVALID_INPUT
-    rot = np.empty((3, 3))
-    r = np.empty((6, 3))
-    n = np.empty((6, 3))
-    e = np.empty((3, 3))
-    jac = np.empty((6, 6))
-    inv = np.empty((6, 6))
-    work = np.empty((6, 6))
-    l = np.empty(6)
+    rot, r, n, l, e, jac, inv = wk.rot, wk.r, wk.n, wk.l, wk.e, wk.jac, wk.inv
     it = 0
     while True:
-        legs_into(pose, base, plat, z0, rot, r, n, l)
+        legs_into(pose, geo, rot, r, n, l)
         res = 0.0
         for i in range(6):
             res = max(res, abs(l[i] - la[i]))
         diag[0] = it
         diag[1] = res
         # A bad start may be far off; only a Newton step that lands further away diverges.
-        if not np.isfinite(res) or (it > 0 and res > div_limit):
+        if not np.isfinite(res) or (it > 0 and res > fk.divergence_limit_m):
             return DIVERGED
-        if res < tol:
+        if res < fk.tolerance_m:
             return CONVERGED
-        if it >= max_iter:
+        if it >= fk.max_iterations:
             return ITERATION_LIMIT
         euler_rate_into(pose[4], pose[5], e)
         jacobian_from_legs(r, n, e, jac)
-        ok = invert_into(jac, inv, work)
+        ok = invert_into(jac, inv, wk.scratch)
         cond = norm1(jac) * norm1(inv) if ok else np.inf
         diag[2] = cond
-        if not cond <= cond_limit:
+        if not cond <= fk.condition_limit:
             return SINGULAR
         # [2 diag(l) J]^-1 (l^2 - la^2) = J^-1 [(l^2 - la^2) / (2 l)]
         for k in range(6):
@@ -277,3 +286,17 @@ def forward_into(la, guess, base, plat, z0, lmin, lmax, tol, max_iter, div_limit
                 step += inv[k, i] * (l[i] * l[i] - la[i] * la[i]) / (2.0 * l[i])
             pose[k] -= step
         it += 1
+
+
+@njit(types.int64(IN_VEC, VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, KIN_WORK_TYPE, VEC, VEC),
+      cache=True)
+def forward_warm_into(la, last, geo, fk, wk, pose, diag):
+    """forward_into started at ``last`` (6,), which becomes ``pose`` if the solve converged.
+
+    A failed solve leaves ``last`` alone, so one bad sample does not poison the next.
+    """
+    status = forward_into(la, last, geo, fk, wk, pose, diag)
+    if status == CONVERGED:
+        for k in range(6):
+            last[k] = pose[k]
+    return status

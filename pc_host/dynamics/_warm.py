@@ -1,0 +1,26 @@
+"""Load every dynamics kernel and run it once, before a process reports ready."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import shared.kinematics
+from pc_host.dynamics import _assemble as asm
+from pc_host.dynamics._tuples import dyn_model_of, dyn_work
+from shared.config import Config
+
+
+def warm_up() -> None:
+    """Run each compiled entry point once on the default machine (the kinematics' too).
+
+    The eager signatures compiled or loaded the kernels at import; the run touches their
+    code and data pages, so the first cycle of a real-time loop pays for neither. Idempotent.
+    """
+    shared.kinematics.warm_up()
+    model, wk = dyn_model_of(Config().machine), dyn_work()
+    x, m, v, g = np.zeros(6), np.empty((6, 6)), np.empty(6), np.empty(6)
+    asm.mvg_into(x, x, model, wk, m, v, g)
+    asm.forces_into(x, x, x, model, wk, v)
+    xs = np.zeros((1, 6))
+    asm.mvg_batch(xs, xs, model, wk, np.empty((1, 6, 6)), np.empty((1, 6)), np.empty((1, 6)))
+    asm.forces_batch(xs, xs, xs, model, wk, np.empty((1, 6)))
