@@ -85,6 +85,10 @@ class KernelSetLocator(caching._CacheLocator):
     def __init__(self, inner: caching._CacheLocator):
         self._inner = inner
 
+    def __getattr__(self, name):
+        # numba reads a few private attributes of its locators (``_py_file`` in warnings).
+        return getattr(self._inner, name)
+
     def ensure_cache_path(self):
         self._inner.ensure_cache_path()
 

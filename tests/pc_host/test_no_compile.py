@@ -1,0 +1,58 @@
+"""The 1 ms path never compiles: after warm_up(), hot calls with any input add no numba
+specialisation, and a wrong layout or dtype is a TypeError naming the argument."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numba.core import event
+
+import pc_host.dynamics
+import shared.kinematics
+from pc_host.dynamics import DynamicsModel
+from shared.kinematics import FkStatus, ForwardKinematics
+from shared.numba_cache import compiled_signatures
+
+
+@pytest.fixture(scope="module")
+def warm():
+    shared.kinematics.warm_up()
+    pc_host.dynamics.warm_up()
+
+
+def test_hot_calls_compile_nothing_even_with_a_non_contiguous_input(config, kin, warm):
+    model = DynamicsModel(config.machine)
+    fk = ForwardKinematics(config.geometry, config.kinematics)
+    pose = np.array([0.01, -0.005, 0.02, 0.03, -0.02, 0.01])
+    rate = np.array([0.05, 0.02, -0.01, 0.1, 0.05, -0.02])
+    lengths = kin.leg_lengths(pose)
+    strided = np.zeros((6, 2))
+    strided[:, 0] = pose
+    m, v, g, u = np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6)
+    before = compiled_signatures()
+    with event.install_recorder("numba:compile") as recorder:
+        for _ in range(3):
+            assert fk.solve_into(lengths) == FkStatus.CONVERGED
+            assert model.mvg_into(fk.pose, rate, m, v, g)
+            assert model.forces_into(pose, rate, rate, u)
+        with pytest.raises(TypeError, match=r"mvg_into: pose: found a non-contiguous layout"):
+            model.mvg_into(strided[:, 0], rate, m, v, g)
+        with pytest.raises(TypeError, match=r"forces_into: pose_acc: found dtype float32"):
+            model.forces_into(pose, rate, rate.astype(np.float32), u)
+        with pytest.raises(TypeError, match=r"mvg_into: m_out: found shape \(36,\)"):
+            model.mvg_into(pose, rate, np.empty(36), v, g)
+        # The FK's hot path never raises: a strided or float32 input takes the slow path.
+        fk.reset()
+        strided[:, 1] = lengths
+        assert fk.solve_into(strided[:, 1]) == FkStatus.CONVERGED
+        assert fk.solve_into(lengths.astype(np.float32)) == FkStatus.CONVERGED
+        assert fk.solve_into(lengths[:5]) == FkStatus.INVALID_INPUT
+        kin.leg_lengths(strided.T)  # (2, 6) non-contiguous: converted by the Python face
+    assert recorder.buffer == []
+    assert compiled_signatures() == before
+
+
+def test_every_kernel_module_is_loaded_by_the_packages_and_counted(warm):
+    counted = {name.rsplit(".", 1)[0] for name in compiled_signatures()}
+    assert counted >= {"shared.kinematics.kernels", "pc_host.dynamics._kernels",
+                       "pc_host.dynamics._assemble"}
