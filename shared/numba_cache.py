@@ -38,6 +38,7 @@ KERNEL_SOURCES = (
     "pc_host/dynamics/_tuples.py",
     "pc_host/dynamics/_kernels.py",
     "pc_host/dynamics/_assemble.py",
+    "pc_host/dynamics/_record.py",
     "pc_host/dynamics/_cycle_kernel.py",
 )
 

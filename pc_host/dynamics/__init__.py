@@ -7,6 +7,9 @@ leg-length coordinates. Derivation: docs/dynamics.md. Public face:
 
 - ``DynamicsModel(machine)``: ``mvg(pose, rate) -> (M, V, G)``, ``forces(pose, rate, acc)``,
   allocation-free ``mvg_into`` / ``forces_into`` for the host loop, batches, ``energy``;
+- ``PcCycle(machine, kinematics_settings)``: ``step_into(l_m, l_dot_mps, out, tick)``, the
+  PC's whole cycle (warm FK, X_dot, M, V, G) as one compiled call into a dynamics-mailbox
+  record (``DYNAMICS_MAILBOX``, a stand-in until shared/records.py);
 - ``delay_perturbation(old, new)``: the percentages of the paper's Fig. 3;
 - ``summarise_forces``: peak and RMS force per leg against the drive's ratings;
 - ``warm_up()``: run every compiled kernel once (the import already compiled or loaded them
@@ -15,10 +18,12 @@ leg-length coordinates. Derivation: docs/dynamics.md. Public face:
 The kernels' caches are guarded by ``shared.numba_cache`` (content of every kernel source).
 """
 
+from pc_host.dynamics._cycle import PcCycle
 from pc_host.dynamics._model import DynamicsModel
 from pc_host.dynamics._perturbation import DelayPerturbation, delay_perturbation
+from pc_host.dynamics._record import DYNAMICS_MAILBOX
 from pc_host.dynamics._summary import ForceSummary, summarise_forces
 from pc_host.dynamics._warm import warm_up
 
-__all__ = ["DelayPerturbation", "DynamicsModel", "ForceSummary", "delay_perturbation",
-           "summarise_forces", "warm_up"]
+__all__ = ["DYNAMICS_MAILBOX", "DelayPerturbation", "DynamicsModel", "ForceSummary", "PcCycle",
+           "delay_perturbation", "summarise_forces", "warm_up"]

@@ -42,7 +42,7 @@ from pc_host.dynamics._params import (
     MASS_P,
     MASS_R,
 )
-from pc_host.dynamics._tuples import DYN_MODEL_TYPE, DYN_WORK_TYPE
+from pc_host.dynamics._tuples import DYN_MODEL_TYPE, dyn_model_from, dyn_work_views
 from shared.kinematics.kernels import IN_MAT, IN_VEC, MAT, VEC, legs_into
 
 MAT3 = types.Array(types.float64, 3, "C")
@@ -110,7 +110,7 @@ def inertia_twist_into(prm, rot, r, n, l, a2, tan2, mt, tmp):
                 mt[3 + k, 3 + j] -= sk[k, 0] * s[0, j] + sk[k, 1] * s[1, j] + sk[k, 2] * s[2, j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def legs_state_into(pose, model, wk):
     """The leg state at ``pose`` into wk: R, r, n, l, the joints' a2, w, tan2, J_t, J_t^-1.
 
@@ -122,7 +122,7 @@ def legs_state_into(pose, model, wk):
     return twist_jacobian_inverse(kin.r, kin.n, wk.jt, wk.jinv, wk.scratch)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mvg_at_state(model, wk, m_out, v_out, g_out):
     """M (6,6), V (6,), G (6,) from the leg state and the twist wk.xi already in ``wk``."""
     prm, frames = model.prm, model.frames
@@ -171,7 +171,7 @@ def _mvg_nan(m_out, v_out, g_out):
     g_out[:] = np.nan
 
 
-@njit(types.boolean(IN_VEC, IN_VEC, DYN_MODEL_TYPE, DYN_WORK_TYPE, MAT, VEC, VEC), cache=True)
+@njit(cache=True, inline="always")
 def mvg_into(pose, rate, model, wk, m_out, v_out, g_out):
     """M (6,6), V (6,), G (6,) of eq. (6) at (X, X_dot); False (and NaNs) at a singular pose."""
     if not legs_state_into(pose, model, wk):
@@ -183,7 +183,7 @@ def mvg_into(pose, rate, model, wk, m_out, v_out, g_out):
     return True
 
 
-@njit(types.boolean(IN_VEC, IN_VEC, IN_VEC, DYN_MODEL_TYPE, DYN_WORK_TYPE, VEC), cache=True)
+@njit(cache=True, inline="always")
 def forces_into(pose, rate, acc, model, wk, u_out):
     """u (6,) = the six actuator forces for (X, X_dot, X_ddot); False (NaNs) if singular."""
     if not legs_state_into(pose, model, wk):
@@ -202,21 +202,39 @@ def forces_into(pose, rate, acc, model, wk, u_out):
     return True
 
 
-@njit(types.int64(IN_MAT, IN_MAT, IN_MAT, DYN_MODEL_TYPE, DYN_WORK_TYPE, MAT), cache=True)
-def forces_batch(poses, rates, accs, model, wk, u_out):
+# -- entry points from Python: eager signatures, the plain model tuple, one work buffer -----
+
+
+@njit(types.boolean(IN_VEC, IN_VEC, DYN_MODEL_TYPE, MAT, MAT, VEC, VEC), cache=True)
+def call_mvg(pose, rate, model, work, m_out, v_out, g_out):
+    """mvg_into for Python callers (``model`` from dyn_model_args, ``work`` a dyn buffer)."""
+    return mvg_into(pose, rate, dyn_model_from(model), dyn_work_views(work, 0), m_out, v_out,
+                    g_out)
+
+
+@njit(types.boolean(IN_VEC, IN_VEC, IN_VEC, DYN_MODEL_TYPE, MAT, VEC), cache=True)
+def call_forces(pose, rate, acc, model, work, u_out):
+    """forces_into for Python callers."""
+    return forces_into(pose, rate, acc, dyn_model_from(model), dyn_work_views(work, 0), u_out)
+
+
+@njit(types.int64(IN_MAT, IN_MAT, IN_MAT, DYN_MODEL_TYPE, MAT, MAT), cache=True)
+def call_forces_batch(poses, rates, accs, model, work, u_out):
     """forces_into over N samples, (N,6) each; returns how many samples were singular."""
+    m, wk = dyn_model_from(model), dyn_work_views(work, 0)
     bad = 0
     for s in range(poses.shape[0]):
-        if not forces_into(poses[s], rates[s], accs[s], model, wk, u_out[s]):
+        if not forces_into(poses[s], rates[s], accs[s], m, wk, u_out[s]):
             bad += 1
     return bad
 
 
-@njit(types.int64(IN_MAT, IN_MAT, DYN_MODEL_TYPE, DYN_WORK_TYPE, MAT3, MAT, MAT), cache=True)
-def mvg_batch(poses, rates, model, wk, m_out, v_out, g_out):
+@njit(types.int64(IN_MAT, IN_MAT, DYN_MODEL_TYPE, MAT, MAT3, MAT, MAT), cache=True)
+def call_mvg_batch(poses, rates, model, work, m_out, v_out, g_out):
     """mvg_into over N samples: M (N,6,6), V, G (N,6); returns how many were singular."""
+    m, wk = dyn_model_from(model), dyn_work_views(work, 0)
     bad = 0
     for s in range(poses.shape[0]):
-        if not mvg_into(poses[s], rates[s], model, wk, m_out[s], v_out[s], g_out[s]):
+        if not mvg_into(poses[s], rates[s], m, wk, m_out[s], v_out[s], g_out[s]):
             bad += 1
     return bad

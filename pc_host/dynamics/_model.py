@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pc_host.dynamics import _assemble as asm
-from pc_host.dynamics._tuples import dyn_model_of, dyn_work
+from pc_host.dynamics._tuples import dyn_model_args, dyn_model_of, dyn_work_buffer
 from shared.config import Machine
 from shared.kernel_args import refused_argument
 
@@ -44,7 +44,8 @@ class DynamicsModel:
     def __init__(self, machine: Machine):
         self.machine = machine
         self.model = dyn_model_of(machine)
-        self._work = dyn_work()
+        self._args = dyn_model_args(self.model)  # what the compiled entry points take
+        self._buffer = dyn_work_buffer()
 
     # -- hot path ---------------------------------------------------------------------------
 
@@ -57,7 +58,7 @@ class DynamicsModel:
         singular pose.
         """
         try:
-            return asm.mvg_into(pose, pose_rate, self.model, self._work, m_out, v_out, g_out)
+            return asm.call_mvg(pose, pose_rate, self._args, self._buffer, m_out, v_out, g_out)
         except TypeError:
             raise refused_argument("DynamicsModel.mvg_into", {
                 "pose": (pose, (6,)), "pose_rate": (pose_rate, (6,)), "m_out": (m_out, (6, 6)),
@@ -70,7 +71,7 @@ class DynamicsModel:
         The arrays as for ``mvg_into``; anything else is a TypeError naming the argument.
         """
         try:
-            return asm.forces_into(pose, pose_rate, pose_acc, self.model, self._work, u_out)
+            return asm.call_forces(pose, pose_rate, pose_acc, self._args, self._buffer, u_out)
         except TypeError:
             raise refused_argument("DynamicsModel.forces_into", {
                 "pose": (pose, (6,)), "pose_rate": (pose_rate, (6,)),
@@ -91,7 +92,7 @@ class DynamicsModel:
             raise ValueError(f"mvg_batch: shapes {p.shape} and {v.shape} differ")
         n = p.shape[0]
         m_out, v_out, g_out = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
-        asm.mvg_batch(p, v, self.model, self._work, m_out, v_out, g_out)
+        asm.call_mvg_batch(p, v, self._args, self._buffer, m_out, v_out, g_out)
         return m_out, v_out, g_out
 
     def forces(self, pose, pose_rate, pose_acc) -> np.ndarray:
@@ -106,7 +107,7 @@ class DynamicsModel:
         if not p.shape == v.shape == a.shape:
             raise ValueError(f"forces: shapes {p.shape}, {v.shape}, {a.shape} differ")
         u = np.empty_like(p)
-        asm.forces_batch(p, v, a, self.model, self._work, u)
+        asm.call_forces_batch(p, v, a, self._args, self._buffer, u)
         return u
 
     def energy(self, pose, pose_rate) -> tuple[float, float]:

@@ -4,8 +4,10 @@
 ``LegGeometry``), the universal joints' frames and the packed inertias (``_params``).
 ``DynWork`` is one caller's preallocated arrays; it holds a kinematics ``KinWork``, so the
 leg state (R, r_i, n_i, l_i, E) that the forward kinematics leaves there at the solution is
-the state the dynamics read, never computed twice. The builders are the only way these are
-made: their array flags are part of the kernels' eager numba signatures (``*_TYPE``).
+the state the dynamics read, never computed twice. As in ``shared.kinematics._tuples``, a
+model crosses from Python as a plain tuple (``dyn_model_args``) and a work tuple as one
+(rows, 6) buffer laid out by ``DYN_WORK_SHAPES``; the compiled entry points rebuild the
+named tuples.
 """
 
 from __future__ import annotations
@@ -14,9 +16,11 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
+from numba import njit
 
 from pc_host.dynamics._params import N_PARAMS, pack_parameters
 from shared import kinematics as kt
+from shared.kinematics._tuples import KIN_WORK_ROWS, WORK_COLUMNS, kin_work_views
 
 
 class DynModel(NamedTuple):
@@ -28,9 +32,9 @@ class DynModel(NamedTuple):
 
 
 class DynWork(NamedTuple):
-    """Scratch of the dynamics kernels at one state (C-contiguous float64)."""
+    """Scratch of the dynamics kernels at one state (views of one buffer)."""
 
-    kin: kt.KinWork  # rot, r, n, l, e, edot of the legs
+    kin: kt.KinWork  # rot, r, n, l, e, edot of the legs (the buffer's first KIN_WORK_ROWS)
     a2: np.ndarray  # (6, 3) second hinge axis of each universal joint
     w: np.ndarray  # (6, 3) e1 x a2, n . w = cos(theta2)
     tan2: np.ndarray  # (6,) tan(theta2)
@@ -45,6 +49,41 @@ class DynWork(NamedTuple):
     ldd: np.ndarray  # (6,) l_ddot of the motion, m/s^2
     zero: np.ndarray  # (6,) zeros
     tmp: np.ndarray  # (6, 6)
+
+
+# The fields after ``kin``, in order.
+DYN_WORK_SHAPES = ((6, 3), (6, 3), (6,), (6, 6), (6, 6), (6, 6), (6, 6), (6,), (6,), (6,),
+                   (6,), (6,), (6,), (6, 6))
+_DS, _DYN_ONLY = kt.buffer_layout(DYN_WORK_SHAPES)
+DYN_WORK_ROWS = KIN_WORK_ROWS + _DYN_ONLY
+
+
+@njit(cache=True, inline="always")
+def dyn_work_views(buf, base):
+    """DynWork of views into ``buf`` (rows, 6) from row ``base``, in field order (row blocks
+    as in shared.kinematics._tuples.kin_work_views)."""
+    b = base + KIN_WORK_ROWS
+    return DynWork(kin_work_views(buf, base),
+                   buf[b + _DS[0]:b + _DS[0] + 6, :3],
+                   buf[b + _DS[1]:b + _DS[1] + 6, :3],
+                   buf[b + _DS[2]],
+                   buf[b + _DS[3]:b + _DS[3] + 6],
+                   buf[b + _DS[4]:b + _DS[4] + 6],
+                   buf[b + _DS[5]:b + _DS[5] + 6],
+                   buf[b + _DS[6]:b + _DS[6] + 6],
+                   buf[b + _DS[7]],
+                   buf[b + _DS[8]],
+                   buf[b + _DS[9]],
+                   buf[b + _DS[10]],
+                   buf[b + _DS[11]],
+                   buf[b + _DS[12]],
+                   buf[b + _DS[13]:b + _DS[13] + 6])
+
+
+@njit(cache=True, inline="always")
+def dyn_model_from(args):
+    """The DynModel of its plain-tuple form ``(tuple(geometry), frames, prm)``."""
+    return DynModel(kt.LegGeometry(*args[0]), args[1], args[2])
 
 
 def _frozen(a, shape) -> np.ndarray:
@@ -66,15 +105,23 @@ def dyn_model_of(machine) -> DynModel:
                      kt.universal_joint_frames(machine.geometry), pack_parameters(machine))
 
 
-def dyn_work() -> DynWork:
-    """A fresh work tuple (zeros)."""
-    m6 = [np.zeros((6, 6)) for _ in range(5)]
-    return DynWork(kt.kin_work(), np.zeros((6, 3)), np.zeros((6, 3)), np.zeros(6), m6[0],
-                   m6[1], m6[2], m6[3], np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6),
-                   np.zeros(6), np.zeros(6), m6[4])
+def dyn_model_args(model: DynModel) -> tuple:
+    """The plain-tuple form the compiled entry points take."""
+    return (tuple(model.geometry), model.frames, model.prm)
 
 
-DYN_MODEL_TYPE = numba.typeof(dyn_model(kt.leg_geometry(np.zeros((6, 3)), np.zeros((6, 3)),
-                                                        0.0, 0.0, 0.0),
-                                        np.zeros((6, 3, 3)), np.zeros(N_PARAMS)))
-DYN_WORK_TYPE = numba.typeof(dyn_work())
+def dyn_work_buffer(extra_rows: int = 0) -> np.ndarray:
+    """A fresh work buffer (DYN_WORK_ROWS + extra_rows, 6) of zeros."""
+    return np.zeros((DYN_WORK_ROWS + extra_rows, WORK_COLUMNS))
+
+
+def dyn_work_of(buf: np.ndarray, base: int = 0) -> DynWork:
+    """The DynWork views (numpy) of a work buffer, as the compiled dyn_work_views makes them."""
+    kin = kt.kin_work_of(buf, base)
+    rest = kt.buffer_views(lambda *views: views, DYN_WORK_SHAPES, buf, base + KIN_WORK_ROWS)
+    return DynWork(kin, *rest)
+
+
+DYN_MODEL_TYPE = numba.typeof(dyn_model_args(dyn_model(
+    kt.leg_geometry(np.zeros((6, 3)), np.zeros((6, 3)), 0.0, 0.0, 0.0), np.zeros((6, 3, 3)),
+    np.zeros(N_PARAMS))))

@@ -6,7 +6,8 @@ import numpy as np
 
 import shared.kinematics
 from pc_host.dynamics import _assemble as asm
-from pc_host.dynamics._tuples import dyn_model_of, dyn_work
+from pc_host.dynamics._cycle import PcCycle
+from pc_host.dynamics._tuples import dyn_model_args, dyn_model_of, dyn_work_buffer
 from shared.config import Config
 
 
@@ -17,10 +18,14 @@ def warm_up() -> None:
     code and data pages, so the first cycle of a real-time loop pays for neither. Idempotent.
     """
     shared.kinematics.warm_up()
-    model, wk = dyn_model_of(Config().machine), dyn_work()
+    model, buf = dyn_model_args(dyn_model_of(Config().machine)), dyn_work_buffer()
     x, m, v, g = np.zeros(6), np.empty((6, 6)), np.empty(6), np.empty(6)
-    asm.mvg_into(x, x, model, wk, m, v, g)
-    asm.forces_into(x, x, x, model, wk, v)
+    asm.call_mvg(x, x, model, buf, m, v, g)
+    asm.call_forces(x, x, x, model, buf, v)
     xs = np.zeros((1, 6))
-    asm.mvg_batch(xs, xs, model, wk, np.empty((1, 6, 6)), np.empty((1, 6)), np.empty((1, 6)))
-    asm.forces_batch(xs, xs, xs, model, wk, np.empty((1, 6)))
+    asm.call_mvg_batch(xs, xs, model, buf, np.empty((1, 6, 6)), np.empty((1, 6)),
+                       np.empty((1, 6)))
+    asm.call_forces_batch(xs, xs, xs, model, buf, np.empty((1, 6)))
+    config = Config()
+    cycle = PcCycle(config.machine, config.kinematics)
+    cycle.step_into(config.geometry.leg_lengths_m(), x, cycle.new_record(), 0)

@@ -5,7 +5,8 @@ Ry(beta) Rx(alpha); base frame at the centre of the base joints' plane, z up.
 
 Importing the package compiles (or loads from numba's cache) every kernel with an eager
 signature; ``warm_up()`` also runs each once, for processes to call before they report
-ready. The kernels take the model tuples ``LegGeometry`` / ``FkSettings`` and a ``KinWork``.
+ready. The kernels take the model tuples ``LegGeometry`` / ``FkSettings`` and a ``KinWork``
+(views of one flat work buffer); see ``_tuples`` for how they cross from Python.
 """
 
 from shared.kinematics._forward import FkResult, FkStatus, ForwardKinematics
@@ -16,17 +17,23 @@ from shared.kinematics._model import (
     universal_joint_frames,
 )
 from shared.kinematics._tuples import (
+    KIN_WORK_ROWS,
+    KIN_WORK_SHAPES,
     FkSettings,
     KinWork,
     LegGeometry,
+    buffer_layout,
+    buffer_views,
     fk_settings_of,
-    kin_work,
+    kin_work_buffer,
+    kin_work_of,
     leg_geometry,
     leg_geometry_of,
 )
 from shared.kinematics._warm import warm_up
 
-__all__ = ["FkResult", "FkSettings", "FkStatus", "ForwardKinematics", "KinWork", "Kinematics",
-           "LegGeometry", "euler_rate_matrix", "fk_settings_of",
-           "kin_work", "leg_geometry", "leg_geometry_of", "rotation_matrix",
+__all__ = ["KIN_WORK_SHAPES", "KIN_WORK_ROWS", "FkResult", "FkSettings", "FkStatus",
+           "ForwardKinematics", "KinWork", "Kinematics", "LegGeometry", "buffer_layout",
+           "buffer_views", "euler_rate_matrix", "fk_settings_of", "kin_work_buffer",
+           "kin_work_of", "leg_geometry", "leg_geometry_of", "rotation_matrix",
            "universal_joint_frames", "warm_up"]

@@ -9,7 +9,7 @@ import numpy as np
 
 from shared.config import Geometry, KinematicsSettings
 from shared.kinematics import kernels as k
-from shared.kinematics._tuples import fk_settings_of, kin_work, leg_geometry_of
+from shared.kinematics._tuples import fk_settings_of, kin_work_buffer, leg_geometry_of
 
 
 class FkStatus(enum.IntEnum):
@@ -65,7 +65,8 @@ class ForwardKinematics:
                  start_pose: np.ndarray | None = None):
         self.model = leg_geometry_of(geometry)
         self.settings = fk_settings_of(settings)
-        self._work = kin_work()
+        self._geo, self._fk = tuple(self.model), tuple(self.settings)  # as the kernels take them
+        self._buffer = kin_work_buffer()
         self._last = np.zeros(6)
         self.pose = np.zeros(6)
         self.diagnostics = np.zeros(3)
@@ -94,16 +95,16 @@ class ForwardKinematics:
         (slow path) or, if it is not six numbers, INVALID_INPUT.
         """
         try:
-            return k.forward_warm_into(lengths_m, self._last, self.model, self.settings,
-                                       self._work, self.pose, self.diagnostics)
+            return k.call_forward_warm(lengths_m, self._last, self._geo, self._fk, self._buffer,
+                                       self.pose, self.diagnostics)
         except TypeError:  # wrong dtype or layout: the compiled signature refused it
             lengths = _as_vector(lengths_m)
             if lengths is None:
                 self.pose[:] = self._last
                 self.diagnostics[:] = (0.0, np.nan, np.nan)
                 return k.INVALID_INPUT
-            return k.forward_warm_into(lengths, self._last, self.model, self.settings,
-                                       self._work, self.pose, self.diagnostics)
+            return k.call_forward_warm(lengths, self._last, self._geo, self._fk, self._buffer,
+                                       self.pose, self.diagnostics)
 
     def solve(self, lengths_m: np.ndarray) -> FkResult:
         """Pose from six measured leg lengths (m), starting from the last converged pose."""
@@ -115,8 +116,8 @@ class ForwardKinematics:
         if lengths is None or start is None:
             pose = start.copy() if start is not None else np.full(6, np.nan)
             return FkResult(pose, 0, float("nan"), FkStatus.INVALID_INPUT)
-        status = k.forward_into(lengths, start, self.model, self.settings, self._work,
-                                self.pose, self.diagnostics)
+        status = k.call_forward(lengths, start, self._geo, self._fk, self._buffer, self.pose,
+                                self.diagnostics)
         if status == k.CONVERGED:
             self._last[:] = self.pose
         return self._result(status)

@@ -6,7 +6,7 @@ import numpy as np
 
 from shared.config import Geometry
 from shared.kinematics import kernels as k
-from shared.kinematics._tuples import kin_work, leg_geometry_of
+from shared.kinematics._tuples import kin_work_buffer, kin_work_of, leg_geometry_of
 
 
 def _poses(x: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -42,13 +42,15 @@ class Kinematics:
     def __init__(self, geometry: Geometry):
         self.geometry = geometry
         self.model = leg_geometry_of(geometry)
-        self._work = kin_work()
+        self._args = tuple(self.model)  # what the compiled entry points take
+        self._buffer = kin_work_buffer()
+        self._work = kin_work_of(self._buffer)
 
     def leg_lengths(self, pose: np.ndarray) -> np.ndarray:
         """Closed-form inverse kinematics: lengths (6,) or (N, 6), m."""
         poses, single = _poses(pose)
         out = np.empty((poses.shape[0], 6))
-        k.lengths_batch(poses, self.model, self._work, out)
+        k.call_lengths_batch(poses, self._args, self._buffer, out)
         return out[0] if single else out
 
     def leg_motion(self, pose, rate, acc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -60,14 +62,14 @@ class Kinematics:
             raise ValueError(f"leg_motion: shapes {poses.shape}, {rates.shape}, {accs.shape} "
                              "differ, expected the same (N, 6)")
         l, ld, ldd = (np.empty_like(poses) for _ in range(3))
-        k.leg_motion_batch(poses, rates, accs, self.model, self._work, l, ld, ldd)
+        k.call_leg_motion_batch(poses, rates, accs, self._args, self._buffer, l, ld, ldd)
         return (l[0], ld[0], ldd[0]) if single else (l, ld, ldd)
 
     def legs(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Leg geometry of one pose: R (3,3), r_i = R a_i (6,3), unit n_i (6,3), l (6,)."""
         p = _one_pose(pose)
         rot, r, n, l = np.empty((3, 3)), np.empty((6, 3)), np.empty((6, 3)), np.empty(6)
-        k.legs_into(p, self.model, rot, r, n, l)
+        k.call_legs(p, self._args, rot, r, n, l)
         return rot, r, n, l
 
     def jacobian(self, pose: np.ndarray) -> np.ndarray:
@@ -84,7 +86,7 @@ class Kinematics:
         p = _one_pose(pose)
         v = _one_pose(rate, "pose rate")
         lengths = np.empty((3, 6))
-        k.leg_motion_into(p, v, np.zeros(6), self.model, self._work, lengths[0], lengths[1],
+        k.call_leg_motion(p, v, np.zeros(6), self._args, self._buffer, lengths[0], lengths[1],
                           lengths[2])
         return self._work.jac.copy(), self._work.jdot.copy()
 

@@ -26,7 +26,14 @@ import numpy as np
 from numba import njit, types
 
 from shared import numba_cache
-from shared.kinematics._tuples import FK_SETTINGS_TYPE, KIN_WORK_TYPE, LEG_GEOMETRY_TYPE
+from shared.kinematics._tuples import (
+    FK_SETTINGS_TYPE,
+    KIN_WORK_ROWS,
+    LEG_GEOMETRY_TYPE,
+    FkSettings,
+    LegGeometry,
+    kin_work_views,
+)
 
 numba_cache.install()  # before the first @njit: caches stamped with every kernel source
 
@@ -36,6 +43,7 @@ VEC = types.Array(F8, 1, "C")
 MAT = types.Array(F8, 2, "C")
 IN_VEC = types.Array(F8, 1, "C", readonly=True)
 IN_MAT = types.Array(F8, 2, "C", readonly=True)
+STRIDED_MAT = types.Array(F8, 2, "A")  # the 3-wide views of a work buffer
 
 CONVERGED = 0
 ITERATION_LIMIT = 1
@@ -44,7 +52,7 @@ SINGULAR = 3
 INVALID_INPUT = 4
 
 
-@njit(types.void(F8, F8, F8, MAT), cache=True)
+@njit([types.void(F8, F8, F8, MAT), types.void(F8, F8, F8, STRIDED_MAT)], cache=True)
 def rotation_into(alpha, beta, gamma, out):
     """out (3, 3) <- Rz(gamma) Ry(beta) Rx(alpha)."""
     ca, sa = np.cos(alpha), np.sin(alpha)
@@ -61,7 +69,7 @@ def rotation_into(alpha, beta, gamma, out):
     out[2, 2] = cb * ca
 
 
-@njit(types.void(F8, F8, MAT), cache=True)
+@njit([types.void(F8, F8, MAT), types.void(F8, F8, STRIDED_MAT)], cache=True)
 def euler_rate_into(beta, gamma, out):
     """out (3, 3) <- E with omega = E [alpha_d, beta_d, gamma_d] (base frame, rad/s)."""
     cb, sb = np.cos(beta), np.sin(beta)
@@ -93,7 +101,7 @@ def euler_rate_dot_into(beta, gamma, beta_d, gamma_d, out):
     out[2, 2] = 0.0
 
 
-@njit(types.void(IN_VEC, LEG_GEOMETRY_TYPE, MAT, MAT, MAT, VEC), cache=True)
+@njit(cache=True)
 def legs_into(pose, geo, rot, r, n, lengths):
     """Leg geometry at ``pose`` (6,): rot (3,3), r_i = R a_i (6,3), unit n_i (6,3), l_i (6,)."""
     rotation_into(pose[3], pose[4], pose[5], rot)
@@ -126,8 +134,7 @@ def jacobian_from_legs(r, n, e, jac):
             jac[i, 3 + k] = c0 * e[0, k] + c1 * e[1, k] + c2 * e[2, k]
 
 
-@njit(types.void(IN_VEC, IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, KIN_WORK_TYPE, VEC, VEC, VEC),
-      cache=True)
+@njit(cache=True, inline="always")
 def leg_motion_into(pose, rate, acc, geo, wk, l, ld, ldd):
     """Lengths, rates, accelerations of the legs (each (6,)); wk.jac, wk.jdot <- J, J_dot.
 
@@ -166,21 +173,6 @@ def leg_motion_into(pose, rate, acc, geo, wk, l, ld, ldd):
         for k in range(6):
             lddi += jac[i, k] * acc[k] + jdot[i, k] * rate[k]
         ldd[i] = lddi
-
-
-@njit(types.void(IN_MAT, IN_MAT, IN_MAT, LEG_GEOMETRY_TYPE, KIN_WORK_TYPE, MAT, MAT, MAT),
-      cache=True)
-def leg_motion_batch(poses, rates, accs, geo, wk, l, ld, ldd):
-    """leg_motion_into over N samples: poses, rates, accs (N,6) -> l, ld, ldd (N,6)."""
-    for s in range(poses.shape[0]):
-        leg_motion_into(poses[s], rates[s], accs[s], geo, wk, l[s], ld[s], ldd[s])
-
-
-@njit(types.void(IN_MAT, LEG_GEOMETRY_TYPE, KIN_WORK_TYPE, MAT), cache=True)
-def lengths_batch(poses, geo, wk, out):
-    """Leg lengths (N,6) of poses (N,6)."""
-    for s in range(poses.shape[0]):
-        legs_into(poses[s], geo, wk.rot, wk.r, wk.n, out[s])
 
 
 @njit(cache=True)
@@ -230,8 +222,7 @@ def norm1(a):
     return best
 
 
-@njit(types.int64(IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, KIN_WORK_TYPE, VEC,
-                   VEC), cache=True)
+@njit(cache=True, inline="always")
 def forward_into(la, guess, geo, fk, wk, pose, diag):
     """Newton-Raphson forward kinematics, eqs. (1)-(2): X <- X - [2 diag(l) J]^-1 (l^2 - la^2).
 
@@ -288,8 +279,7 @@ def forward_into(la, guess, geo, fk, wk, pose, diag):
         it += 1
 
 
-@njit(types.int64(IN_VEC, VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, KIN_WORK_TYPE, VEC, VEC),
-      cache=True)
+@njit(cache=True, inline="always")
 def forward_warm_into(la, last, geo, fk, wk, pose, diag):
     """forward_into started at ``last`` (6,), which becomes ``pose`` if the solve converged.
 
@@ -300,3 +290,53 @@ def forward_warm_into(la, last, geo, fk, wk, pose, diag):
         for k in range(6):
             last[k] = pose[k]
     return status
+
+
+# -- entry points from Python: eager signatures, plain model tuples, one work buffer --------
+
+
+@njit(types.void(IN_VEC, LEG_GEOMETRY_TYPE, MAT, MAT, MAT, VEC), cache=True)
+def call_legs(pose, geo, rot, r, n, lengths):
+    """legs_into for Python callers (``geo`` a plain LegGeometry tuple)."""
+    legs_into(pose, LegGeometry(*geo), rot, r, n, lengths)
+
+
+@njit(types.void(IN_VEC, IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, MAT, VEC, VEC, VEC), cache=True)
+def call_leg_motion(pose, rate, acc, geo, work, l, ld, ldd):
+    """leg_motion_into; J and J_dot are left in the work buffer's ``jac``, ``jdot``."""
+    leg_motion_into(pose, rate, acc, LegGeometry(*geo), kin_work_views(work, 0), l, ld, ldd)
+
+
+@njit(types.void(IN_MAT, IN_MAT, IN_MAT, LEG_GEOMETRY_TYPE, MAT, MAT, MAT, MAT), cache=True)
+def call_leg_motion_batch(poses, rates, accs, geo, work, l, ld, ldd):
+    """leg_motion_into over N samples: poses, rates, accs (N,6) -> l, ld, ldd (N,6)."""
+    g, wk = LegGeometry(*geo), kin_work_views(work, 0)
+    for s in range(poses.shape[0]):
+        leg_motion_into(poses[s], rates[s], accs[s], g, wk, l[s], ld[s], ldd[s])
+
+
+@njit(types.void(IN_MAT, LEG_GEOMETRY_TYPE, MAT, MAT), cache=True)
+def call_lengths_batch(poses, geo, work, out):
+    """Leg lengths (N,6) of poses (N,6)."""
+    g, wk = LegGeometry(*geo), kin_work_views(work, 0)
+    for s in range(poses.shape[0]):
+        legs_into(poses[s], g, wk.rot, wk.r, wk.n, out[s])
+
+
+@njit(types.int64(IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, MAT, VEC, VEC),
+      cache=True)
+def call_forward(la, guess, geo, fk, work, pose, diag):
+    """forward_into for Python callers; INVALID_INPUT if the work buffer is not its size."""
+    if work.shape[0] != KIN_WORK_ROWS:
+        return INVALID_INPUT
+    return forward_into(la, guess, LegGeometry(*geo), FkSettings(*fk), kin_work_views(work, 0),
+                        pose, diag)
+
+
+@njit(types.int64(IN_VEC, VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, MAT, VEC, VEC), cache=True)
+def call_forward_warm(la, last, geo, fk, work, pose, diag):
+    """forward_warm_into for Python callers (the ForwardKinematics hot path)."""
+    if work.shape[0] != KIN_WORK_ROWS:
+        return INVALID_INPUT
+    return forward_warm_into(la, last, LegGeometry(*geo), FkSettings(*fk),
+                             kin_work_views(work, 0), pose, diag)

@@ -9,7 +9,7 @@ from numba.core import event
 
 import pc_host.dynamics
 import shared.kinematics
-from pc_host.dynamics import DynamicsModel
+from pc_host.dynamics import DynamicsModel, PcCycle
 from shared.kinematics import FkStatus, ForwardKinematics
 from shared.numba_cache import compiled_signatures
 
@@ -29,12 +29,15 @@ def test_hot_calls_compile_nothing_even_with_a_non_contiguous_input(config, kin,
     strided = np.zeros((6, 2))
     strided[:, 0] = pose
     m, v, g, u = np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6)
+    cycle, record = PcCycle(config.machine, config.kinematics), PcCycle.new_record()
+    l_dot = kin.leg_motion(pose, rate, np.zeros(6))[1]
     before = compiled_signatures()
     with event.install_recorder("numba:compile") as recorder:
         for _ in range(3):
             assert fk.solve_into(lengths) == FkStatus.CONVERGED
             assert model.mvg_into(fk.pose, rate, m, v, g)
             assert model.forces_into(pose, rate, rate, u)
+            assert cycle.step_into(lengths, l_dot, record, 1) == FkStatus.CONVERGED
         with pytest.raises(TypeError, match=r"mvg_into: pose: found a non-contiguous layout"):
             model.mvg_into(strided[:, 0], rate, m, v, g)
         with pytest.raises(TypeError, match=r"forces_into: pose_acc: found dtype float32"):
@@ -48,6 +51,7 @@ def test_hot_calls_compile_nothing_even_with_a_non_contiguous_input(config, kin,
         assert fk.solve_into(lengths.astype(np.float32)) == FkStatus.CONVERGED
         assert fk.solve_into(lengths[:5]) == FkStatus.INVALID_INPUT
         kin.leg_lengths(strided.T)  # (2, 6) non-contiguous: converted by the Python face
+        assert cycle.step_into(strided[:, 1], l_dot.astype(np.float32), record, 2) == 0
     assert recorder.buffer == []
     assert compiled_signatures() == before
 
@@ -55,4 +59,4 @@ def test_hot_calls_compile_nothing_even_with_a_non_contiguous_input(config, kin,
 def test_every_kernel_module_is_loaded_by_the_packages_and_counted(warm):
     counted = {name.rsplit(".", 1)[0] for name in compiled_signatures()}
     assert counted >= {"shared.kinematics.kernels", "pc_host.dynamics._kernels",
-                       "pc_host.dynamics._assemble"}
+                       "pc_host.dynamics._assemble", "pc_host.dynamics._cycle_kernel"}
