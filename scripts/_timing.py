@@ -28,3 +28,30 @@ def summary(name: str, us: np.ndarray, width: int = 40) -> str:
     p50, p90, p99 = np.percentile(us, [50, 90, 99])
     return (f"{name:<{width}} median {p50:8.2f}  p90 {p90:8.2f}  p99 {p99:8.2f}  "
             f"max {us.max():9.1f} us  ({us.size} calls)")
+
+
+def paced_us(fn, args_list, period_ns: int = 1_000_000,
+             spin_ns: int = 150_000) -> tuple[np.ndarray, int]:
+    """Wall time (us) of each call ``fn(*args)``, one per tick of a loop paced like the host's.
+
+    Each tick sleeps to ``spin_ns`` before an absolute deadline (``next += period``, so no
+    drift accumulates), spins the rest, then times the call alone with perf_counter_ns.
+    Returns the samples and how many deadlines had already passed when a tick began. (A
+    stand-in for ``shared.clock.sleep_until_ns`` until that is on this branch.)
+    """
+    out = np.empty(len(args_list))
+    late = 0
+    deadline = time.perf_counter_ns() + period_ns
+    for k, args in enumerate(args_list):
+        remaining = deadline - spin_ns - time.perf_counter_ns()
+        if remaining > 0:
+            time.sleep(remaining / 1e9)
+        elif deadline < time.perf_counter_ns():
+            late += 1
+        while time.perf_counter_ns() < deadline:
+            pass
+        t0 = time.perf_counter_ns()
+        fn(*args)
+        out[k] = (time.perf_counter_ns() - t0) / 1e3
+        deadline += period_ns
+    return out, late

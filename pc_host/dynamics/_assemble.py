@@ -42,7 +42,12 @@ from pc_host.dynamics._params import (
     MASS_P,
     MASS_R,
 )
-from pc_host.dynamics._tuples import DYN_MODEL_TYPE, dyn_model_from, dyn_work_views
+from pc_host.dynamics._tuples import (
+    DYN_MODEL_TYPE,
+    DYN_NARROW_ROWS,
+    dyn_model_from,
+    dyn_work_from,
+)
 from shared.kinematics.kernels import IN_MAT, IN_VEC, MAT, VEC, legs_into
 
 MAT3 = types.Array(types.float64, 3, "C")
@@ -205,23 +210,24 @@ def forces_into(pose, rate, acc, model, wk, u_out):
 # -- entry points from Python: eager signatures, the plain model tuple, one work buffer -----
 
 
-@njit(types.boolean(IN_VEC, IN_VEC, DYN_MODEL_TYPE, MAT, MAT, VEC, VEC), cache=True)
+@njit(types.boolean(IN_VEC, IN_VEC, DYN_MODEL_TYPE, VEC, MAT, VEC, VEC), cache=True)
 def call_mvg(pose, rate, model, work, m_out, v_out, g_out):
     """mvg_into for Python callers (``model`` from dyn_model_args, ``work`` a dyn buffer)."""
-    return mvg_into(pose, rate, dyn_model_from(model), dyn_work_views(work, 0), m_out, v_out,
-                    g_out)
+    return mvg_into(pose, rate, dyn_model_from(model), dyn_work_from(work, DYN_NARROW_ROWS),
+                    m_out, v_out, g_out)
 
 
-@njit(types.boolean(IN_VEC, IN_VEC, IN_VEC, DYN_MODEL_TYPE, MAT, VEC), cache=True)
+@njit(types.boolean(IN_VEC, IN_VEC, IN_VEC, DYN_MODEL_TYPE, VEC, VEC), cache=True)
 def call_forces(pose, rate, acc, model, work, u_out):
     """forces_into for Python callers."""
-    return forces_into(pose, rate, acc, dyn_model_from(model), dyn_work_views(work, 0), u_out)
+    return forces_into(pose, rate, acc, dyn_model_from(model),
+                       dyn_work_from(work, DYN_NARROW_ROWS), u_out)
 
 
-@njit(types.int64(IN_MAT, IN_MAT, IN_MAT, DYN_MODEL_TYPE, MAT, MAT), cache=True)
+@njit(types.int64(IN_MAT, IN_MAT, IN_MAT, DYN_MODEL_TYPE, VEC, MAT), cache=True)
 def call_forces_batch(poses, rates, accs, model, work, u_out):
     """forces_into over N samples, (N,6) each; returns how many samples were singular."""
-    m, wk = dyn_model_from(model), dyn_work_views(work, 0)
+    m, wk = dyn_model_from(model), dyn_work_from(work, DYN_NARROW_ROWS)
     bad = 0
     for s in range(poses.shape[0]):
         if not forces_into(poses[s], rates[s], accs[s], m, wk, u_out[s]):
@@ -229,10 +235,10 @@ def call_forces_batch(poses, rates, accs, model, work, u_out):
     return bad
 
 
-@njit(types.int64(IN_MAT, IN_MAT, DYN_MODEL_TYPE, MAT, MAT3, MAT, MAT), cache=True)
+@njit(types.int64(IN_MAT, IN_MAT, DYN_MODEL_TYPE, VEC, MAT3, MAT, MAT), cache=True)
 def call_mvg_batch(poses, rates, model, work, m_out, v_out, g_out):
     """mvg_into over N samples: M (N,6,6), V, G (N,6); returns how many were singular."""
-    m, wk = dyn_model_from(model), dyn_work_views(work, 0)
+    m, wk = dyn_model_from(model), dyn_work_from(work, DYN_NARROW_ROWS)
     bad = 0
     for s in range(poses.shape[0]):
         if not mvg_into(poses[s], rates[s], m, wk, m_out[s], v_out[s], g_out[s]):

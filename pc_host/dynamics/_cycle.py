@@ -8,7 +8,7 @@ import numpy as np
 
 from pc_host.dynamics import _cycle_kernel as ck
 from pc_host.dynamics._record import DYNAMICS_MAILBOX
-from pc_host.dynamics._tuples import dyn_model_args, dyn_model_of, dyn_work_buffer
+from pc_host.dynamics._tuples import dyn_model_args, dyn_model_of
 from shared.config import KinematicsSettings, Machine
 from shared.kinematics import fk_settings_of
 
@@ -44,7 +44,7 @@ class PcCycle:
         self.model = dyn_model_of(machine)
         self.settings = fk_settings_of(kinematics_settings)
         self._model, self._fk = dyn_model_args(self.model), tuple(self.settings)
-        self._buffer = dyn_work_buffer(ck.CYCLE_EXTRA_ROWS)
+        self._buffer = np.zeros(ck.CYCLE_WORK_SIZE)
         self._last = np.zeros(6)
         self.reset(start_pose)
 

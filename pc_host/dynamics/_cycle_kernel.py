@@ -18,14 +18,20 @@ from numba import njit, types
 from pc_host.dynamics._assemble import mvg_at_state
 from pc_host.dynamics._kernels import joint_frames_into, twist_jacobian_inverse
 from pc_host.dynamics._record import DYNAMICS_MAILBOX
-from pc_host.dynamics._tuples import DYN_MODEL_TYPE, DYN_WORK_ROWS, dyn_model_from, dyn_work_views
+from pc_host.dynamics._tuples import (
+    DYN_MODEL_TYPE,
+    DYN_NARROW_ROWS,
+    DYN_WIDE_ROWS,
+    dyn_model_from,
+    dyn_work_views,
+)
 from shared.kinematics import kernels as kk
-from shared.kinematics._tuples import FkSettings
+from shared.kinematics._tuples import FkSettings, split_work
 
-# The cycle's work buffer: a DynWork, then a row for the FK's pose (6,), one for its
-# diagnostics (3,).
-CYCLE_EXTRA_ROWS = 2
-CYCLE_WORK_ROWS = DYN_WORK_ROWS + CYCLE_EXTRA_ROWS
+# The cycle's work buffer: a DynWork's, with one more narrow row for the FK's diagnostics
+# (3,) and one more wide row for its pose (6,).
+CYCLE_NARROW_ROWS = DYN_NARROW_ROWS + 1
+CYCLE_WORK_SIZE = 3 * CYCLE_NARROW_ROWS + 6 * (DYN_WIDE_ROWS + 1)
 RECORD_TYPE = numba.typeof(np.zeros((), DYNAMICS_MAILBOX))
 
 
@@ -94,16 +100,16 @@ def cycle_into(l_m, l_dot, tick, model, fk, wk, pose, diag, last, rec):
 
 
 @njit(types.int64(kk.IN_VEC, kk.IN_VEC, types.int64, DYN_MODEL_TYPE, kk.FK_SETTINGS_TYPE,
-                  kk.MAT, kk.VEC, RECORD_TYPE), cache=True)
+                  kk.VEC, kk.VEC, RECORD_TYPE), cache=True)
 def call_cycle(l_m, l_dot, tick, model, fk, work, last, out):
     """cycle_into for Python callers: ``model`` from dyn_model_args, ``fk`` a plain
-    FkSettings tuple, ``work`` (CYCLE_WORK_ROWS, 6), ``out`` a 0-d DYNAMICS_MAILBOX array."""
+    FkSettings tuple, ``work`` (CYCLE_WORK_SIZE,), ``out`` a 0-d DYNAMICS_MAILBOX array."""
     rec = out[()]
-    if work.shape[0] != CYCLE_WORK_ROWS or last.shape[0] != 6:
+    if work.shape[0] != CYCLE_WORK_SIZE or last.shape[0] != 6:
         rec.fk_status = np.int32(kk.INVALID_INPUT)
         rec.valid = 0
         return kk.INVALID_INPUT
-    pose = work[DYN_WORK_ROWS]
-    diag = work[DYN_WORK_ROWS + 1, :3]
+    narrow, wide = split_work(work, CYCLE_NARROW_ROWS)
     return cycle_into(l_m, l_dot, tick, dyn_model_from(model), FkSettings(*fk),
-                      dyn_work_views(work, 0), pose, diag, last, rec)
+                      dyn_work_views(narrow, wide), wide[DYN_WIDE_ROWS],
+                      narrow[DYN_NARROW_ROWS], last, rec)

@@ -20,7 +20,13 @@ from numba import njit
 
 from pc_host.dynamics._params import N_PARAMS, pack_parameters
 from shared import kinematics as kt
-from shared.kinematics._tuples import KIN_WORK_ROWS, WORK_COLUMNS, kin_work_views
+from shared.kinematics._tuples import (
+    KIN_NARROW_ROWS,
+    KIN_WIDE_ROWS,
+    kin_work_views,
+    split_buffer,
+    split_work,
+)
 
 
 class DynModel(NamedTuple):
@@ -34,7 +40,7 @@ class DynModel(NamedTuple):
 class DynWork(NamedTuple):
     """Scratch of the dynamics kernels at one state (views of one buffer)."""
 
-    kin: kt.KinWork  # rot, r, n, l, e, edot of the legs (the buffer's first KIN_WORK_ROWS)
+    kin: kt.KinWork  # rot, r, n, l, e, edot of the legs (the first rows of each part)
     a2: np.ndarray  # (6, 3) second hinge axis of each universal joint
     w: np.ndarray  # (6, 3) e1 x a2, n . w = cos(theta2)
     tan2: np.ndarray  # (6,) tan(theta2)
@@ -54,30 +60,27 @@ class DynWork(NamedTuple):
 # The fields after ``kin``, in order.
 DYN_WORK_SHAPES = ((6, 3), (6, 3), (6,), (6, 6), (6, 6), (6, 6), (6, 6), (6,), (6,), (6,),
                    (6,), (6,), (6,), (6, 6))
-_DS, _DYN_ONLY = kt.buffer_layout(DYN_WORK_SHAPES)
-DYN_WORK_ROWS = KIN_WORK_ROWS + _DYN_ONLY
+_DP, _DS, DYN_NARROW_ROWS, DYN_WIDE_ROWS = kt.buffer_layout(DYN_WORK_SHAPES, KIN_NARROW_ROWS,
+                                                            KIN_WIDE_ROWS)
+DYN_WORK_SIZE = 3 * DYN_NARROW_ROWS + 6 * DYN_WIDE_ROWS
 
 
 @njit(cache=True, inline="always")
-def dyn_work_views(buf, base):
-    """DynWork of views into ``buf`` (rows, 6) from row ``base``, in field order (row blocks
-    as in shared.kinematics._tuples.kin_work_views)."""
-    b = base + KIN_WORK_ROWS
-    return DynWork(kin_work_views(buf, base),
-                   buf[b + _DS[0]:b + _DS[0] + 6, :3],
-                   buf[b + _DS[1]:b + _DS[1] + 6, :3],
-                   buf[b + _DS[2]],
-                   buf[b + _DS[3]:b + _DS[3] + 6],
-                   buf[b + _DS[4]:b + _DS[4] + 6],
-                   buf[b + _DS[5]:b + _DS[5] + 6],
-                   buf[b + _DS[6]:b + _DS[6] + 6],
-                   buf[b + _DS[7]],
-                   buf[b + _DS[8]],
-                   buf[b + _DS[9]],
-                   buf[b + _DS[10]],
-                   buf[b + _DS[11]],
-                   buf[b + _DS[12]],
-                   buf[b + _DS[13]:b + _DS[13] + 6])
+def dyn_work_views(narrow, wide):
+    """DynWork of views into the two parts of a work buffer, in field order (_DP, _DS)."""
+    return DynWork(kin_work_views(narrow, wide),
+                   narrow[_DS[0]:_DS[0] + 6], narrow[_DS[1]:_DS[1] + 6], wide[_DS[2]],
+                   wide[_DS[3]:_DS[3] + 6], wide[_DS[4]:_DS[4] + 6], wide[_DS[5]:_DS[5] + 6],
+                   wide[_DS[6]:_DS[6] + 6], wide[_DS[7]], wide[_DS[8]], wide[_DS[9]],
+                   wide[_DS[10]], wide[_DS[11]], wide[_DS[12]], wide[_DS[13]:_DS[13] + 6])
+
+
+@njit(cache=True, inline="always")
+def dyn_work_from(buf, narrow_rows):
+    """DynWork of a flat work buffer whose narrow part has ``narrow_rows`` rows
+    (DYN_NARROW_ROWS, or more where a caller appends rows of its own)."""
+    narrow, wide = split_work(buf, narrow_rows)
+    return dyn_work_views(narrow, wide)
 
 
 @njit(cache=True, inline="always")
@@ -110,16 +113,17 @@ def dyn_model_args(model: DynModel) -> tuple:
     return (tuple(model.geometry), model.frames, model.prm)
 
 
-def dyn_work_buffer(extra_rows: int = 0) -> np.ndarray:
-    """A fresh work buffer (DYN_WORK_ROWS + extra_rows, 6) of zeros."""
-    return np.zeros((DYN_WORK_ROWS + extra_rows, WORK_COLUMNS))
+def dyn_work_buffer() -> np.ndarray:
+    """A fresh flat work buffer (DYN_WORK_SIZE zeros)."""
+    return np.zeros(DYN_WORK_SIZE)
 
 
-def dyn_work_of(buf: np.ndarray, base: int = 0) -> DynWork:
-    """The DynWork views (numpy) of a work buffer, as the compiled dyn_work_views makes them."""
-    kin = kt.kin_work_of(buf, base)
-    rest = kt.buffer_views(lambda *views: views, DYN_WORK_SHAPES, buf, base + KIN_WORK_ROWS)
-    return DynWork(kin, *rest)
+def dyn_work_of(buf: np.ndarray, narrow_rows: int = DYN_NARROW_ROWS) -> DynWork:
+    """The DynWork views (numpy) of a work buffer, as the compiled dyn_work_from makes them."""
+    narrow, wide = split_buffer(buf, narrow_rows)
+    return DynWork(kt.KinWork(*kt.buffer_views(kt.KIN_WORK_SHAPES, narrow, wide)),
+                   *kt.buffer_views(DYN_WORK_SHAPES, narrow, wide, KIN_NARROW_ROWS,
+                                    KIN_WIDE_ROWS))
 
 
 DYN_MODEL_TYPE = numba.typeof(dyn_model_args(dyn_model(

@@ -17,8 +17,8 @@ from shared.kinematics._model import (
     universal_joint_frames,
 )
 from shared.kinematics._tuples import (
-    KIN_WORK_ROWS,
     KIN_WORK_SHAPES,
+    KIN_WORK_SIZE,
     FkSettings,
     KinWork,
     LegGeometry,
@@ -29,11 +29,12 @@ from shared.kinematics._tuples import (
     kin_work_of,
     leg_geometry,
     leg_geometry_of,
+    split_buffer,
 )
 from shared.kinematics._warm import warm_up
 
-__all__ = ["KIN_WORK_SHAPES", "KIN_WORK_ROWS", "FkResult", "FkSettings", "FkStatus",
+__all__ = ["KIN_WORK_SHAPES", "KIN_WORK_SIZE", "FkResult", "FkSettings", "FkStatus",
            "ForwardKinematics", "KinWork", "Kinematics", "LegGeometry", "buffer_layout",
-           "buffer_views", "euler_rate_matrix", "fk_settings_of", "kin_work_buffer",
+           "buffer_views", "euler_rate_matrix", "split_buffer", "fk_settings_of", "kin_work_buffer",
            "kin_work_of", "leg_geometry", "leg_geometry_of", "rotation_matrix",
            "universal_joint_frames", "warm_up"]

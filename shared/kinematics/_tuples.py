@@ -8,8 +8,8 @@ arguments cannot be swapped silently: inside compiled code fields are read by na
 Across the Python -> numba boundary the same things travel in the cheapest form numba's
 dispatcher types (measured: each array inside a tuple costs it about 0.1 us, a NamedTuple
 about 0.5 us more than a plain tuple): a model as the plain tuple of its fields
-(``tuple(model)``), a work tuple as ONE (rows, 6) float64 buffer whose views are laid out by
-the shapes below (``*_SHAPES``, in field order, the one place they are stated). The compiled
+(``tuple(model)``), a work tuple as ONE flat float64 buffer whose views are laid out by the
+shapes below (``*_SHAPES``, in field order, the one place they are stated). The compiled
 entry points rebuild the named tuples from these at no cost. The builders below are the
 only way the tuples are made: their array flags (C-contiguous float64, the model's
 read-only) are part of the entry points' eager numba signatures (``*_TYPE``).
@@ -63,52 +63,71 @@ class KinWork(NamedTuple):
 
 
 KIN_WORK_SHAPES = ((3, 3), (6, 3), (6, 3), (6,), (3, 3), (3, 3), (6, 6), (6, 6), (6, 6), (6, 6))
-WORK_COLUMNS = 6  # work buffers are (rows, 6): each field is a block of whole rows
 
 
-def buffer_layout(shapes) -> tuple[tuple[int, ...], int]:
-    """(first row of each field, rows in all) for fields of ``shapes`` stacked in a
-    (rows, WORK_COLUMNS) buffer: a (k, c) field takes k rows (its first c columns), a (c,)
-    field one row."""
-    starts, at = [], 0
+def buffer_layout(shapes, narrow0: int = 0, wide0: int = 0):
+    """Where fields of ``shapes`` sit in a work buffer: (parts, starts, narrow rows, wide rows).
+
+    A work buffer is one flat float64 array read as two stacks of rows: a *narrow* part
+    (rows of 3) followed by a *wide* part (rows of 6). A (k, 3) field is k narrow rows, a
+    (k, 6) field k wide rows, a (3,) or (6,) field one row; every view is then a block of
+    whole rows, C-contiguous, and made by slicing alone (a reshape calls numba's C helper,
+    about 30 ns each, measured). ``parts[i]`` is 0 (narrow) or 1 (wide), ``starts[i]`` the
+    field's first row in its part, counted on from ``narrow0`` / ``wide0``.
+    """
+    parts, starts, at = [], [], [narrow0, wide0]
     for shape in shapes:
-        if len(shape) not in (1, 2) or shape[-1] > WORK_COLUMNS:
-            raise ValueError(f"work field shape {shape}: expected (k,) or (k, c), c <= 6")
-        starts.append(at)
-        at += shape[0] if len(shape) == 2 else 1
-    return tuple(starts), at
+        width = shape[-1]
+        if len(shape) not in (1, 2) or width not in (3, 6):
+            raise ValueError(f"work field shape {shape}: expected (k, 3), (k, 6), (3,) or (6,)")
+        part = 0 if width == 3 else 1
+        parts.append(part)
+        starts.append(at[part])
+        at[part] += shape[0] if len(shape) == 2 else 1
+    return tuple(parts), tuple(starts), at[0], at[1]
 
 
-def buffer_views(cls, shapes, buf: np.ndarray, base: int = 0):
-    """``cls`` of numpy views into the (rows, 6) ``buf`` laid out by ``shapes`` from row
-    ``base``; what the compiled ``*_views`` functions make."""
-    starts, _ = buffer_layout(shapes)
-    return cls(*(buf[base + s:base + s + shape[0], :shape[1]] if len(shape) == 2
-                 else buf[base + s, :shape[0]]
-                 for s, shape in zip(starts, shapes, strict=True)))
+def split_buffer(buf: np.ndarray, narrow_rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """The (narrow_rows, 3) and (rest, 6) parts of a flat work buffer (numpy views)."""
+    return buf[:3 * narrow_rows].reshape(narrow_rows, 3), buf[3 * narrow_rows:].reshape(-1, 6)
 
 
-_KS, KIN_WORK_ROWS = buffer_layout(KIN_WORK_SHAPES)
+def buffer_views(shapes, narrow: np.ndarray, wide: np.ndarray, narrow0: int = 0,
+                 wide0: int = 0) -> list[np.ndarray]:
+    """numpy views of fields of ``shapes`` (laid out by buffer_layout) in the two parts."""
+    parts, starts, _, _ = buffer_layout(shapes, narrow0, wide0)
+    views = []
+    for part, start, shape in zip(parts, starts, shapes, strict=True):
+        rows = (narrow, wide)[part]
+        views.append(rows[start:start + shape[0]] if len(shape) == 2 else rows[start])
+    return views
+
+
+_KP, _KS, KIN_NARROW_ROWS, KIN_WIDE_ROWS = buffer_layout(KIN_WORK_SHAPES)
+KIN_WORK_SIZE = 3 * KIN_NARROW_ROWS + 6 * KIN_WIDE_ROWS
 
 
 @njit(cache=True, inline="always")
-def kin_work_views(buf, base):
-    """KinWork of views into ``buf`` (rows, 6) from row ``base``, in field order.
+def split_work(buf, narrow_rows):
+    """The narrow (rows, 3) and wide (rows, 6) parts of a flat work buffer (two reshapes)."""
+    n = 3 * narrow_rows
+    return buf[:n].reshape((narrow_rows, 3)), buf[n:].reshape((-1, 6))
 
-    Row blocks, not reshapes: slicing is plain arithmetic, a reshape calls into numba's C
-    helper (about 30 ns each, measured). The 6-wide fields are C-contiguous, the 3-wide ones
-    strided views (the inner kernels are compiled for either).
-    """
-    return KinWork(buf[base + _KS[0]:base + _KS[0] + 3, :3],
-                   buf[base + _KS[1]:base + _KS[1] + 6, :3],
-                   buf[base + _KS[2]:base + _KS[2] + 6, :3],
-                   buf[base + _KS[3]],
-                   buf[base + _KS[4]:base + _KS[4] + 3, :3],
-                   buf[base + _KS[5]:base + _KS[5] + 3, :3],
-                   buf[base + _KS[6]:base + _KS[6] + 6],
-                   buf[base + _KS[7]:base + _KS[7] + 6],
-                   buf[base + _KS[8]:base + _KS[8] + 6],
-                   buf[base + _KS[9]:base + _KS[9] + 6])
+
+@njit(cache=True, inline="always")
+def kin_work_views(narrow, wide):
+    """KinWork of views into the two parts of a work buffer, in field order (_KP, _KS)."""
+    return KinWork(narrow[_KS[0]:_KS[0] + 3], narrow[_KS[1]:_KS[1] + 6],
+                   narrow[_KS[2]:_KS[2] + 6], wide[_KS[3]], narrow[_KS[4]:_KS[4] + 3],
+                   narrow[_KS[5]:_KS[5] + 3], wide[_KS[6]:_KS[6] + 6], wide[_KS[7]:_KS[7] + 6],
+                   wide[_KS[8]:_KS[8] + 6], wide[_KS[9]:_KS[9] + 6])
+
+
+@njit(cache=True, inline="always")
+def kin_work_from(buf):
+    """KinWork of a flat kinematics work buffer (KIN_WORK_SIZE,)."""
+    narrow, wide = split_work(buf, KIN_NARROW_ROWS)
+    return kin_work_views(narrow, wide)
 
 
 def _frozen(a) -> np.ndarray:
@@ -141,13 +160,14 @@ def fk_settings_of(settings) -> FkSettings:
 
 
 def kin_work_buffer() -> np.ndarray:
-    """A fresh work buffer (KIN_WORK_ROWS, 6) of zeros for the kinematics entry points."""
-    return np.zeros((KIN_WORK_ROWS, WORK_COLUMNS))
+    """A fresh flat work buffer (KIN_WORK_SIZE zeros) for the kinematics entry points."""
+    return np.zeros(KIN_WORK_SIZE)
 
 
-def kin_work_of(buf: np.ndarray, base: int = 0) -> KinWork:
-    """The KinWork views (numpy) of a work buffer, as the compiled kin_work_views makes them."""
-    return buffer_views(KinWork, KIN_WORK_SHAPES, buf, base)
+def kin_work_of(buf: np.ndarray, narrow_rows: int = KIN_NARROW_ROWS) -> KinWork:
+    """The KinWork views (numpy) of a work buffer whose narrow part has ``narrow_rows`` rows,
+    as the compiled split_work + kin_work_views make them."""
+    return KinWork(*buffer_views(KIN_WORK_SHAPES, *split_buffer(buf, narrow_rows)))
 
 
 # numba types of what crosses into the entry points, as the builders make it.

@@ -28,11 +28,11 @@ from numba import njit, types
 from shared import numba_cache
 from shared.kinematics._tuples import (
     FK_SETTINGS_TYPE,
-    KIN_WORK_ROWS,
+    KIN_WORK_SIZE,
     LEG_GEOMETRY_TYPE,
     FkSettings,
     LegGeometry,
-    kin_work_views,
+    kin_work_from,
 )
 
 numba_cache.install()  # before the first @njit: caches stamped with every kernel source
@@ -43,7 +43,6 @@ VEC = types.Array(F8, 1, "C")
 MAT = types.Array(F8, 2, "C")
 IN_VEC = types.Array(F8, 1, "C", readonly=True)
 IN_MAT = types.Array(F8, 2, "C", readonly=True)
-STRIDED_MAT = types.Array(F8, 2, "A")  # the 3-wide views of a work buffer
 
 CONVERGED = 0
 ITERATION_LIMIT = 1
@@ -52,7 +51,7 @@ SINGULAR = 3
 INVALID_INPUT = 4
 
 
-@njit([types.void(F8, F8, F8, MAT), types.void(F8, F8, F8, STRIDED_MAT)], cache=True)
+@njit(types.void(F8, F8, F8, MAT), cache=True)
 def rotation_into(alpha, beta, gamma, out):
     """out (3, 3) <- Rz(gamma) Ry(beta) Rx(alpha)."""
     ca, sa = np.cos(alpha), np.sin(alpha)
@@ -69,7 +68,7 @@ def rotation_into(alpha, beta, gamma, out):
     out[2, 2] = cb * ca
 
 
-@njit([types.void(F8, F8, MAT), types.void(F8, F8, STRIDED_MAT)], cache=True)
+@njit(types.void(F8, F8, MAT), cache=True)
 def euler_rate_into(beta, gamma, out):
     """out (3, 3) <- E with omega = E [alpha_d, beta_d, gamma_d] (base frame, rad/s)."""
     cb, sb = np.cos(beta), np.sin(beta)
@@ -301,42 +300,42 @@ def call_legs(pose, geo, rot, r, n, lengths):
     legs_into(pose, LegGeometry(*geo), rot, r, n, lengths)
 
 
-@njit(types.void(IN_VEC, IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, MAT, VEC, VEC, VEC), cache=True)
+@njit(types.void(IN_VEC, IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, VEC, VEC, VEC, VEC), cache=True)
 def call_leg_motion(pose, rate, acc, geo, work, l, ld, ldd):
     """leg_motion_into; J and J_dot are left in the work buffer's ``jac``, ``jdot``."""
-    leg_motion_into(pose, rate, acc, LegGeometry(*geo), kin_work_views(work, 0), l, ld, ldd)
+    leg_motion_into(pose, rate, acc, LegGeometry(*geo), kin_work_from(work), l, ld, ldd)
 
 
-@njit(types.void(IN_MAT, IN_MAT, IN_MAT, LEG_GEOMETRY_TYPE, MAT, MAT, MAT, MAT), cache=True)
+@njit(types.void(IN_MAT, IN_MAT, IN_MAT, LEG_GEOMETRY_TYPE, VEC, MAT, MAT, MAT), cache=True)
 def call_leg_motion_batch(poses, rates, accs, geo, work, l, ld, ldd):
     """leg_motion_into over N samples: poses, rates, accs (N,6) -> l, ld, ldd (N,6)."""
-    g, wk = LegGeometry(*geo), kin_work_views(work, 0)
+    g, wk = LegGeometry(*geo), kin_work_from(work)
     for s in range(poses.shape[0]):
         leg_motion_into(poses[s], rates[s], accs[s], g, wk, l[s], ld[s], ldd[s])
 
 
-@njit(types.void(IN_MAT, LEG_GEOMETRY_TYPE, MAT, MAT), cache=True)
+@njit(types.void(IN_MAT, LEG_GEOMETRY_TYPE, VEC, MAT), cache=True)
 def call_lengths_batch(poses, geo, work, out):
     """Leg lengths (N,6) of poses (N,6)."""
-    g, wk = LegGeometry(*geo), kin_work_views(work, 0)
+    g, wk = LegGeometry(*geo), kin_work_from(work)
     for s in range(poses.shape[0]):
         legs_into(poses[s], g, wk.rot, wk.r, wk.n, out[s])
 
 
-@njit(types.int64(IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, MAT, VEC, VEC),
+@njit(types.int64(IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, VEC, VEC, VEC),
       cache=True)
 def call_forward(la, guess, geo, fk, work, pose, diag):
     """forward_into for Python callers; INVALID_INPUT if the work buffer is not its size."""
-    if work.shape[0] != KIN_WORK_ROWS:
+    if work.shape[0] != KIN_WORK_SIZE:
         return INVALID_INPUT
-    return forward_into(la, guess, LegGeometry(*geo), FkSettings(*fk), kin_work_views(work, 0),
+    return forward_into(la, guess, LegGeometry(*geo), FkSettings(*fk), kin_work_from(work),
                         pose, diag)
 
 
-@njit(types.int64(IN_VEC, VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, MAT, VEC, VEC), cache=True)
+@njit(types.int64(IN_VEC, VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, VEC, VEC, VEC), cache=True)
 def call_forward_warm(la, last, geo, fk, work, pose, diag):
     """forward_warm_into for Python callers (the ForwardKinematics hot path)."""
-    if work.shape[0] != KIN_WORK_ROWS:
+    if work.shape[0] != KIN_WORK_SIZE:
         return INVALID_INPUT
     return forward_warm_into(la, last, LegGeometry(*geo), FkSettings(*fk),
-                             kin_work_views(work, 0), pose, diag)
+                             kin_work_from(work), pose, diag)
