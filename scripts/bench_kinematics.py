@@ -1,8 +1,10 @@
 """Benchmark of the kinematics: IK, warm FK along the paper trajectory at 1 kHz, cold FK.
 
 Prints microseconds per call (median and p99 over repeated runs, wall clock on this machine)
-and the Newton iteration statistics. For comparison it also times one Newton step written
-in plain numpy, which is what the compiled kernel replaces.
+and the Newton iteration statistics; warm FK both through the hot path ``solve_into``
+(status, pose left in the solver's arrays) and through ``solve`` (an FkResult per call).
+For comparison it also times one Newton step written in plain numpy, which is what the
+compiled kernel replaces.
 
     python scripts/bench_kinematics.py [--repeat 5]
 """
@@ -17,11 +19,9 @@ from _timing import per_call_us, summary  # scripts/_timing.py
 
 from pc_host.trajectory import PaperTrajectory, sample_uniform
 from shared.config import load_config
-from shared.kinematics import ForwardKinematics, Kinematics
+from shared.kinematics import ForwardKinematics, Kinematics, warm_up
 
 DEG = np.pi / 180.0
-
-
 
 
 def numpy_newton_step(config, pose, la):
@@ -41,8 +41,6 @@ def numpy_newton_step(config, pose, la):
     return pose - np.linalg.solve(2 * l[:, None] * jac, l * l - la * la)
 
 
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="passes over the trajectory")
@@ -52,7 +50,7 @@ def main() -> None:
     sample = sample_uniform(PaperTrajectory(), 1000.0)
     lengths = kin.leg_lengths(sample.pose)
     fk = ForwardKinematics(config.geometry, config.kinematics)
-    fk.solve(lengths[0])  # compile or load the cached kernels before timing
+    warm_up()  # what a process does before it reports ready
 
     print(f"paper trajectory at 1 kHz: {len(sample)} samples, {args.repeat} passes")
     ik_us = np.concatenate([per_call_us(kin.leg_lengths, [(x,) for x in sample.pose])
@@ -76,6 +74,11 @@ def main() -> None:
         warm_us.append(us)
     warm_us = np.concatenate(warm_us)
     iterations = np.array(iterations)
+    into_us = []
+    for _ in range(args.repeat):
+        fk.reset()
+        into_us.append(per_call_us(fk.solve_into, [(x,) for x in lengths]))
+    print(summary("FK warm, hot path (solve_into)", np.concatenate(into_us)))
     print(summary("FK warm, along the paper trajectory", warm_us))
     counts = np.bincount(iterations)
     print(f"    iterations: median {np.median(iterations):g}, p99 {np.percentile(iterations, 99):g}"

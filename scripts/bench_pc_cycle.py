@@ -26,7 +26,7 @@ import pc_host.dynamics
 from pc_host.dynamics import PcCycle
 from pc_host.trajectory import PaperTrajectory, sample_uniform
 from shared.config import load_config
-from shared.kinematics import ForwardKinematics, Kinematics
+from shared.kinematics import ForwardKinematics, Kinematics, kin_work_buffer
 from shared.kinematics import kernels as k
 from shared.numba_cache import compiled_signatures
 
@@ -57,7 +57,7 @@ def main() -> None:
         result_us = np.concatenate([_pass(fk, per_call_us, fk.solve, [(x,) for x in lengths])
                                     for _ in range(args.repeat)])
         last, pose, diag = np.zeros(6), np.empty(6), np.empty(3)
-        geo, settings, work = tuple(fk.model), tuple(fk.settings), np.zeros_like(fk._buffer)
+        geo, settings, work = tuple(fk.model), tuple(fk.settings), kin_work_buffer()
         kernel_us = []
         for _ in range(args.repeat):
             last[:] = 0.0
