@@ -42,7 +42,7 @@ def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def joint_frames_into(n, frames, a2, w, tan2):
     """Each universal joint at leg directions n (6,3): carried axis a2_i, w_i = e1 x a2_i
     (6,3) and tan(theta2_i) (6,)."""
@@ -57,7 +57,7 @@ def joint_frames_into(n, frames, a2, w, tan2):
             w[i, k] = (n2 * frames[i, 1, k] + n3 * frames[i, 2, k]) / c2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def twist_jacobian_inverse(r, n, jt, jinv, scratch):
     """jt (6,6) <- rows [n_i, r_i x n_i]; jinv <- jt^-1. False at an exactly singular pose."""
     for i in range(6):
@@ -67,7 +67,7 @@ def twist_jacobian_inverse(r, n, jt, jinv, scratch):
     return kk.invert_into(jt, jinv, scratch)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def platform_twist(pose, rate, acc, e, edot, xi, xid):
     """xi = [v; E theta_d], xid = [a; E theta_dd + E_dot theta_d] from the pose derivatives."""
     kk.euler_rate_into(pose[4], pose[5], e)
