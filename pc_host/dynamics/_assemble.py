@@ -48,7 +48,10 @@ from pc_host.dynamics._tuples import (
     dyn_model_from,
     dyn_work_from,
 )
+from shared import numba_cache
 from shared.kinematics.kernels import IN_MAT, IN_VEC, MAT, VEC, legs_into
+
+numba_cache.install()  # before the first @njit (see shared.numba_cache)
 
 MAT3 = types.Array(types.float64, 3, "C")
 

@@ -25,8 +25,11 @@ from pc_host.dynamics._tuples import (
     dyn_model_from,
     dyn_work_views,
 )
+from shared import numba_cache
 from shared.kinematics import kernels as kk
 from shared.kinematics._tuples import FkSettings, split_work
+
+numba_cache.install()  # before the first @njit (see shared.numba_cache)
 
 # The cycle's work buffer: a DynWork's, with one more narrow row for the FK's diagnostics
 # (3,) and one more wide row for its pose (6,).

@@ -34,7 +34,10 @@ from pc_host.dynamics._params import (
     MASS_P,
     MASS_R,
 )
+from shared import numba_cache
 from shared.kinematics import kernels as kk
+
+numba_cache.install()  # before the first @njit (see shared.numba_cache)
 
 
 @njit(cache=True, inline="always")

@@ -20,6 +20,7 @@ from numba import njit
 
 from pc_host.dynamics._params import N_PARAMS, pack_parameters
 from shared import kinematics as kt
+from shared import numba_cache
 from shared.kinematics._tuples import (
     KIN_NARROW_ROWS,
     KIN_WIDE_ROWS,
@@ -27,6 +28,8 @@ from shared.kinematics._tuples import (
     split_buffer,
     split_work,
 )
+
+numba_cache.install()  # before the first @njit (see shared.numba_cache)
 
 
 class DynModel(NamedTuple):

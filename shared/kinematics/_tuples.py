@@ -23,6 +23,10 @@ import numba
 import numpy as np
 from numba import njit
 
+from shared import numba_cache
+
+numba_cache.install()  # before the first @njit: caches stamped with every kernel source
+
 
 class LegGeometry(NamedTuple):
     """Joint coordinates and strokes of the six legs (SI)."""

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from numba.core import caching
+from numba.core.dispatcher import Dispatcher
 
 from shared import numba_cache
 
@@ -27,6 +28,20 @@ def test_the_list_holds_every_module_with_cached_kernels():
     assert cached, "no cached kernels found: the walk is broken"
     assert cached <= set(numba_cache.KERNEL_SOURCES)
     assert all(p.is_file() for p in numba_cache.kernel_paths())
+
+
+def test_every_cached_kernel_is_stamped_by_the_guard():
+    import pc_host.dynamics  # noqa: F401  (imports every kernel module)
+
+    stamped = 0
+    for rel in numba_cache.KERNEL_SOURCES:
+        module = sys.modules[rel[:-3].replace("/", ".")]
+        for name, obj in vars(module).items():
+            if isinstance(obj, Dispatcher) and obj.__module__ == module.__name__:
+                locator = obj._cache._impl.locator  # numba's own, private: fails loudly
+                assert isinstance(locator, numba_cache.KernelSetLocator), f"{rel}: {name}"
+                stamped += 1
+    assert stamped >= 30
 
 
 def test_the_digest_follows_the_content_not_the_timestamp(tmp_path):
