@@ -12,8 +12,10 @@ Every kernel writes its results into caller-owned arrays and allocates nothing: 
 the machine from a model tuple (``LegGeometry``, ``FkSettings``) and works in a ``KinWork``
 (see ``_tuples``). They are plain functions of their arguments (no state, no clock).
 
-The entry points that Python calls have eager signatures: C-contiguous float64 arrays
-(inputs may be read-only), the tuples as their builders make them. They are compiled (or
+The entry points that Python calls (``call_*``, ``rotation_into``, ``euler_rate_into``) have
+eager signatures: C-contiguous float64 arrays (inputs may be read-only), a model as the plain
+tuple of its fields, a work tuple as its one flat buffer (see ``_tuples`` for why; they
+rebuild the named tuples, and the kernels taking tuples are inlined). They are compiled (or
 loaded from the cache) at import and cannot compile again: a non-contiguous or float32
 array is a TypeError, never a compilation on the 1 ms path. The module is public so that
 other compiled code (the dynamics, the PC cycle) can call them from inside numba; Python
