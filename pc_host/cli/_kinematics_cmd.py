@@ -66,10 +66,11 @@ def run_fk(args: argparse.Namespace) -> int:
     iterations = np.empty(n, dtype=np.int64)
     residual = np.empty(n)
     codes = np.empty(n, dtype=np.int8)
+    diag = solver.diagnostics       # [iterations, residual_m, condition] of the last solve
     for i in range(n):
-        result = solver.solve(lengths[i])
-        poses[i], iterations[i], residual[i] = result.pose, result.iterations, result.residual_m
-        codes[i] = result.status
+        codes[i] = solver.solve_into(lengths[i])
+        poses[i] = solver.pose
+        iterations[i], residual[i] = diag[0], diag[1]
     converged = codes == FkStatus.CONVERGED
     poses[~converged] = np.nan        # a failed row has no pose: never the last iterate's
     names = np.array([s.name.lower() for s in FkStatus], dtype=object)
