@@ -5,21 +5,64 @@ from __future__ import annotations
 import argparse
 
 from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from pc_host.cli._common import add_trajectory_arguments, config_from_args
 from pc_host.cli._console import stderr_console, stdout_console, styled
-from pc_host.feasibility import check_trajectory
-from pc_host.trajectory import load_trajectory, sample_uniform
+from pc_host.feasibility import MIN_SAMPLES_PER_PERIOD, check_trajectory, format_time
+from pc_host.trajectory import load_trajectory
+
+# Work shorter than this (about a second) is done before a bar would be read.
+PROGRESS_MIN_SAMPLES = 500_000
+
+RATE_HELP = (
+    "grid rate, Hz (default and least: the servo rate 1/dsp.period_ns, 1000 Hz by default; "
+    f"raised to {MIN_SAMPLES_PER_PERIOD} samples per period of the trajectory's fastest "
+    "motion). The end of the trajectory, a ptp move's analytic peaks and 65 points across it, "
+    "and every row of a CSV are checked besides the grid.")
 
 
 def add_parser(subparsers, parents) -> None:
     p = subparsers.add_parser(
         "check", parents=parents, help="check a trajectory against the machine's limits",
-        description="Leg lengths against the stroke, peak leg speed and acceleration against "
-                    "the actuator's limits, worst Jacobian conditioning. Exit 1 on a violation.")
-    add_trajectory_arguments(p, output=False)
+        description="Leg lengths against the stroke; leg speed and acceleration against the "
+                    "actuator's limits; the Jacobian's conditioning against the FK's limit; the "
+                    "nominal model's forces, peak against the peak force and RMS over the run "
+                    "against the rated force. Every setpoint the DSP would receive is seen "
+                    "(see --rate-hz). Violations go to stderr, one line each; exit 1 on a "
+                    "violation, 2 on bad input.")
+    add_trajectory_arguments(p, output=False, rate_default=None, rate_help=RATE_HELP)
     p.set_defaults(run=run)
+
+
+class _ProgressBar:
+    """A transient bar on ``console`` for long checks, only when it is a terminal."""
+
+    def __init__(self, console: Console) -> None:
+        self._console = console
+        self._progress: Progress | None = None
+        self._task = None
+
+    def __call__(self, done: int, total: int) -> None:
+        if self._progress is None:
+            if total < PROGRESS_MIN_SAMPLES or not self._console.is_terminal:
+                return
+            # No refresh thread: the bar is redrawn when a chunk is done.
+            self._progress = Progress(TextColumn("checking"), BarColumn(),
+                                      MofNCompleteColumn(), TimeRemainingColumn(),
+                                      console=self._console, transient=True,
+                                      auto_refresh=False)
+            self._progress.start()
+            self._task = self._progress.add_task("check", total=total)
+        self._progress.update(self._task, completed=done, refresh=True)
+
+    def __enter__(self) -> _ProgressBar:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._progress is not None:
+            self._progress.stop()
 
 
 def run(args: argparse.Namespace, console: Console | None = None,
@@ -29,14 +72,17 @@ def run(args: argparse.Namespace, console: Console | None = None,
     errors = errors or stderr_console()
     config = config_from_args(args)
     traj = load_trajectory(args.trajectory)
-    sample = sample_uniform(traj, args.rate_hz)
-    report = check_trajectory(config, sample)
-    table = Table(title=f"{traj.name}: {len(sample)} samples at {args.rate_hz:g} Hz over "
-                        f"{traj.duration_s:g} s")
+    with _ProgressBar(errors) as bar:
+        report = check_trajectory(config, traj, args.rate_hz, progress=bar)
+    extra = (f" and {report.feature_samples} feature instants" if report.feature_samples
+             else "")
+    table = Table(title=f"{traj.name}: {report.samples} samples at {report.rate_hz:g} Hz"
+                        f"{extra} over {traj.duration_s:g} s")
     for column in ("quantity", "worst", "at t [s]", "leg", "limit", ""):
         table.add_column(column, justify="left" if column == "quantity" else "right")
     for f in report.findings:
-        table.add_row(f.quantity, f"{f.value:.6g} {f.unit}", f"{f.t_s:.4f}",
+        table.add_row(f.quantity, f"{f.value:.6g} {f.unit}",
+                      "run" if f.t_s is None else format_time(f.t_s),
                       str(f.leg or "-"), f"{f.limit:.6g} {f.unit}",
                       styled("VIOLATED", "red") if f.violated else styled("ok", "green"))
     console.print(table)
@@ -45,6 +91,6 @@ def run(args: argparse.Namespace, console: Console | None = None,
     for f in report.violations:
         errors.print(styled("violation: ", "red") + f.describe())
     if report.feasible:
-        console.print("feasible: every leg within stroke, speed, acceleration and "
-                      "conditioning limits")
+        console.print("feasible: every leg within the stroke, speed, acceleration, peak and "
+                      "rated force, and conditioning limits")
     return 0 if report.feasible else 1

@@ -14,8 +14,9 @@ from pc_host.trajectory import (
     sample_uniform,
 )
 from shared.config import Config, load_config
+from shared.geometry import outside_stroke
 from shared.kinematics import Kinematics
-from shared.names import leg_names  # noqa: F401
+from shared.names import leg_label, leg_names  # noqa: F401
 
 
 def config_parent() -> argparse.ArgumentParser:
@@ -37,15 +38,16 @@ def config_from_args(args: argparse.Namespace) -> Config:
 
 
 
-def add_trajectory_arguments(parser: argparse.ArgumentParser, output: bool) -> None:
+def add_trajectory_arguments(parser: argparse.ArgumentParser, output: bool,
+                             rate_default: float | None = 1000.0,
+                             rate_help: str = "sample rate (default 1000)") -> None:
     """TRAJ, --rate-hz and (if ``output``) -o/--output, as every trajectory command takes them."""
     parser.add_argument("trajectory", metavar="TRAJ",
                         help="paper | paper-smooth | FILE.csv | ptp:x=20mm,T=2 ...")
     if output:
         parser.add_argument("-o", "--output", default="-",
                             help="output CSV (default: standard output)")
-    parser.add_argument("--rate-hz", type=float, default=1000.0,
-                        help="sample rate (default 1000)")
+    parser.add_argument("--rate-hz", type=float, default=rate_default, help=rate_help)
 
 
 def sampled_legs(args: argparse.Namespace) -> tuple[Config, TrajectorySample, np.ndarray,
@@ -59,3 +61,16 @@ def sampled_legs(args: argparse.Namespace) -> tuple[Config, TrajectorySample, np
                                                         sample.pose_acc)
     files = [traj.source] if isinstance(traj, CsvTrajectory) else []
     return config, sample, l, ld, ldd, files
+
+
+def stroke_warning(command: str, config: Config, t_s: np.ndarray, l: np.ndarray) -> str | None:
+    """One line on the samples (t_s (N,) s, leg lengths l (N, 6) m) outside the stroke:
+    how many, the first one's time, leg and length, and the stroke; None if there are none."""
+    lo, hi = config.geometry.leg_length_min_m, config.geometry.leg_length_max_m
+    outside = outside_stroke(l, lo, hi)
+    if not outside.any():
+        return None
+    k, leg = np.argwhere(outside)[0]
+    return (f"spm {command}: warning: {int(outside.any(axis=1).sum())} sample(s) outside the "
+            f"stroke, first at t = {t_s[k]:.4f} s, leg {leg_label(int(leg))}: {l[k, leg]:.6f} m, "
+            f"stroke {lo:g}..{hi:g} m (see spm check)")

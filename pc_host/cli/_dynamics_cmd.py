@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from pc_host.cli._common import add_trajectory_arguments, leg_names, sampled_legs
+from pc_host.cli._common import add_trajectory_arguments, leg_names, sampled_legs, stroke_warning
 from pc_host.csv_table import write_csv_file
 from pc_host.dynamics import DynamicsModel, summarise_forces
 
@@ -20,7 +20,8 @@ def add_parser(subparsers, parents) -> None:
         description="Inverse dynamics of a trajectory with the nominal model u = M l_dd + V + G "
                     "(eq. 6): t,l1..l6,ld1..ld6,ldd1..ldd6,f1..f6 (s, m, m/s, m/s^2, N). "
                     "Prints peak and RMS force per leg against the actuator's peak and rated "
-                    "force; exit 1 if a leg needs more than the peak force.")
+                    "force and warns of samples outside the stroke; exit 1 if a leg needs "
+                    "more than the peak force (spm check judges the whole trajectory).")
     add_trajectory_arguments(p, output=True)
     p.set_defaults(run=run)
 
@@ -33,6 +34,9 @@ def run(args: argparse.Namespace) -> int:
     header = ["t", *leg_names("l"), *leg_names("ld"), *leg_names("ldd"), *leg_names("f")]
     write_csv_file(args.output, header, [sample.t_s, *l.T, *ld.T, *ldd.T, *forces.T],
                    inputs=files)
+    warning = stroke_warning("dynamics", config, sample.t_s, l)
+    if warning:     # the forces are computed there all the same: a warning, not a failure
+        print(warning, file=sys.stderr)
     bad = ~np.isfinite(forces).all(axis=1)
     if bad.any():
         k = int(np.flatnonzero(bad)[0])

@@ -12,6 +12,7 @@ from pc_host.cli._common import (
     config_from_args,
     leg_names,
     sampled_legs,
+    stroke_warning,
 )
 from pc_host.csv_table import CsvSchema, check_output_path, read_csv_file, write_csv_file
 from shared.kinematics import FkStatus, ForwardKinematics
@@ -44,13 +45,9 @@ def run_ik(args: argparse.Namespace) -> int:
     config, sample, l, ld, ldd, files = sampled_legs(args)
     header = ["t", *leg_names("l"), *leg_names("ld"), *leg_names("ldd")]
     write_csv_file(args.output, header, [sample.t_s, *l.T, *ld.T, *ldd.T], inputs=files)
-    lo, hi = config.geometry.leg_length_min_m, config.geometry.leg_length_max_m
-    outside = (l < lo) | (l > hi)
-    if outside.any():
-        k, leg = np.argwhere(outside)[0]
-        print(f"spm ik: warning: {int(outside.any(axis=1).sum())} sample(s) outside the stroke, "
-              f"first at t = {sample.t_s[k]:.4f} s, leg {leg + 1}: {l[k, leg]:.6f} m, "
-              f"stroke {lo:g}..{hi:g} m (see spm check)", file=sys.stderr)
+    warning = stroke_warning("ik", config, sample.t_s, l)
+    if warning:
+        print(warning, file=sys.stderr)
     return 0
 
 

@@ -8,7 +8,8 @@ leg-length coordinates. Derivation: docs/dynamics.md. Public face:
 - ``DynamicsModel(machine)``: ``mvg(pose, rate) -> (M, V, G)``, ``forces(pose, rate, acc)``,
   allocation-free ``mvg_into`` / ``forces_into`` for the host loop, batches, ``energy``;
 - ``delay_perturbation(old, new)``: the percentages of the paper's Fig. 3;
-- ``summarise_forces``: peak and RMS force per leg against the drive's ratings.
+- ``summarise_forces``: peak and RMS force per leg against the drive's ratings
+  (``ForceAccumulator`` gathers the same figures chunk by chunk).
 """
 
 from pathlib import Path
@@ -23,7 +24,11 @@ drop_stale_caches(_HERE, [*_HERE.glob("*.py"), Path(_shared_kernels.__file__)])
 
 from pc_host.dynamics._model import DynamicsModel  # noqa: E402
 from pc_host.dynamics._perturbation import DelayPerturbation, delay_perturbation  # noqa: E402
-from pc_host.dynamics._summary import ForceSummary, summarise_forces  # noqa: E402
+from pc_host.dynamics._summary import (  # noqa: E402
+    ForceAccumulator,
+    ForceSummary,
+    summarise_forces,
+)
 
-__all__ = ["DelayPerturbation", "DynamicsModel", "ForceSummary", "delay_perturbation",
-           "summarise_forces"]
+__all__ = ["DelayPerturbation", "DynamicsModel", "ForceAccumulator", "ForceSummary",
+           "delay_perturbation", "summarise_forces"]

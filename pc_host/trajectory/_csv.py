@@ -98,6 +98,13 @@ class CsvTrajectory:
         return cls(TrajectorySample(t_s=t, pose=pose, pose_rate=rate, pose_acc=acc),
                    table.source)
 
+    # Linear between rows: the rows themselves resolve the motion.
+    highest_frequency_hz = 0.0
+
+    def feature_times(self) -> np.ndarray:
+        """(rows,) the rows' times, s: a check sees every row whatever its grid's rate."""
+        return self.rows.t_s
+
     def sample(self, t_s: np.ndarray | float) -> TrajectorySample:
         """Pose, rate and acceleration at the times ``t_s`` (s; scalar or (N,))."""
         t = as_times(t_s)

@@ -81,6 +81,19 @@ def paper_motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return pose, rate, acc
 
 
+def _highest_hz(duration_s: float) -> float:
+    """The highest frequency in eq. (10) up to ``duration_s``, Hz: z's chirp, whose
+    frequency (0.1 + 22 t) / 12.5 Hz grows to 21.1 Hz at 12 s, beyond the others' 0.43 Hz."""
+    t = min(max(duration_s, WINDOW_START_S), WINDOW_END_S)
+    chirp_hz = _Z_PHASE_RAD_S * (0.1 + 22.0 * t) / (2.0 * math.pi)
+    return max(chirp_hz, *(w / (2.0 * math.pi) for w in (_X_RAD_S, _Y_RAD_S, _BETA_RAD_S,
+                                                          _GAMMA_RAD_S)))
+
+
+def _within(times: list[float], duration_s: float) -> np.ndarray:
+    return np.array([t for t in times if t <= duration_s], dtype=np.float64)
+
+
 def _window_times(t: np.ndarray) -> np.ndarray:
     # Evaluating the formula only inside the window keeps it away from the pole at -0.5 s;
     # whatever it gives at the clamped times is then masked or weighted to zero.
@@ -105,6 +118,15 @@ class PaperTrajectory:
 
     def __init__(self, duration_s: float = 13.0):
         self.duration_s = check_duration(duration_s)
+
+    @property
+    def highest_frequency_hz(self) -> float:
+        """z's chirp at the end of the window (21.1 Hz at 12 s), Hz."""
+        return _highest_hz(self.duration_s)
+
+    def feature_times(self) -> np.ndarray:
+        """The window's edges 0.2 and 12 s (where the pose steps), within duration_s."""
+        return _within([WINDOW_START_S, WINDOW_END_S], self.duration_s)
 
     def sample(self, t_s: np.ndarray | float) -> TrajectorySample:
         """Pose, rate and acceleration at the times ``t_s`` (s; scalar or (N,))."""
@@ -144,6 +166,16 @@ class PaperSmoothTrajectory:
                 f"{0.5 * (WINDOW_END_S - WINDOW_START_S):g} s so that the blends do not overlap"
             )
         self.duration_s = check_duration(duration_s)
+
+    @property
+    def highest_frequency_hz(self) -> float:
+        """z's chirp (21.1 Hz at 12 s) or, if faster, one blend per period, Hz."""
+        return max(_highest_hz(self.duration_s), 1.0 / self.blend_s)
+
+    def feature_times(self) -> np.ndarray:
+        """The blends' ends (0.2, 0.2 + blend_s, 12 - blend_s, 12 s), within duration_s."""
+        return _within([WINDOW_START_S, WINDOW_START_S + self.blend_s,
+                        WINDOW_END_S - self.blend_s, WINDOW_END_S], self.duration_s)
 
     def sample(self, t_s: np.ndarray | float) -> TrajectorySample:
         """Pose, rate and acceleration at the times ``t_s`` (s; scalar or (N,))."""

@@ -12,6 +12,12 @@ from ._sample import TrajectoryError, TrajectorySample, as_times, check_duration
 # s' peaks at tau = 1/2 with 30/16, |s''| at tau = (3 -+ sqrt 3)/6 with 10/sqrt 3.
 PEAK_RATE_FACTOR = 1.875
 PEAK_ACC_FACTOR = 10.0 / math.sqrt(3.0)
+# tau of the pose's extreme acceleration, extreme rate and extreme deceleration.
+PEAK_TAUS = (0.5 - math.sqrt(3.0) / 6.0, 0.5, 0.5 + math.sqrt(3.0) / 6.0)
+# A move is seen at tau = k / 64 besides its peaks, whatever a grid's step: a move shorter
+# than one step is still resolved. Between these points a leg's speed peak is missed by at
+# most about 8 (1/128)^2 = 0.05 % (the curvature of s' at its peak, 15 / 1.875 = 8).
+MOVE_FEATURE_POINTS = 65
 
 
 def quintic_step(
@@ -99,6 +105,18 @@ class MinimumJerkMove:
     def peak_acc(self) -> np.ndarray:
         """(6,) largest |pose acceleration| per axis, m/s^2 and rad/s^2: 5.7735 |D| / T^2."""
         return PEAK_ACC_FACTOR * np.abs(self.displacement) / self.move_s**2
+
+    # The feature times resolve the whole move (see the Trajectory protocol).
+    highest_frequency_hz = 0.0
+
+    def feature_times(self) -> np.ndarray:
+        """(67,) times, s: the move at tau = k / 64 and at its pose peaks ``PEAK_TAUS``.
+
+        The pose's peak rate and accelerations are exactly at these instants; the legs'
+        (l_dot = J(X) X_dot) peak near them, not exactly at them.
+        """
+        tau = np.union1d(np.linspace(0.0, 1.0, MOVE_FEATURE_POINTS), PEAK_TAUS)
+        return self.start_s + self.move_s * tau
 
     def sample(self, t_s: np.ndarray | float) -> TrajectorySample:
         """Pose, rate and acceleration at the times ``t_s`` (s; scalar or (N,))."""

@@ -75,6 +75,13 @@ class Trajectory(Protocol):
     ``name`` identifies the kind ("paper", "ptp", ...); ``duration_s`` is the time after which
     nothing new happens (sampling ``[0, duration_s]`` shows the whole motion). ``sample``
     is vectorised: a (N,) array of times in s gives N samples, a scalar gives N = 1.
+
+    What a check must sample to see the whole motion (``pc_host.feasibility``):
+    ``feature_times()`` (M,) are the instants, s, in [0, duration_s], that a uniform grid
+    could step over: rows of a recording, corners of a piecewise definition, the analytic
+    peaks of a move (with enough points across a short move to resolve it); between them
+    the motion is smooth at ``highest_frequency_hz`` (Hz) at most, so a grid of several
+    samples per period of it sees the rest. 0 Hz: the feature times alone resolve the motion.
     """
 
     @property
@@ -84,6 +91,11 @@ class Trajectory(Protocol):
     def duration_s(self) -> float: ...
 
     def sample(self, t_s: np.ndarray | float) -> TrajectorySample: ...
+
+    @property
+    def highest_frequency_hz(self) -> float: ...
+
+    def feature_times(self) -> np.ndarray: ...
 
 
 def as_times(t_s: np.ndarray | float) -> np.ndarray:
@@ -104,19 +116,62 @@ def check_duration(duration_s: float, what: str = "duration_s") -> float:
     return value
 
 
+def check_rate(rate_hz: float) -> float:
+    """``rate_hz`` as a float, if finite and > 0 Hz."""
+    rate = float(rate_hz)
+    if not (math.isfinite(rate) and rate > 0.0):
+        raise TrajectoryError(f"rate_hz: found {rate_hz!r}, expected a finite rate > 0 Hz")
+    return rate
+
+
+@dataclass(frozen=True)
+class UniformGrid:
+    """The times ``t_k = k / rate_hz``, k = 0, 1, ..., up to and including ``duration_s``; when
+    the rate does not divide the duration, ``duration_s`` itself is the last time, so the end
+    of the motion is always a sample (the last step is then shorter than 1 / rate_hz).
+
+    ``times(start, stop)`` gives the times of indices ``start <= k < stop`` (s, float64), so
+    that a long grid can be sampled chunk by chunk. Build one with ``uniform_grid``.
+    """
+
+    duration_s: float
+    rate_hz: float
+    count: int          # number of times, the end included
+    end_appended: bool  # the last time is duration_s, off the k / rate_hz lattice
+
+    def times(self, start: int = 0, stop: int | None = None) -> np.ndarray:
+        stop = self.count if stop is None else min(stop, self.count)
+        t = np.arange(start, stop, dtype=np.float64) / self.rate_hz
+        if self.end_appended and start < stop == self.count:
+            t[-1] = self.duration_s
+        return t
+
+
+def uniform_grid(duration_s: float, rate_hz: float, what: str = "trajectory",
+                 max_samples: int = MAX_SAMPLES) -> UniformGrid:
+    """The ``UniformGrid`` over [0, duration_s] at ``rate_hz``; ``what`` names the motion in
+    errors (a bad rate, more than ``max_samples`` times)."""
+    rate = check_rate(rate_hz)
+    duration = float(duration_s)
+    periods = duration * rate
+    count, end_appended = 0, False
+    if math.isfinite(periods):
+        slack = _UNIFORM_SLACK * max(1.0, periods)
+        last = math.floor(periods + slack)
+        end_appended = periods - last > slack
+        count = last + 1 + int(end_appended)
+    if not 0 < count <= max_samples:
+        raise TrajectoryError(
+            f"{what}: found {duration:g} s at {rate:g} Hz "
+            f"({periods + 1:.3g} samples), expected at most {max_samples:.0e} samples")
+    return UniformGrid(duration, rate, count, end_appended)
+
+
 def sample_uniform(traj: Trajectory, rate_hz: float) -> TrajectorySample:
-    """Sample ``traj`` at t = k / rate_hz for k = 0, 1, ... up to and including duration_s.
+    """Sample ``traj`` on ``uniform_grid(traj.duration_s, rate_hz)``: t = k / rate_hz up to
+    and including duration_s, which is always the last sample.
 
     Times are an integer index divided by the rate, so the k-th time carries one rounding
     error, not the k accumulated by adding a period.
     """
-    rate = float(rate_hz)
-    if not (math.isfinite(rate) and rate > 0.0):
-        raise TrajectoryError(f"rate_hz: found {rate_hz!r}, expected a finite rate > 0 Hz")
-    periods = traj.duration_s * rate
-    if not (math.isfinite(periods) and periods < MAX_SAMPLES):
-        raise TrajectoryError(
-            f"{traj.name}: found {traj.duration_s:g} s at {rate:g} Hz "
-            f"({periods:.3g} samples), expected at most {MAX_SAMPLES:.0e} samples")
-    last = math.floor(periods + _UNIFORM_SLACK * max(1.0, periods))
-    return traj.sample(np.arange(last + 1, dtype=np.float64) / rate)
+    return traj.sample(uniform_grid(traj.duration_s, rate_hz, traj.name).times())

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from pc_host.cli import main
-from pc_host.feasibility import FeasibilityReport, check_trajectory
+from pc_host.feasibility import FeasibilityReport, check_samples, check_trajectory
 from pc_host.trajectory import (
     PaperSmoothTrajectory,
     PaperTrajectory,
@@ -36,11 +36,12 @@ def by_quantity(report: FeasibilityReport) -> dict:
 
 
 def test_paper_report_is_feasible_with_its_two_steps_noted(config):
-    report = check_trajectory(config, sample_uniform(PaperTrajectory(), 1000.0))
+    report = check_trajectory(config, PaperTrajectory())
     assert report.feasible and report.violations == ()
+    assert (report.rate_hz, report.samples, report.feature_samples) == (1000.0, 13001, 2)
     assert [f.quantity for f in report.findings] == [
         "shortest leg", "longest leg", "peak leg speed", "peak leg acceleration",
-        "worst Jacobian condition (1-norm)"]
+        "worst Jacobian condition (1-norm)", "peak leg force", "RMS leg force"]
     assert len(report.notes) == 2 and "t = 0.1990 and 0.2000 s" in report.notes[0]
 
 
@@ -51,7 +52,7 @@ def test_shortest_leg_is_the_minimum_over_time_and_legs(config, kin):
     assert lengths.min() < 0.58 < lengths.max() < config.geometry.leg_length_max_m
     for lo, violated in ((config.geometry.leg_length_min_m, False), (0.58, True)):
         c = load_config(overrides=[f"geometry.leg_length_min_m={lo}"])
-        shortest = by_quantity(check_trajectory(c, sample))["shortest leg"]
+        shortest = by_quantity(check_samples(c, sample))["shortest leg"]
         assert shortest.value == pytest.approx(lengths[k, leg], abs=1e-12)
         assert (shortest.t_s, shortest.leg, shortest.limit) == (sample.t_s[k], leg + 1, lo)
         assert shortest.violated is violated
@@ -69,7 +70,9 @@ def test_a_deceleration_beyond_the_limit_is_a_violation(config, kin):
     sample = decelerating_heave()
     _, _, ldd = kin.leg_motion(sample.pose, sample.pose_rate, sample.pose_acc)
     assert ldd.max() < 0.0 and -ldd.min() > config.actuator.acceleration_max_mps2 + 5.0
-    report = check_trajectory(config, sample)
+    # 10 ms of braking needs about 400 N RMS on leg 5, above the 240 N rated force: this
+    # test watches the acceleration alone, so the rating is raised out of the way.
+    report = check_samples(load_config(overrides=["actuator.force_rated_n=450"]), sample)
     acc = by_quantity(report)["peak leg acceleration"]
     assert acc.violated and acc.value == pytest.approx(-ldd.min(), rel=1e-12)
     assert [f.quantity for f in report.violations] == ["peak leg acceleration"]
@@ -82,7 +85,7 @@ def test_a_deceleration_beyond_the_limit_fails_spm_check(tmp_path, capsys):
              "ddx,ddy,ddz,ddalpha,ddbeta,ddgamma"
     rows = np.column_stack([s.t_s, s.pose, s.pose_rate, s.pose_acc])
     np.savetxt(path, rows, delimiter=",", header=header, comments="", fmt="%.17g")
-    assert main(["check", str(path)]) == 1
+    assert main(["check", str(path), "--set", "actuator.force_rated_n=450"]) == 1
     out = capsys.readouterr().err
     assert out.count("violation:") == 1 and "violation: peak leg acceleration" in out
 
@@ -91,8 +94,8 @@ def test_a_nan_is_a_violation(config):
     t = np.array([0.0, 0.001, 0.002])
     rate = np.zeros((3, 6))
     rate[1, 0] = np.nan
-    report = check_trajectory(config, TrajectorySample(t, np.zeros((3, 6)), rate,
-                                                       np.zeros((3, 6))))
+    report = check_samples(config, TrajectorySample(t, np.zeros((3, 6)), rate,
+                                                    np.zeros((3, 6))))
     speed = by_quantity(report)["peak leg speed"]
     assert speed.violated and np.isnan(speed.value) and speed.t_s == 0.001
     assert not report.feasible

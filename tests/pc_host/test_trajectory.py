@@ -7,7 +7,7 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from pc_host.trajectory import (
@@ -20,6 +20,7 @@ from pc_host.trajectory import (
     TrajectorySample,
     load_trajectory,
     sample_uniform,
+    uniform_grid,
 )
 
 EPS = np.finfo(np.float64).eps
@@ -266,7 +267,7 @@ def test_sample_rejects_inconsistent_shapes():
 
 @pytest.mark.parametrize(
     ("duration_s", "rate_hz", "count"),
-    [(13.0, 1000.0, 13001), (0.29, 100.0, 30), (1.0, 3.0, 4), (1.1, 2.0, 3)],
+    [(13.0, 1000.0, 13001), (0.29, 100.0, 30), (1.0, 3.0, 4)],
 )
 def test_sample_uniform_times_are_index_over_rate_up_to_the_duration(duration_s, rate_hz, count):
     traj = PaperTrajectory(duration_s=duration_s)
@@ -275,6 +276,31 @@ def test_sample_uniform_times_are_index_over_rate_up_to_the_duration(duration_s,
     assert np.array_equal(s.t_s, np.arange(count) / rate_hz)
     with pytest.raises(TrajectoryError, match="rate_hz"):
         sample_uniform(traj, 0.0)
+
+
+@pytest.mark.parametrize(("duration_s", "rate_hz"),
+                         [(1.1, 2.0), (0.0009, 1000.0), (13.0, 0.05), (0.2905, 100.0)])
+def test_sample_uniform_ends_at_the_duration_when_the_rate_does_not_divide_it(duration_s,
+                                                                            rate_hz):
+    s = sample_uniform(PaperTrajectory(duration_s=duration_s), rate_hz)
+    whole = int(duration_s * rate_hz)              # the lattice times k / rate within it
+    assert len(s) == whole + 2 and s.t_s[-1] == duration_s
+    assert np.array_equal(s.t_s[:-1], np.arange(whole + 1) / rate_hz)
+
+
+@settings(max_examples=200, deadline=None)
+@given(duration_s=st.floats(1e-4, 1e3), rate_hz=st.floats(1e-2, 1e4))
+def test_uniform_grid_always_ends_at_the_duration(duration_s, rate_hz):
+    assume(duration_s * rate_hz < 1e6)
+    grid = uniform_grid(duration_s, rate_hz)
+    t = grid.times()
+    assert t.size == grid.count and t[0] == 0.0
+    # The end is a sample (to within the slack that keeps 0.29 s * 100 Hz on the lattice).
+    assert abs(t[-1] - duration_s) <= 1e-9 * max(1.0, duration_s * rate_hz) / rate_hz
+    # No step longer than the period (the lattice's own steps carry rounding of t's size).
+    assert np.all(np.diff(t) > 0.0) and np.all(np.diff(t) <= 1.0 / rate_hz + 4 * EPS * t[-1])
+    chunks = np.concatenate([grid.times(k, k + 7) for k in range(0, grid.count, 7)])
+    assert np.array_equal(chunks, t)
 
 
 # ---------------------------------------------------------------- specs

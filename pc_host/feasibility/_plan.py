@@ -1,0 +1,83 @@
+"""Which instants a check must see: the sampling rule of ``check_trajectory``.
+
+A check looks at the trajectory on a uniform grid and at the trajectory's feature times:
+
+- the grid runs from 0 to the end, which is always a sample (``uniform_grid``), at the
+  highest of: the rate asked for; the servo rate 1 / ``dsp.period_ns`` (one setpoint per
+  servo period is what the DSP receives, so a coarser grid would skip setpoints the machine
+  is commanded to follow); and ``MIN_SAMPLES_PER_PERIOD`` samples per period of the
+  trajectory's ``highest_frequency_hz`` (a sinusoid sampled N times a period shows at least
+  cos(pi / N) of its peak: 98.8 % for N = 20);
+- the feature times are the instants a grid could step over (a move's analytic peaks and
+  65 points across it, a recording's rows, the corners of a piecewise definition).
+
+A rate that would need more than ``MAX_CHECK_SAMPLES`` samples is refused.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pc_host.trajectory import (
+    MAX_SAMPLES,
+    Trajectory,
+    TrajectoryError,
+    UniformGrid,
+    check_rate,
+    uniform_grid,
+)
+from shared.config import Config
+
+MIN_SAMPLES_PER_PERIOD = 20
+# The check holds one chunk at a time, so its cap is time, not memory: 1e8 samples (28 h at
+# 1 kHz) take about 10 minutes here (scripts/bench_feasibility.py measures 1e7).
+MAX_CHECK_SAMPLES = 10 * MAX_SAMPLES
+
+
+@dataclass(frozen=True, eq=False)
+class SamplingPlan:
+    """The grid and the extra instants (M,) s, sorted, in [0, duration_s], of one check,
+    with notes saying why the grid's rate is what it is when it is not the rate asked."""
+
+    grid: UniformGrid
+    feature_times: np.ndarray
+    notes: tuple[str, ...]
+
+
+def servo_rate_hz(config: Config) -> float:
+    """The DSP's setpoint rate 1 / ``dsp.period_ns``, Hz."""
+    return 1e9 / config.dsp.period_ns
+
+
+def plan_sampling(config: Config, traj: Trajectory, rate_hz: float | None = None
+                  ) -> SamplingPlan:
+    """The instants at which ``check_trajectory`` looks at ``traj`` (see the module's rule).
+
+    Args:
+        rate_hz: the grid rate asked for, Hz; None for the lowest the rule allows.
+
+    Raises:
+        TrajectoryError: a rate that is not finite and > 0, or more than MAX_CHECK_SAMPLES.
+    """
+    asked = None if rate_hz is None else check_rate(rate_hz)
+    servo_hz = servo_rate_hz(config)
+    fastest_hz = float(traj.highest_frequency_hz)
+    if not (math.isfinite(fastest_hz) and fastest_hz >= 0.0):
+        raise TrajectoryError(f"{traj.name}: highest_frequency_hz: found {fastest_hz!r}, "
+                              "expected a finite frequency >= 0 Hz")
+    resolve_hz = MIN_SAMPLES_PER_PERIOD * fastest_hz
+    rate = max(servo_hz, resolve_hz, asked or 0.0)
+    notes = []
+    if asked is None and rate > servo_hz or asked is not None and rate > asked:
+        why = (f"{MIN_SAMPLES_PER_PERIOD} samples per period of its fastest motion "
+               f"({fastest_hz:.4g} Hz)" if rate > servo_hz else
+               "the servo rate 1/dsp.period_ns (every setpoint the DSP receives)")
+        instead = "" if asked is None else f", not at the {asked:g} Hz asked"
+        notes.append(f"sampled at {rate:g} Hz{instead}: {why}")
+    grid = uniform_grid(traj.duration_s, rate, traj.name, MAX_CHECK_SAMPLES)
+    times = np.unique(np.asarray(traj.feature_times(), dtype=np.float64).ravel())
+    times = times[(times >= 0.0) & (times <= traj.duration_s)]
+    return SamplingPlan(grid, times, tuple(notes))
