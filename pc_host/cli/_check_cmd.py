@@ -91,6 +91,6 @@ def run(args: argparse.Namespace, console: Console | None = None,
     for f in report.violations:
         errors.print(styled("violation: ", "red") + f.describe())
     if report.feasible:
-        console.print("feasible: every leg within the stroke, speed, acceleration, peak and "
-                      "rated force, and conditioning limits")
+        console.print("feasible: within stroke, speed, acceleration, force and conditioning "
+                      "limits")
     return 0 if report.feasible else 1
