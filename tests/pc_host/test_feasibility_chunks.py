@@ -12,7 +12,12 @@ import pytest
 from pc_host.cli import _check_cmd
 from pc_host.cli._console import CliConsole
 from pc_host.feasibility import check_samples, check_trajectory
-from pc_host.trajectory import PaperSmoothTrajectory, PaperTrajectory, sample_uniform
+from pc_host.trajectory import (
+    PaperSmoothTrajectory,
+    PaperTrajectory,
+    TrajectorySample,
+    sample_uniform,
+)
 from shared.config import load_config
 
 HEAVY_AND_SHORT = ["platform.mass_kg=250", "geometry.leg_length_max_m=0.64"]
@@ -42,6 +47,18 @@ def test_check_samples_in_chunks_finds_what_one_piece_finds():
     c = load_config(overrides=HEAVY_AND_SHORT)
     sample = sample_uniform(PaperTrajectory(), 1000.0)
     assert check_samples(c, sample, chunk_samples=313) == check_samples(c, sample)
+
+
+def test_the_first_nan_wins_across_chunks(config):
+    """A NaN in one chunk is not hidden by a finite worst value or a NaN in a later one."""
+    t = np.arange(5) * 1e-3
+    rate = np.zeros((5, 6))
+    rate[1, 0], rate[3, 2], rate[4, 1] = np.nan, 0.5, np.nan
+    sample = TrajectorySample(t, np.zeros((5, 6)), rate, np.zeros((5, 6)))
+    for chunk in (1, 2, 5):
+        speed = next(f for f in check_samples(config, sample, chunk_samples=chunk).findings
+                     if f.quantity == "peak leg speed")
+        assert speed.violated and np.isnan(speed.value) and speed.t_s == 0.001
 
 
 def test_a_chunk_size_below_1_is_refused(config):
