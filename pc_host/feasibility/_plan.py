@@ -9,7 +9,8 @@ A check looks at the trajectory on a uniform grid and at the trajectory's featur
   trajectory's ``highest_frequency_hz`` (a sinusoid sampled N times a period shows at least
   cos(pi / N) of its peak: 98.8 % for N = 20);
 - the feature times are the instants a grid could step over (a move's analytic peaks and
-  65 points across it, a recording's rows, the corners of a piecewise definition).
+  65 points across it, a recording's rows, the corners of a piecewise definition), less
+  those the grid samples anyway.
 
 A rate that would need more than ``MAX_CHECK_SAMPLES`` samples is refused.
 """
@@ -80,4 +81,15 @@ def plan_sampling(config: Config, traj: Trajectory, rate_hz: float | None = None
     grid = uniform_grid(traj.duration_s, rate, traj.name, MAX_CHECK_SAMPLES)
     times = np.unique(np.asarray(traj.feature_times(), dtype=np.float64).ravel())
     times = times[(times >= 0.0) & (times <= traj.duration_s)]
-    return SamplingPlan(grid, times, tuple(notes))
+    return SamplingPlan(grid, _off_grid(times, grid), tuple(notes))
+
+
+def _off_grid(times: np.ndarray, grid: UniformGrid) -> np.ndarray:
+    """``times`` less those the grid samples already (a CSV's rows at the grid's rate): the
+    same instant gives the same values, so it could not change a finding."""
+    k = np.rint(times * grid.rate_hz)
+    lattice = grid.count - int(grid.end_appended)
+    on = (k < lattice) & (k / grid.rate_hz == times)   # as UniformGrid.times computes them
+    if grid.end_appended:
+        on |= times == grid.duration_s
+    return times[~on]

@@ -38,7 +38,7 @@ def by_quantity(report: FeasibilityReport) -> dict:
 def test_paper_report_is_feasible_with_its_two_steps_noted(config):
     report = check_trajectory(config, PaperTrajectory())
     assert report.feasible and report.violations == ()
-    assert (report.rate_hz, report.samples, report.feature_samples) == (1000.0, 13001, 2)
+    assert (report.rate_hz, report.samples, report.feature_samples) == (1000.0, 13001, 0)
     assert [f.quantity for f in report.findings] == [
         "shortest leg", "longest leg", "peak leg speed", "peak leg acceleration",
         "worst Jacobian condition (1-norm)", "peak leg force", "RMS leg force"]

@@ -16,6 +16,7 @@ from pc_host.trajectory import (
     PaperSmoothTrajectory,
     PaperTrajectory,
     TrajectorySample,
+    load_trajectory,
     sample_uniform,
 )
 from shared.config import load_config
@@ -70,8 +71,16 @@ def test_progress_counts_every_sample_once(config):
     calls = []
     report = check_trajectory(config, PaperTrajectory(), chunk_samples=5000,
                               progress=lambda done, total: calls.append((done, total)))
-    total = report.samples + report.feature_samples
-    assert calls == [(5000, total), (10000, total), (13001, total), (13003, total)]
+    assert (report.samples, report.feature_samples) == (13001, 0)   # 0.2, 12 s on the grid
+    assert calls == [(5000, 13001), (10000, 13001), (13001, 13001)]
+
+
+def test_progress_counts_the_feature_instants_after_the_grid(config):
+    calls = []
+    traj = load_trajectory("ptp:z=10mm,T=0.0105")
+    report = check_trajectory(config, traj, progress=lambda *a: calls.append(a))
+    assert (report.samples, report.feature_samples) == (12, 65)   # less 0 and the end
+    assert calls == [(12, 77), (77, 77)]
 
 
 def _run_check(errors, monkeypatch, least: int) -> str:
@@ -86,7 +95,7 @@ def _run_check(errors, monkeypatch, least: int) -> str:
 def test_a_long_check_shows_a_transient_bar_on_a_terminal(monkeypatch):
     err = io.StringIO()
     out = _run_check(CliConsole(file=err, force_terminal=True, width=100), monkeypatch, 1)
-    assert "checking" in err.getvalue() and "13005/13005" in err.getvalue()
+    assert "checking" in err.getvalue() and "13001/13001" in err.getvalue()
     assert "checking" not in out and out.rstrip().endswith("conditioning limits")
 
 

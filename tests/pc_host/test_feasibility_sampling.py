@@ -221,15 +221,24 @@ def test_spm_check_of_a_csv_at_a_coarse_rate_finds_the_row(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "violation: peak leg speed of leg" in captured.err
     assert "at t = 0.0015 s, limit 1.25 m/s" in captured.err
-    assert "31 feature instants" in captured.out and "not at the 0.05 Hz asked" in captured.out
+    rows = np.arange(31) * 1e-4
+    besides = sum(1 for t in rows if np.rint(t * 1000.0) / 1000.0 != t)   # not on the grid
+    assert f"{besides} feature instants" in captured.out and 27 <= besides < 31
+    assert "not at the 0.05 Hz asked" in captured.out
 
 
-def test_feature_times_outside_the_motion_are_left_out(config):
+def test_feature_times_outside_the_motion_or_on_the_grid_are_left_out(config):
     class Wild(Heave):
-        def feature_times(self):
-            return np.array([-1.0, 0.5, 0.5, 2.0])
+        times = np.array([-1.0, 0.50005, 0.50005, 0.5, 1.0, 1.0003, 2.0])
 
-    assert plan_sampling(config, Wild(1.0)).feature_times.tolist() == [0.5]
+        def feature_times(self):
+            return self.times
+
+    # Outside [0, duration], on the grid's lattice (0.5 s, 1 s) or at its appended end
+    # (1.0003 s) they are not checked again.
+    assert plan_sampling(config, Wild(1.0)).feature_times.tolist() == [0.50005]
+    assert plan_sampling(config, Wild(1.0003)).feature_times.tolist() == [0.50005]
+    assert plan_sampling(config, Wild(1.01)).feature_times.tolist() == [0.50005, 1.0003]
 
 
 def test_a_bad_highest_frequency_is_refused(config):
