@@ -65,6 +65,10 @@ def plan_sampling(config: Config, traj: Trajectory, rate_hz: float | None = None
     """
     asked = None if rate_hz is None else check_rate(rate_hz)
     servo_hz = servo_rate_hz(config)
+    if not (hasattr(traj, "highest_frequency_hz") and hasattr(traj, "feature_times")):
+        raise TrajectoryError(f"{traj.name}: found no highest_frequency_hz or feature_times(), "
+                              "expected both (pc_host.trajectory.Trajectory): without them "
+                              "a check cannot know what a grid would step over")
     fastest_hz = float(traj.highest_frequency_hz)
     if not (math.isfinite(fastest_hz) and fastest_hz >= 0.0):
         raise TrajectoryError(f"{traj.name}: highest_frequency_hz: found {fastest_hz!r}, "

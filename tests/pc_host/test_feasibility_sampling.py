@@ -246,3 +246,15 @@ def test_a_bad_highest_frequency_is_refused(config):
     traj.highest_frequency_hz = math.nan
     with pytest.raises(TrajectoryError, match="heave: highest_frequency_hz: found nan"):
         plan_sampling(config, traj)
+
+
+def test_a_trajectory_that_does_not_say_its_features_is_refused(config):
+    class Old:
+        name, duration_s = "old", 1.0
+
+        def sample(self, t_s):
+            return Heave(1.0).sample(t_s)
+
+    with pytest.raises(TrajectoryError, match="old: found no highest_frequency_hz or "
+                                              "feature_times"):
+        check_trajectory(config, Old())
