@@ -7,7 +7,12 @@ import numpy as np
 import pytest
 
 from pc_host.cli import main
-from pc_host.feasibility import FeasibilityReport, check_samples, check_trajectory
+from pc_host.feasibility import (
+    MAX_STEP_NOTES,
+    FeasibilityReport,
+    check_samples,
+    check_trajectory,
+)
 from pc_host.trajectory import (
     PaperSmoothTrajectory,
     PaperTrajectory,
@@ -99,3 +104,16 @@ def test_a_nan_is_a_violation(config):
     speed = by_quantity(report)["peak leg speed"]
     assert speed.violated and np.isnan(speed.value) and speed.t_s == 0.001
     assert not report.feasible
+
+
+def test_many_position_steps_are_listed_up_to_ten_and_counted(config):
+    """A staircase of 15 steps of 1 mm in z (zero rates): 10 notes and a count of the rest."""
+    t = np.arange(16) * 1e-3
+    pose = np.zeros((16, 6))
+    pose[:, 2] = np.arange(16) * 1e-3
+    report = check_samples(config, TrajectorySample(t, pose, np.zeros((16, 6)),
+                                                    np.zeros((16, 6))), chunk_samples=4)
+    assert len(report.notes) == MAX_STEP_NOTES + 1
+    assert report.notes[0].startswith("position step between t = 0.0000 and 0.0010 s")
+    assert report.notes[9].startswith("position step between t = 0.0090 and 0.0100 s")
+    assert report.notes[-1] == "... and 5 more position step(s)"
