@@ -11,7 +11,8 @@ leg-length coordinates. Derivation: docs/dynamics.md. Public face:
   PC's whole cycle (warm FK, X_dot, M, V, G) as one compiled call into a dynamics-mailbox
   record (``shared.records.DYNAMICS``);
 - ``delay_perturbation(old, new)``: the percentages of the paper's Fig. 3;
-- ``summarise_forces``: peak and RMS force per leg against the drive's ratings;
+- ``summarise_forces``: peak and RMS force per leg against the drive's ratings
+  (``ForceAccumulator`` gathers the same figures chunk by chunk);
 - ``warm_up()``: run every compiled kernel once (the import already compiled or loaded them
   with eager signatures), for processes to call before they report ready.
 
@@ -21,8 +22,8 @@ The kernels' caches are guarded by ``shared.numba_cache`` (content of every kern
 from pc_host.dynamics._cycle import PcCycle
 from pc_host.dynamics._model import DynamicsModel
 from pc_host.dynamics._perturbation import DelayPerturbation, delay_perturbation
-from pc_host.dynamics._summary import ForceSummary, summarise_forces
+from pc_host.dynamics._summary import ForceAccumulator, ForceSummary, summarise_forces
 from pc_host.dynamics._warm import warm_up
 
-__all__ = ["DelayPerturbation", "DynamicsModel", "ForceSummary", "PcCycle",
+__all__ = ["DelayPerturbation", "DynamicsModel", "ForceAccumulator", "ForceSummary", "PcCycle",
            "delay_perturbation", "summarise_forces", "warm_up"]
