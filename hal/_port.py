@@ -32,13 +32,18 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from shared.records import N_ADC, N_COUNTERS, N_DAC, N_LEGS  # the records' shapes
+from shared.records import (  # noqa: F401  (re-exported by hal: the board's ranges)
+    ADC_BITS,
+    COUNTER_BITS,
+    DAC_BITS,
+    FULL_SCALE_V,
+    N_ADC,
+    N_COUNTERS,
+    N_DAC,
+    N_LEGS,
+    TIMER_BITS,
+)
 
-COUNTER_BITS = 24
-DAC_BITS = 12
-ADC_BITS = 12
-FULL_SCALE_V = 10.0
-TIMER_BITS = 18
 TIMINGS = ("realtime", "lockstep")     # RawPort.timing
 CODE_MIN = -(1 << (DAC_BITS - 1))      # -2048
 CODE_MAX = (1 << (DAC_BITS - 1)) - 1   # +2047

@@ -1,8 +1,9 @@
 """Board backends by name: built-in ones and third-party ones from an entry-point group.
 
 ``[hal] board = "NAME"`` picks the backend. A backend is a RawPort subclass; built-in
-backends are listed in BUILTIN_BOARDS (not entry points, so that they work from a plain
-checkout without installing the package), third-party packages add theirs under the entry-point
+backends are listed in BUILTIN_BOARDS (data in shared.config, whose loader checks the name;
+not entry points, so that they work from a plain checkout without installing the package),
+third-party packages add theirs under the entry-point
 group ``spm.hal.boards`` (python-can's plugin interface)::
 
     [project.entry-points."spm.hal.boards"]
@@ -18,32 +19,17 @@ failure is a StartupError naming the backend and what is missing.
 from __future__ import annotations
 
 import importlib
-from importlib.metadata import entry_points
 
 from hal._board import Board
 from hal._port import TIMINGS, RawPort
+from shared.config import BUILTIN_BOARDS, ENTRY_POINT_GROUP, plugin_boards
 from shared.errors import StartupError
-
-ENTRY_POINT_GROUP = "spm.hal.boards"
-
-# name -> "module:attribute"; imported lazily.
-BUILTIN_BOARDS: dict[str, str] = {
-    "sim": "hal.sim:SimPort",            # MuJoCo plant of the true machine
-    "loopback": "hal.loopback:LoopbackPort",  # outputs wired to inputs; the driver template
-}
-
-
-def _plugins() -> dict[str, str]:
-    found = {}
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        found.setdefault(ep.name, ep.value)
-    return found
 
 
 def available_boards() -> dict[str, str]:
     """Every known backend name -> its "module:attribute" (built-ins first)."""
     boards = dict(BUILTIN_BOARDS)
-    for name, target in _plugins().items():
+    for name, target in plugin_boards().items():
         boards.setdefault(name, target)
     return boards
 

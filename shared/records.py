@@ -26,6 +26,13 @@ N_COUNTERS = 6
 N_DAC = 8
 N_ADC = 16
 N_SPARE_DAC = N_DAC - N_LEGS
+# Its converters and counters: programmable 24-bit counters, 12-bit DACs and ADCs of +-10 V,
+# an 18-bit timer (the config's rules and the HAL both need these: defined here, once).
+COUNTER_BITS = 24
+DAC_BITS = 12
+ADC_BITS = 12
+FULL_SCALE_V = 10.0
+TIMER_BITS = 18
 
 LAYOUT_VERSION = 1
 

@@ -94,7 +94,7 @@ class SimPort(RawPort):
                       closure_timeconst_steps=sim.closure_timeconst_steps,
                       closure_impedance=sim.closure_impedance,
                       brake_force_n=amp.brake_force_n)
-        plant.set_pose(np.asarray(sim.initial_pose, float))
+        plant.set_pose(np.asarray(cfg.hal.sim_power_up_pose, float))
         rng = np.random.default_rng(sim.seed)
         self.devices = SimDevices(
             plant, DacPins(),

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import typing
 
 from rich.console import Console
 from rich.padding import Padding
@@ -14,7 +13,7 @@ from rich.text import Text
 from pc_host.cli._common import config_from_args
 from pc_host.cli._console import stdout_console
 from shared.config import Config, config_to_toml, describe
-from shared.config._schema import to_plain
+from shared.config._schema import flatten, to_plain
 
 
 def add_parser(subparsers, parents) -> None:
@@ -43,7 +42,7 @@ _TITLE = "configuration keys (plant.<section>.* may override any machine key)"
 
 def run_describe(args: argparse.Namespace, console: Console | None = None) -> int:
     console = console or stdout_console()
-    values = _flatten(to_plain(config_from_args(args)))
+    values = flatten(to_plain(config_from_args(args)))
     rows = []
     for key, spec in describe(Config):
         if not key.startswith(args.prefix):
@@ -73,14 +72,3 @@ def run_describe(args: argparse.Namespace, console: Console | None = None) -> in
         if doc:
             console.print(Padding(Text(doc), (0, 0, 0, 4)))
     return 0
-
-
-def _flatten(tree: dict[str, typing.Any], path: str = "") -> dict[str, typing.Any]:
-    out: dict[str, typing.Any] = {}
-    for key, value in tree.items():
-        full = f"{path}.{key}" if path else key
-        if isinstance(value, dict):
-            out.update(_flatten(value, full))
-        else:
-            out[full] = value
-    return out

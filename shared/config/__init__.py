@@ -2,12 +2,17 @@
 
 Layers: built-in defaults (the default machine) <- ``--config FILE`` <- ``--set key=value``.
 Unknown keys are rejected with their full key path; every value is type- and range-checked;
-all problems are reported together in one :class:`shared.errors.ConfigError`.
+rules across sections (stroke, watchdog, DAC full scale, encoder aliasing, timer, board) are
+checked too; all problems are reported together in one :class:`shared.errors.ConfigError`.
+The simulated plant is the nominal machine with its departures (``[plant.departures]``):
+:func:`plant_departures` lists them, :func:`nominal_plant` turns them off.
 """
 
+from shared.config._boards import BUILTIN_BOARDS, ENTRY_POINT_GROUP, plugin_boards
 from shared.config._config import Config
+from shared.config._departures import nominal_plant, plant_departures
 from shared.config._dsp import WATCHDOG_MIN_PERIODS, DspConfig
-from shared.config._hal import HalConfig, PlantConfig
+from shared.config._hal import Departures, HalConfig, PlantConfig
 from shared.config._layout import circle_points, paired_hexapod_joints
 from shared.config._load import config_to_toml, default_layer, load_config
 from shared.config._machine import (
@@ -21,13 +26,15 @@ from shared.config._machine import (
     Rod,
     World,
 )
+from shared.config._rules import ALIAS_MARGIN, COUNTS_PER_PERIOD_MAX
 from shared.config._schema import Spec, describe, frozen_array, param, section
 from shared.config._solver import KinematicsSettings
 
 __all__ = [
-    "MACHINE_SECTIONS", "WATCHDOG_MIN_PERIODS", "Actuator", "Config", "Cylinder", "DspConfig",
-    "Geometry", "HalConfig",
-    "KinematicsSettings", "Leg", "Machine", "Platform", "PlantConfig", "Rod", "Spec", "World",
-    "circle_points", "config_to_toml", "default_layer", "describe", "frozen_array",
-    "load_config", "paired_hexapod_joints", "param", "section",
+    "ALIAS_MARGIN", "BUILTIN_BOARDS", "COUNTS_PER_PERIOD_MAX", "ENTRY_POINT_GROUP",
+    "MACHINE_SECTIONS", "WATCHDOG_MIN_PERIODS", "Actuator", "Config", "Cylinder", "Departures",
+    "DspConfig", "Geometry", "HalConfig", "KinematicsSettings", "Leg", "Machine", "Platform",
+    "PlantConfig", "Rod", "Spec", "World", "circle_points", "config_to_toml", "default_layer",
+    "describe", "frozen_array", "load_config", "nominal_plant", "paired_hexapod_joints",
+    "param", "plant_departures", "plugin_boards", "section",
 ]

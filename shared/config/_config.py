@@ -8,6 +8,7 @@ from shared import geometry
 from shared.config._dsp import DspConfig, watchdog_problems
 from shared.config._hal import HalConfig, PlantConfig
 from shared.config._machine import Actuator, Geometry, Leg, Machine, Platform, World
+from shared.config._rules import nominal_rules
 from shared.config._schema import section
 from shared.config._solver import KinematicsSettings
 from shared.errors import Problem
@@ -42,13 +43,15 @@ class Config:
 
     def _check(self) -> list[Problem]:
         """Rules across sections: the board's reference pose must lie within the nominal
-        machine's stroke, or the zero offsets would be nonsense. (``hal.sim.initial_pose`` is
-        checked against the plant's true geometry by the loader, once it has resolved it.)
-        The board's watchdog must outlast the servo period with margin (see _dsp)."""
+        machine's stroke, or the zero offsets would be nonsense. (The plant's power-up pose
+        is checked against the plant's true geometry by the loader, once it has resolved it.)
+        The board's watchdog must outlast the servo period with margin (see _dsp); the DAC,
+        encoder and timer rules are _rules'."""
         return [*self.geometry.stroke_problems("hal.homing.reference_pose",
                                                self.hal.homing.reference_pose, "[geometry]"),
                 *self._condition_problems(),
-                *watchdog_problems(self.dsp, self.hal.watchdog.timeout_s)]
+                *watchdog_problems(self.dsp, self.hal.watchdog.timeout_s),
+                *nominal_rules(self)]
 
     def _condition_problems(self) -> list[Problem]:
         """The FK's singularity bound must leave room above the neutral pose's own condition

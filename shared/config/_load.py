@@ -15,8 +15,9 @@ from pathlib import Path
 from typing import Any
 
 from shared.config._config import Config
-from shared.config._hal import DEFAULT_PLANT_OVERRIDES
+from shared.config._departures import departed_sections
 from shared.config._machine import MACHINE_SECTIONS, Machine
+from shared.config._rules import plant_rules
 from shared.config._schema import build, format_float, to_plain
 from shared.errors import ConfigError, Problem
 
@@ -24,9 +25,7 @@ from shared.errors import ConfigError, Problem
 def default_layer() -> dict[str, Any]:
     """The built-in defaults as a plain nested dict (the bottom layer).
 
-    The built-in plant departures (DEFAULT_PLANT_OVERRIDES) are not in it: they are departures
-    from the built-in machine, applied by :func:`resolve` only where the nominal machine is
-    still the built-in one.
+    The plant's true machine is not in it: :func:`resolve` derives it from the nominal one.
     """
     return to_plain(Config())
 
@@ -62,12 +61,10 @@ def load_config(path: str | Path | None = None, overrides: Sequence[str] = ()) -
 def resolve(raw: dict[str, Any], problems: list[Problem]) -> Config | None:
     """Build the Config (and the plant's true machine) from one merged layer dict.
 
-    The plant is the nominal machine with, per section, the built-in departures laid under
-    the user's ``[plant.<section>]`` overrides. The built-in departures of a section apply
-    only while that nominal section is the built-in one: once a file or ``--set`` describes
-    another machine there, the plant follows it exactly unless ``[plant.<section>]`` says
-    otherwise (a fixed 96.4 kg plant under a 50 kg nominal platform would be a silent 2x
-    error, not the documented +10 %).
+    The plant is the nominal machine changed by ``[plant.departures]`` (relative to whatever
+    nominal machine is loaded, so that ``--set actuator.damping_ns_per_m=60`` keeps the
+    damping mismatch and a 50 kg platform gets 10 % more payload, not the default's 96.4 kg)
+    with the user's ``[plant.<section>]`` keys laid over it: those win.
     """
     raw = copy.deepcopy(raw)
     plant_raw = raw.get("plant")
@@ -77,11 +74,7 @@ def resolve(raw: dict[str, Any], problems: list[Problem]) -> Config | None:
     config = build(Config, raw, "", problems)
     if config is None:
         return None
-    builtin = Config()
-    true_raw = {name: to_plain(getattr(config, name)) for name in MACHINE_SECTIONS}
-    for name, departures in DEFAULT_PLANT_OVERRIDES.items():
-        if to_plain(getattr(config, name)) == to_plain(getattr(builtin, name)):
-            _merge(true_raw[name], copy.deepcopy(departures), f"plant.{name}", problems)
+    true_raw = departed_sections(config, config.plant.departures)
     _merge(true_raw, plant_overrides, "plant", problems)
     sections = {}
     for name in MACHINE_SECTIONS:
@@ -90,10 +83,12 @@ def resolve(raw: dict[str, Any], problems: list[Problem]) -> Config | None:
     if problems:
         return None
     true = Machine(**sections)
-    # The simulated board powers up at this pose: it must fit the plant's own stroke.
+    # The simulated board powers up there: it must fit the plant's own stroke.
     problems += true.geometry.stroke_problems(
-        "hal.sim.initial_pose", config.hal.sim.initial_pose,
-        "the plant ([geometry] with the [plant.geometry] overrides)")
+        "hal.sim.power_up_offset", config.hal.sim_power_up_pose,
+        "the plant ([geometry] with the [plant.geometry] overrides) at "
+        "hal.homing.reference_pose plus this")
+    problems += plant_rules(config, true)
     if problems:
         return None
     plant = dataclasses.replace(config.plant, machine=true)
@@ -146,18 +141,13 @@ def _merge(dst: dict[str, Any], src: dict[str, Any], path: str, problems: list[P
 def config_to_toml(config: Config) -> str:
     """The resolved configuration as TOML that loads back to the same configuration.
 
-    The plant's machine is written as its differences from the nominal machine.
+    The plant's machine is written as ``[plant.departures]`` and, in ``[plant.<section>]``,
+    its differences from the nominal machine changed by those departures.
     """
     plain = to_plain(config)
-    nominal = {name: plain[name] for name in MACHINE_SECTIONS}
+    departed = departed_sections(config, config.plant.departures)
     true = {name: to_plain(getattr(config.plant.machine, name)) for name in MACHINE_SECTIONS}
-    diff = _difference(true, nominal)
-    # Keys the built-in departures touch are written even when equal to the nominal value,
-    # else loading the file back would lay the built-in departure over them again.
-    for name, departures in DEFAULT_PLANT_OVERRIDES.items():
-        for key in departures:
-            diff.setdefault(name, {})[key] = true[name][key]
-    plain["plant"].update(diff)
+    plain["plant"].update(_difference(true, departed))
     lines: list[str] = []
     _write_table(lines, plain, "")
     return "\n".join(lines).strip() + "\n"

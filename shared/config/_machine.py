@@ -29,6 +29,13 @@ _PLATFORM_BODY = payload_platform(74.0)
 # the 1-norm one for a 6x6 matrix, so the bound keeps its meaning: only layouts within that
 # factor of it change side (tests/shared/test_config_geometry.py has one).
 _SINGULAR_CONDITION = 1e6
+# Upper bounds of the magnitudes: generous (the largest hexapods, flight-simulator motion
+# bases, are a few metres across and carry about 20 t) but finite, so that every square and
+# product of them stays far from overflow and a typo of 1e300 is refused as such.
+LENGTH_MAX_M = 100.0
+MASS_MAX_KG = 1e6
+INERTIA_MAX_KGM2 = 1e8
+FORCE_MAX_N = 1e7
 
 
 def _fmt(a: np.ndarray) -> str:
@@ -40,13 +47,16 @@ class Geometry:
     """Joint coordinates and leg strokes."""
 
     base_joints_m: np.ndarray = param(_BASE, "m", "base joint centres, base frame, z up",
-                                      shape=(6, 3))
+                                      shape=(6, 3), ge=-LENGTH_MAX_M, le=LENGTH_MAX_M)
     platform_joints_m: np.ndarray = param(
-        _PLATFORM, "m", "platform joint centres, platform frame at O_u", shape=(6, 3))
+        _PLATFORM, "m", "platform joint centres, platform frame at O_u", shape=(6, 3),
+        ge=-LENGTH_MAX_M, le=LENGTH_MAX_M)
     neutral_height_m: float = param(0.55, "m", "height of O_u above the base frame at neutral",
-                                    gt=0)
-    leg_length_min_m: float = param(0.51, "m", "shortest leg (joint centre to joint centre)", gt=0)
-    leg_length_max_m: float = param(0.71, "m", "longest leg (joint centre to joint centre)", gt=0)
+                                    gt=0, le=LENGTH_MAX_M)
+    leg_length_min_m: float = param(0.51, "m", "shortest leg (joint centre to joint centre)", gt=0,
+                                    le=LENGTH_MAX_M)
+    leg_length_max_m: float = param(0.71, "m", "longest leg (joint centre to joint centre)", gt=0,
+                                    le=LENGTH_MAX_M)
 
     def leg_lengths_m(self, pose: np.ndarray | None = None) -> np.ndarray:
         """Leg lengths (6,) or (..., 6), m, at ``pose`` (6,) or (..., 6) (default: neutral).
@@ -136,11 +146,13 @@ def _check_inertia(key: str, inertia: np.ndarray) -> list[Problem]:
 class Platform:
     """The moving platform with its payload, as one rigid body."""
 
-    mass_kg: float = param(_PLATFORM_BODY["mass_kg"], "kg", "plate plus payload", gt=0)
+    mass_kg: float = param(_PLATFORM_BODY["mass_kg"], "kg", "plate plus payload", gt=0,
+                          le=MASS_MAX_KG)
     com_m: np.ndarray = param(_PLATFORM_BODY["com_m"], "m", "COM from O_u, platform frame",
-                              shape=(3,))
+                              shape=(3,), ge=-LENGTH_MAX_M, le=LENGTH_MAX_M)
     inertia_kgm2: np.ndarray = param(_PLATFORM_BODY["inertia_kgm2"], "kg m^2",
-                                     "about the COM, platform axes", shape=(3, 3))
+                                     "about the COM, platform axes", shape=(3, 3),
+                                     ge=-INERTIA_MAX_KGM2, le=INERTIA_MAX_KGM2)
 
     def _check(self) -> list[Problem]:
         return _check_inertia("inertia_kgm2", self.inertia_kgm2)
@@ -159,12 +171,15 @@ def _check_axisymmetric(body) -> list[Problem]:
 class Cylinder:
     """The leg's outer body, on a universal joint at the base (it does not spin about its axis)."""
 
-    mass_kg: float = param(3.0, "kg", ge=0)
-    com_from_base_joint_m: float = param(0.15, "m", "along the leg from the base joint", ge=0)
+    mass_kg: float = param(3.0, "kg", ge=0, le=MASS_MAX_KG)
+    com_from_base_joint_m: float = param(0.15, "m", "along the leg from the base joint", ge=0,
+                                         le=LENGTH_MAX_M)
     # A steel tube of ~0.04 m radius and 0.30 m length.
-    inertia_axial_kgm2: float = param(0.0024, "kg m^2", "about the leg axis, at the COM", ge=0)
+    inertia_axial_kgm2: float = param(0.0024, "kg m^2", "about the leg axis, at the COM", ge=0,
+                                      le=INERTIA_MAX_KGM2)
     inertia_transverse_kgm2: float = param(0.0237, "kg m^2",
-                                           "about a normal to the axis, at the COM", ge=0)
+                                           "about a normal to the axis, at the COM", ge=0,
+                                           le=INERTIA_MAX_KGM2)
 
     def _check(self) -> list[Problem]:
         return _check_axisymmetric(self)
@@ -174,13 +189,15 @@ class Cylinder:
 class Rod:
     """The leg's inner body, sliding in the cylinder, spherical joint at the platform."""
 
-    mass_kg: float = param(1.5, "kg", ge=0)
+    mass_kg: float = param(1.5, "kg", ge=0, le=MASS_MAX_KG)
     com_from_platform_joint_m: float = param(0.15, "m", "along the leg from the platform joint",
-                                             ge=0)
+                                             ge=0, le=LENGTH_MAX_M)
     # A steel rod of ~0.015 m radius and 0.30 m length.
-    inertia_axial_kgm2: float = param(0.000169, "kg m^2", "about the leg axis, at the COM", ge=0)
+    inertia_axial_kgm2: float = param(0.000169, "kg m^2", "about the leg axis, at the COM",
+                                      ge=0, le=INERTIA_MAX_KGM2)
     inertia_transverse_kgm2: float = param(0.01183, "kg m^2",
-                                           "about a normal to the axis, at the COM", ge=0)
+                                           "about a normal to the axis, at the COM", ge=0,
+                                           le=INERTIA_MAX_KGM2)
 
     def _check(self) -> list[Problem]:
         return _check_axisymmetric(self)
@@ -200,19 +217,27 @@ class Actuator:
 
     # Rotor (~0.14e-4 kg m^2 for a 200 W servo) + coupling + screw, about 0.30e-4 kg m^2 in
     # all, reflected through the 25 mm lead: J (2 pi / lead)^2 = 1.9 kg.
-    reflected_inertia_kg: float = param(1.9, "kg", "m_a: rotating parts seen along the leg", ge=0)
+    reflected_inertia_kg: float = param(1.9, "kg", "m_a: rotating parts seen along the leg", ge=0,
+                                        le=MASS_MAX_KG)
     # Screw, nut and bearing viscous friction: 24 N at 0.3 m/s, a tenth of the rated force.
-    damping_ns_per_m: float = param(80.0, "N s/m", "c: viscous friction along the leg", ge=0)
-    lead_m: float = param(0.025, "m", "ball-screw lead (travel per motor revolution)", gt=0)
-    encoder_counts_per_rev: int = param(12000, "counts/rev", "3000 pulses x 4 (quadrature)", gt=0)
-    force_rated_n: float = param(240.0, "N", "continuous force", gt=0)
-    force_peak_n: float = param(720.0, "N", "peak force (amplifier saturation)", gt=0)
+    damping_ns_per_m: float = param(80.0, "N s/m", "c: viscous friction along the leg", ge=0,
+                                    le=1e8)
+    # Bounded below and the counts per revolution above (int32) so that a leg of LENGTH_MAX_M
+    # is a count far inside int64 (2e16 of 9.2e18).
+    lead_m: float = param(0.025, "m", "ball-screw lead (travel per motor revolution)",
+                          ge=1e-5, le=1.0)
+    encoder_counts_per_rev: int = param(12000, "counts/rev", "3000 pulses x 4 (quadrature)", gt=0,
+                                        le=2 ** 31 - 1)
+    force_rated_n: float = param(240.0, "N", "continuous force", gt=0, le=FORCE_MAX_N)
+    force_peak_n: float = param(720.0, "N", "peak force (amplifier saturation)", gt=0,
+                                le=FORCE_MAX_N)
     # 3000 rpm (the 200 W servo's rated speed) times the 25 mm lead.
-    speed_max_mps: float = param(1.25, "m/s", "highest leg speed the drive is rated for", gt=0)
+    speed_max_mps: float = param(1.25, "m/s", "highest leg speed the drive is rated for", gt=0,
+                                 le=100.0)
     # Peak force over the moving mass a leg carries at neutral (89 kg / 6 + rod + m_a) is
     # about 35 m/s^2 less gravity; 20 m/s^2 leaves margin for the control action.
     acceleration_max_mps2: float = param(20.0, "m/s^2", "highest leg acceleration planned for",
-                                         gt=0)
+                                         gt=0, le=1e4)
 
     @property
     def metres_per_count(self) -> float:
@@ -230,7 +255,8 @@ class Actuator:
 class World:
     """The surroundings."""
 
-    gravity_mps2: float = param(9.80665, "m/s^2", "acceleration of gravity, along -z", ge=0)
+    gravity_mps2: float = param(9.80665, "m/s^2", "acceleration of gravity, along -z", ge=0,
+                                 le=100.0)
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,6 +20,10 @@ import numpy as np
 
 from shared.errors import Problem
 
+# Integers go into int64 fields (records, counters, times in ns); a float holds at most this.
+INT64_MIN, INT64_MAX = -(2 ** 63), 2 ** 63 - 1
+_FLOAT_MAX = float(np.finfo(float).max)
+
 
 @dataclass(frozen=True)
 class Spec:
@@ -39,7 +43,7 @@ class Spec:
         if self.shape:
             parts.append("of shape " + "x".join(map(str, self.shape)))
         bounds = [
-            f"{op} {v:g}"
+            f"{op} {_bound(v)}"
             for op, v in ((">=", self.ge), (">", self.gt), ("<=", self.le), ("<", self.lt))
             if v is not None
         ]
@@ -50,6 +54,11 @@ class Spec:
         if self.unit:
             parts.append(f"[{self.unit}]")
         return " ".join(parts)
+
+
+def _bound(v: float) -> str:
+    """``v`` short (1e+08) where that is exact, else whole (9223372036854775807)."""
+    return f"{v:g}" if float(f"{v:g}") == v else str(v)
 
 
 def frozen_array(value: Any) -> np.ndarray:
@@ -97,18 +106,29 @@ def _convert(tp: Any, value: Any, spec: Spec, key: str, problems: list[Problem])
         if isinstance(value, bool) or not isinstance(value, int):
             problems.append(Problem(key, found, expected))
             return None
-        arr = _finite_or_inf(value)
+        if not INT64_MIN <= value <= INT64_MAX:
+            problems.append(Problem(key, f"{_short(found)} (overflows a 64-bit integer)",
+                                    expected))
+            return None
+        arr = np.array([float(value)])
     elif tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             problems.append(Problem(key, found, expected))
             return None
-        arr = _finite_or_inf(value)
+        if isinstance(value, int) and abs(value) > _FLOAT_MAX:
+            problems.append(Problem(key, f"{_short(found)} (overflows a float)", expected))
+            return None
+        arr = np.array([float(value)])
     else:  # numpy array
         try:
             if not all(_is_number(v) for v in np.array(value, dtype=object).ravel()):
                 raise TypeError("not all numbers")
             arr = np.array(value, dtype=float)
-        except (TypeError, ValueError, OverflowError):
+        except OverflowError:
+            problems.append(Problem(key, f"{_short(found)} (a number that overflows a float)",
+                                    expected))
+            return None
+        except (TypeError, ValueError):
             problems.append(Problem(key, found, expected))
             return None
         if spec.shape and arr.shape != spec.shape:
@@ -137,12 +157,9 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _finite_or_inf(value: int | float) -> np.ndarray:
-    """``[float(value)]``; an integer too large for a float becomes inf (and fails as such)."""
-    try:
-        return np.array([float(value)])
-    except OverflowError:
-        return np.array([np.inf])
+def _short(text: str) -> str:
+    """A found value of at most 40 characters (a 400-digit integer is not shown whole)."""
+    return text if len(text) <= 40 else f"{text[:20]}...{text[-8:]} ({len(text)} characters)"
 
 
 def build(cls: type, raw: Any, path: str, problems: list[Problem]) -> Any:
@@ -193,6 +210,15 @@ def to_plain(obj: Any) -> dict[str, Any]:
             out[f.name] = value.tolist()
         else:
             out[f.name] = value
+    return out
+
+
+def flatten(tree: dict[str, Any], path: str = "") -> dict[str, Any]:
+    """Nested plain dicts (:func:`to_plain`) as {full key path: value}."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        full = _join(path, key)
+        out.update(flatten(value, full) if isinstance(value, dict) else {full: value})
     return out
 
 

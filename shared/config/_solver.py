@@ -17,6 +17,6 @@ class KinematicsSettings:
                                    ge=1, le=100)
     # Longer than the default stroke (0.20 m): no converging step lands that far off.
     fk_divergence_limit_m: float = param(0.25, "m", "a Newton step leaving a leg residual above "
-                                         "this means diverged", gt=0)
+                                         "this means diverged", gt=0, le=100.0)
     fk_condition_limit: float = param(1e3, "", "Jacobian 1-norm condition number above this "
-                                      "means singular", gt=1)
+                                      "means singular", gt=1, le=1e12)

@@ -8,7 +8,7 @@ from importlib.metadata import EntryPoint
 
 import pytest
 
-import hal._registry as registry
+import shared.config._boards as boards_table
 from hal import ENTRY_POINT_GROUP, RawPort, available_boards, create_board, load_port_class
 from hal.loopback import LoopbackPort
 from hal.sim import SimPort
@@ -21,7 +21,7 @@ def plugins(monkeypatch):
     """Install fake entry points of the board group: plugins({name: "module:attr"})."""
     def install(mapping):
         eps = [EntryPoint(name, value, ENTRY_POINT_GROUP) for name, value in mapping.items()]
-        monkeypatch.setattr(registry, "entry_points",
+        monkeypatch.setattr(boards_table, "entry_points",
                             lambda group: eps if group == ENTRY_POINT_GROUP else [])
     return install
 

@@ -37,7 +37,7 @@ def test_power_up_counts_are_arbitrary_and_the_reference_pose_zeroes_them(make_s
 
 
 def test_a_wrong_reference_pose_is_fixed_by_homing(make_sim):
-    board = make_sim("hal.sim.initial_pose=[0, 0, 0.02, 0, 0, 0]")   # not where homing says
+    board = make_sim("hal.sim.power_up_offset=[0, 0, 0.02, 0, 0, 0]")   # not where homing says
     fb = board.read(0, PERIOD_NS)
     true = board.port.plant.leg_lengths()
     assert np.all(true - fb.leg_length_m > 0.01)
@@ -67,7 +67,9 @@ def test_current_monitors_read_the_amplifier_force(make_sim):
 
 
 def test_amplifier_gain_saturation_and_lag(make_sim):
-    board = make_sim("plant.amplifier.lag_s=0.01", "plant.amplifier.force_per_volt_n_per_v=70")
+    # 70 N/V x 10 V reaches a true peak of 700 N, not 720 N (the loader refuses that).
+    board = make_sim("plant.amplifier.lag_s=0.01", "plant.amplifier.force_per_volt_n_per_v=70",
+                     "plant.actuator.force_peak_n=700")
     board.activate()
     cmd = Command()
     cmd.enable = True
@@ -80,7 +82,7 @@ def test_amplifier_gain_saturation_and_lag(make_sim):
     cmd.force_n[:] = 5000.0
     board.write(PERIOD_NS, PERIOD_NS, cmd)
     assert np.allclose(board.port.amplifiers.target_n,
-                       min(70.0 * code_to_volts(board.dac.code_high), 720.0))
+                       min(70.0 * code_to_volts(board.dac.code_high), 700.0))
 
 
 def test_lockstep_advances_exactly_one_period_per_write(make_sim):
@@ -183,7 +185,7 @@ def test_config_disturbance_pushes_the_platform(make_sim):
 
 
 def test_plant_truth_matches_the_kinematics(make_sim):
-    board = make_sim("hal.sim.initial_pose=[0.01, 0, -0.01, 0, 0.02, 0]")
+    board = make_sim("hal.sim.power_up_offset=[0.01, 0, -0.01, 0, 0.02, 0]")
     pose = board.port.plant.pose()
     assert pose == pytest.approx([0.01, 0, -0.01, 0, 0.02, 0], abs=1e-12)
     lengths = Kinematics(board.config.plant.machine.geometry).leg_lengths(pose)
@@ -266,12 +268,12 @@ def test_a_huge_period_is_clamped_to_max_catchup(make_sim, mode):
 
 def test_an_initial_pose_outside_the_true_stroke_is_a_config_error(make_sim):
     with pytest.raises(ConfigError) as info:
-        make_sim("hal.sim.initial_pose=[0, 0, 5, 0, 0, 0]")
+        make_sim("hal.sim.power_up_offset=[0, 0, 5, 0, 0, 0]")
     (problem,) = info.value.problems
-    assert problem.key == "hal.sim.initial_pose"
+    assert problem.key == "hal.sim.power_up_offset"
     assert "leg 1 5.556 m" in problem.found and "0.51..0.71 m of the plant" in problem.expected
-    high = "hal.sim.initial_pose=[0, 0, 0.14, 0, 0, 0]"       # legs 0.73 m: beyond 0.71 m
-    with pytest.raises(ConfigError, match="hal.sim.initial_pose"):
+    high = "hal.sim.power_up_offset=[0, 0, 0.14, 0, 0, 0]"       # legs 0.73 m: beyond 0.71 m
+    with pytest.raises(ConfigError, match="hal.sim.power_up_offset"):
         make_sim(high)
     board = make_sim(high, "plant.geometry.leg_length_max_m=0.75")   # the true stroke counts
     assert board.port.plant.pose()[2] == pytest.approx(0.14)

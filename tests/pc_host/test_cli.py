@@ -90,7 +90,8 @@ def test_bad_config_exits_2_with_one_line_per_problem(tmp_path, capsys):
     assert main(["config", "show", "--config", str(bad)]) == 2
     err = capsys.readouterr().err.splitlines()
     assert err[0].endswith("bad.toml: 2 problem(s)")
-    assert any("platform.mass_kg: found -1, expected a number > 0 [kg]" in e for e in err)
+    assert any("platform.mass_kg: found -1, expected a number > 0 and <= 1e+06 [kg]" in e
+               for e in err)
     assert any("platform.colour: found an unknown key" in e for e in err)
 
 

@@ -46,27 +46,14 @@ def test_shown_configuration_loads_back_to_itself(tmp_path):
 
 @pytest.mark.parametrize("overrides", [
     ["plant.platform.mass_kg=89.0", "plant.actuator.damping_ns_per_m=80.0"],  # plant = nominal
-    ["platform.mass_kg=50.0"],  # another nominal machine, no plant overrides
-    ["platform.mass_kg=50.0", "plant.platform.mass_kg=55.0"],
+    ["platform.mass_kg=80.0"],  # another nominal machine, no plant overrides
+    ["platform.mass_kg=80.0", "plant.platform.mass_kg=85.0"],
+    ["plant.departures.damping_factor=1.0", "plant.actuator.damping_ns_per_m=80.0"],
 ])
 def test_shown_configuration_round_trips_plant_values_equal_to_nominal(tmp_path, overrides):
     custom = load_config(overrides=overrides)
     again = load_config(write(tmp_path, config_to_toml(custom)))
     assert plain(again) == plain(custom)
-
-
-def test_built_in_plant_departures_follow_only_the_built_in_machine(config):
-    # The default plant carries the documented mismatch ...
-    assert config.plant.machine.platform.mass_kg == pytest.approx(96.4)
-    assert config.plant.machine.actuator.damping_ns_per_m == 100.0
-    # ... but a user's own platform is simulated as given unless [plant.platform] says more;
-    # the untouched actuator keeps its built-in departure.
-    other = load_config(overrides=["platform.mass_kg=50"])
-    assert other.plant.machine.platform.mass_kg == 50.0
-    assert np.array_equal(other.plant.machine.platform.com_m, other.platform.com_m)
-    assert other.plant.machine.actuator.damping_ns_per_m == 100.0
-    assert load_config(overrides=["platform.mass_kg=50", "plant.platform.mass_kg=55"]
-                       ).plant.machine.platform.mass_kg == 55.0
 
 
 def test_default_machine_matches_the_issue(config):
@@ -166,8 +153,8 @@ def test_unknown_keys_are_named_with_their_full_path(tmp_path):
      "neutral pose's condition 26.6"),
     ('platform.com_m=["0", "0", "0.1"]', "platform.com_m", "'0'", "an array of numbers"),
     ("platform.com_m=[true, false, true]", "platform.com_m", "True", "an array of numbers"),
-    ("kinematics.fk_max_iterations=" + "9" * 400, "kinematics.fk_max_iterations", "999",
-     "(finite)"),
+    ("kinematics.fk_max_iterations=" + "9" * 400, "kinematics.fk_max_iterations",
+     "(overflows a 64-bit integer)", "<= 100"),
     ("leg.cylinder.inertia_axial_kgm2=1.0", "leg.cylinder", "axial 1 kg m^2",
      "2 x transverse >= axial"),
     ("geometry.leg_length_max_m=0.5", "geometry.leg_length_min_m, geometry.leg_length_max_m",
@@ -219,7 +206,7 @@ def test_message_lists_key_found_expected(tmp_path):
         load_config(write(tmp_path, "[platform]\nmass_kg = -3\n"))
     text = str(info.value)
     assert "machine.toml: 1 problem(s)" in text
-    assert "platform.mass_kg: found -3, expected a number > 0 [kg]" in text
+    assert "platform.mass_kg: found -3, expected a number > 0 and <= 1e+06 [kg]" in text
 
 
 # The keys without a physical unit, each with what it is instead and why. Every other key
@@ -232,6 +219,10 @@ UNITLESS = {
     "hal.sim.integrator": "enum: a MuJoCo integrator's name",
     "hal.sim.closure_impedance": "dimensionless: MuJoCo's solimp d0, a fraction in (0, 1)",
     "hal.sim.seed": "count: an integer that names a random stream",
+    "plant.departures.payload_share": "dimensionless: a fraction of the platform's mass",
+    "plant.departures.payload_extra_fraction": "dimensionless: a fraction of the payload",
+    "plant.departures.damping_factor": "dimensionless: a ratio of true to nominal",
+    "plant.departures.reflected_inertia_factor": "dimensionless: a ratio of true to nominal",
     "plant.faults.encoder_jump.enabled": "flag",
     "plant.faults.encoder_jump.leg": "index: leg 1..6",
     "plant.faults.encoder_freeze.enabled": "flag",

@@ -37,7 +37,7 @@ def test_a_stroke_minimum_just_below_the_neutral_legs_is_accepted():
         == lo
 
 
-@pytest.mark.parametrize("key", ["hal.sim.initial_pose", "hal.homing.reference_pose"])
+@pytest.mark.parametrize("key", ["hal.sim.power_up_offset", "hal.homing.reference_pose"])
 def test_a_pose_below_the_stroke_is_refused(key):
     """z = -0.12 m puts every leg at 0.504 m, below the 0.51 m minimum (z = -0.10 m: 0.521 m)."""
     (problem,) = problems(f"{key}=[0, 0, -0.12, 0, 0, 0]")
@@ -46,6 +46,7 @@ def test_a_pose_below_the_stroke_is_refused(key):
     section, name = key.removeprefix("hal.").split(".")
     accepted = load_config(None, [f"{key}=[0, 0, -0.10, 0, 0, 0]"])
     assert getattr(getattr(accepted.hal, section), name)[2] == -0.10
+    assert accepted.hal.sim_power_up_pose[2] == -0.10
 
 
 @pytest.mark.parametrize("key", ["platform.inertia_kgm2", "plant.platform.inertia_kgm2"])
