@@ -36,10 +36,10 @@ def plugin_boards() -> dict[str, str]:
     return found
 
 
-def board_problems(name: str) -> list[Problem]:
-    """A Problem for ``hal.board`` unless ``name`` is a built-in board, an installed plugin
-    or ``package.module:Class`` whose top-level package is importable (found, not imported:
-    whether the class is there is known only when the board is created)."""
+def board_problems(name: str, key: str = "hal.board") -> list[Problem]:
+    """A Problem for ``key`` (``hal.board``) unless ``name`` is a built-in board, an installed
+    plugin or ``package.module:Class`` whose top-level package is importable (found, not
+    imported: whether the class is there is known only when the board is created)."""
     plugins = plugin_boards()
     if name in BUILTIN_BOARDS or name in plugins:
         return []
@@ -52,7 +52,7 @@ def board_problems(name: str) -> list[Problem]:
     else:
         found = repr(name)
     known = ", ".join([*BUILTIN_BOARDS, *sorted(set(plugins) - set(BUILTIN_BOARDS))])
-    return [Problem("hal.board", found,
+    return [Problem(key, found,
                     f"a built-in board or installed plugin ({known}; plugins register under "
                     f"the entry-point group {ENTRY_POINT_GROUP!r}) or 'package.module:Class' "
                     "of an installed package")]

@@ -106,7 +106,7 @@ class HalConfig:
         return self.homing.reference_pose + self.sim.power_up_offset
 
     def _check(self) -> list[Problem]:
-        return board_problems(self.board)
+        return board_problems(self.board, "board")
 
 
 # ---- [plant] -----------------------------------------------------------------------------

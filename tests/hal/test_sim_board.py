@@ -36,6 +36,16 @@ def test_power_up_counts_are_arbitrary_and_the_reference_pose_zeroes_them(make_s
     assert np.allclose(fb.leg_length_m, fa.leg_length_m, atol=step)
 
 
+def test_the_plant_powers_up_at_the_reference_pose(make_sim):
+    """A reference pose 10 mm off neutral once left every leg reading 0.3-3.8 mm off: the
+    plant now powers up there, so the counters read its legs to within a count."""
+    board = make_sim("hal.homing.reference_pose=[0.01, 0, 0, 0, 0, 0]")
+    fb = board.read(0, PERIOD_NS)
+    assert board.port.plant.pose()[0] == pytest.approx(0.01, abs=1e-12)
+    step = board.config.machine.actuator.metres_per_count
+    assert np.abs(fb.leg_length_m - board.port.plant.leg_lengths()).max() <= step
+
+
 def test_a_wrong_reference_pose_is_fixed_by_homing(make_sim):
     board = make_sim("hal.sim.power_up_offset=[0, 0, 0.02, 0, 0, 0]")   # not where homing says
     fb = board.read(0, PERIOD_NS)
