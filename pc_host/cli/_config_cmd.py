@@ -12,7 +12,7 @@ from rich.text import Text
 
 from pc_host.cli._common import config_from_args
 from pc_host.cli._console import stdout_console
-from shared.config import Config, config_to_toml, describe
+from shared.config import Config, config_to_toml, describe, plant_departures
 from shared.config._schema import flatten, to_plain
 
 
@@ -42,7 +42,8 @@ _TITLE = "configuration keys (plant.<section>.* may override any machine key)"
 
 def run_describe(args: argparse.Namespace, console: Console | None = None) -> int:
     console = console or stdout_console()
-    values = flatten(to_plain(config_from_args(args)))
+    config = config_from_args(args)
+    values = flatten(to_plain(config))
     rows = []
     for key, spec in describe(Config):
         if not key.startswith(args.prefix):
@@ -61,7 +62,13 @@ def run_describe(args: argparse.Namespace, console: Console | None = None) -> in
         for row in rows:
             table.add_row(*row)
         console.print(table)
-        return 0
+    else:
+        _print_narrow(console, rows)
+    _print_departures(console, config, args.prefix)
+    return 0
+
+
+def _print_narrow(console: Console, rows) -> None:
     console.print(Text(_TITLE, style="bold"))
     for key, shown, unit, allowed, doc in rows:
         head = Text(key, style="bold")
@@ -71,4 +78,26 @@ def run_describe(args: argparse.Namespace, console: Console | None = None) -> in
         console.print(head)
         if doc:
             console.print(Padding(Text(doc), (0, 0, 0, 4)))
-    return 0
+
+
+def _print_departures(console: Console, config: Config, prefix: str) -> None:
+    """The simulated plant's departures from the nominal machine, as the run report lists
+    them: all under ``plant`` (or no prefix), else those of the keys asked for."""
+    everything = "plant.departures".startswith(prefix)
+    rows = [row for row in plant_departures(config) if everything or row[0].startswith(prefix)]
+    if not rows:
+        return
+    console.print(Text("\nthe simulated plant departs from the nominal machine "
+                       "(nominal -> true):", style="bold"))
+    for what, nominal, true in rows:
+        line = Text(f"  {what}: ", style="bold")
+        line.append(f"{_value(nominal)} -> {_value(true)}")
+        console.print(line)
+
+
+def _value(value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_value(v) for v in value) + "]"
+    return str(value)
