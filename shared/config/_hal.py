@@ -63,7 +63,8 @@ class SimConfig:
     """Numerical settings of the simulated board (not physics: see [plant]). Its timing,
     lock-step or real time, is the runner's choice (hal.create_board), not a setting."""
 
-    timestep_s: float = param(0.0005, "s", "longest plant substep", gt=0, le=0.0005)
+    # At least 1 us: the plant rounds it to whole ns (a zero step would never advance).
+    timestep_s: float = param(0.0005, "s", "longest plant substep", ge=1e-6, le=0.0005)
     integrator: str = param("euler", "", "MuJoCo integrator",
                             choices=("euler", "implicitfast", "rk4"))
     max_catchup_s: float = param(0.2, "s", "longest plant time one call simulates (realtime: "

@@ -6,7 +6,9 @@ found and what was expected (the board's name is checked by [hal] itself, shared
 - the DAC's full scale commands the peak force, nominally and on the plant's amplifier;
 - the encoder counters cannot alias between two reads (counts per period at the highest
   speed, with ALIAS_MARGIN, against half the 24-bit range), nominally and on the plant;
-- the simulated board's timer counts at least once per period and does not wrap within one.
+- the simulated board's timer counts at least once per period and does not wrap within one;
+  its catch-up covers a whole period (else lock-step would drop plant time every write); its
+  substeps resolve the disturbance's sine (below half the substep rate).
 
 :func:`nominal_rules` needs the nominal sections (Config._check); :func:`plant_rules` the
 plant's true machine too (the loader, once it has resolved it).
@@ -33,7 +35,7 @@ def nominal_rules(config) -> list[Problem]:
                            config.hal.scaling.force_per_volt_n_per_v,
                            config.actuator.force_peak_n),
             *_encoder_problems("", config.actuator, speed, config),
-            *(_timer_problems(config) if config.hal.board == "sim" else [])]
+            *(_sim_problems(config) if config.hal.board == "sim" else [])]
 
 
 def plant_rules(config, plant) -> list[Problem]:
@@ -82,8 +84,24 @@ def _encoder_problems(prefix: str, actuator, speed_mps: float, config) -> list[P
                     f"{ALIAS_MARGIN} periods late still unwraps)")]
 
 
-def _timer_problems(config) -> list[Problem]:
-    hz, period_ns = config.hal.sim.timer_hz, config.dsp.period_ns
+def _sim_problems(config) -> list[Problem]:
+    sim, period_ns = config.hal.sim, config.dsp.period_ns
+    problems = []
+    if round(sim.max_catchup_s * 1e9) < period_ns:
+        problems.append(Problem("hal.sim.max_catchup_s, dsp.period_ns",
+                                f"{sim.max_catchup_s:g} s, shorter than the {period_ns} ns period",
+                                f"at least one servo period, {period_ns * 1e-9:g} s (lock-step "
+                                "advances the plant one period per write)"))
+    d = config.plant.disturbance
+    if d.sine_force_n.any() and d.sine_frequency_hz * sim.timestep_s >= 0.5:
+        problems.append(Problem("plant.disturbance.sine_frequency_hz, hal.sim.timestep_s",
+                                f"{d.sine_frequency_hz:g} Hz with substeps of {sim.timestep_s:g} s",
+                                "a sine below half the substep rate, "
+                                f"< {0.5 / sim.timestep_s:g} Hz (else the plant aliases it)"))
+    return problems + _timer_problems(sim.timer_hz, period_ns)
+
+
+def _timer_problems(hz: int, period_ns: int) -> list[Problem]:
     ticks = hz * period_ns / 1e9
     if 1.0 <= ticks < TIMER_TICKS_PER_PERIOD_MAX:
         return []

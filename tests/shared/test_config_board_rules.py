@@ -197,3 +197,31 @@ def test_an_encoder_jump_of_half_the_counter_range_is_refused():
     (problem,) = problems(f"plant.faults.encoder_jump.counts={2 ** 23}")
     assert problem.key == "plant.faults.encoder_jump.counts"
     assert "<= 8388607" in problem.expected
+
+
+# ---- the simulated board's numerics against the period --------------------------------------
+
+def test_the_plant_substep_is_at_least_a_microsecond():
+    assert load_config(None, ["hal.sim.timestep_s=1e-6"]).hal.sim.timestep_s == 1e-6
+    (problem,) = problems("hal.sim.timestep_s=9.99e-7")
+    assert problem.key == "hal.sim.timestep_s" and ">= 1e-06" in problem.expected
+
+
+def test_the_catch_up_covers_a_whole_period():
+    slow = ["dsp.period_ns=100000000", "hal.watchdog.timeout_s=0.5"]    # 0.1 s periods
+    assert load_config(None, [*slow, "hal.sim.max_catchup_s=0.1"]).hal.sim.max_catchup_s == 0.1
+    (problem,) = problems(*slow, "hal.sim.max_catchup_s=0.0999")
+    assert problem.key == "hal.sim.max_catchup_s, dsp.period_ns"
+    assert "shorter than the 100000000 ns period" in problem.found
+    assert load_config(None, [*slow, "hal.sim.max_catchup_s=0.0999", "hal.board=loopback"])
+
+
+def test_the_disturbance_sine_is_below_half_the_substep_rate():
+    sine = "plant.disturbance.sine_force_n=[10, 0, 0]"
+    ok = load_config(None, [sine, f"plant.disturbance.sine_frequency_hz={999.999}"])
+    assert ok.plant.disturbance.sine_frequency_hz == 999.999         # 0.5 ms substeps
+    (problem,) = problems(sine, "plant.disturbance.sine_frequency_hz=1000")
+    assert problem.key == "plant.disturbance.sine_frequency_hz, hal.sim.timestep_s"
+    assert "< 1000 Hz" in problem.expected
+    # no sine, no rule
+    assert load_config(None, ["plant.disturbance.sine_frequency_hz=1000"])
