@@ -40,8 +40,10 @@ def board_problems(name: str, key: str = "hal.board") -> list[Problem]:
     """A Problem for ``key`` (``hal.board``) unless ``name`` is a built-in board, an installed
     plugin or ``package.module:Class`` whose top-level package is importable (found, not
     imported: whether the class is there is known only when the board is created)."""
+    if name in BUILTIN_BOARDS:
+        return []                   # before reading every package's metadata (~5 ms)
     plugins = plugin_boards()
-    if name in BUILTIN_BOARDS or name in plugins:
+    if name in plugins:
         return []
     match = _MODULE_CLASS.fullmatch(name)
     if match:

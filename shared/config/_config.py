@@ -23,7 +23,8 @@ class Config:
     """The resolved configuration: built-in defaults <- file <- ``--set`` overrides.
 
     ``machine`` is the nominal machine the controller models; ``plant.machine`` is the true
-    one the simulated board simulates (the nominal one with ``[plant.*]`` overrides).
+    one the simulated board simulates (the nominal one changed by ``[plant.departures]``,
+    then by the ``[plant.<section>]`` overrides).
     """
 
     geometry: Geometry = section(Geometry, "joint coordinates and strokes")
