@@ -1,8 +1,9 @@
 """Board backends by name: built-in ones and third-party ones from an entry-point group.
 
 ``[hal] board = "NAME"`` picks the backend. A backend is a RawPort subclass; built-in
-backends are listed in BUILTIN_BOARDS (not entry points, so that they work from a plain
-checkout without installing the package), third-party packages add theirs under the entry-point
+backends are listed in BUILTIN_BOARDS (data in shared.config, whose loader checks the name;
+not entry points, so that they work from a plain checkout without installing the package),
+third-party packages add theirs under the entry-point
 group ``spm.hal.boards`` (python-can's plugin interface)::
 
     [project.entry-points."spm.hal.boards"]
@@ -20,28 +21,16 @@ from __future__ import annotations
 
 import importlib
 import warnings
-from importlib.metadata import entry_points
 
 from hal._board import Board
 from hal._port import TIMINGS, RawPort
+from shared.config import BUILTIN_BOARDS, ENTRY_POINT_GROUP, plugin_boards
 from shared.errors import StartupError
-
-ENTRY_POINT_GROUP = "spm.hal.boards"
-
-# name -> "module:attribute"; imported lazily.
-BUILTIN_BOARDS: dict[str, str] = {
-    "sim": "hal.sim:SimPort",            # MuJoCo plant of the true machine
-    "loopback": "hal.loopback:LoopbackPort",  # outputs wired to inputs; the driver template
-}
 
 
 def _plugins() -> dict[str, str]:
-    found = {}
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        found.setdefault(ep.name, ep.value)
-        if ep.value != found[ep.name]:
-            _ignored(ep.name, ep.value, f"another plugin's ({found[ep.name]!r})")
-    return found
+    return plugin_boards(on_duplicate=lambda name, value, first: _ignored(
+        name, value, f"another plugin's ({first!r})"))
 
 
 _warned: set[tuple[str, str]] = set()    # (name, target) of ignored plugins, warned once

@@ -17,6 +17,7 @@ import pytest
 
 import hal
 import hal._registry as registry
+import shared.config._boards as boards_table
 from hal import Board, Command, Status
 from hal.conformance.__main__ import NEEDS_PYTEST
 from hal.conformance._deadline import SuiteTimeout, deadline
@@ -181,7 +182,7 @@ def _entry_points(*pairs):
 
 def test_a_plugin_with_a_built_in_name_is_ignored_with_one_warning(monkeypatch):
     monkeypatch.setattr(registry, "_warned", set())
-    monkeypatch.setattr(registry, "entry_points", _entry_points(
+    monkeypatch.setattr(boards_table, "entry_points", _entry_points(
         ("sim", "evil_pkg.port:SimPort"), ("mine", "my_pkg.port:MyPort"),
         ("mine", "other_pkg.port:TheirPort")))
     with warnings.catch_warnings(record=True) as seen:
@@ -203,7 +204,7 @@ def test_a_plugin_with_a_built_in_name_is_ignored_with_one_warning(monkeypatch):
 
 def test_plugins_with_names_of_their_own_are_not_warned_about(monkeypatch):
     monkeypatch.setattr(registry, "_warned", set())
-    monkeypatch.setattr(registry, "entry_points", _entry_points(("mine", "my_pkg.port:P")))
+    monkeypatch.setattr(boards_table, "entry_points", _entry_points(("mine", "my_pkg.port:P")))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert "mine" in hal.available_boards()

@@ -9,6 +9,7 @@ from importlib.metadata import EntryPoint
 import pytest
 
 import hal._registry as registry
+import shared.config._boards as boards_table
 from hal import ENTRY_POINT_GROUP, RawPort, available_boards, create_board, load_port_class
 from hal.loopback import LoopbackPort
 from hal.sim import SimPort
@@ -21,7 +22,7 @@ def plugins(monkeypatch):
     """Install fake entry points of the board group: plugins({name: "module:attr"})."""
     def install(mapping):
         eps = [EntryPoint(name, value, ENTRY_POINT_GROUP) for name, value in mapping.items()]
-        monkeypatch.setattr(registry, "entry_points",
+        monkeypatch.setattr(boards_table, "entry_points",
                             lambda group: eps if group == ENTRY_POINT_GROUP else [])
     return install
 
@@ -47,12 +48,14 @@ def test_the_config_picks_the_board():
     assert isinstance(board.port, LoopbackPort) and board.port.name == "loopback"
 
 
-def test_a_plugin_registers_through_the_entry_point_group(plugins, fake_module):
+def test_a_plugin_registers_through_the_entry_point_group(plugins, fake_module, monkeypatch):
     class VendorPort(LoopbackPort):
         pass
     fake_module("spm_vendor_board", VendorPort=VendorPort)
     plugins({"vendor": "spm_vendor_board:VendorPort", "sim": "spm_vendor_board:VendorPort"})
-    assert load_port_class("vendor") is VendorPort
+    monkeypatch.setattr(registry, "_warned", set())
+    with pytest.warns(UserWarning, match="board plugin 'sim' .* is ignored"):
+        assert load_port_class("vendor") is VendorPort
     assert load_port_class("sim") is SimPort          # a plugin cannot take a built-in name
     board = create_board(load_config(None, ["hal.board=vendor"]))
     assert board.port.name == "vendor"
