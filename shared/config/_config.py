@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from shared.config._dpram import DpramConfig
 from shared.config._hal import HalConfig, PlantConfig
 from shared.config._machine import Actuator, Geometry, Leg, Machine, Platform, World
 from shared.config._schema import section
@@ -33,6 +34,7 @@ class Config:
     kinematics: KinematicsSettings = section(KinematicsSettings, "forward-kinematics solver")
     hal: HalConfig = section(HalConfig, "board backend")
     plant: PlantConfig = section(PlantConfig, "simulated plant (true parameters)")
+    dpram: DpramConfig = section(DpramConfig, "dual-port RAM (shared-memory segment)")
 
     @property
     def machine(self) -> Machine:

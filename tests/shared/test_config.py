@@ -225,6 +225,7 @@ def test_message_lists_key_found_expected(tmp_path):
 def test_every_parameter_documents_its_unit_or_is_dimensionless():
     rows = describe(Config)
     assert len(rows) > 25
-    dimensionless = {"kinematics.fk_max_iterations", "kinematics.fk_condition_limit", "hal.board"}
+    dimensionless = {"kinematics.fk_max_iterations", "kinematics.fk_condition_limit", "hal.board",
+                     "dpram.instance"}
     for key, spec in rows:
         assert spec.unit or key in dimensionless or key.startswith(("hal.", "plant.")), key
