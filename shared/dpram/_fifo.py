@@ -1,0 +1,102 @@
+"""The setpoint FIFO: a single-producer / single-consumer ring of records.SETPOINT entries.
+
+Two free-running counters, each in its own cache line and each written by one side only:
+``head`` (entries pushed so far, the PC's) and ``tail`` (entries popped so far, the DSP's).
+Entry ``n`` lives in slot ``n & (capacity - 1)``; the level is ``head - tail`` (0 empty,
+``capacity`` full). A slot is a crc32 word and the entry's bytes.
+
+Producer: if ``head - tail == capacity`` the push is refused (FULL: the PC is too far ahead;
+nothing is overwritten, the DSP's next entries are intact); else it writes the slot (entry,
+then crc) and only then advances ``head``. Consumer: if ``tail == head`` the FIFO has run dry
+(EMPTY: an underflow, the DSP's supervisor decides to hold); else it copies the slot, checks
+its crc, and only then advances ``tail``, which hands the slot back. Neither side ever waits.
+On x86-64 the stores are seen in order, so the crc never fails; on a weaker memory order it
+refuses a slot seen before its bytes (TORN, ``tail`` not advanced: the next pop retries).
+"""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+from shared.dpram._seqlock import RecordBytes, Status
+
+_crc32 = zlib.crc32
+
+
+class _Ring:
+    """Views of the FIFO's counters and slots shared by both ends."""
+
+    __slots__ = ("capacity", "_mask", "_head", "_tail", "_slots")
+
+    def __init__(self, buf: memoryview, head: int, tail: int, slots: int, slot_bytes: int,
+                 capacity: int, dtype: np.dtype):
+        self.capacity = capacity
+        self._mask = capacity - 1
+        self._head = buf[head:head + 8].cast("Q")
+        self._tail = buf[tail:tail + 8].cast("Q")
+        n = dtype.itemsize
+        self._slots = [(buf[at:at + 8].cast("Q"), buf[at + 8:at + 8 + n])
+                       for at in range(slots, slots + capacity * slot_bytes, slot_bytes)]
+
+    def level(self) -> int:
+        """Entries waiting (pushed, not yet popped): 0..capacity."""
+        return self._head[0] - self._tail[0]
+
+
+class FifoProducer(_Ring):
+    """The PC's end: ``push``. ``full``: pushes refused because the FIFO was full."""
+
+    __slots__ = ("_src", "full")
+
+    def __init__(self, *args):
+        super().__init__(*args)
+        self._src = RecordBytes(args[-1])
+        self.full = 0
+
+    def push(self, entry) -> Status:
+        """Append ``entry`` (one records.SETPOINT): OK, or FULL (not pushed). Never waits."""
+        src = self._src.get(entry)
+        if src is None:
+            return Status.BAD_RECORD
+        head = self._head[0]
+        if head - self._tail[0] >= self.capacity:
+            self.full += 1
+            return Status.FULL
+        crc, data = self._slots[head & self._mask]
+        data[:] = src
+        crc[0] = _crc32(src)
+        self._head[0] = head + 1
+        return Status.OK
+
+
+class FifoConsumer(_Ring):
+    """The DSP's end: ``pop``. ``underflows``: pops that found it empty; ``torn``: pops that
+    found a slot whose crc did not match its bytes (not popped)."""
+
+    __slots__ = ("_dst", "underflows", "torn")
+
+    def __init__(self, *args):
+        super().__init__(*args)
+        self._dst = RecordBytes(args[-1])
+        self.underflows = 0
+        self.torn = 0
+
+    def pop(self, out) -> Status:
+        """Take the oldest entry into ``out``: OK, EMPTY (underflow; ``out`` untouched) or
+        TORN (not taken; ``out`` unspecified). Never waits."""
+        dst = self._dst.get(out)
+        if dst is None:
+            return Status.BAD_RECORD
+        tail = self._tail[0]
+        if self._head[0] == tail:
+            self.underflows += 1
+            return Status.EMPTY
+        crc, data = self._slots[tail & self._mask]
+        dst[:] = data
+        if _crc32(dst) != crc[0]:
+            self.torn += 1
+            return Status.TORN
+        self._tail[0] = tail + 1
+        return Status.OK

@@ -1,0 +1,146 @@
+"""The telemetry ring: the DSP writes one records.TELEMETRY every tick, the PC drains it.
+
+The writer never waits for the reader: when the reader falls behind by more than the ring,
+the oldest records are overwritten, and the reader counts each one it never got as lost.
+The writer's ``count`` word (records written so far) is the only shared counter; the reader's
+position is its own. Record ``n`` lives in slot ``n & (capacity - 1)``, a seqlock block whose
+``seq`` is ``2n + 1`` while record ``n`` is written and ``2n + 2`` once it is whole, so a
+reader knows not only that a slot is whole but which record it holds: a slot already holding
+a later record (lapped) is lost, counted, and skipped, never read as the record expected.
+"""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+from shared.dpram._seqlock import RecordBytes, Status
+
+_crc32 = zlib.crc32
+
+
+class _Slots:
+    __slots__ = ("capacity", "_mask", "_count", "_slots")
+
+    def __init__(self, buf: memoryview, count: int, slots: int, slot_bytes: int,
+                 capacity: int, dtype: np.dtype):
+        self.capacity = capacity
+        self._mask = capacity - 1
+        self._count = buf[count:count + 8].cast("Q")
+        n = dtype.itemsize
+        self._slots = [(buf[at:at + 16].cast("Q"), buf[at + 16:at + 16 + n])
+                       for at in range(slots, slots + capacity * slot_bytes, slot_bytes)]
+
+    def written(self) -> int:
+        """Records written so far."""
+        return self._count[0]
+
+
+class RingWriter(_Slots):
+    """The DSP's end: ``write`` one record a tick; it never waits and never fails for a
+    slow reader (continues the ring's count when re-attached)."""
+
+    __slots__ = ("_src",)
+
+    def __init__(self, *args):
+        super().__init__(*args)
+        self._src = RecordBytes(args[-1])
+
+    def write(self, rec) -> Status:
+        """Append ``rec`` (one records.TELEMETRY), overwriting the oldest slot if need be."""
+        src = self._src.get(rec)
+        if src is None:
+            return Status.BAD_RECORD
+        n = self._count[0]
+        ctl, data = self._slots[n & self._mask]
+        ctl[0] = 2 * n + 1
+        data[:] = src
+        ctl[1] = _crc32(src)
+        ctl[0] = 2 * n + 2
+        self._count[0] = n + 1
+        return Status.OK
+
+
+class RingReader(_Slots):
+    """The PC's end. ``next``: the number of the record it reads next; ``lost``: records
+    overwritten before it read them; ``retries``/``torn`` as for a mailbox reader."""
+
+    __slots__ = ("_dst", "_rows", "_attempts", "next", "lost", "retries", "torn")
+
+    def __init__(self, buf: memoryview, count: int, slots: int, slot_bytes: int,
+                 capacity: int, dtype: np.dtype, attempts: int):
+        super().__init__(buf, count, slots, slot_bytes, capacity, dtype)
+        self._dst = RecordBytes(dtype)
+        self._rows = (None, [])
+        self._attempts = range(attempts)
+        # A new reader starts with what the ring still holds.
+        self.next = max(0, self._count[0] - capacity)
+        self.lost = 0
+        self.retries = 0
+        self.torn = 0
+
+    def lag(self) -> int:
+        """Records written and not yet read (may exceed the capacity: those are being lost)."""
+        return self._count[0] - self.next
+
+    def read(self, out) -> Status:
+        """Copy the oldest unread record into ``out``: OK, EMPTY (none; ``out`` untouched) or
+        TORN (none this time; ``out`` unspecified). Skipped records add to ``lost``."""
+        dst = self._dst.get(out)
+        return Status.BAD_RECORD if dst is None else self._read(dst)
+
+    def _read(self, dst: memoryview) -> Status:
+        cap = self.capacity
+        for _ in self._attempts:
+            written = self._count[0]
+            n = self.next
+            if n >= written:
+                return Status.EMPTY
+            if written - n > cap:
+                # Overwritten: the writer is already past them.
+                self.lost += written - cap - n
+                self.next = n = written - cap
+            ctl, data = self._slots[n & self._mask]
+            want = 2 * n + 2
+            seq = ctl[0]
+            if seq > want:
+                # The writer is already (re)writing this slot with a later record.
+                self.lost += 1
+                self.next = n + 1
+                continue
+            if seq == want:
+                dst[:] = data
+                crc = ctl[1]
+                if ctl[0] == want and _crc32(dst) == crc:
+                    self.next = n + 1
+                    return Status.OK
+            self.retries += 1
+        self.torn += 1
+        return Status.TORN
+
+    def drain(self, out: np.ndarray) -> int:
+        """Read up to ``len(out)`` records into the rows of ``out`` (a caller-owned 1-d array of
+        the ring's dtype), oldest first; returns how many (0..len(out); -1: ``out`` is not
+        such an array). Stops at the first EMPTY or TORN."""
+        rows = self._row_views(out)
+        if rows is None:
+            return -1
+        k = 0
+        for row in rows:
+            if self._read(row) != Status.OK:
+                break
+            k += 1
+        return k
+
+    def _row_views(self, out) -> list[memoryview] | None:
+        if out is self._rows[0]:
+            return self._rows[1]
+        dtype = self._dst.dtype
+        if not (isinstance(out, np.ndarray) and out.dtype == dtype and out.ndim == 1
+                and out.flags.c_contiguous):
+            return None
+        flat = memoryview(out.view(np.uint8))
+        size = dtype.itemsize
+        self._rows = (out, [flat[i * size:(i + 1) * size] for i in range(len(out))])
+        return self._rows[1]

@@ -1,0 +1,138 @@
+"""A seqlock mailbox: one writer that never waits, readers that never accept a torn copy.
+
+A block is two 8-byte words and a payload: ``seq`` (odd while a write is under way, even
+when it is done, ``seq / 2`` writes so far) and ``crc32`` (of the payload as written), then
+the record's bytes. The writer stores seq+1, the payload, the crc, seq+2. A reader loads seq
+(odd: retry), copies the payload into its own record, loads the crc, loads seq again: the
+copy is whole only if seq did not move and the copy's crc32 is the stored one; otherwise it
+retries, a bounded number of times, and then reports TORN with its record unspecified.
+
+Why this holds in CPython (docs/dual-port-ram.md has the long form): each word is one
+aligned 8-byte store or load (memoryview of format 'Q'); the payload is copied with
+memcpy (memoryview slice assignment); on x86-64 (TSO) stores become visible in program
+order and loads are not reordered with loads, so seq brackets the payload. On a weaker
+order (aarch64) the brackets can leak; the crc32 of the payload then still refuses a mix of
+two writes (all but 2^-32 of them), so a reader gets a whole record, at worst one write old.
+
+Hot path: ``write`` and ``read`` take caller-owned records (0-d arrays of the block's dtype),
+allocate nothing that outlives the call and never raise: a record of another dtype gets
+Status.BAD_RECORD.
+"""
+
+from __future__ import annotations
+
+import enum
+import zlib
+
+import numpy as np
+
+_crc32 = zlib.crc32
+
+
+class Status(enum.IntEnum):
+    """Outcome of one hot-path call (the call never raises)."""
+
+    OK = 0              # done: a new record was read, written, pushed or popped
+    SAME = 1            # mailbox read: whole, but the same write as this reader's last read
+    EMPTY = 2           # nothing to read: mailbox never written, FIFO or ring empty
+    FULL = 3            # FIFO full: the entry was not pushed
+    TORN = 4            # every attempt found a write under way (or a bad checksum): no data
+    BAD_RECORD = 5      # the record passed is not one record of the block's dtype
+
+
+class RecordBytes:
+    """The byte view of the last record a caller passed (a cache: one identity check a call).
+
+    ``get(rec)`` returns a writable memoryview of ``rec``'s bytes, or None when ``rec`` is not
+    one C-contiguous record of ``dtype``; the view is built on the first call with a record
+    and reused while the caller passes the same record.
+    """
+
+    __slots__ = ("dtype", "_rec", "_view")
+
+    def __init__(self, dtype: np.dtype):
+        self.dtype = dtype
+        self._rec = None
+        self._view = None
+
+    def get(self, rec) -> memoryview | None:
+        if rec is self._rec:
+            return self._view
+        if not (isinstance(rec, np.ndarray) and rec.dtype == self.dtype and rec.shape == ()
+                and rec.flags.c_contiguous):
+            return None
+        self._rec, self._view = rec, memoryview(rec.reshape(1).view(np.uint8))
+        return self._view
+
+
+def block_views(buf: memoryview, offset: int, payload_bytes: int) -> tuple[memoryview, ...]:
+    """The two control words ('Q') and the payload bytes of the block at ``offset``."""
+    ctl = buf[offset:offset + 16].cast("Q")
+    return ctl, buf[offset + 16:offset + 16 + payload_bytes]
+
+
+class MailboxWriter:
+    """The one writer of a seqlock block (continues the block's sequence when re-attached)."""
+
+    __slots__ = ("_ctl", "_data", "_src", "seq")
+
+    def __init__(self, buf: memoryview, offset: int, dtype: np.dtype):
+        self._ctl, self._data = block_views(buf, offset, dtype.itemsize)
+        self._src = RecordBytes(dtype)
+        # A writer that died mid-write left seq odd: round up so the next write is whole.
+        self.seq = self._ctl[0] + (self._ctl[0] & 1)
+
+    def write(self, rec) -> Status:
+        """Publish ``rec`` (one record of the block's dtype). Never waits."""
+        src = self._src.get(rec)
+        if src is None:
+            return Status.BAD_RECORD
+        ctl = self._ctl
+        seq = self.seq
+        ctl[0] = seq + 1
+        self._data[:] = src
+        ctl[1] = _crc32(src)
+        ctl[0] = self.seq = seq + 2
+        return Status.OK
+
+
+class MailboxReader:
+    """A reader of a seqlock block. ``seq``: the sequence of its last whole read (0: none);
+    ``retries``: torn attempts detected and retried; ``torn``: reads that gave up."""
+
+    __slots__ = ("_ctl", "_data", "_dst", "_attempts", "seq", "retries", "torn")
+
+    def __init__(self, buf: memoryview, offset: int, dtype: np.dtype, attempts: int):
+        self._ctl, self._data = block_views(buf, offset, dtype.itemsize)
+        self._dst = RecordBytes(dtype)
+        self._attempts = range(attempts)
+        self.seq = 0
+        self.retries = 0
+        self.torn = 0
+
+    def writes(self) -> int:
+        """Writes completed so far (``seq // 2`` of the block, as it is now)."""
+        return self._ctl[0] >> 1
+
+    def read(self, out) -> Status:
+        """Copy the latest whole record into ``out``: OK (a new write), SAME (the write this
+        reader had already read), EMPTY (never written; ``out`` untouched) or TORN."""
+        dst = self._dst.get(out)
+        if dst is None:
+            return Status.BAD_RECORD
+        ctl, data = self._ctl, self._data
+        for _ in self._attempts:
+            seq = ctl[0]
+            if seq == 0:
+                return Status.EMPTY
+            if not seq & 1:
+                dst[:] = data
+                crc = ctl[1]
+                if ctl[0] == seq and _crc32(dst) == crc:
+                    if seq == self.seq:
+                        return Status.SAME
+                    self.seq = seq
+                    return Status.OK
+            self.retries += 1
+        self.torn += 1
+        return Status.TORN
