@@ -93,6 +93,8 @@ class Segment:
         self.path, self.bell_path = path, path + ".bell"
         self.side, self.owner, self.replaced = side, owner, replaced
         self._fd = fd
+        self._inode = os.fstat(fd).st_ino
+        self._bell_inode = None
         self._mm = mmap.mmap(fd, size)
         self.buf = memoryview(self._mm)
         h = read_header(self.buf)
@@ -139,6 +141,7 @@ class Segment:
             if os.path.exists(seg.bell_path):
                 os.unlink(seg.bell_path)  # a stale segment's bell
             make_bell(seg.bell_path)
+            seg._bell_inode = os.stat(seg.bell_path).st_ino
         except BaseException:
             seg.close()
             raise
@@ -189,9 +192,11 @@ class Segment:
             with side_words(self.buf, self.map, self.side) as words:
                 words[PID] = 0  # this side has gone (a peer sees it at once)
         if self.owner:
-            for p in (self.path, self.bell_path):
+            # Only what this process made: a supervisor may have replaced it meanwhile.
+            for p, inode in ((self.path, self._inode), (self.bell_path, self._bell_inode)):
                 try:
-                    os.unlink(p)
+                    if os.stat(p).st_ino == inode:
+                        os.unlink(p)
                 except FileNotFoundError:
                     pass
         try:
