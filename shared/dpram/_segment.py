@@ -225,6 +225,10 @@ def _remove_if_stale(path: str, timeout_ns: int, refuse: bool) -> str | None:
     try:
         st = os.fstat(fd)
         problem = _problem_of(fd, st.st_size)
+        age_s = time.time() - st.st_mtime
+        if problem and problem.startswith("not initialised") and age_s > timeout_ns * 1e-9:
+            # Its creator died between creating it and writing the magic.
+            return _unlink_inspected(path, st, f"{problem[:15]} for {age_s:.3g} s")
         if problem:
             raise StartupError(f"dual-port RAM {path}: exists and {problem}; not replaced "
                                f"(remove it by hand if no emulator uses it)")
@@ -237,17 +241,21 @@ def _remove_if_stale(path: str, timeout_ns: int, refuse: bool) -> str | None:
                 return None
             raise StartupError(f"dual-port RAM {path}: in use by PID {live} ({why}); a "
                                f"second instance needs another [dpram] instance name")
-        # Remove what we inspected, not a segment created since by someone else.
-        if stat.S_ISREG(st.st_mode) and os.stat(path).st_ino == st.st_ino:
-            os.unlink(path)
-            try:
-                os.unlink(path + ".bell")
-            except FileNotFoundError:
-                pass
-            return f"stale segment {path} replaced ({why})"
-        return None
+        return _unlink_inspected(path, st, why)
     finally:
         os.close(fd)
+
+
+def _unlink_inspected(path: str, st: os.stat_result, why: str) -> str | None:
+    """Remove the segment we inspected (and its bell), not one created since by another."""
+    if not (stat.S_ISREG(st.st_mode) and os.stat(path).st_ino == st.st_ino):
+        return None
+    os.unlink(path)
+    try:
+        os.unlink(path + ".bell")
+    except FileNotFoundError:
+        pass
+    return f"stale segment {path} removed ({why})"
 
 
 def reap(instance: str, timeout_ns: int, shm_dir: str = SHM_DIR) -> str | None:
