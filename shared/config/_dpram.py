@@ -32,6 +32,10 @@ class DpramConfig:
     heartbeat_timeout_s: float = param(1.0, "s", "a side whose heartbeat is older is dead (a "
                                        "segment with no live side is stale and replaced)",
                                        gt=0, le=60)
+    checksum: str = param("auto", "", "crc32 of every payload, a second guard beside the "
+                          "sequence counters: auto (on unless x86-64, whose store order makes "
+                          "the counters enough), on, off; the creator's choice holds",
+                          choices=("auto", "on", "off"))
     read_retries: int = param(8, "reads", "attempts of a torn mailbox or ring read before the "
                               "reader reports it torn", ge=1, le=1000)
 

@@ -72,19 +72,21 @@ class Dpram:
         self.side = side = segment.side
         buf, m = seg.buf, seg.map
         pc = side is Side.PC
+        crc = seg.checksum
         fifo = (buf, m.fifo_head, m.fifo_tail, m.fifo_slots, m.fifo_slot_bytes,
-                m.fifo_capacity, records.SETPOINT)
+                m.fifo_capacity, records.SETPOINT, crc)
         ring = (buf, m.telemetry_count, m.telemetry_slots, m.telemetry_slot_bytes,
-                m.telemetry_capacity, records.TELEMETRY)
+                m.telemetry_capacity, records.TELEMETRY, crc)
         self.setpoints = FifoProducer(*fifo) if pc else FifoConsumer(*fifo)
         if pc:
-            self.dynamics = MailboxWriter(buf, m.dynamics, records.DYNAMICS)
-            self.feedback = MailboxReader(buf, m.feedback, records.SERVO_FEEDBACK,
+            self.dynamics = MailboxWriter(buf, m.dynamics, records.DYNAMICS, crc)
+            self.feedback = MailboxReader(buf, m.feedback, records.SERVO_FEEDBACK, crc,
                                           read_retries)
             self.telemetry = RingReader(*ring, read_retries)
         else:
-            self.dynamics = MailboxReader(buf, m.dynamics, records.DYNAMICS, read_retries)
-            self.feedback = MailboxWriter(buf, m.feedback, records.SERVO_FEEDBACK)
+            self.dynamics = MailboxReader(buf, m.dynamics, records.DYNAMICS, crc,
+                                          read_retries)
+            self.feedback = MailboxWriter(buf, m.feedback, records.SERVO_FEEDBACK, crc)
             self.telemetry = RingWriter(*ring)
         self.bell = Doorbell(seg.bell_path)
         self._own = side_words(buf, m, side)
@@ -95,7 +97,7 @@ class Dpram:
         """Create the segment of ``cfg`` (a config.dpram section) as ``side``; raises
         StartupError if a live instance holds the name (naming its PID)."""
         seg = Segment.create(cfg.instance, side, cfg.fifo_capacity, cfg.telemetry_capacity,
-                             _ns(cfg.heartbeat_timeout_s), shm_dir)
+                             _ns(cfg.heartbeat_timeout_s), cfg.checksum, shm_dir)
         return cls._open(seg, cfg)
 
     @classmethod

@@ -10,8 +10,9 @@ nothing is overwritten, the DSP's next entries are intact); else it writes the s
 then crc) and only then advances ``head``. Consumer: if ``tail == head`` the FIFO has run dry
 (EMPTY: an underflow, the DSP's supervisor decides to hold); else it copies the slot, checks
 its crc, and only then advances ``tail``, which hands the slot back. Neither side ever waits.
-On x86-64 the stores are seen in order, so the crc never fails; on a weaker memory order it
-refuses a slot seen before its bytes (TORN, ``tail`` not advanced: the next pop retries).
+On x86-64 the stores are seen in order, so the slot is whole once ``head`` says so (the crc
+is off there by default); on a weaker memory order the crc refuses a slot seen before its
+bytes (TORN, ``tail`` not advanced: the next pop retries).
 """
 
 from __future__ import annotations
@@ -28,11 +29,12 @@ _crc32 = zlib.crc32
 class _Ring:
     """Views of the FIFO's counters and slots shared by both ends."""
 
-    __slots__ = ("capacity", "_mask", "_head", "_tail", "_slots")
+    __slots__ = ("capacity", "_mask", "_head", "_tail", "_slots", "_crc")
 
     def __init__(self, buf: memoryview, head: int, tail: int, slots: int, slot_bytes: int,
-                 capacity: int, dtype: np.dtype):
+                 capacity: int, dtype: np.dtype, checksum: bool):
         self.capacity = capacity
+        self._crc = checksum
         self._mask = capacity - 1
         self._head = buf[head:head + 8].cast("Q")
         self._tail = buf[tail:tail + 8].cast("Q")
@@ -52,7 +54,7 @@ class FifoProducer(_Ring):
 
     def __init__(self, *args):
         super().__init__(*args)
-        self._src = RecordBytes(args[-1])
+        self._src = RecordBytes(args[-2])
         self.full = 0
 
     def push(self, entry) -> Status:
@@ -66,7 +68,8 @@ class FifoProducer(_Ring):
             return Status.FULL
         crc, data = self._slots[head & self._mask]
         data[:] = src
-        crc[0] = _crc32(src)
+        if self._crc:
+            crc[0] = _crc32(src)
         self._head[0] = head + 1
         return Status.OK
 
@@ -79,7 +82,7 @@ class FifoConsumer(_Ring):
 
     def __init__(self, *args):
         super().__init__(*args)
-        self._dst = RecordBytes(args[-1])
+        self._dst = RecordBytes(args[-2])
         self.underflows = 0
         self.torn = 0
 
@@ -95,7 +98,7 @@ class FifoConsumer(_Ring):
             return Status.EMPTY
         crc, data = self._slots[tail & self._mask]
         dst[:] = data
-        if _crc32(dst) != crc[0]:
+        if self._crc and _crc32(dst) != crc[0]:
             self.torn += 1
             return Status.TORN
         self._tail[0] = tail + 1

@@ -42,6 +42,7 @@ HEADER = np.dtype([
     ("magic", np.uint64),                    # b"SPMDPRAM", little-endian
     ("map_version", np.uint32),              # MAP_VERSION of the creator
     ("records_version", np.uint32),          # records.LAYOUT_VERSION of the creator
+    ("flags", np.uint32),                    # FLAG_CRC32: payloads carry their crc32
     ("header_bytes", np.uint64),             # offset of the first block after the sides
     ("segment_bytes", np.uint64),            # size of the whole segment
     ("fifo_capacity", np.uint64),            # setpoint FIFO slots (power of two)
@@ -56,6 +57,18 @@ HEADER = np.dtype([
     ("header_crc32", np.uint32),             # zlib.crc32 of every header byte before this field
 ], align=True)
 HEADER_CRC_OFFSET = HEADER.fields["header_crc32"][1]
+FLAG_CRC32 = 1
+# Where stores are seen in program order and loads are not reordered (x86-64's TSO), the
+# sequence counters alone make a torn read detectable; elsewhere the crc32 is the guard.
+TSO_MACHINES = ("x86_64", "amd64", "i386", "i686", "x86")
+
+
+def resolve_checksum(choice: str, machine: str) -> bool:
+    """Whether payloads carry a crc32: ``choice`` is 'on', 'off' or 'auto' (on unless
+    ``machine``, as platform.machine() names it, is an x86)."""
+    if choice == "auto":
+        return machine.lower() not in TSO_MACHINES
+    return choice == "on"
 
 # Each side's words, written only by that side (single aligned 8-byte stores: no seqlock).
 SIDE_FIELDS = ("pid", "heartbeat", "heartbeat_ns", "state", "faults", "command")
@@ -123,9 +136,11 @@ def header_crc(buf) -> int:
     return zlib.crc32(buf[:HEADER_CRC_OFFSET])
 
 
-def new_header(m: SegmentMap, instance: str, creator_pid: int, created_ns: int) -> np.ndarray:
+def new_header(m: SegmentMap, instance: str, creator_pid: int, created_ns: int,
+               flags: int) -> np.ndarray:
     """The header of a segment with map ``m``, checksum set (magic last, by the caller)."""
     h = np.zeros((), HEADER)
+    h["flags"] = flags
     h["magic"] = MAGIC
     h["map_version"], h["records_version"] = MAP_VERSION, records.LAYOUT_VERSION
     h["header_bytes"], h["segment_bytes"] = m.header_bytes, m.segment_bytes
@@ -167,6 +182,9 @@ def header_problem(buf, file_bytes: int) -> str | None:
         if int(h[key]) != ours:
             return (f"another layout version: {key} {int(h[key])}, expected {ours} (the peer "
                     f"was built from other sources)")
+    if int(h["flags"]) & ~FLAG_CRC32:
+        return (f"another layout version: flags {int(h['flags']):#x}, expected bits of "
+                f"{FLAG_CRC32:#x}")
     fifo, tele = int(h["fifo_capacity"]), int(h["telemetry_capacity"])
     for key, n in (("fifo_capacity", fifo), ("telemetry_capacity", tele)):
         if n < 2 or n & (n - 1):

@@ -21,11 +21,12 @@ _crc32 = zlib.crc32
 
 
 class _Slots:
-    __slots__ = ("capacity", "_mask", "_count", "_slots")
+    __slots__ = ("capacity", "_mask", "_count", "_slots", "_crc")
 
     def __init__(self, buf: memoryview, count: int, slots: int, slot_bytes: int,
-                 capacity: int, dtype: np.dtype):
+                 capacity: int, dtype: np.dtype, checksum: bool):
         self.capacity = capacity
+        self._crc = checksum
         self._mask = capacity - 1
         self._count = buf[count:count + 8].cast("Q")
         n = dtype.itemsize
@@ -45,7 +46,7 @@ class RingWriter(_Slots):
 
     def __init__(self, *args):
         super().__init__(*args)
-        self._src = RecordBytes(args[-1])
+        self._src = RecordBytes(args[-2])
 
     def write(self, rec) -> Status:
         """Append ``rec`` (one records.TELEMETRY), overwriting the oldest slot if need be."""
@@ -56,7 +57,8 @@ class RingWriter(_Slots):
         ctl, data = self._slots[n & self._mask]
         ctl[0] = 2 * n + 1
         data[:] = src
-        ctl[1] = _crc32(src)
+        if self._crc:
+            ctl[1] = _crc32(src)
         ctl[0] = 2 * n + 2
         self._count[0] = n + 1
         return Status.OK
@@ -69,8 +71,8 @@ class RingReader(_Slots):
     __slots__ = ("_dst", "_rows", "_attempts", "next", "lost", "retries", "torn")
 
     def __init__(self, buf: memoryview, count: int, slots: int, slot_bytes: int,
-                 capacity: int, dtype: np.dtype, attempts: int):
-        super().__init__(buf, count, slots, slot_bytes, capacity, dtype)
+                 capacity: int, dtype: np.dtype, checksum: bool, attempts: int):
+        super().__init__(buf, count, slots, slot_bytes, capacity, dtype, checksum)
         self._dst = RecordBytes(dtype)
         self._rows = (None, [])
         self._attempts = range(attempts)
@@ -112,7 +114,7 @@ class RingReader(_Slots):
             if seq == want:
                 dst[:] = data
                 crc = ctl[1]
-                if ctl[0] == want and _crc32(dst) == crc:
+                if ctl[0] == want and (not self._crc or _crc32(dst) == crc):
                     self.next = n + 1
                     return Status.OK
             self.retries += 1

@@ -15,11 +15,13 @@ from __future__ import annotations
 
 import mmap
 import os
+import platform
 import stat
 import time
 
 from shared.dpram._doorbell import make_bell
 from shared.dpram._map import (
+    FLAG_CRC32,
     HEADER,
     HEARTBEAT_NS,
     PID,
@@ -28,6 +30,7 @@ from shared.dpram._map import (
     header_problem,
     new_header,
     read_header,
+    resolve_checksum,
     segment_map,
 )
 from shared.errors import StartupError
@@ -86,7 +89,8 @@ class Segment:
     """An open mapping of a segment, held by one side. ``buf`` is its memoryview; ``map``
     its SegmentMap; ``side`` the side this process plays (its PID is in that side's words
     until ``close``); ``owner`` whether this process created it (and so removes it on
-    ``close``); ``replaced`` what stale segment ``create`` replaced, if any."""
+    ``close``); ``replaced`` what stale segment ``create`` replaced, if any; ``checksum``
+    whether payloads carry a crc32 (the creator's choice, in the header's flags)."""
 
     def __init__(self, path: str, fd: int, size: int, side: Side, owner: bool,
                  replaced: str | None):
@@ -99,6 +103,7 @@ class Segment:
         self.buf = memoryview(self._mm)
         h = read_header(self.buf)
         self.map = segment_map(int(h["fifo_capacity"]), int(h["telemetry_capacity"]))
+        self.checksum = bool(int(h["flags"]) & FLAG_CRC32)
         self.closed = False
 
     def _claim(self) -> None:
@@ -108,10 +113,10 @@ class Segment:
 
     @classmethod
     def create(cls, instance: str, side: Side, fifo_capacity: int, telemetry_capacity: int,
-               timeout_ns: int, shm_dir: str = SHM_DIR) -> Segment:
+               timeout_ns: int, checksum: str = "auto", shm_dir: str = SHM_DIR) -> Segment:
         """Create the segment (zeroed, header written, magic last) and its bell, as ``side``;
         replace a stale one; raise StartupError naming the PID if a live one holds the name,
-        or saying what is wrong with an unreadable one."""
+        or saying what is wrong with an unreadable one. ``checksum``: 'auto', 'on', 'off'."""
         path = segment_path(instance, shm_dir)
         m = segment_map(fifo_capacity, telemetry_capacity)
         replaced = None
@@ -127,7 +132,9 @@ class Segment:
         try:
             os.fchmod(fd, 0o600)
             os.ftruncate(fd, m.segment_bytes)
-            header = new_header(m, instance, os.getpid(), time.perf_counter_ns()).tobytes()
+            flags = FLAG_CRC32 if resolve_checksum(checksum, platform.machine()) else 0
+            header = new_header(m, instance, os.getpid(), time.perf_counter_ns(),
+                                flags).tobytes()
             os.pwrite(fd, header[8:], 8)
             seg = cls(path, fd, m.segment_bytes, side, True, replaced)
         except BaseException:

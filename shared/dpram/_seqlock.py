@@ -1,11 +1,12 @@
 """A seqlock mailbox: one writer that never waits, readers that never accept a torn copy.
 
 A block is two 8-byte words and a payload: ``seq`` (odd while a write is under way, even
-when it is done, ``seq / 2`` writes so far) and ``crc32`` (of the payload as written), then
-the record's bytes. The writer stores seq+1, the payload, the crc, seq+2. A reader loads seq
-(odd: retry), copies the payload into its own record, loads the crc, loads seq again: the
-copy is whole only if seq did not move and the copy's crc32 is the stored one; otherwise it
-retries, a bounded number of times, and then reports TORN with its record unspecified.
+when it is done, ``seq / 2`` writes so far) and ``crc32`` (of the payload as written, when
+the segment's FLAG_CRC32 is set; else 0), then the record's bytes. The writer stores seq+1,
+the payload, the crc, seq+2. A reader loads seq (odd: retry), copies the payload into its
+own record, loads the crc, loads seq again: the copy is whole only if seq did not move (and,
+with the flag, the copy's crc32 is the stored one); otherwise it retries, a bounded number
+of times, and then reports TORN with its record unspecified.
 
 Why this holds in CPython (docs/dual-port-ram.md has the long form): each word is one
 aligned 8-byte store or load (memoryview of format 'Q'); the payload is copied with
@@ -13,6 +14,7 @@ memcpy (memoryview slice assignment); on x86-64 (TSO) stores become visible in p
 order and loads are not reordered with loads, so seq brackets the payload. On a weaker
 order (aarch64) the brackets can leak; the crc32 of the payload then still refuses a mix of
 two writes (all but 2^-32 of them), so a reader gets a whole record, at worst one write old.
+The crc is on by default except on x86-64 (config ``dpram.checksum``; the creator decides).
 
 Hot path: ``write`` and ``read`` take caller-owned records (0-d arrays of the block's dtype),
 allocate nothing that outlives the call and never raise: a record of another dtype gets
@@ -74,11 +76,12 @@ def block_views(buf: memoryview, offset: int, payload_bytes: int) -> tuple[memor
 class MailboxWriter:
     """The one writer of a seqlock block (continues the block's sequence when re-attached)."""
 
-    __slots__ = ("_ctl", "_data", "_src", "seq")
+    __slots__ = ("_ctl", "_data", "_src", "_crc", "seq")
 
-    def __init__(self, buf: memoryview, offset: int, dtype: np.dtype):
+    def __init__(self, buf: memoryview, offset: int, dtype: np.dtype, checksum: bool):
         self._ctl, self._data = block_views(buf, offset, dtype.itemsize)
         self._src = RecordBytes(dtype)
+        self._crc = checksum
         # A writer that died mid-write left seq odd: round up so the next write is whole.
         self.seq = self._ctl[0] + (self._ctl[0] & 1)
 
@@ -91,7 +94,8 @@ class MailboxWriter:
         seq = self.seq
         ctl[0] = seq + 1
         self._data[:] = src
-        ctl[1] = _crc32(src)
+        if self._crc:
+            ctl[1] = _crc32(src)
         ctl[0] = self.seq = seq + 2
         return Status.OK
 
@@ -100,11 +104,13 @@ class MailboxReader:
     """A reader of a seqlock block. ``seq``: the sequence of its last whole read (0: none);
     ``retries``: torn attempts detected and retried; ``torn``: reads that gave up."""
 
-    __slots__ = ("_ctl", "_data", "_dst", "_attempts", "seq", "retries", "torn")
+    __slots__ = ("_ctl", "_data", "_dst", "_crc", "_attempts", "seq", "retries", "torn")
 
-    def __init__(self, buf: memoryview, offset: int, dtype: np.dtype, attempts: int):
+    def __init__(self, buf: memoryview, offset: int, dtype: np.dtype, checksum: bool,
+                 attempts: int):
         self._ctl, self._data = block_views(buf, offset, dtype.itemsize)
         self._dst = RecordBytes(dtype)
+        self._crc = checksum
         self._attempts = range(attempts)
         self.seq = 0
         self.retries = 0
@@ -128,7 +134,7 @@ class MailboxReader:
             if not seq & 1:
                 dst[:] = data
                 crc = ctl[1]
-                if ctl[0] == seq and _crc32(dst) == crc:
+                if ctl[0] == seq and (not self._crc or _crc32(dst) == crc):
                     if seq == self.seq:
                         return Status.SAME
                     self.seq = seq

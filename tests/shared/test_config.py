@@ -226,6 +226,6 @@ def test_every_parameter_documents_its_unit_or_is_dimensionless():
     rows = describe(Config)
     assert len(rows) > 25
     dimensionless = {"kinematics.fk_max_iterations", "kinematics.fk_condition_limit", "hal.board",
-                     "dpram.instance"}
+                     "dpram.instance", "dpram.checksum"}
     for key, spec in rows:
         assert spec.unit or key in dimensionless or key.startswith(("hal.", "plant.")), key

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import dataclasses
 
 import numpy as np
 import pytest
@@ -25,6 +26,8 @@ def setpoint(tick: int) -> np.ndarray:
 
 @pytest.fixture
 def fifo(cfg):
+    """Both ends of a FIFO with the crc32 guard on (it matters for a torn slot only)."""
+    cfg = dataclasses.replace(cfg, checksum="on")
     pc = Dpram.create(cfg)
     try:
         dsp = Dpram.attach(cfg)

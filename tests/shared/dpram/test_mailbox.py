@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -9,8 +11,10 @@ from shared import records
 from shared.dpram import Dpram, Status
 
 
-@pytest.fixture
-def pair(cfg):
+@pytest.fixture(params=["off", "on"])
+def pair(cfg, request):
+    """Both sides, without and with the crc32 guard."""
+    cfg = dataclasses.replace(cfg, checksum=request.param)
     pc = Dpram.create(cfg)
     try:
         dsp = Dpram.attach(cfg)
@@ -80,16 +84,17 @@ def test_a_write_under_way_is_retried_then_reported_torn(pair):
     assert (pc.feedback.retries, pc.feedback.torn) == (8, 1)
 
 
-def test_a_payload_that_does_not_match_its_crc_is_reported_torn(pair):
+def test_a_payload_that_does_not_match_its_crc_is_reported_torn(cfg):
     """The ordering-independent guard: bytes of another write under an even seq."""
-    pc, dsp = pair
-    dsp.feedback.write(feedback(1))
-    data = dsp.feedback._data
-    data[8] ^= 0xFF
-    out = np.zeros((), records.SERVO_FEEDBACK)
-    assert pc.feedback.read(out) == Status.TORN
-    data[8] ^= 0xFF
-    assert pc.feedback.read(out) == Status.OK and out["tick"] == 1
+    cfg = dataclasses.replace(cfg, checksum="on")
+    with Dpram.create(cfg) as pc, Dpram.attach(cfg) as dsp:
+        dsp.feedback.write(feedback(1))
+        data = dsp.feedback._data
+        data[8] ^= 0xFF
+        out = np.zeros((), records.SERVO_FEEDBACK)
+        assert pc.feedback.read(out) == Status.TORN
+        data[8] ^= 0xFF
+        assert pc.feedback.read(out) == Status.OK and out["tick"] == 1
 
 
 def test_a_reattached_writer_continues_the_sequence_after_one_died_mid_write(cfg):

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
+import pytest
 
 from shared import records
 from shared.dpram import Dpram, Status
@@ -13,10 +15,13 @@ from tests.shared.dpram.procs import CTX, child, write_feedback
 N_WRITES = 1_000_000
 
 
-def test_no_torn_read_is_ever_accepted_from_a_full_speed_writer(cfg):
+@pytest.mark.parametrize("checksum", ["off", "on"])
+def test_no_torn_read_is_ever_accepted_from_a_full_speed_writer(cfg, checksum):
     """Every word of every record written is the write's number k (1..N): a whole copy has
     all words equal, and k never goes back. The reader reads as fast as it can while the
-    DSP-side child writes N_WRITES records; every OK read is checked."""
+    DSP-side child writes N_WRITES records; every OK read is checked. Without the crc32 the
+    sequence counters alone hold (x86-64 here); with it, both guards do."""
+    cfg = dataclasses.replace(cfg, checksum=checksum)
     pc = Dpram.create(cfg)
     try:
         ready, go = CTX.Event(), CTX.Event()
@@ -44,7 +49,7 @@ def test_no_torn_read_is_ever_accepted_from_a_full_speed_writer(cfg):
             proc.join(30)
             assert proc.exitcode == 0
         fb = pc.feedback
-        print(f"\n{N_WRITES} writes; {accepted} reads accepted, {fb.retries} torn attempts "
+        print(f"\ncrc32 {checksum}: {N_WRITES} writes; {accepted} reads accepted, {fb.retries} torn attempts "
               f"detected and retried, {fb.torn} reads gave up (TORN)")
         assert bad == 0, f"{bad} of {accepted} accepted reads were torn or went back"
         assert last == N_WRITES, f"the last record read was write {last} of {N_WRITES}"
