@@ -1,5 +1,6 @@
-"""Benchmark of the dual-port RAM: every hot-path call, hot and in a paced 1 kHz loop, the
-crc32 guard's share, and the doorbell's wake-up latency between two processes.
+"""Benchmark of the dual-port RAM: every hot-path call, hot and in a paced 1 kHz loop, without
+and with the crc32 guard, the guard's own cost, and the doorbell's wake-up latency between two
+processes.
 
     PYTHONPATH=. .venv/bin/python scripts/bench_dpram.py [--ticks 3000] [--rings 2000]
 
@@ -92,7 +93,7 @@ def paced(calls: dict, n: int) -> dict:
 
 
 def crc_share() -> None:
-    print("\ncrc32 guard (zlib.crc32 over the record's bytes; a write computes one, a read one):")
+    print("crc32 guard (zlib.crc32 over the record's bytes; a write computes one, a read one):")
     for name, dt in (("setpoint", records.SETPOINT), ("servo_feedback", records.SERVO_FEEDBACK),
                      ("dynamics", records.DYNAMICS), ("telemetry", records.TELEMETRY)):
         view = memoryview(np.zeros(1, dt).view(np.uint8))
@@ -159,18 +160,21 @@ def main() -> None:
     ap.add_argument("--hot", type=int, default=20000, help="back-to-back calls of each kind")
     ap.add_argument("--rings", type=int, default=2000, help="doorbell rings at 1 kHz")
     args = ap.parse_args()
-    cfg = DpramConfig(instance=f"bench-{os.getpid()}")
-    with Dpram.create(cfg) as pc:
-        with Dpram.attach(cfg) as dsp:
+    for checksum in ("off", "on"):
+        cfg = DpramConfig(instance=f"bench-{os.getpid()}", checksum=checksum)
+        with Dpram.create(cfg) as pc, Dpram.attach(cfg) as dsp:
             calls = hot_path_calls(pc, dsp)
-            print(f"hot: back to back, {args.hot} calls each (us)")
+            print(f"crc32 guard {checksum}; hot: back to back, {args.hot} calls each (us)")
             for name, (call, before) in calls.items():
                 print(summary(f"  {name}", timed(call, before, args.hot)))
-            print(f"\npaced: each call once per 1 ms tick, {args.ticks} ticks (us); target "
-                  f"median <= 2, p99 <= 20")
+            print(f"crc32 guard {checksum}; paced: each call once per 1 ms tick, {args.ticks} "
+                  f"ticks (us); target median <= 2, p99 <= 20")
             for name, us in paced(calls, args.ticks).items():
                 print(summary(f"  {name}", us))
-        crc_share()
+            print()
+    crc_share()
+    cfg = DpramConfig(instance=f"bench-{os.getpid()}")
+    with Dpram.create(cfg) as pc:
         doorbell_latency(cfg, pc, args.rings)
 
 if __name__ == "__main__":

@@ -166,10 +166,10 @@ class Dpram:
         return bool(pid)
 
     def close(self) -> None:
-        """Leave the segment (the creator removes it and its bell). Safe to call twice."""
+        """Leave the segment (the creator removes it and its bell). Safe to call twice. The
+        blocks' views are kept, so that a call after close still never raises (it lands in
+        memory no peer reads once the creator has gone); the mapping goes with this object."""
         self.bell.close()
-        for name in ("_own", "_peer"):
-            getattr(self, name).release()
         self.segment.close()
 
     def __enter__(self) -> Dpram:

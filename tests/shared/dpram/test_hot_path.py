@@ -61,3 +61,13 @@ def test_many_hot_path_calls_allocate_nothing_that_stays(pair):
     assert failed == 0
     assert after - before < 1024, f"{after - before} B kept over {N_CALLS} ticks"
     assert peak - before < 1024, f"{peak - before} B peak over {N_CALLS} ticks"
+
+
+def test_hot_path_calls_after_close_still_do_not_raise(cfg):
+    pc = Dpram.create(cfg)
+    dsp = Dpram.attach(cfg)
+    tick = calls(pc, dsp)
+    dsp.close()
+    pc.close()
+    assert tick(1)  # the blocks' memory outlives the segment's name
+    assert not dsp.bell.ring() and not pc.bell.wait(0)
