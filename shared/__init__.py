@@ -1,4 +1,4 @@
-"""Code shared by both processes: configuration, kinematics, and (later) the DPRAM map.
+"""Code shared by both processes: configuration, kinematics, the per-tick records, the DPRAM.
 
 This package imports nothing else of the project; ``hal``, ``dsp_node`` and ``pc_host``
 build on it.
