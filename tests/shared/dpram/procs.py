@@ -22,13 +22,16 @@ JOIN_S = 30.0
 
 @contextlib.contextmanager
 def child(target, *args):
-    """Run ``target(*args)`` in a spawned process; kill and join it however the test ends."""
+    """Run ``target(*args)`` in a spawned process; join it when the test's body is done (up
+    to JOIN_S), kill it at once when the body failed, and always reap it."""
     proc = CTX.Process(target=target, args=args, daemon=True)
     proc.start()
+    done = False
     try:
         yield proc
+        done = True
     finally:
-        if proc.is_alive():
+        if done and proc.is_alive():
             proc.join(JOIN_S)
         if proc.is_alive():
             os.kill(proc.pid, signal.SIGKILL)
