@@ -28,6 +28,7 @@ from shared.dpram._map import COMMAND, FAULTS, HEARTBEAT, HEARTBEAT_NS, STATE, S
 from shared.dpram._ring import RingReader, RingWriter
 from shared.dpram._segment import SHM_DIR, Segment, side_liveness, side_words
 from shared.dpram._seqlock import MailboxReader, MailboxWriter
+from shared.errors import StartupError
 
 
 class Command(enum.IntEnum):
@@ -67,8 +68,9 @@ class Dpram:
     status or a number and never raises.
     """
 
-    def __init__(self, segment: Segment, read_retries: int):
+    def __init__(self, segment: Segment, read_retries: int, heartbeat_timeout_ns: int):
         self.segment = seg = segment
+        self.heartbeat_timeout_ns = heartbeat_timeout_ns
         self.side = side = segment.side
         buf, m = seg.buf, seg.map
         pc = side is Side.PC
@@ -88,7 +90,11 @@ class Dpram:
                                           read_retries)
             self.feedback = MailboxWriter(buf, m.feedback, records.SERVO_FEEDBACK, crc)
             self.telemetry = RingWriter(*ring)
-        self.bell = Doorbell(seg.bell_path)
+        try:
+            self.bell = Doorbell(seg.bell_path)
+        except OSError as e:
+            raise StartupError(f"dual-port RAM {seg.path}: its doorbell {seg.bell_path}: "
+                               f"{e.strerror}") from None
         self._own = side_words(buf, m, side)
         self._peer = side_words(buf, m, Side(1 - side))
 
@@ -110,12 +116,10 @@ class Dpram:
     @classmethod
     def _open(cls, seg: Segment, cfg) -> Dpram:
         try:
-            dp = cls(seg, cfg.read_retries)
+            return cls(seg, cfg.read_retries, _ns(cfg.heartbeat_timeout_s))
         except BaseException:
             seg.close()
             raise
-        dp.heartbeat_timeout_ns = _ns(cfg.heartbeat_timeout_s)
-        return dp
 
     # ---- this side's own words -------------------------------------------------------------
     def beat(self, now_ns: int) -> None:

@@ -21,7 +21,7 @@ import zlib
 
 import numpy as np
 
-from shared.dpram._seqlock import RecordBytes, Status
+from shared.dpram._seqlock import _BAD_RECORD, _EMPTY, _FULL, _OK, _TORN, RecordBytes, Status
 
 _crc32 = zlib.crc32
 
@@ -61,17 +61,17 @@ class FifoProducer(_Ring):
         """Append ``entry`` (one records.SETPOINT): OK, or FULL (not pushed). Never waits."""
         src = self._src.get(entry)
         if src is None:
-            return Status.BAD_RECORD
+            return _BAD_RECORD
         head = self._head[0]
         if head - self._tail[0] >= self.capacity:
             self.full += 1
-            return Status.FULL
+            return _FULL
         crc, data = self._slots[head & self._mask]
         data[:] = src
         if self._crc:
             crc[0] = _crc32(src)
         self._head[0] = head + 1
-        return Status.OK
+        return _OK
 
 
 class FifoConsumer(_Ring):
@@ -82,7 +82,7 @@ class FifoConsumer(_Ring):
 
     def __init__(self, *args):
         super().__init__(*args)
-        self._dst = RecordBytes(args[-2])
+        self._dst = RecordBytes(args[-2], writable=True)
         self.underflows = 0
         self.torn = 0
 
@@ -91,15 +91,15 @@ class FifoConsumer(_Ring):
         TORN (not taken; ``out`` unspecified). Never waits."""
         dst = self._dst.get(out)
         if dst is None:
-            return Status.BAD_RECORD
+            return _BAD_RECORD
         tail = self._tail[0]
         if self._head[0] == tail:
             self.underflows += 1
-            return Status.EMPTY
+            return _EMPTY
         crc, data = self._slots[tail & self._mask]
         dst[:] = data
         if self._crc and _crc32(dst) != crc[0]:
             self.torn += 1
-            return Status.TORN
+            return _TORN
         self._tail[0] = tail + 1
-        return Status.OK
+        return _OK

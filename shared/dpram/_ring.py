@@ -15,7 +15,7 @@ import zlib
 
 import numpy as np
 
-from shared.dpram._seqlock import RecordBytes, Status
+from shared.dpram._seqlock import _BAD_RECORD, _EMPTY, _OK, _TORN, RecordBytes, Status
 
 _crc32 = zlib.crc32
 
@@ -52,7 +52,7 @@ class RingWriter(_Slots):
         """Append ``rec`` (one records.TELEMETRY), overwriting the oldest slot if need be."""
         src = self._src.get(rec)
         if src is None:
-            return Status.BAD_RECORD
+            return _BAD_RECORD
         n = self._count[0]
         ctl, data = self._slots[n & self._mask]
         ctl[0] = 2 * n + 1
@@ -61,7 +61,7 @@ class RingWriter(_Slots):
             ctl[1] = _crc32(src)
         ctl[0] = 2 * n + 2
         self._count[0] = n + 1
-        return Status.OK
+        return _OK
 
 
 class RingReader(_Slots):
@@ -73,7 +73,7 @@ class RingReader(_Slots):
     def __init__(self, buf: memoryview, count: int, slots: int, slot_bytes: int,
                  capacity: int, dtype: np.dtype, checksum: bool, attempts: int):
         super().__init__(buf, count, slots, slot_bytes, capacity, dtype, checksum)
-        self._dst = RecordBytes(dtype)
+        self._dst = RecordBytes(dtype, writable=True)
         self._rows = (None, [])
         self._attempts = range(attempts)
         # A new reader starts with what the ring still holds.
@@ -90,7 +90,7 @@ class RingReader(_Slots):
         """Copy the oldest unread record into ``out``: OK, EMPTY (none; ``out`` untouched) or
         TORN (none this time; ``out`` unspecified). Skipped records add to ``lost``."""
         dst = self._dst.get(out)
-        return Status.BAD_RECORD if dst is None else self._read(dst)
+        return _BAD_RECORD if dst is None else self._read(dst)
 
     def _read(self, dst: memoryview) -> Status:
         cap = self.capacity
@@ -98,7 +98,7 @@ class RingReader(_Slots):
             written = self._count[0]
             n = self.next
             if n >= written:
-                return Status.EMPTY
+                return _EMPTY
             if written - n > cap:
                 # Overwritten: the writer is already past them.
                 self.lost += written - cap - n
@@ -116,10 +116,10 @@ class RingReader(_Slots):
                 crc = ctl[1]
                 if ctl[0] == want and (not self._crc or _crc32(dst) == crc):
                     self.next = n + 1
-                    return Status.OK
+                    return _OK
             self.retries += 1
         self.torn += 1
-        return Status.TORN
+        return _TORN
 
     def drain(self, out: np.ndarray) -> int:
         """Read up to ``len(out)`` records into the rows of ``out`` (a caller-owned 1-d array of
@@ -130,7 +130,7 @@ class RingReader(_Slots):
             return -1
         k = 0
         for row in rows:
-            if self._read(row) != Status.OK:
+            if self._read(row) is not _OK:
                 break
             k += 1
         return k
@@ -140,7 +140,7 @@ class RingReader(_Slots):
             return self._rows[1]
         dtype = self._dst.dtype
         if not (isinstance(out, np.ndarray) and out.dtype == dtype and out.ndim == 1
-                and out.flags.c_contiguous):
+                and out.flags.c_contiguous and out.flags.writeable):
             return None
         flat = memoryview(out.view(np.uint8))
         size = dtype.itemsize

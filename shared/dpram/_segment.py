@@ -268,6 +268,7 @@ def _unlink_inspected(path: str, st: os.stat_result, why: str) -> str | None:
 def reap(instance: str, timeout_ns: int, shm_dir: str = SHM_DIR) -> str | None:
     """The supervisor's clean-up: remove ``instance``'s segment if it is stale (its creator
     was killed); returns what was removed, or None (absent, or live and left alone).
-    Raises StartupError for a segment it cannot read (it never removes what it cannot
-    identify)."""
+    Call it after reaping the child (waitpid): a zombie's PID still exists, so until then
+    only its dead heartbeat, after the timeout, makes the segment stale. Raises
+    StartupError for a segment it cannot read (it never removes what it cannot identify)."""
     return _remove_if_stale(segment_path(instance, shm_dir), timeout_ns, refuse=False)

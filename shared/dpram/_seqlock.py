@@ -42,18 +42,24 @@ class Status(enum.IntEnum):
     BAD_RECORD = 5      # the record passed is not one record of the block's dtype
 
 
+# Module constants: an enum member looked up on its class costs ~0.1 us a time in 3.11.
+_OK, _SAME, _EMPTY, _FULL, _TORN, _BAD_RECORD = Status
+
+
 class RecordBytes:
     """The byte view of the last record a caller passed (a cache: one identity check a call).
 
-    ``get(rec)`` returns a writable memoryview of ``rec``'s bytes, or None when ``rec`` is not
-    one C-contiguous record of ``dtype``; the view is built on the first call with a record
-    and reused while the caller passes the same record.
+    ``get(rec)`` returns a memoryview of ``rec``'s bytes, or None when ``rec`` is not one
+    C-contiguous record of ``dtype`` (or, for a reader's ``writable`` record, is read-only);
+    the view is built on the first call with a record and reused while the caller passes the
+    same record.
     """
 
-    __slots__ = ("dtype", "_rec", "_view")
+    __slots__ = ("dtype", "_writable", "_rec", "_view")
 
-    def __init__(self, dtype: np.dtype):
+    def __init__(self, dtype: np.dtype, writable: bool = False):
         self.dtype = dtype
+        self._writable = writable
         self._rec = None
         self._view = None
 
@@ -61,7 +67,7 @@ class RecordBytes:
         if rec is self._rec:
             return self._view
         if not (isinstance(rec, np.ndarray) and rec.dtype == self.dtype and rec.shape == ()
-                and rec.flags.c_contiguous):
+                and rec.flags.c_contiguous and (rec.flags.writeable or not self._writable)):
             return None
         self._rec, self._view = rec, memoryview(rec.reshape(1).view(np.uint8))
         return self._view
@@ -89,7 +95,7 @@ class MailboxWriter:
         """Publish ``rec`` (one record of the block's dtype). Never waits."""
         src = self._src.get(rec)
         if src is None:
-            return Status.BAD_RECORD
+            return _BAD_RECORD
         ctl = self._ctl
         seq = self.seq
         ctl[0] = seq + 1
@@ -97,7 +103,7 @@ class MailboxWriter:
         if self._crc:
             ctl[1] = _crc32(src)
         ctl[0] = self.seq = seq + 2
-        return Status.OK
+        return _OK
 
 
 class MailboxReader:
@@ -109,7 +115,7 @@ class MailboxReader:
     def __init__(self, buf: memoryview, offset: int, dtype: np.dtype, checksum: bool,
                  attempts: int):
         self._ctl, self._data = block_views(buf, offset, dtype.itemsize)
-        self._dst = RecordBytes(dtype)
+        self._dst = RecordBytes(dtype, writable=True)
         self._crc = checksum
         self._attempts = range(attempts)
         self.seq = 0
@@ -125,20 +131,20 @@ class MailboxReader:
         reader had already read), EMPTY (never written; ``out`` untouched) or TORN."""
         dst = self._dst.get(out)
         if dst is None:
-            return Status.BAD_RECORD
+            return _BAD_RECORD
         ctl, data = self._ctl, self._data
         for _ in self._attempts:
             seq = ctl[0]
             if seq == 0:
-                return Status.EMPTY
+                return _EMPTY
             if not seq & 1:
                 dst[:] = data
                 crc = ctl[1]
                 if ctl[0] == seq and (not self._crc or _crc32(dst) == crc):
                     if seq == self.seq:
-                        return Status.SAME
+                        return _SAME
                     self.seq = seq
-                    return Status.OK
+                    return _OK
             self.retries += 1
         self.torn += 1
-        return Status.TORN
+        return _TORN

@@ -114,3 +114,11 @@ def test_a_reattached_writer_continues_the_sequence_after_one_died_mid_write(cfg
             dsp.close()
     finally:
         pc.close()
+
+
+def test_a_read_only_record_is_refused_not_written(pair):
+    pc, dsp = pair
+    dsp.feedback.write(feedback(1))
+    out = np.zeros((), records.SERVO_FEEDBACK)
+    out.flags.writeable = False
+    assert pc.feedback.read(out) == Status.BAD_RECORD

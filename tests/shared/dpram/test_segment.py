@@ -236,3 +236,10 @@ def test_a_segment_left_uninitialised_by_a_dead_creator_is_replaced_once_old(cfg
         assert "not initialised for" in dp.segment.replaced
     finally:
         dp.close()
+
+
+def test_a_segment_without_its_doorbell_is_refused_saying_so(cfg):
+    with Dpram.create(cfg):
+        os.unlink(segment_path(cfg.instance) + ".bell")
+        with pytest.raises(StartupError, match=r"its doorbell .*\.bell: No such file"):
+            Dpram.attach(cfg)
