@@ -43,7 +43,7 @@ def calls(pc, dsp):
 def test_many_hot_path_calls_allocate_nothing_that_stays(pair):
     """tracemalloc over N_CALLS ticks: nothing kept, no temporary beyond a few ints.
 
-    Measured here: 184 B kept (the loop's own counters), 480 B peak (Python ints above 256
+    Measured here: 184 B kept (the loop's own counters), 400-480 B peak (Python ints above 256
     are made and freed on the way); bounds 1 KiB, about twice that. A hot path that built
     its record views on every call instead of caching them keeps ~4 KiB, peaks ~4.5 KiB."""
     tick = calls(*pair)
