@@ -142,8 +142,6 @@ class Segment:
             os.unlink(path)
             raise
         seg._claim()
-        # The magic last: a peer that reads 0 knows the segment is not ready.
-        os.pwrite(fd, header[:8], 0)
         try:
             if os.path.exists(seg.bell_path):
                 os.unlink(seg.bell_path)  # a stale segment's bell
@@ -152,6 +150,8 @@ class Segment:
         except BaseException:
             seg.close()
             raise
+        # The magic last: a peer that reads 0 knows the segment (and its bell) is not ready.
+        os.pwrite(fd, header[:8], 0)
         return seg
 
     @classmethod
