@@ -39,14 +39,9 @@ def child(target, *args):
         proc.close()
 
 
-def words_of(k: int, rec: np.ndarray) -> None:
-    """Fill every 8-byte word of ``rec`` (padding too) with ``k``: a record whose fields all
-    derive from one counter, so that a reader can check any copy for tears."""
-    rec.reshape(1).view(np.uint64)[:] = k
-
-
 def write_feedback(cfg, n_writes: int, ready, go) -> None:
-    """DSP side: write the feedback mailbox ``n_writes`` times as fast as it can."""
+    """DSP side: write the feedback mailbox ``n_writes`` times as fast as it can; every
+    8-byte word of write k (padding too) is k, so that a reader can check any copy."""
     dp = Dpram.attach(cfg, Side.DSP)
     try:
         rec = np.zeros((), records.SERVO_FEEDBACK)
