@@ -59,7 +59,8 @@ class FifoProducer(_Ring):
 
     def push(self, entry) -> Status:
         """Append ``entry`` (one records.SETPOINT): OK, or FULL (not pushed). Never waits."""
-        src = self._src.get(entry)
+        b = self._src
+        src = b.view if entry is b.rec else b.get(entry)
         if src is None:
             return _BAD_RECORD
         head = self._head[0]
@@ -89,7 +90,8 @@ class FifoConsumer(_Ring):
     def pop(self, out) -> Status:
         """Take the oldest entry into ``out``: OK, EMPTY (underflow; ``out`` untouched) or
         TORN (not taken; ``out`` unspecified). Never waits."""
-        dst = self._dst.get(out)
+        b = self._dst
+        dst = b.view if out is b.rec else b.get(out)
         if dst is None:
             return _BAD_RECORD
         tail = self._tail[0]

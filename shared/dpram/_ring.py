@@ -50,7 +50,8 @@ class RingWriter(_Slots):
 
     def write(self, rec) -> Status:
         """Append ``rec`` (one records.TELEMETRY), overwriting the oldest slot if need be."""
-        src = self._src.get(rec)
+        b = self._src
+        src = b.view if rec is b.rec else b.get(rec)
         if src is None:
             return _BAD_RECORD
         n = self._count[0]
@@ -89,7 +90,8 @@ class RingReader(_Slots):
     def read(self, out) -> Status:
         """Copy the oldest unread record into ``out``: OK, EMPTY (none; ``out`` untouched) or
         TORN (none this time; ``out`` unspecified). Skipped records add to ``lost``."""
-        dst = self._dst.get(out)
+        b = self._dst
+        dst = b.view if out is b.rec else b.get(out)
         return _BAD_RECORD if dst is None else self._read(dst)
 
     def _read(self, dst: memoryview) -> Status:

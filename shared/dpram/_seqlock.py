@@ -52,25 +52,26 @@ class RecordBytes:
     ``get(rec)`` returns a memoryview of ``rec``'s bytes, or None when ``rec`` is not one
     C-contiguous record of ``dtype`` (or, for a reader's ``writable`` record, is read-only);
     the view is built on the first call with a record and reused while the caller passes the
-    same record.
+    same record. The hot path checks ``rec is b.rec`` and takes ``b.view`` itself, calling
+    ``get`` only on a miss (a call is ~8 % of a mailbox write).
     """
 
-    __slots__ = ("dtype", "_writable", "_rec", "_view")
+    __slots__ = ("dtype", "_writable", "rec", "view")
 
     def __init__(self, dtype: np.dtype, writable: bool = False):
         self.dtype = dtype
         self._writable = writable
-        self._rec = None
-        self._view = None
+        self.rec = None
+        self.view = None
 
     def get(self, rec) -> memoryview | None:
-        if rec is self._rec:
-            return self._view
+        if rec is self.rec:
+            return self.view
         if not (isinstance(rec, np.ndarray) and rec.dtype == self.dtype and rec.shape == ()
                 and rec.flags.c_contiguous and (rec.flags.writeable or not self._writable)):
             return None
-        self._rec, self._view = rec, memoryview(rec.reshape(1).view(np.uint8))
-        return self._view
+        self.rec, self.view = rec, memoryview(rec.reshape(1).view(np.uint8))
+        return self.view
 
 
 def block_views(buf: memoryview, offset: int, payload_bytes: int) -> tuple[memoryview, ...]:
@@ -93,7 +94,8 @@ class MailboxWriter:
 
     def write(self, rec) -> Status:
         """Publish ``rec`` (one record of the block's dtype). Never waits."""
-        src = self._src.get(rec)
+        b = self._src
+        src = b.view if rec is b.rec else b.get(rec)
         if src is None:
             return _BAD_RECORD
         ctl = self._ctl
@@ -129,7 +131,8 @@ class MailboxReader:
     def read(self, out) -> Status:
         """Copy the latest whole record into ``out``: OK (a new write), SAME (the write this
         reader had already read), EMPTY (never written; ``out`` untouched) or TORN."""
-        dst = self._dst.get(out)
+        b = self._dst
+        dst = b.view if out is b.rec else b.get(out)
         if dst is None:
             return _BAD_RECORD
         ctl, data = self._ctl, self._data
