@@ -172,7 +172,8 @@ class Dpram:
     def close(self) -> None:
         """Leave the segment (the creator removes it and its bell). Safe to call twice. The
         blocks' views are kept, so that a call after close still never raises (it lands in
-        memory no peer reads once the creator has gone); the mapping goes with this object."""
+        the old mapping, which a peer still attached may read: do not use a closed side);
+        the mapping goes with this object."""
         self.bell.close()
         self.segment.close()
 
