@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import glob
 import itertools
 import os
 
@@ -19,8 +18,9 @@ def instance():
     """An instance name no other test or run uses; its segment and bell go after the test."""
     name = f"test-{os.getpid()}-{next(_counter)}"
     yield name
-    for path in glob.glob(segment_path(name) + "*"):
-        os.unlink(path)
+    for path in (segment_path(name), segment_path(name) + ".bell"):
+        if os.path.lexists(path):
+            os.unlink(path)
 
 
 @pytest.fixture
