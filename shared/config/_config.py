@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from shared import geometry
+from shared.config._dpram import DpramConfig
 from shared.config._dsp import DspConfig, watchdog_problems
 from shared.config._hal import HalConfig, PlantConfig
 from shared.config._machine import Actuator, Geometry, Leg, Machine, Platform, World
@@ -36,6 +37,7 @@ class Config:
     dsp: DspConfig = section(DspConfig, "servo loop timing")
     hal: HalConfig = section(HalConfig, "board backend")
     plant: PlantConfig = section(PlantConfig, "simulated plant (true parameters)")
+    dpram: DpramConfig = section(DpramConfig, "dual-port RAM (shared-memory segment)")
 
     @property
     def machine(self) -> Machine:

@@ -215,6 +215,8 @@ UNITLESS = {
     "kinematics.fk_max_iterations": "count: Newton steps",
     "kinematics.fk_condition_limit": "dimensionless: a ratio of matrix norms",
     "hal.board": "enum: a backend's name",
+    "dpram.instance": "text: the instance's name, part of the segment's name",
+    "dpram.checksum": "enum: auto | on | off",
     "hal.address": "text: a device path or host:port, the backend's to read",
     "hal.sim.integrator": "enum: a MuJoCo integrator's name",
     "hal.sim.closure_impedance": "dimensionless: MuJoCo's solimp d0, a fraction in (0, 1)",
