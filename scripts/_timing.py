@@ -9,6 +9,8 @@ import time
 
 import numpy as np
 
+from shared.clock import now_ns, sleep_until_ns
+
 
 def per_call_us(fn, args_list, repeat: int = 1) -> np.ndarray:
     """Wall time of each call ``fn(*args)`` in microseconds, ``repeat`` passes over the list."""
@@ -34,22 +36,18 @@ def paced_us(fn, args_list, period_ns: int = 1_000_000,
              spin_ns: int = 150_000) -> tuple[np.ndarray, int]:
     """Wall time (us) of each call ``fn(*args)``, one per tick of a loop paced like the host's.
 
-    Each tick sleeps to ``spin_ns`` before an absolute deadline (``next += period``, so no
-    drift accumulates), spins the rest, then times the call alone with perf_counter_ns.
-    Returns the samples and how many deadlines had already passed when a tick began. (A
-    stand-in for ``shared.clock.sleep_until_ns`` until that is on this branch.)
+    Each tick waits for an absolute deadline (``next += period``, so no drift accumulates)
+    with ``shared.clock.sleep_until_ns`` (sleep, then spin the last ``spin_ns``), then times
+    the call alone. Returns the samples and how many deadlines had already passed when a
+    tick began.
     """
     out = np.empty(len(args_list))
     late = 0
-    deadline = time.perf_counter_ns() + period_ns
+    deadline = now_ns() + period_ns
     for k, args in enumerate(args_list):
-        remaining = deadline - spin_ns - time.perf_counter_ns()
-        if remaining > 0:
-            time.sleep(remaining / 1e9)
-        elif deadline < time.perf_counter_ns():
+        if deadline < now_ns():
             late += 1
-        while time.perf_counter_ns() < deadline:
-            pass
+        sleep_until_ns(deadline, spin_ns)
         t0 = time.perf_counter_ns()
         fn(*args)
         out[k] = (time.perf_counter_ns() - t0) / 1e3

@@ -20,18 +20,9 @@ import numpy as np
 from _timing import per_call_us, summary  # scripts/_timing.py
 
 from shared import records
+from shared.clock import sleep_until_ns
 from shared.config._dpram import DpramConfig
 from shared.dpram import Dpram, Side, Status
-
-SPIN_NS = 200_000
-
-
-def sleep_until_ns(deadline_ns: int) -> None:
-    """Local pacing (shared.clock belongs to another part): sleep, then spin the last 0.2 ms."""
-    if (rest := deadline_ns - time.perf_counter_ns()) > SPIN_NS:
-        time.sleep((rest - SPIN_NS) * 1e-9)
-    while time.perf_counter_ns() < deadline_ns:
-        pass
 
 
 def hot_path_calls(pc: Dpram, dsp: Dpram) -> dict:
