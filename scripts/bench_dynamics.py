@@ -18,9 +18,9 @@ import time
 import numpy as np
 from _timing import per_call_us, summary  # scripts/_timing.py
 
-from pc_host.dynamics import DynamicsModel, PcCycle, warm_up
 from pc_host.trajectory import PaperTrajectory, sample_uniform
 from shared.config import load_config
+from shared.dynamics import DynamicsModel, PcCycle, warm_up
 from shared.kinematics import ForwardKinematics, Kinematics
 
 TARGET_US = 150.0

@@ -22,10 +22,10 @@ import numpy as np
 from _timing import paced_us, per_call_us, summary  # scripts/_timing.py
 from numba.core import event
 
-import pc_host.dynamics
-from pc_host.dynamics import PcCycle
+import shared.dynamics
 from pc_host.trajectory import PaperTrajectory, sample_uniform
 from shared.config import load_config
+from shared.dynamics import PcCycle
 from shared.kinematics import ForwardKinematics, Kinematics, kin_work_buffer
 from shared.kinematics import kernels as k
 from shared.numba_cache import compiled_signatures
@@ -40,7 +40,7 @@ def main() -> None:
     parser.add_argument("--paced-s", type=float, default=5.0, help="paced run, seconds")
     args = parser.parse_args()
     config = load_config()
-    pc_host.dynamics.warm_up()  # what the host process does before it reports ready
+    shared.dynamics.warm_up()  # what the host process does before it reports ready
     sample = sample_uniform(PaperTrajectory(), 1000.0)
     lengths, rates, _ = Kinematics(config.geometry).leg_motion(sample.pose, sample.pose_rate,
                                                                sample.pose_acc)

@@ -35,11 +35,11 @@ KERNEL_SOURCES = (
     "shared/records.py",          # the dynamics record's layout is compiled into the cycle
     "shared/kinematics/kernels.py",
     "shared/kinematics/_tuples.py",
-    "pc_host/dynamics/_params.py",
-    "pc_host/dynamics/_tuples.py",
-    "pc_host/dynamics/_kernels.py",
-    "pc_host/dynamics/_assemble.py",
-    "pc_host/dynamics/_cycle_kernel.py",
+    "shared/dynamics/_params.py",
+    "shared/dynamics/_tuples.py",
+    "shared/dynamics/_kernels.py",
+    "shared/dynamics/_assemble.py",
+    "shared/dynamics/_cycle_kernel.py",
 )
 
 

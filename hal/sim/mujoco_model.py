@@ -18,7 +18,7 @@ Model (all SI, base frame at the centre of the base joints' plane, z up):
   creep at cm/s;
 - one motor per slide: ctrl is the leg force in N (saturation is the amplifier's business).
 
-The model is independent of the controller's dynamic model (pc_host/dynamics), which is the
+The model is independent of the controller's dynamic model (shared/dynamics), which is the
 point: the dynamics tests use it as their reference.
 """
 

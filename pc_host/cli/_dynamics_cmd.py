@@ -9,7 +9,7 @@ import numpy as np
 
 from pc_host.cli._common import add_trajectory_arguments, leg_names, sampled_legs, stroke_warning
 from pc_host.csv_table import write_csv_file
-from pc_host.dynamics import DynamicsModel, summarise_forces
+from shared.dynamics import DynamicsModel, summarise_forces
 
 
 def add_parser(subparsers, parents) -> None:

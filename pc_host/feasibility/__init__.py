@@ -7,7 +7,7 @@ move's analytic peaks, a recording's rows) and compares, sample by sample:
 
 - the leg lengths with the stroke, the leg speed and acceleration with the actuator's limits,
   the Jacobian's 1-norm condition with the FK's singularity limit;
-- the nominal model's actuator forces (``pc_host.dynamics.DynamicsModel``): peak |u| per leg
+- the nominal model's actuator forces (``shared.dynamics.DynamicsModel``): peak |u| per leg
   with the peak force, RMS u per leg over the run with the rated (continuous) force.
 
 Every one of them is a violation when exceeded, and so is any NaN (a singular pose).

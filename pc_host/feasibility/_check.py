@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from pc_host.dynamics import DynamicsModel
 from pc_host.trajectory import Trajectory, TrajectorySample
 from shared.config import Config
+from shared.dynamics import DynamicsModel
 from shared.geometry import condition_number, jacobian
 from shared.kinematics import Kinematics
 

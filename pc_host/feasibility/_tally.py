@@ -3,7 +3,7 @@
 Every figure is the same whatever the chunks: the worst value is the first largest in time
 order (or the first NaN, which nothing later hides), the notes come from consecutive grid
 samples across chunk boundaries, and the forces' sums of squares are accumulated in sample
-order (``pc_host.dynamics.ForceAccumulator``).
+order (``shared.dynamics.ForceAccumulator``).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from pc_host.dynamics import ForceAccumulator
 from shared.config import Config
+from shared.dynamics import ForceAccumulator
 from shared.names import leg_label
 
 from . import _report as r

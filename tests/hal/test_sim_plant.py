@@ -8,8 +8,8 @@ import pytest
 
 from hal.sim._plant import Plant
 from hal.sim.mujoco_model import build_platform_model
-from pc_host.dynamics import DynamicsModel  # tests may import pc_host; hal/ may not
 from shared.config import load_config
+from shared.dynamics import DynamicsModel  # tests may import pc_host; hal/ may not
 from shared.kinematics import Kinematics, universal_joint_frames
 from tests.hal.sim_helpers import hold_command, run, static_forces
 

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from pc_host.cli import main
-from pc_host.dynamics import DynamicsModel
 from pc_host.feasibility import check_samples, check_trajectory
 from pc_host.trajectory import (
     PaperSmoothTrajectory,
@@ -18,6 +17,7 @@ from pc_host.trajectory import (
     sample_uniform,
 )
 from shared.config import load_config
+from shared.dynamics import DynamicsModel
 
 HEAVY = ["platform.mass_kg=250"]
 

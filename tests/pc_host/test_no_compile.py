@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from numba.core import event
 
-import pc_host.dynamics
+import shared.dynamics
 import shared.kinematics
-from pc_host.dynamics import DynamicsModel, PcCycle
+from shared.dynamics import DynamicsModel, PcCycle
 from shared.kinematics import FkStatus, ForwardKinematics
 from shared.numba_cache import compiled_signatures
 
@@ -17,7 +17,7 @@ from shared.numba_cache import compiled_signatures
 @pytest.fixture(scope="module")
 def warm():
     shared.kinematics.warm_up()
-    pc_host.dynamics.warm_up()
+    shared.dynamics.warm_up()
 
 
 def test_hot_calls_compile_nothing_even_with_a_non_contiguous_input(config, kin, warm):
@@ -58,5 +58,5 @@ def test_hot_calls_compile_nothing_even_with_a_non_contiguous_input(config, kin,
 
 def test_every_kernel_module_is_loaded_by_the_packages_and_counted(warm):
     counted = {name.rsplit(".", 1)[0] for name in compiled_signatures()}
-    assert counted >= {"shared.kinematics.kernels", "pc_host.dynamics._kernels",
-                       "pc_host.dynamics._assemble", "pc_host.dynamics._cycle_kernel"}
+    assert counted >= {"shared.kinematics.kernels", "shared.dynamics._kernels",
+                       "shared.dynamics._assemble", "shared.dynamics._cycle_kernel"}

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from pc_host.dynamics._tuples import (
+from shared.dynamics._tuples import (
     DYN_NARROW_ROWS,
     DYN_WORK_SIZE,
     dyn_work_buffer,

@@ -31,7 +31,7 @@ def test_the_list_holds_every_module_with_cached_kernels():
 
 
 def test_every_cached_kernel_is_stamped_by_the_guard():
-    import pc_host.dynamics  # noqa: F401  (imports every kernel module)
+    import shared.dynamics  # noqa: F401  (imports every kernel module)
 
     stamped = 0
     for rel in numba_cache.KERNEL_SOURCES:
@@ -57,7 +57,7 @@ def test_the_digest_follows_the_content_not_the_timestamp(tmp_path):
 
 
 def test_the_locator_stands_first_and_keeps_numbas_cache_location():
-    import pc_host.dynamics._assemble as asm
+    import shared.dynamics._assemble as asm
 
     numba_cache.install()
     numba_cache.install()
@@ -76,7 +76,7 @@ def test_the_locator_stands_first_and_keeps_numbas_cache_location():
 
 _PROBE = """
 import numpy as np
-from pc_host.dynamics import DynamicsModel
+from shared.dynamics import DynamicsModel
 from shared.config import load_config
 m, v, g = DynamicsModel(load_config().machine).mvg(np.zeros(6), np.zeros(6))
 print(repr(g.tolist()))
@@ -107,8 +107,8 @@ def test_an_edited_kinematics_kernel_reaches_the_dynamics_through_numba_cache_di
     after = probe()
     # The edit raises every leg's base point by 1 cm: the old machine code would print the
     # same G again; the new one prints G of the pose 1 cm higher.
-    from pc_host.dynamics import DynamicsModel
     from shared.config import load_config
+    from shared.dynamics import DynamicsModel
 
     _, _, expected = DynamicsModel(load_config().machine).mvg(np.array([0, 0, 0.01, 0, 0, 0]),
                                                               np.zeros(6))

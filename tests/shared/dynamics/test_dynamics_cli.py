@@ -8,9 +8,9 @@ import numpy as np
 
 from pc_host.cli import _dynamics_cmd
 from pc_host.cli._common import config_parent
-from pc_host.dynamics import DynamicsModel
 from pc_host.trajectory import load_trajectory, sample_uniform
 from shared.config import load_config
+from shared.dynamics import DynamicsModel
 from shared.kinematics import Kinematics
 
 

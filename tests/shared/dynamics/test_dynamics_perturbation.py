@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pc_host.dynamics import DynamicsModel, delay_perturbation
-from tests.pc_host.dynamics.dyn_cases import paper_states, random_states
+from shared.dynamics import DynamicsModel, delay_perturbation
+from tests.shared.dynamics.dyn_cases import paper_states, random_states
 
 
 def test_identical_values_give_zero(default_machine):

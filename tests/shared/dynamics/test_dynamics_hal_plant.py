@@ -14,9 +14,9 @@ import mujoco
 import numpy as np
 
 from hal.sim.mujoco_model import build_platform_model
-from pc_host.dynamics import DynamicsModel
-from tests.pc_host.dynamics.dyn_cases import paper_states, random_states
-from tests.pc_host.dynamics.mujoco_reference import (
+from shared.dynamics import DynamicsModel
+from tests.shared.dynamics.dyn_cases import paper_states, random_states
+from tests.shared.dynamics.mujoco_reference import (
     ChainLayout,
     closed_chain_forces,
     rotation_and_rates,

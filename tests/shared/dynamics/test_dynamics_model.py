@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pc_host.dynamics import DynamicsModel
-from tests.pc_host.dynamics.dyn_cases import random_states
+from shared.dynamics import DynamicsModel
+from tests.shared.dynamics.dyn_cases import random_states
 
 
 def test_batches_equal_single_calls(machine):

@@ -20,13 +20,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, types
 
-from pc_host.dynamics._kernels import (
+from shared import numba_cache
+from shared.dynamics._kernels import (
     joint_frames_into,
     platform_twist,
     twist_jacobian_inverse,
     wrench_into,
 )
-from pc_host.dynamics._params import (
+from shared.dynamics._params import (
     COM_P,
     DAMPING,
     DIST_C,
@@ -42,13 +43,12 @@ from pc_host.dynamics._params import (
     MASS_P,
     MASS_R,
 )
-from pc_host.dynamics._tuples import (
+from shared.dynamics._tuples import (
     DYN_MODEL_TYPE,
     DYN_NARROW_ROWS,
     dyn_model_from,
     dyn_work_from,
 )
-from shared import numba_cache
 from shared.kinematics.kernels import IN_MAT, IN_VEC, MAT, VEC, legs_into
 
 numba_cache.install()  # before the first @njit (see shared.numba_cache)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from shared.config import load_config
-from tests.pc_host.dynamics.dyn_cases import MACHINES
+from tests.shared.dynamics.dyn_cases import MACHINES
 
 
 @pytest.fixture(scope="session", params=sorted(MACHINES))

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from pc_host.dynamics import _assemble as asm
-from pc_host.dynamics._tuples import dyn_model_args, dyn_model_of, dyn_work_buffer
 from shared.config import Machine
+from shared.dynamics import _assemble as asm
+from shared.dynamics._tuples import dyn_model_args, dyn_model_of, dyn_work_buffer
 from shared.kernel_args import refused_argument
 
 
@@ -117,7 +117,7 @@ class DynamicsModel:
         joints), for checks of the power balance; potential energy is m g z of each COM in
         the base frame.
         """
-        from pc_host.dynamics._energy import energy
+        from shared.dynamics._energy import energy
 
         return energy(self.machine, self.model.frames, _vec6(pose, "pose"),
                       _vec6(pose_rate, "pose_rate"))

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pc_host.dynamics import DynamicsModel, PcCycle
 from shared.config import load_config
+from shared.dynamics import DynamicsModel, PcCycle
 from shared.kinematics import FkStatus, Kinematics
 from shared.records import DYNAMICS
-from tests.pc_host.dynamics.dyn_cases import random_states
+from tests.shared.dynamics.dyn_cases import random_states
 
 FLOAT_FIELDS = ("pose_m_rad", "pose_rate", "m_kg", "v_n", "g_n", "fk_residual_m")
 

@@ -15,16 +15,16 @@ import numba
 import numpy as np
 from numba import njit, types
 
-from pc_host.dynamics._assemble import mvg_at_state
-from pc_host.dynamics._kernels import joint_frames_into, twist_jacobian_inverse
-from pc_host.dynamics._tuples import (
+from shared import numba_cache
+from shared.dynamics._assemble import mvg_at_state
+from shared.dynamics._kernels import joint_frames_into, twist_jacobian_inverse
+from shared.dynamics._tuples import (
     DYN_MODEL_TYPE,
     DYN_NARROW_ROWS,
     DYN_WIDE_ROWS,
     dyn_model_from,
     dyn_work_views,
 )
-from shared import numba_cache
 from shared.kinematics import kernels as kk
 from shared.kinematics._tuples import FkSettings, split_work
 from shared.records import DYNAMICS

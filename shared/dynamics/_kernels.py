@@ -21,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from pc_host.dynamics._params import (
+from shared import numba_cache
+from shared.dynamics._params import (
     COM_P,
     DIST_C,
     DIST_R,
@@ -34,7 +35,6 @@ from pc_host.dynamics._params import (
     MASS_P,
     MASS_R,
 )
-from shared import numba_cache
 from shared.kinematics import kernels as kk
 
 numba_cache.install()  # before the first @njit (see shared.numba_cache)

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pc_host.dynamics import DynamicsModel
 from shared.config import load_config
+from shared.dynamics import DynamicsModel
 from tests.shared.pivot_case import LEG_ORDER, pivot_case
 
 

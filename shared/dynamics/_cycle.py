@@ -6,9 +6,9 @@ import time
 
 import numpy as np
 
-from pc_host.dynamics import _cycle_kernel as ck
-from pc_host.dynamics._tuples import dyn_model_args, dyn_model_of
 from shared.config import KinematicsSettings, Machine
+from shared.dynamics import _cycle_kernel as ck
+from shared.dynamics._tuples import dyn_model_args, dyn_model_of
 from shared.kinematics import fk_settings_of
 from shared.records import DYNAMICS
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pc_host.dynamics import DynamicsModel
 from pc_host.trajectory import load_trajectory
+from shared.dynamics import DynamicsModel
 from shared.kinematics import Kinematics
 
 H_S = 1e-4

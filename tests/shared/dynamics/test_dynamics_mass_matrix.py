@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pc_host.dynamics import DynamicsModel
 from shared.config import load_config
+from shared.dynamics import DynamicsModel
 from shared.kinematics import Kinematics
-from tests.pc_host.dynamics.dyn_cases import random_states
+from tests.shared.dynamics.dyn_cases import random_states
 
 
 def test_mass_matrix_is_symmetric_positive_definite(machine):

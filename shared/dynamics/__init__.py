@@ -1,4 +1,7 @@
-"""The PC's nominal dynamic model, eq. (6): u = M(X) l_ddot + V(X, X_dot) + G(X).
+"""The nominal dynamic model, eq. (6): u = M(X) l_ddot + V(X, X_dot) + G(X).
+
+The PC computes it every cycle (``PcCycle``); the DSP computes it once, at the homing pose,
+as the model its law runs on until the PC's first arrives: so it lives in ``shared``.
 
 All inertia effects of the moving platform with payload, each leg's cylinder (universal
 joint at the base, no spin about its axis) and rod (sliding in it, spherical joint at the
@@ -19,11 +22,11 @@ leg-length coordinates. Derivation: docs/dynamics.md. Public face:
 The kernels' caches are guarded by ``shared.numba_cache`` (content of every kernel source).
 """
 
-from pc_host.dynamics._cycle import PcCycle
-from pc_host.dynamics._model import DynamicsModel
-from pc_host.dynamics._perturbation import DelayPerturbation, delay_perturbation
-from pc_host.dynamics._summary import ForceAccumulator, ForceSummary, summarise_forces
-from pc_host.dynamics._warm import warm_up
+from shared.dynamics._cycle import PcCycle
+from shared.dynamics._model import DynamicsModel
+from shared.dynamics._perturbation import DelayPerturbation, delay_perturbation
+from shared.dynamics._summary import ForceAccumulator, ForceSummary, summarise_forces
+from shared.dynamics._warm import warm_up
 
 __all__ = ["DelayPerturbation", "DynamicsModel", "ForceAccumulator", "ForceSummary", "PcCycle",
            "delay_perturbation", "summarise_forces", "warm_up"]

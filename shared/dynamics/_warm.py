@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 import shared.kinematics
-from pc_host.dynamics import _assemble as asm
-from pc_host.dynamics._cycle import PcCycle
-from pc_host.dynamics._tuples import dyn_model_args, dyn_model_of, dyn_work_buffer
 from shared.config import Config
+from shared.dynamics import _assemble as asm
+from shared.dynamics._cycle import PcCycle
+from shared.dynamics._tuples import dyn_model_args, dyn_model_of, dyn_work_buffer
 
 
 def warm_up() -> None:

@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pc_host.dynamics import DynamicsModel
-from tests.pc_host.dynamics.dyn_cases import paper_states, random_states
-from tests.pc_host.dynamics.mujoco_reference import MujocoReference
+from shared.dynamics import DynamicsModel
+from tests.shared.dynamics.dyn_cases import paper_states, random_states
+from tests.shared.dynamics.mujoco_reference import MujocoReference
 
 # Measured worst: 5.0e-14 along the paper trajectory, 5.5e-15 at random states (both machines);
 # 1e-11 leaves a margin of 200; a tan -> sin slip in the joint terms gives 2e-8..3e-7.

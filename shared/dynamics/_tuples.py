@@ -18,9 +18,9 @@ import numba
 import numpy as np
 from numba import njit
 
-from pc_host.dynamics._params import N_PARAMS, pack_parameters
 from shared import kinematics as kt
 from shared import numba_cache
+from shared.dynamics._params import N_PARAMS, pack_parameters
 from shared.kinematics._tuples import (
     KIN_NARROW_ROWS,
     KIN_WIDE_ROWS,

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pc_host.dynamics import DynamicsModel
 from shared.config import load_config
+from shared.dynamics import DynamicsModel
 from shared.kinematics import Kinematics
-from tests.pc_host.dynamics.dyn_cases import MACHINES, paper_states, random_states
-from tests.pc_host.dynamics.mujoco_reference import rotation_and_rates
+from tests.shared.dynamics.dyn_cases import MACHINES, paper_states, random_states
+from tests.shared.dynamics.mujoco_reference import rotation_and_rates
 
 MASSLESS = [f"leg.{body}.{key}=0.0" for body in ("cylinder", "rod")
             for key in ("mass_kg", "inertia_axial_kgm2", "inertia_transverse_kgm2")]
