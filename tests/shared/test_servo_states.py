@@ -1,0 +1,23 @@
+"""The supervisor's states and fault word: distinct values, board faults, names."""
+
+from __future__ import annotations
+
+from shared.servo_states import Fault, ServoState, fault_names
+
+
+def test_fault_bits_are_distinct_single_bits():
+    bits = [int(f) for f in Fault]
+    assert len(set(bits)) == len(bits) and all(b & (b - 1) == 0 for b in bits)
+
+
+def test_board_faults_and_names():
+    assert Fault.board() == int(Fault.BOARD_IO | Fault.BOARD_WATCHDOG | Fault.AMPLIFIER
+                                | Fault.ENCODER)
+    assert fault_names(int(Fault.FIFO_UNDERFLOW | Fault.BOARD_IO)) == ["BOARD_IO",
+                                                                       "FIFO_UNDERFLOW"]
+    assert fault_names(0) == []
+
+
+def test_states_fit_the_records_state_field():
+    assert [s.value for s in ServoState] == list(range(len(ServoState)))
+    assert max(ServoState) < 2**31
