@@ -168,5 +168,6 @@ def main() -> None:
     with Dpram.create(cfg) as pc:
         doorbell_latency(cfg, pc, args.rings)
 
+
 if __name__ == "__main__":
     main()

@@ -37,8 +37,6 @@ VARIANTS = [
 ]
 
 
-
-
 def bench(overrides: list[str], cycles: int) -> float:
     board = create_board(load_config(None, overrides), timing="lockstep")
     board.configure(0)

@@ -36,8 +36,6 @@ def config_from_args(args: argparse.Namespace) -> Config:
     return load_config(args.config, args.overrides)
 
 
-
-
 def add_trajectory_arguments(parser: argparse.ArgumentParser, output: bool,
                              rate_default: float | None = 1000.0,
                              rate_help: str = "sample rate (default 1000)") -> None:

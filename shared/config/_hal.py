@@ -20,6 +20,7 @@ from shared.errors import Problem
 
 # ---- [hal] -------------------------------------------------------------------------------
 
+
 @dataclass(frozen=True, eq=False)
 class ScalingConfig:
     """Device-logic scaling above the raw port (the same for every board)."""
@@ -114,6 +115,7 @@ class HalConfig:
 
 # Plant times become int64 nanoseconds: 1e7 s (116 days) is 1e16 ns, far inside.
 PLANT_TIME_MAX_S = 1e7
+
 
 @dataclass(frozen=True, eq=False)
 class AmplifierConfig:

@@ -70,6 +70,7 @@ def resolve_checksum(choice: str, machine: str) -> bool:
         return machine.lower() not in TSO_MACHINES
     return choice == "on"
 
+
 # Each side's words, written only by that side (single aligned 8-byte stores: no seqlock).
 SIDE_FIELDS = ("pid", "heartbeat", "heartbeat_ns", "state", "faults", "command")
 SIDE = np.dtype([(name, np.int64) for name in SIDE_FIELDS], align=True)
