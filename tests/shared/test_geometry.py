@@ -13,14 +13,8 @@ from scipy.spatial.transform import Rotation
 
 from shared import geometry as geo
 from shared.config import Geometry
+from tests.shared.workspace import DEG, LIMITS, poses, rates
 
-DEG = np.pi / 180.0
-# +-40 mm, +-10 deg: within the default stroke.
-LIMITS = np.array([0.04, 0.04, 0.04, 10 * DEG, 10 * DEG, 10 * DEG])
-poses = st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6).map(
-    lambda u: np.array(u) * LIMITS)
-rates = st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6).map(
-    lambda u: np.array(u) * np.array([0.3, 0.3, 0.3, 1.0, 1.0, 1.0]))
 # Any orientation short of gimbal lock (|beta| < 89 deg).
 # Tolerances are 2-10x the largest error seen over 300 random samples: ~2e-16 for closed
 # forms, ~2e-15 for the Euler-angle round trip, ~1e-10 for central differences (h = 1e-6).

@@ -5,19 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from hypothesis import given, settings
-from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from shared.kinematics import euler_rate_matrix, rotation_matrix
-
-DEG = np.pi / 180.0
-# Poses of the workspace the tests sample: +-40 mm, +-10 deg (within the default stroke).
-LIMITS = np.array([0.04, 0.04, 0.04, 10 * DEG, 10 * DEG, 10 * DEG])
-
-poses = st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6).map(
-    lambda u: np.array(u) * LIMITS)
-rates = st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6).map(
-    lambda u: np.array(u) * np.array([0.3, 0.3, 0.3, 1.0, 1.0, 1.0]))
+from tests.shared.workspace import LIMITS, poses, rates
 
 
 def reference_lengths(config, pose):
