@@ -34,6 +34,10 @@ class Board:
     ``port``: the backend's RawPort; ``config``: the resolved Config (nominal actuator for
     counts per metre and peak force, ``[hal.*]`` for scaling, watchdog, homing).
 
+    ``truth_l_m`` (6,), ``truth_pose_m_rad`` (6,), ``truth_valid``: the machine's true leg
+    lengths and pose at the instant of the last ``read``, where the port offers them
+    (``RawPort.truth_into``: the simulated board does); ``truth_valid`` False otherwise.
+
     ``port_failures``: how many ``read_inputs``/``write_outputs`` calls failed (returned
     False or raised) since the board was created; ``last_port_error``: the exception the
     last raising call raised (None: none raised), kept so that a driver's author sees their
@@ -55,6 +59,9 @@ class Board:
         self._aux_codes = self.dac_codes[N_LEGS:]          # a view: the spare channels
         self._zero_codes = np.zeros(N_DAC, dtype=np.int64)
         self._raw = RawInputs()
+        self.truth_l_m = np.zeros(N_LEGS)
+        self.truth_pose_m_rad = np.zeros(N_LEGS)
+        self.truth_valid = False
         self.port_failures = 0
         self.last_port_error: BaseException | None = None
         self._last_read_ns: int | None = None
@@ -217,6 +224,10 @@ class Board:
         if self.port.io_error:
             self.faults |= _IO_ERROR
         fb.status = self.faults
+        try:
+            self.truth_valid = bool(self.port.truth_into(self.truth_l_m, self.truth_pose_m_rad))
+        except Exception:              # optional and for telemetry only: never the servo's end
+            self.truth_valid = False
         return fb
 
     def write(self, t_ns: int, period_ns: int, command: Command) -> int:

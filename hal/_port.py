@@ -24,6 +24,8 @@ Rules for a port (the conformance suite checks them):
   with hal.SoftwareWatchdog on the t_ns it is given (and its timer with hal.BoardTimer).
 - ``read_inputs`` reports the DAC outputs as they are (readback), not as they were written.
 - ``close`` leaves 0 V and no enable on the pins.
+- Optional: ``truth_into`` gives the machine's true leg lengths and pose at the instant of
+  the last ``read_inputs`` (a simulated board knows them; a real one returns False).
 - Optional: ``preset_counters`` loads the counters (the paper's are programmable); the suite
   presets them near 2^24 and checks that they hold 24 bits. A port without it is reported
   "not verified" there.
@@ -161,6 +163,12 @@ class RawPort(ABC):
         OperationError naming the board if it fails. Default: NotImplementedError, a
         board that cannot (``Board.preset_counters`` calls it)."""
         raise NotImplementedError(f"board {self.name!r} cannot preset its counters")
+
+    def truth_into(self, leg_length_m: np.ndarray, pose_m_rad: np.ndarray) -> bool:
+        """Optional (every cycle, must not raise): the true leg lengths (6,) m and pose (6,)
+        m, rad at the instant of the last ``read_inputs``, into the caller's arrays; True
+        if filled. Default: False, a board that does not know the truth (real hardware)."""
+        return False
 
     def on_activate(self) -> None:
         """``Board.activate`` calls it (not real time): the servo loop starts with the next

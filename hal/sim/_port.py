@@ -169,6 +169,16 @@ class SimPort(RawPort):
             plant.advance(step_ns, dev.amplifiers)
         return True
 
+    def truth_into(self, leg_length_m: np.ndarray, pose_m_rad: np.ndarray) -> bool:
+        """The plant's true leg lengths and pose now (reads do not advance it, so at the
+        instant of the last read)."""
+        plant = self.plant
+        if plant is None:
+            return False
+        leg_length_m[:] = plant.leg_lengths()
+        pose_m_rad[:] = plant.pose()
+        return True
+
     # ---- time ------------------------------------------------------------------------
     def _to_time(self, t_ns: int) -> None:
         """Bring the board to the caller's time: the watchdog, and in realtime the plant."""

@@ -10,6 +10,7 @@ The simulated plant is the nominal machine with its departures (``[plant.departu
 
 from shared.config._boards import BUILTIN_BOARDS, ENTRY_POINT_GROUP, plugin_boards
 from shared.config._config import Config
+from shared.config._control import ControlConfig, SupervisorConfig
 from shared.config._departures import nominal_plant, plant_departures
 from shared.config._dsp import WATCHDOG_MIN_PERIODS, DspConfig
 from shared.config._hal import Departures, HalConfig, PlantConfig
@@ -31,7 +32,7 @@ from shared.config._schema import Spec, describe, frozen_array, param, section
 from shared.config._solver import KinematicsSettings
 
 __all__ = [
-    "ALIAS_MARGIN", "BUILTIN_BOARDS", "COUNTS_PER_PERIOD_MAX", "ENTRY_POINT_GROUP",
+    "ALIAS_MARGIN", "BUILTIN_BOARDS", "COUNTS_PER_PERIOD_MAX", "ControlConfig", "SupervisorConfig", "ENTRY_POINT_GROUP",
     "MACHINE_SECTIONS", "WATCHDOG_MIN_PERIODS", "Actuator", "Config", "Cylinder", "Departures",
     "DspConfig", "Geometry", "HalConfig", "KinematicsSettings", "Leg", "Machine", "Platform",
     "PlantConfig", "Rod", "Spec", "World", "circle_points", "config_to_toml", "default_layer",

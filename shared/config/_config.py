@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from shared import geometry
+from shared.config._control import ControlConfig, SupervisorConfig
 from shared.config._dpram import DpramConfig
 from shared.config._dsp import DspConfig, watchdog_problems
 from shared.config._hal import HalConfig, PlantConfig
@@ -38,6 +39,8 @@ class Config:
     hal: HalConfig = section(HalConfig, "board backend")
     plant: PlantConfig = section(PlantConfig, "simulated plant (true parameters)")
     dpram: DpramConfig = section(DpramConfig, "dual-port RAM (shared-memory segment)")
+    control: ControlConfig = section(ControlConfig, "servo law of eq. (9) and its estimator")
+    supervisor: SupervisorConfig = section(SupervisorConfig, "the servo's limits and stops")
 
     @property
     def machine(self) -> Machine:

@@ -1,0 +1,158 @@
+"""The servo's supervisor: its states, the commands it accepts and the causes it latches.
+
+States are shared.servo_states.ServoState, causes shared.servo_states.Fault (latched in the
+fault word until the next ARM, or a reset from FAULT). Transitions (docs/servo.md has the
+table):
+
+    BOOT -> IDLE            the first tick served
+    IDLE -> ARMED           ARM (clears the fault word of the last run); hold where it stands
+    ARMED, HOLD -> RUNNING  RUN: track the setpoint FIFO
+    RUNNING, ARMED -> HOLD  HOLD; FIFO underflow; dynamics too old; PC heartbeat lost
+    HOLD -> STOPPING        the PC still lost after pc_lost_stop_s
+    any active -> STOPPING  STOP; soft stroke limit; force saturation for saturation_time_s
+    STOPPING -> IDLE        at rest (every rate below rest_speed for rest_time_s), or the
+                            stop timed out: amplifiers off, the brakes hold
+    any -> FAULT            a board fault (I/O, watchdog, amplifier, encoder), EMERGENCY_STOP
+                            or an internal error: amplifiers off at once
+    FAULT -> IDLE           STOP: the faults are reset (the board's too, by the shell)
+
+Plain ints on the hot path (IntEnum arithmetic costs about a microsecond a go).
+"""
+
+from __future__ import annotations
+
+from shared.dpram import Command, CommandResult
+from shared.servo_states import Fault, ServoState
+
+BOOT, IDLE, ARMED, RUNNING, HOLD, STOPPING, FAULT = (int(s) for s in ServoState)
+ACTIVE = frozenset((ARMED, RUNNING, HOLD, STOPPING))     # amplifiers on
+_ARM, _RUN, _HOLD, _STOP, _ESTOP = (int(c) for c in (Command.ARM, Command.RUN, Command.HOLD,
+                                                     Command.STOP, Command.EMERGENCY_STOP))
+ACCEPTED, REFUSED = int(CommandResult.ACCEPTED), int(CommandResult.REFUSED)
+F_STROKE, F_SAT, F_STALE, F_OLD, F_FIFO, F_PC, F_ESTOP, F_OVERRUN, F_INTERNAL = (
+    int(f) for f in (Fault.STROKE_LIMIT, Fault.SATURATION, Fault.MODEL_STALE,
+                     Fault.MODEL_TOO_OLD, Fault.FIFO_UNDERFLOW, Fault.PC_LOST,
+                     Fault.EMERGENCY_STOP, Fault.OVERRUN, Fault.INTERNAL))
+# hal.Status's sticky bits are the fault word's first four, bit for bit (a test holds it).
+BOARD_FAULTS = Fault.board()
+
+
+class SupervisorLimits:
+    """``[supervisor]`` turned into ticks of the servo period (and metres)."""
+
+    def __init__(self, sup, geometry, period_ns: int):
+        def ticks(s: float) -> int:
+            return max(1, round(s * 1e9 / period_ns))
+
+        self.stroke_lo_m = geometry.leg_length_min_m + sup.stroke_margin_m
+        self.stroke_hi_m = geometry.leg_length_max_m - sup.stroke_margin_m
+        self.saturation_ticks = ticks(sup.saturation_time_s)
+        self.stale_ticks = ticks(sup.model_stale_s)
+        self.max_age_ticks = ticks(sup.model_max_age_s)
+        self.pc_lost_stop_ticks = ticks(sup.pc_lost_stop_s)
+        self.rest_speed_mps = sup.rest_speed_mps
+        self.rest_ticks = ticks(sup.rest_time_s)
+        self.stop_timeout_ticks = ticks(sup.stop_timeout_s)
+        self.overrun_allowance = sup.overrun_allowance
+
+
+class Supervisor:
+    """The state, the fault word and the counters the transitions need; no clock, no I/O.
+
+    The servo calls ``command`` for a new command word, then ``check`` once a tick with what
+    the tick saw; both change ``state`` and ``faults``. ``reset_board`` is set when a reset
+    from FAULT asks the shell to reset the board's sticky faults.
+    """
+
+    def __init__(self, limits: SupervisorLimits):
+        self.limits = limits
+        self.state = BOOT
+        self.faults = 0
+        self.reset_board = False
+        self.entered = False          # the state changed this tick (the servo re-targets)
+        self._sat_ticks = 0
+        self._pc_lost_ticks = 0
+        self._rest_ticks = 0
+        self._stop_ticks = 0
+
+    def _go(self, state: int) -> None:
+        if state != self.state:
+            self.state = state
+            self.entered = True
+            self._rest_ticks = self._stop_ticks = self._pc_lost_ticks = 0
+            if state != RUNNING:
+                self._sat_ticks = 0
+
+    def latch(self, fault: int, state: int | None = None) -> None:
+        """Latch ``fault``; go to ``state`` (a FAULT is left only by a reset: going to FAULT
+        always works, any other state is not entered from FAULT)."""
+        self.faults |= fault
+        if state is not None and (self.state != FAULT or state == FAULT):
+            self._go(state)
+
+    def command(self, command: int) -> int:
+        """Act on a PC command (shared.dpram.Command value); ACCEPTED or REFUSED."""
+        st = self.state
+        if command == _ESTOP:
+            self.faults |= F_ESTOP
+            self._go(FAULT)
+        elif command == _ARM and st == IDLE:
+            self.faults = 0
+            self._go(ARMED)
+        elif command == _RUN and (st == ARMED or st == HOLD):
+            self._go(RUNNING)
+        elif command == _HOLD and (st == ARMED or st == RUNNING or st == HOLD):
+            self._go(HOLD)
+        elif command == _STOP and st in ACTIVE:
+            self._go(STOPPING)
+        elif command == _STOP and st == IDLE:
+            pass
+        elif command == _STOP and st == FAULT:
+            self.faults = 0
+            self.reset_board = True
+            self._go(IDLE)
+        else:
+            return REFUSED
+        return ACCEPTED
+
+    def check(self, board_status: int, pc_alive: bool, has_setpoint: bool, model_age: int,
+              outside_stroke: bool, limited: bool, max_rate_mps: float, missed: int) -> None:
+        """One tick's supervision (after the law ran on what the tick had)."""
+        lim = self.limits
+        if self.state == BOOT:
+            self._go(IDLE)
+        if board_status & BOARD_FAULTS:
+            self.latch(board_status & BOARD_FAULTS, FAULT)
+        if missed > lim.overrun_allowance:
+            self.faults |= F_OVERRUN          # a warning: the watchdog acts on long gaps
+        st = self.state
+        if st not in ACTIVE:
+            return
+        if outside_stroke:
+            self.latch(F_STROKE, STOPPING)
+        if limited and st == RUNNING:
+            self._sat_ticks += 1
+            if self._sat_ticks >= lim.saturation_ticks:
+                self.latch(F_SAT, STOPPING)
+        else:
+            self._sat_ticks = 0
+        if st == RUNNING:
+            if not has_setpoint:
+                self.latch(F_FIFO, HOLD)
+            if model_age > lim.max_age_ticks:
+                self.latch(F_OLD, HOLD)
+            elif model_age > lim.stale_ticks:
+                self.faults |= F_STALE
+        if not pc_alive and self.state in (ARMED, RUNNING, HOLD):
+            if not self.faults & F_PC or self.state != HOLD:
+                self.latch(F_PC, HOLD)
+            self._pc_lost_ticks += 1
+            if self._pc_lost_ticks > lim.pc_lost_stop_ticks:
+                self._go(STOPPING)
+        elif pc_alive:
+            self._pc_lost_ticks = 0
+        if self.state == STOPPING:
+            self._stop_ticks += 1
+            self._rest_ticks = self._rest_ticks + 1 if max_rate_mps < lim.rest_speed_mps else 0
+            if self._rest_ticks >= lim.rest_ticks or self._stop_ticks >= lim.stop_timeout_ticks:
+                self._go(IDLE)
