@@ -26,9 +26,9 @@ from dsp_node._law import Controller, SlidingModeGains, SlidingModeLaw
 from dsp_node._supervisor import (
     ACTIVE,
     ARMED,
-    FAULT,
     F_INTERNAL,
     F_STROKE,
+    FAULT,
     RUNNING,
     STOPPING,
     Supervisor,

@@ -32,10 +32,11 @@ from shared.config._schema import Spec, describe, frozen_array, param, section
 from shared.config._solver import KinematicsSettings
 
 __all__ = [
-    "ALIAS_MARGIN", "BUILTIN_BOARDS", "COUNTS_PER_PERIOD_MAX", "ControlConfig", "SupervisorConfig", "ENTRY_POINT_GROUP",
+    "ALIAS_MARGIN", "BUILTIN_BOARDS", "COUNTS_PER_PERIOD_MAX", "ENTRY_POINT_GROUP",
     "MACHINE_SECTIONS", "WATCHDOG_MIN_PERIODS", "Actuator", "Config", "Cylinder", "Departures",
-    "DspConfig", "Geometry", "HalConfig", "KinematicsSettings", "Leg", "Machine", "Platform",
-    "PlantConfig", "Rod", "Spec", "World", "circle_points", "config_to_toml", "default_layer",
+    "ControlConfig", "DspConfig", "Geometry", "HalConfig", "KinematicsSettings", "Leg",
+    "Machine", "Platform", "PlantConfig", "Rod", "Spec", "SupervisorConfig", "World",
+    "circle_points", "config_to_toml", "default_layer",
     "describe", "frozen_array", "load_config", "nominal_plant", "paired_hexapod_joints",
     "param", "plant_departures", "plugin_boards", "section",
 ]
