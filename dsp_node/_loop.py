@@ -1,0 +1,158 @@
+"""The 1 ms loop shell around ServoCore: pacing, board I/O, the dual-port RAM, timing.
+
+One tick: sleep to the absolute deadline (then spin its last part) -> board.read -> FIFO pop
+(only when the servo consumes a setpoint) -> dynamics mailbox read -> ``core.step`` ->
+board.write -> acknowledgement, feedback mailbox, telemetry ring, doorbell, heartbeat,
+state and fault words. Nothing here allocates, imports, logs or raises per tick.
+
+Overrun policy: a wake-up later than a whole period skips the deadlines it missed (they are
+counted in ``timing.overruns``, never caught up with a burst of ticks); the next deadline is
+the first one still ahead. The tick counter counts ticks served, one setpoint each, so a gap
+delays the trajectory instead of jumping along it; the plant moves on during the gap (the old
+command acting, as on the machine) and the board's watchdog switches the amplifiers off when
+a gap outlasts it (a board fault: FAULT). A wake-up that missed more than
+``[supervisor] overrun_allowance`` deadlines latches OVERRUN.
+
+Liveness: ``Dpram.peer_alive`` (a system call) is asked every ``liveness_ticks`` ticks.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from dsp_node._servo import ServoCore
+from dsp_node._supervisor import FAULT, IDLE
+from dsp_node._timing import LoopTiming
+from hal import Command as BoardCommand
+from shared.clock import WallClock
+from shared.dpram import Command, Status
+from shared.records import DYNAMICS, SETPOINT
+
+_OK = Status.OK
+_STOP = int(Command.STOP)
+
+
+class ServoLoop:
+    """The real-time shell. ``board``: ACTIVE; ``dpram``: the DSP side; ``clock``: a
+    WallClock (or any clock of shared.clock). ``run(should_stop)`` serves ticks until
+    ``should_stop()`` (asked every ``liveness_ticks``) or ``orphaned``, then brings the servo
+    to a controlled stop and returns why it ended."""
+
+    def __init__(self, config, board, dpram, core: ServoCore | None = None, clock=None,
+                 liveness_ticks: int = 100):
+        self.config = config
+        self.board, self.dpram = board, dpram
+        self.core = core or ServoCore(config)
+        self.clock = clock or WallClock()
+        self.period_ns = config.dsp.period_ns
+        self.liveness_ticks = int(liveness_ticks)
+        self.timing = LoopTiming()
+        self.orphan_ns = round(config.supervisor.orphan_timeout_s * 1e9)
+        self._cmd = BoardCommand()
+        self._sp = np.zeros((), SETPOINT)
+        self._dyn = np.zeros((), DYNAMICS)
+        self._parent = os.getppid()
+        self.pc_seen = False
+        self._pc_alive = False
+        self._alone_since_ns: int | None = None
+
+    # ---- one tick ---------------------------------------------------------------------
+    def tick(self, t_ns: int, lateness_ns: int) -> None:
+        core, board, dp, period = self.core, self.board, self.dpram, self.period_ns
+        fb = board.read(t_ns, period)
+        word = dp.peer_command()
+        sp = None
+        if core.wants_setpoint(word) and dp.setpoints.pop(self._sp) == _OK:
+            sp = self._sp
+        dyn = self._dyn if dp.dynamics.read(self._dyn) == _OK else None
+        core.step(fb.record, sp, dyn, word, self._pc_alive, t_ns, lateness_ns,
+                  self.timing.overruns, dp.setpoints.level())
+        cmd = self._cmd
+        cmd.force_n = core.force_n
+        cmd.enable = core.enable
+        status = board.write(self.clock.now_ns(), period, cmd)
+        done_ns = self.clock.now_ns()
+        if core.ack_word is not None:
+            dp.acknowledge(core.ack_word, core.ack_result)
+        tel = core.telemetry
+        st = tel["status"]
+        st["board_status"] = st["board_status"] | status
+        st["exec_ns"] = done_ns - t_ns
+        if board.truth_valid:
+            tel["true_l_m"] = board.truth_l_m
+            tel["true_pose_m_rad"] = board.truth_pose_m_rad
+        tel["truth_valid"] = board.truth_valid
+        dp.feedback.write(core.feedback)
+        dp.telemetry.write(tel)
+        dp.bell.ring()
+        dp.beat(done_ns)
+        dp.set_state(core.state)
+        dp.set_faults(core.faults)
+        if core.supervisor.reset_board:        # FAULT -> IDLE: the board's faults too
+            core.supervisor.reset_board = False
+            self._reset_board(done_ns)
+        self.timing.record(lateness_ns, done_ns - t_ns)
+
+    def _reset_board(self, t_ns: int) -> None:
+        try:
+            self.board.deactivate(t_ns)
+            self.board.reset_faults(t_ns)
+            self.board.activate()
+        except Exception:                 # the next read shows what is still wrong
+            pass
+
+    # ---- the loop -----------------------------------------------------------------------
+    def serve(self, n_ticks: int | None, should_stop=None) -> str:
+        """Serve ticks (``n_ticks`` at most; None: no limit) until ``should_stop()`` or
+        ``orphaned``; returns "stopped", "orphaned" or "ticks"."""
+        clock, period, timing = self.clock, self.period_ns, self.timing
+        deadline = clock.now_ns()
+        served = 0
+        while n_ticks is None or served < n_ticks:
+            deadline += period
+            lateness = clock.sleep_until_ns(deadline)
+            if lateness >= period:             # skip what was missed; do not catch up
+                missed = lateness // period
+                timing.overruns += missed
+                deadline += missed * period
+            self.tick(clock.now_ns(), lateness)
+            served += 1
+            if served % self.liveness_ticks == 0:
+                now = clock.now_ns()
+                self._check_peer(now)
+                if self.orphaned(now):
+                    return "orphaned"
+                if should_stop is not None and should_stop():
+                    return "stopped"
+        return "ticks"
+
+    def _check_peer(self, now_ns: int) -> None:
+        alive = self.dpram.peer_alive(now_ns)
+        self._pc_alive = alive
+        self.pc_seen |= alive
+        if alive:
+            self._alone_since_ns = None
+        elif self._alone_since_ns is None:
+            self._alone_since_ns = now_ns
+
+    def orphaned(self, now_ns: int) -> bool:
+        """No PC for ``[supervisor] orphan_timeout_s``, and either a PC had been attached
+        (it has gone) or the launcher has (the parent PID changed): nobody will come."""
+        if self._alone_since_ns is None or now_ns - self._alone_since_ns < self.orphan_ns:
+            return False
+        return self.pc_seen or os.getppid() != self._parent
+
+    def stop(self, timeout_s: float | None = None) -> bool:
+        """A controlled stop: STOP to the supervisor, ticks served until the servo is IDLE
+        (at rest, amplifiers off) or FAULT; True if it got there in ``timeout_s`` (default
+        the stop timeout plus a second)."""
+        sup = self.core.supervisor
+        sup.command(_STOP)
+        limit = timeout_s if timeout_s is not None else self.config.supervisor.stop_timeout_s + 1
+        for _ in range(max(1, round(limit * 1e9 / self.period_ns))):
+            if sup.state == IDLE or sup.state == FAULT:
+                return True
+            self.serve(1)
+        return sup.state == IDLE or sup.state == FAULT

@@ -1,0 +1,142 @@
+"""The DSP process (``python -m dsp_node``, launched by ``spm dsp``): set-up, the loop, the end.
+
+Start: the configuration; the dual-port RAM created as the DSP side (a stale segment is
+recovered; a live one refused); the board opened in real time, configured (homed at the
+reference pose) and activated; every kernel warmed up; the real-time settings that are
+permitted (SCHED_FIFO, CPU affinity, mlockall: one warning naming those that are not); the
+garbage collector frozen and disabled; then "ready" on stderr and ticks in IDLE until a PC
+arms it. End: on SIGINT/SIGTERM, or when orphaned (ServoLoop.orphaned), a controlled stop,
+the board closed, the segment removed, the timing summary printed, exit 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import gc
+import os
+import signal
+import sys
+
+from dsp_node._loop import ServoLoop
+from dsp_node._servo import ServoCore
+from shared.errors import SpmError
+
+_MCL_CURRENT, _MCL_FUTURE = 1, 2
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="spm dsp", description="the DSP servo process")
+    p.add_argument("--config", metavar="FILE", help="TOML laid over the built-in defaults")
+    p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
+                   dest="overrides", help="override one key (TOML value); repeatable")
+    p.add_argument("--rt-priority", type=int, default=20, metavar="N",
+                   help="SCHED_FIFO priority where permitted (0: leave the scheduler alone)")
+    p.add_argument("--cpu", type=int, default=None, metavar="N", help="pin to CPU N")
+    p.add_argument("--no-mlock", action="store_true", help="do not lock memory")
+    p.add_argument("--duration-s", type=float, default=None,
+                   help="stop by itself after this long (benchmarks, tests)")
+    return p
+
+
+def realtime_setup(priority: int, cpu: int | None, mlock: bool) -> list[str]:
+    """Apply what is permitted; returns what was not (for one warning)."""
+    refused = []
+    if cpu is not None:
+        try:
+            os.sched_setaffinity(0, {cpu})
+        except OSError as exc:
+            refused.append(f"CPU affinity {cpu} ({exc.strerror})")
+    if priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        except (OSError, AttributeError) as exc:
+            refused.append(f"SCHED_FIFO {priority} ({getattr(exc, 'strerror', exc)})")
+    if mlock:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) != 0:
+            refused.append(f"mlockall ({os.strerror(ctypes.get_errno())})")
+    return refused
+
+
+def warm_up(config, board) -> None:
+    """Compile and run every kernel and every path of the tick once, before "ready"."""
+    import numpy as np
+
+    from shared.dynamics import warm_up as dyn_warm
+    from shared.kinematics import warm_up as kin_warm
+    from shared.records import SETPOINT
+
+    kin_warm()
+    dyn_warm()
+    scratch = ServoCore(config)
+    fb = board.feedback.record.copy()
+    sp = np.zeros((), SETPOINT)
+    sp["l_d_m"] = fb["leg_length_m"]
+    for i in range(20):
+        scratch.step(fb, sp if i % 2 else None, None, 0, True, i * config.dsp.period_ns)
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    stop = {"signal": None}
+
+    def on_signal(signum, _frame):
+        stop["signal"] = signum
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        return _run(args, stop)
+    except SpmError as exc:
+        print(f"spm dsp: {exc}", file=sys.stderr)
+        return 2 if isinstance(exc, ValueError) else 1
+
+
+def _run(args, stop) -> int:
+    from hal import create_board
+    from shared.clock import now_ns
+    from shared.config import load_config
+    from shared.dpram import Dpram, Side
+
+    config = load_config(args.config, args.overrides)
+    dpram = Dpram.create(config.dpram, Side.DSP)
+    board = None
+    try:
+        if dpram.segment.replaced:
+            print(f"spm dsp: {dpram.segment.replaced}", file=sys.stderr)
+        board = create_board(config, timing="realtime")
+        board.configure(now_ns())
+        warm_up(config, board)
+        refused = realtime_setup(args.rt_priority, args.cpu, not args.no_mlock)
+        if refused:
+            print("spm dsp: warning: not permitted here: " + "; ".join(refused),
+                  file=sys.stderr)
+        loop = ServoLoop(config, board, dpram)
+        board.activate()
+        end_ns = None if args.duration_s is None else now_ns() + round(args.duration_s * 1e9)
+
+        def should_stop() -> bool:
+            return stop["signal"] is not None or (end_ns is not None and now_ns() >= end_ns)
+
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        print(f"spm dsp: ready (pid {os.getpid()}, segment {dpram.segment.path})",
+              file=sys.stderr, flush=True)
+        try:
+            why = loop.serve(None, should_stop)
+            at_rest = loop.stop()
+        finally:
+            gc.enable()
+            gc.unfreeze()
+        if why == "orphaned":
+            print("spm dsp: no PC and no launcher left: stopping by itself", file=sys.stderr)
+        if not at_rest:
+            print("spm dsp: the controlled stop timed out; amplifiers off", file=sys.stderr)
+        print(loop.timing.summary(), flush=True)
+        return 0
+    finally:
+        if board is not None:
+            board.close()
+        dpram.close()

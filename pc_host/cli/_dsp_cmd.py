@@ -1,0 +1,55 @@
+"""``spm dsp``: the DSP servo process alone, launched by module name (``python -m dsp_node``).
+
+pc_host never imports dsp_node or hal (tests/test_imports.py holds it): this command checks
+the configuration here, so that a bad file is reported like every other command's, then
+replaces itself with the DSP process (``os.execv``), which owns the dual-port RAM, the
+board and the 1 ms loop until SIGINT/SIGTERM (docs/servo.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from pc_host.cli._common import config_from_args
+
+MODULE = "dsp_node"
+
+
+def add_parser(subparsers, parents) -> None:
+    p = subparsers.add_parser(
+        "dsp", parents=parents,
+        help="run the DSP servo process (creates the dual-port RAM; SIGINT stops it)")
+    p.add_argument("--rt-priority", type=int, default=20, metavar="N",
+                   help="SCHED_FIFO priority where permitted (0: do not ask)")
+    p.add_argument("--cpu", type=int, default=None, metavar="N", help="pin the loop to CPU N")
+    p.add_argument("--no-mlock", action="store_true", help="do not lock memory (mlockall)")
+    p.add_argument("--duration-s", type=float, default=None, metavar="S",
+                   help="stop by itself after S seconds (benchmarks)")
+    p.set_defaults(run=run)
+
+
+def dsp_argv(args: argparse.Namespace) -> list[str]:
+    """The DSP process's command line for these arguments."""
+    argv = [sys.executable, "-m", MODULE, "--rt-priority", str(args.rt_priority)]
+    if args.config is not None:
+        argv += ["--config", str(args.config)]
+    for item in args.overrides:
+        argv += ["--set", item]
+    if args.cpu is not None:
+        argv += ["--cpu", str(args.cpu)]
+    if args.no_mlock:
+        argv.append("--no-mlock")
+    if args.duration_s is not None:
+        argv += ["--duration-s", repr(args.duration_s)]
+    return argv
+
+
+def run(args: argparse.Namespace) -> int:
+    config_from_args(args)                 # ConfigError here: exit 2 with the problems
+    sys.stdout.flush()
+    sys.stderr.flush()
+    argv = dsp_argv(args)
+    os.execv(argv[0], argv)                # returns only by raising OSError
+    return 1
