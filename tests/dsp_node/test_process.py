@@ -1,0 +1,93 @@
+"""``spm dsp`` as a process: SIGINT stops it with no process and no segment left; with its
+PC killed it stops by itself. Every process is stopped in ``finally``; every wait bounded."""
+
+from __future__ import annotations
+
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from shared.dpram import segment_path
+
+READY_TIMEOUT_S = 60.0       # imports and warm-up on a loaded 2-core machine
+
+
+def _env(repo_root) -> dict:
+    return {**os.environ, "PYTHONPATH": str(repo_root)}
+
+
+def _start_dsp(repo_root, instance: str, *extra: str) -> subprocess.Popen:
+    argv = [sys.executable, "-m", "pc_host.cli", "dsp", "--rt-priority", "0", "--no-mlock",
+            "--set", f'dpram.instance="{instance}"', *extra]
+    return subprocess.Popen(argv, cwd=repo_root, env=_env(repo_root), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_line(stream, word: str, timeout_s: float) -> str:
+    end, seen = time.monotonic() + timeout_s, []
+    while time.monotonic() < end:
+        ready, _, _ = select.select([stream], [], [], max(0.0, end - time.monotonic()))
+        if not ready:
+            break
+        line = stream.readline()
+        if not line:
+            break
+        seen.append(line)
+        if word in line:
+            return line
+    raise AssertionError(f"no {word!r} within {timeout_s} s; got: {''.join(seen)!r}")
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.kill()
+    proc.wait(10)
+
+
+def test_sigint_stops_with_no_process_and_no_segment(repo_root):
+    instance = f"t-dsp-int-{os.getpid()}"
+    dsp = _start_dsp(repo_root, instance)
+    try:
+        _wait_for_line(dsp.stderr, "ready", READY_TIMEOUT_S)
+        assert os.path.exists(segment_path(instance))
+        time.sleep(0.3)
+        dsp.send_signal(signal.SIGINT)
+        out, err = dsp.communicate(timeout=15)
+        assert dsp.returncode == 0, err
+        assert "ticks served" in out and "lateness" in out and "compute" in out
+        assert not os.path.exists(segment_path(instance))
+        assert not os.path.exists(segment_path(instance) + ".bell")
+    finally:
+        _stop(dsp)
+
+
+@pytest.mark.parametrize("orphan_s", [1.0])
+def test_killed_pc_makes_the_dsp_stop_by_itself(repo_root, orphan_s):
+    instance = f"t-dsp-pc-{os.getpid()}"
+    dsp = _start_dsp(repo_root, instance, "--set", f"supervisor.orphan_timeout_s={orphan_s}")
+    pc = None
+    try:
+        _wait_for_line(dsp.stderr, "ready", READY_TIMEOUT_S)
+        pc = subprocess.Popen([sys.executable, "-m", "tests.dsp_node.fake_pc", instance],
+                              cwd=repo_root, env=_env(repo_root), stdout=subprocess.PIPE,
+                              text=True)
+        _wait_for_line(pc.stdout, "armed", 30)
+        pc.kill()
+        pc.wait(10)
+        killed = time.monotonic()
+        # heartbeat timeout (1 s) + orphan timeout + the controlled stop: well inside 10 s
+        out, err = dsp.communicate(timeout=10)
+        took = time.monotonic() - killed
+        assert dsp.returncode == 0, err
+        assert "stopping by itself" in err
+        assert took < 10
+        assert not os.path.exists(segment_path(instance))
+    finally:
+        if pc is not None:
+            _stop(pc)
+        _stop(dsp)
