@@ -63,3 +63,14 @@ class SupervisorConfig:
             return [Problem("model_max_age_s", f"{self.model_max_age_s:g} s",
                             f"more than model_stale_s = {self.model_stale_s:g} s")]
         return []
+
+
+def estimator_problems(control: ControlConfig, dsp) -> list[Problem]:
+    """The observer's bandwidth must stay below a fifth of the servo rate (its discrete
+    poles exp(-omega T) would otherwise leave the range where it filters anything)."""
+    most_hz = 1e9 / dsp.period_ns / 5
+    if control.estimator_bandwidth_hz <= most_hz:
+        return []
+    return [Problem("control.estimator_bandwidth_hz", f"{control.estimator_bandwidth_hz:g} Hz",
+                    f"at most a fifth of the servo rate of dsp.period_ns = {dsp.period_ns} ns, "
+                    f"i.e. <= {most_hz:g} Hz")]
