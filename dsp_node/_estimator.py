@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from dsp_node._kernels import observer_update
 from shared.records import N_LEGS
 
 
@@ -41,8 +42,7 @@ class TrackingObserver:
         self.period_ns = int(period_ns)
         self.length_m = np.zeros(N_LEGS)
         self.rate_mps = np.zeros(N_LEGS)
-        self._r = np.zeros(N_LEGS)
-        self._w = np.zeros(N_LEGS)
+        self._no_acc = np.zeros(N_LEGS)
         self._t_ns: int | None = None
         self._dt_ns = -1
         self._alpha = self._beta = 0.0
@@ -73,21 +73,11 @@ class TrackingObserver:
         dt_ns = min(dt_ns, 50 * self.period_ns)
         self._t_ns = t_ns
         self._gains(dt_ns)
-        dt = dt_ns * 1e-9
-        x, v, r, w = self.length_m, self.rate_mps, self._r, self._w
-        np.multiply(v, dt, out=w)
-        x += w
-        if acc_mps2 is not None:
-            np.multiply(acc_mps2, 0.5 * dt * dt, out=w)
-            x += w
-            np.multiply(acc_mps2, dt, out=w)
-            v += w
-        np.subtract(length_m, x, out=r)
-        np.multiply(r, self._alpha, out=w)
-        x += w
-        np.multiply(r, self._beta / dt, out=w)
-        v += w
-        return v
+        has_acc = acc_mps2 is not None
+        observer_update(self.length_m, self.rate_mps, length_m,
+                        acc_mps2 if has_acc else self._no_acc, has_acc, dt_ns * 1e-9,
+                        self._alpha, self._beta)
+        return self.rate_mps
 
 
 class Differencer:

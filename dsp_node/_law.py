@@ -16,6 +16,7 @@ from typing import Protocol
 
 import numpy as np
 
+from dsp_node._kernels import sliding_mode
 from shared.records import N_LEGS
 
 
@@ -64,31 +65,10 @@ class SlidingModeLaw:
         self.e_dot_mps = np.zeros(N_LEGS)
         self.s_mps = np.zeros(N_LEGS)
         self.n_n = np.zeros(N_LEGS)
-        self._mjj = np.zeros(N_LEGS)
-        self._w = np.zeros(N_LEGS)
 
     def step(self, l_m, l_dot_mps, l_d_m, l_dot_d_mps, l_dd_d_mps2, m_kg, v_n, g_n) -> bool:
-        e, ed, s, w, mjj, n, u = (self.e_m, self.e_dot_mps, self.s_mps, self._w, self._mjj,
-                                  self.n_n, self.u_request_n)
-        np.subtract(l_m, l_d_m, out=e)
-        np.subtract(l_dot_mps, l_dot_d_mps, out=ed)
-        np.multiply(e, self._lam, out=s)
-        s += ed                                          # s = e_dot + lambda e, eq. (8)
-        np.multiply(s, self._inv_so, out=w)
-        np.clip(w, -1.0, 1.0, out=w)                     # sat(s, s_o)
-        w *= -self._k
-        np.multiply(ed, self._lam, out=u)
-        w -= u
-        w += l_dd_d_mps2                                 # l_dd_d - lambda e_dot - k sat
-        np.copyto(mjj, np.diagonal(m_kg))
-        np.dot(m_kg, l_dd_d_mps2, out=n)
-        np.multiply(mjj, l_dd_d_mps2, out=u)
-        n -= u                                           # sum over k != j
-        np.multiply(mjj, w, out=u)
-        u += n
-        u += v_n
-        u += g_n
-        lim = self.force_limit_n
-        np.clip(u, -lim, lim, out=self.u_n)
-        # NaN compares False both ways: a NaN request is limited (to NaN), the board sends 0.
-        return bool(np.abs(u).max() > lim)
+        """Eq. (9) into ``u_request_n``, ``u_n``, ``e_m``, ``e_dot_mps``, ``s_mps``, ``n_n``;
+        True if a force was limited (C-contiguous float64 arrays; compiled, _kernels)."""
+        return sliding_mode(l_m, l_dot_mps, l_d_m, l_dot_d_mps, l_dd_d_mps2, m_kg, v_n, g_n,
+                            self._lam, self._inv_so, self._k, self.force_limit_n, self.e_m,
+                            self.e_dot_mps, self.s_mps, self.n_n, self.u_request_n, self.u_n)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from dsp_node._estimator import TrackingObserver
+from dsp_node._kernels import outside_or_rate
 from dsp_node._law import Controller, SlidingModeGains, SlidingModeLaw
 from dsp_node._supervisor import (
     ACTIVE,
@@ -65,7 +66,7 @@ class ServoCore:
         self.model_tick = -1
         self.tick = 0
         self.hold_l_m = np.zeros(N_LEGS)
-        self._zero = np.zeros(N_LEGS)
+        self._clipped = np.zeros(N_LEGS)
         self._last_word = 0
         self.ack_word: int | None = None
         self.ack_result = 0
@@ -128,7 +129,9 @@ class ServoCore:
             self.model_tick = int(dynamics["tick"])
         l_m = fb["leg_length_m"]
         tracking = sup.state == RUNNING and setpoint is not None
-        if sup.state not in ACTIVE or (sup.entered and sup.state == ARMED):
+        if sup.state not in ACTIVE:
+            self.hold_l_m[:] = l_m   # amplifiers off: the target follows the legs
+        elif sup.entered and sup.state == ARMED:
             self._retarget(l_m)      # armed: hold where it stands; HOLD keeps the last l_d
         if tracking:
             self._sp[...] = setpoint
@@ -142,14 +145,13 @@ class ServoCore:
         limited = law.step(l_m, l_dot, self._sp_l, self._sp_ld, self._sp_ldd,
                            self.m_kg, self.v_n, self.g_n)
         lim = sup.limits
-        outside = bool(l_m.min() < lim.stroke_lo_m or l_m.max() > lim.stroke_hi_m
-                       or (tracking and (self._sp_l.min() < lim.stroke_lo_m
-                                         or self._sp_l.max() > lim.stroke_hi_m)))
+        outside, max_rate = outside_or_rate(l_m, l_dot, self._sp_l, tracking, lim.stroke_lo_m,
+                                            lim.stroke_hi_m, self._clipped)
         model_age = self.tick - self.model_tick
         sup.check(int(fb["status"]), pc_alive, setpoint is not None, model_age, outside,
-                  limited, float(np.abs(l_dot).max()), lateness_ns // self.period_ns)
+                  limited, max_rate, lateness_ns // self.period_ns)
         if sup.entered and sup.state == STOPPING and sup.faults & F_STROKE:
-            self._retarget(l_m)      # hold inside the soft limits, not at the bad target
+            self.hold_l_m[:] = self._clipped   # hold inside the soft limits, not beyond
         on = sup.state in ACTIVE
         self.enable = on
         if on:

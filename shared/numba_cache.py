@@ -40,6 +40,7 @@ KERNEL_SOURCES = (
     "shared/dynamics/_kernels.py",
     "shared/dynamics/_assemble.py",
     "shared/dynamics/_cycle_kernel.py",
+    "dsp_node/_kernels.py",       # the servo tick's (estimator, law, supervision inputs)
 )
 
 

@@ -1,0 +1,198 @@
+"""Benchmark of the DSP servo inside its running 1 ms loop, beside the machine's floor.
+
+Three phases in one run, each ``--seconds`` long, paced alike (absolute deadlines, sleep to
+200 us before each, then spin; SCHED_FIFO, mlockall where permitted):
+
+- ``floor``: a bare loop that only waits for its deadlines: the lateness and the missed
+  deadlines this machine imposes whatever runs;
+- ``loopback``: the servo RUNNING on the ``loopback`` board (device logic, no physics),
+  holding a slow sine from the setpoint FIFO, its PC side (beat, push) in the same thread;
+- ``sim``: the same on the simulated board in real time; the plant's share (its register
+  read and write, which advance MuJoCo) is timed apart.
+
+Figures are microseconds (p50, p99, p99.9, max). Targets (issue 10): compute with loopback
+median <= 30 us, p99 <= 150 us; lateness p99 <= 100 us; overruns <= 1.5 x the floor's.
+A hot figure (the tick alone, back to back) is printed for reference.
+
+    PYTHONPATH=$PWD .venv/bin/python scripts/bench_servo.py [--seconds 10] [--no-rt]
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import os
+import time
+
+import numpy as np
+
+from dsp_node import ServoCore
+from dsp_node._loop import ServoLoop
+from dsp_node._process import realtime_setup, warm_up
+from dsp_node._timing import LoopTiming, Quantiles
+from hal import create_board
+from shared.clock import WallClock, now_ns
+from shared.config import load_config
+from shared.dpram import Command, Dpram, Side
+from shared.records import SETPOINT
+
+TARGETS = {"compute p50": 30.0, "compute p99": 150.0, "lateness p99": 100.0}
+
+
+class _Timed:
+    """Wraps a port's read_inputs/write_outputs: the plant's share of the tick, ns."""
+
+    def __init__(self, port):
+        self.port, self.hist = port, LoopTiming()
+        self._read, self._write = port.read_inputs, port.write_outputs
+        self._acc = 0
+        port.read_inputs, port.write_outputs = self.read, self.write
+
+    def read(self, t_ns, raw):
+        t0 = time.perf_counter_ns()
+        ok = self._read(t_ns, raw)
+        self._acc = time.perf_counter_ns() - t0
+        return ok
+
+    def write(self, t_ns, period_ns, codes, enable):
+        t0 = time.perf_counter_ns()
+        ok = self._write(t_ns, period_ns, codes, enable)
+        self.hist.record(0, self._acc + time.perf_counter_ns() - t0)
+        return ok
+
+
+class _BenchLoop(ServoLoop):
+    """The servo loop with its PC in the same thread: a heartbeat and one setpoint a tick."""
+
+    def __init__(self, config, board, dpram, pc, l0):
+        super().__init__(config, board, dpram)
+        self.pc, self.l0 = pc, l0
+        self.entry = np.zeros((), SETPOINT)
+        self.k = 0
+
+    def tick(self, t_ns, lateness_ns):
+        pc, e = self.pc, self.entry
+        if self.k % 50 == 0:
+            pc.beat(t_ns)
+        w = 2 * np.pi * 0.5
+        t = self.k * 1e-3
+        e["tick"] = self.k
+        e["l_d_m"] = self.l0 + 0.002 * np.sin(w * t)
+        e["l_dot_d_mps"] = 0.002 * w * np.cos(w * t)
+        e["l_dd_d_mps2"] = -0.002 * w * w * np.sin(w * t)
+        if pc.setpoints.level() < 8:
+            pc.setpoints.push(e)
+        self.k += 1
+        super().tick(t_ns, lateness_ns)
+
+
+def floor(seconds: float, period_ns: int) -> tuple[LoopTiming, dict]:
+    timing, clock = LoopTiming(), WallClock()
+    deadline = clock.now_ns()
+    gaps = {"1ms": 0, "10ms": 0}
+    for _ in range(round(seconds * 1e9 / period_ns)):
+        deadline += period_ns
+        late = clock.sleep_until_ns(deadline)
+        if late >= period_ns:
+            timing.overruns += late // period_ns
+            deadline += (late // period_ns) * period_ns
+        gaps["1ms"] += late >= 1_000_000
+        gaps["10ms"] += late >= 10_000_000
+        timing.record(late, 1)
+    return timing, gaps
+
+
+def servo(config, board_name: str, seconds: float, instance: str):
+    board = create_board(config, board_name, timing="realtime")
+    dsp = Dpram.create(config.dpram, Side.DSP)
+    pc = Dpram.attach(config.dpram, Side.PC)
+    try:
+        board.configure(now_ns())
+        warm_up(config, board)
+        timed = _Timed(board.port) if board_name == "sim" else None
+        loop = _BenchLoop(config, board, dsp, pc, config.geometry.leg_lengths_m())
+        board.activate()
+        pc.beat(now_ns())
+        loop.serve(200)                      # IDLE, liveness seen
+        pc.post_command(Command.ARM)
+        loop.serve(50)
+        pc.post_command(Command.RUN)
+        loop.serve(50)
+        loop.timing = LoopTiming()
+        if timed:
+            timed.hist = LoopTiming()
+        loop.serve(round(seconds * 1e9 / config.dsp.period_ns))
+        state = loop.core.state
+        loop.stop()
+        return loop.timing, timed.hist if timed else None, state, loop.core.faults
+    finally:
+        board.close()
+        pc.close()
+        dsp.close()
+
+
+def hot(config, n: int = 5000) -> Quantiles:
+    core = ServoCore(config)
+    board = create_board(config, "loopback")
+    board.configure(0)
+    fb = board.read(0, 1_000_000).record
+    sp = np.zeros((), SETPOINT)
+    sp["l_d_m"] = fb["leg_length_m"]
+    t = LoopTiming()
+    for k in range(n):
+        t0 = time.perf_counter_ns()
+        core.step(fb, sp, None, 0, True, k * 1_000_000)
+        t.record(0, time.perf_counter_ns() - t0)
+    board.close()
+    return Quantiles.of(t.compute)
+
+
+def _fmt(q: Quantiles) -> str:
+    return (f"p50 {q.p50_ns / 1e3:7.1f}  p99 {q.p99_ns / 1e3:7.1f}  p99.9 "
+            f"{q.p999_ns / 1e3:8.1f}  max {q.max_ns / 1e3:9.1f} us")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--no-rt", action="store_true", help="no SCHED_FIFO, no mlockall")
+    args = ap.parse_args()
+    instance = f"bench-servo-{os.getpid()}"
+    config = load_config(overrides=[f'dpram.instance="{instance}"'])
+    period = config.dsp.period_ns
+    refused = [] if args.no_rt else realtime_setup(50, None, True)
+    print(f"real-time settings refused: {refused or 'none'}; SCHED_FIFO "
+          f"{'off' if args.no_rt else 'asked'}; {args.seconds:g} s a phase")
+    print(f"hot tick (core.step alone, loopback feedback): {_fmt(hot(config))}")
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    rows = []
+    try:
+        ft, gaps = floor(args.seconds, period)
+        rows.append(("floor", ft, None, None, None))
+        for name in ("loopback", "sim"):
+            t, plant, state, faults = servo(config, name, args.seconds, instance)
+            rows.append((name, t, plant, state, faults))
+    finally:
+        gc.enable()
+    print(f"floor gaps: {gaps['1ms']} wake-ups >= 1 ms late, {gaps['10ms']} >= 10 ms")
+    for name, t, plant, state, faults in rows:
+        extra = "" if state is None else f"  (state at end {state}, faults 0x{faults:x})"
+        print(f"{name:<9} ticks {t.ticks:6d}  overruns {t.overruns:5d}{extra}")
+        print(f"  lateness {_fmt(Quantiles.of(t.lateness))}")
+        if name != "floor":
+            print(f"  compute  {_fmt(Quantiles.of(t.compute))}")
+        if plant is not None:
+            print(f"  plant    {_fmt(Quantiles.of(plant.compute))}  (sim port read + write)")
+    lb = rows[1][1]
+    c, lat = Quantiles.of(lb.compute), Quantiles.of(lb.lateness)
+    floor_over = max(rows[0][1].overruns, 1)
+    print("targets (loopback): compute p50 {:.1f} <= 30, p99 {:.1f} <= 150, lateness p99 "
+          "{:.1f} <= 100 us, overruns {} <= 1.5 x floor {}".format(
+              c.p50_ns / 1e3, c.p99_ns / 1e3, lat.p99_ns / 1e3, lb.overruns,
+              rows[0][1].overruns) + f" (ratio {lb.overruns / floor_over:.2f})")
+
+
+if __name__ == "__main__":
+    main()
