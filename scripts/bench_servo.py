@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-from dsp_node import ServoCore
+from dsp_node import ServoCore, start_model
 from dsp_node._loop import ServoLoop
 from dsp_node._process import realtime_setup, warm_up
 from dsp_node._timing import LoopTiming, Quantiles
@@ -34,7 +34,7 @@ from hal import create_board
 from shared.clock import WallClock, now_ns
 from shared.config import load_config
 from shared.dpram import Command, Dpram, Side
-from shared.records import SETPOINT
+from shared.records import DYNAMICS, SETPOINT
 
 TARGETS = {"compute p50": 30.0, "compute p99": 150.0, "lateness p99": 100.0}
 
@@ -61,6 +61,20 @@ class _Timed:
         return ok
 
 
+class _TimedCore:
+    """Wraps core.step: the servo's own share of the tick (estimator, law, supervisor), ns."""
+
+    def __init__(self, core):
+        self.hist = LoopTiming()
+        self._step = core.step
+        core.step = self.step
+
+    def step(self, *args):
+        t0 = time.perf_counter_ns()
+        self._step(*args)
+        self.hist.record(0, time.perf_counter_ns() - t0)
+
+
 class _BenchLoop(ServoLoop):
     """The servo loop with its PC in the same thread: a heartbeat and one setpoint a tick."""
 
@@ -69,6 +83,11 @@ class _BenchLoop(ServoLoop):
         self.pc, self.l0 = pc, l0
         self.entry = np.zeros((), SETPOINT)
         self.k = 0
+        # The PC's model: the start model, re-stamped every 3 ticks (its content is not
+        # what is measured here; its age is, and it must stay fresh)
+        self.model = np.zeros((), DYNAMICS)
+        self.model["m_kg"], self.model["v_n"], self.model["g_n"] = start_model(config)
+        self.model["valid"] = 1
 
     def tick(self, t_ns, lateness_ns):
         pc, e = self.pc, self.entry
@@ -82,6 +101,9 @@ class _BenchLoop(ServoLoop):
         e["l_dd_d_mps2"] = -0.002 * w * w * np.sin(w * t)
         if pc.setpoints.level() < 8:
             pc.setpoints.push(e)
+        if self.k % 3 == 0:
+            self.model["tick"] = self.core.tick
+            pc.dynamics.write(self.model)
         self.k += 1
         super().tick(t_ns, lateness_ns)
 
@@ -111,6 +133,7 @@ def servo(config, board_name: str, seconds: float, instance: str):
         warm_up(config, board)
         timed = _Timed(board.port) if board_name == "sim" else None
         loop = _BenchLoop(config, board, dsp, pc, config.geometry.leg_lengths_m())
+        core_t = _TimedCore(loop.core)
         board.activate()
         pc.beat(now_ns())
         loop.serve(200)                      # IDLE, liveness seen
@@ -121,10 +144,14 @@ def servo(config, board_name: str, seconds: float, instance: str):
         loop.timing = LoopTiming()
         if timed:
             timed.hist = LoopTiming()
+        core_t.hist = LoopTiming()
         loop.serve(round(seconds * 1e9 / config.dsp.period_ns))
-        state = loop.core.state
+        timing, plant = loop.timing, timed.hist if timed else None
+        timing.core = core_t.hist
+        state, faults = loop.core.state, loop.core.faults
+        loop.timing = LoopTiming()
         loop.stop()
-        return loop.timing, timed.hist if timed else None, state, loop.core.faults
+        return timing, plant, state, faults
     finally:
         board.close()
         pc.close()
@@ -182,7 +209,8 @@ def main() -> None:
         print(f"{name:<9} ticks {t.ticks:6d}  overruns {t.overruns:5d}{extra}")
         print(f"  lateness {_fmt(Quantiles.of(t.lateness))}")
         if name != "floor":
-            print(f"  compute  {_fmt(Quantiles.of(t.compute))}")
+            print(f"  compute  {_fmt(Quantiles.of(t.compute))}  (read -> write)")
+            print(f"  servo    {_fmt(Quantiles.of(t.core.compute))}  (core.step alone)")
         if plant is not None:
             print(f"  plant    {_fmt(Quantiles.of(plant.compute))}  (sim port read + write)")
     lb = rows[1][1]
