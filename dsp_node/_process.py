@@ -63,12 +63,14 @@ def warm_up(config, board) -> None:
     """Compile and run every kernel and every path of the tick once, before "ready"."""
     import numpy as np
 
+    from dsp_node._kernels import warm
     from shared.dynamics import warm_up as dyn_warm
     from shared.kinematics import warm_up as kin_warm
     from shared.records import SETPOINT
 
     kin_warm()
     dyn_warm()
+    warm()
     scratch = ServoCore(config)
     fb = board.feedback.record.copy()
     sp = np.zeros((), SETPOINT)
