@@ -23,7 +23,7 @@ import os
 import numpy as np
 
 from dsp_node._servo import ServoCore
-from dsp_node._supervisor import FAULT, IDLE
+from dsp_node._supervisor import F_INTERNAL, FAULT, IDLE
 from dsp_node._timing import LoopTiming
 from hal import Command as BoardCommand
 from shared.clock import WallClock
@@ -55,6 +55,7 @@ class ServoLoop:
         self._dyn = np.zeros((), DYNAMICS)
         self._parent = os.getppid()
         self.pc_seen = False
+        self.internal_errors = 0
         self._pc_alive = False
         self._alone_since_ns: int | None = None
 
@@ -95,6 +96,23 @@ class ServoLoop:
             self._reset_board(done_ns)
         self.timing.record(lateness_ns, done_ns - t_ns)
 
+    def _internal_error(self) -> None:
+        """The tick raised (the core catches its own; this is the shell's): FAULT with
+        INTERNAL, and the amplifiers off by a write that needs nothing else to work."""
+        self.internal_errors += 1
+        self.core.supervisor.latch(F_INTERNAL, FAULT)
+        self.core.enable = False
+        self.core.force_n[:] = 0.0
+        cmd = self._cmd
+        cmd.force_n = 0.0
+        cmd.enable = False
+        try:
+            self.board.write(self.clock.now_ns(), self.period_ns, cmd)
+            self.dpram.set_state(FAULT)
+            self.dpram.set_faults(self.core.faults)
+        except Exception:
+            pass
+
     def _reset_board(self, t_ns: int) -> None:
         try:
             self.board.deactivate(t_ns)
@@ -117,7 +135,10 @@ class ServoLoop:
                 missed = lateness // period
                 timing.overruns += missed
                 deadline += missed * period
-            self.tick(clock.now_ns(), lateness)
+            try:
+                self.tick(clock.now_ns(), lateness)
+            except Exception:              # a bug of the shell's: latch it, amplifiers off
+                self._internal_error()
             served += 1
             if served % self.liveness_ticks == 0:
                 now = clock.now_ns()

@@ -59,7 +59,8 @@ class ServoCore:
                                                       period_ns))
         self.law = controller or SlidingModeLaw(SlidingModeGains.of(config.control),
                                                 config.actuator.force_peak_n)
-        self.estimator = TrackingObserver(config.control.estimator_bandwidth_hz, period_ns)
+        self.estimator = TrackingObserver(
+            min(config.control.estimator_bandwidth_hz, 1e9 / period_ns / 5), period_ns)
         m, v, g = model if model is not None else start_model(config)
         self.m_kg, self.v_n, self.g_n = (np.array(m, float), np.array(v, float),
                                          np.array(g, float))

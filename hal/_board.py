@@ -196,6 +196,7 @@ class Board:
             self.port_failures += 1
             self.faults |= _IO_ERROR
             fb.status = self.faults
+            self.truth_valid = False
             return fb
         delta = self.unwrap.update(raw.counters)
         if self._last_read_ns is not None:

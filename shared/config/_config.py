@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from shared import geometry
-from shared.config._control import ControlConfig, SupervisorConfig, estimator_problems
+from shared.config._control import ControlConfig, SupervisorConfig
 from shared.config._dpram import DpramConfig
 from shared.config._dsp import DspConfig, watchdog_problems
 from shared.config._hal import HalConfig, PlantConfig
@@ -57,7 +57,6 @@ class Config:
                                                self.hal.homing.reference_pose, "[geometry]"),
                 *self._condition_problems(),
                 *watchdog_problems(self.dsp, self.hal.watchdog.timeout_s),
-                *estimator_problems(self.control, self.dsp),
                 *nominal_rules(self)]
 
     def _condition_problems(self) -> list[Problem]:

@@ -25,7 +25,7 @@ class ControlConfig:
                               le=10_000)
     estimator_bandwidth_hz: float = param(
         80.0, "Hz", "natural frequency of the leg-rate tracking observer (critically damped); "
-        "at most a fifth of the servo rate", gt=0, le=100_000)
+        "the servo uses at most a fifth of its rate 1/dsp.period_ns", gt=0, le=100_000)
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,13 +64,3 @@ class SupervisorConfig:
                             f"more than model_stale_s = {self.model_stale_s:g} s")]
         return []
 
-
-def estimator_problems(control: ControlConfig, dsp) -> list[Problem]:
-    """The observer's bandwidth must stay below a fifth of the servo rate (its discrete
-    poles exp(-omega T) would otherwise leave the range where it filters anything)."""
-    most_hz = 1e9 / dsp.period_ns / 5
-    if control.estimator_bandwidth_hz <= most_hz:
-        return []
-    return [Problem("control.estimator_bandwidth_hz", f"{control.estimator_bandwidth_hz:g} Hz",
-                    f"at most a fifth of the servo rate of dsp.period_ns = {dsp.period_ns} ns, "
-                    f"i.e. <= {most_hz:g} Hz")]

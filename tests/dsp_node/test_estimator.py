@@ -76,3 +76,11 @@ def test_a_lagging_estimate_multiplies_the_tracking_error(config):
     e_lag = np.abs(lagging["feedback"]["e_m"][moving]).max()
     assert e_good == pytest.approx(0.264e-3, rel=0.1)
     assert e_lag / e_good == pytest.approx(1.98, rel=0.1)
+
+
+def test_bandwidth_beyond_a_fifth_of_the_servo_rate_is_clipped():
+    """A slower servo still loads and runs: the observer uses a fifth of its rate at most."""
+    from shared.config import load_config
+
+    cfg = load_config(overrides=["dsp.period_ns=2000000", "control.estimator_bandwidth_hz=150"])
+    assert ServoCore(cfg).estimator.omega == pytest.approx(2 * np.pi * 100.0)

@@ -17,7 +17,7 @@ def test_defaults_are_the_papers_gains(config):
     ("control.lambda_rad_s=0", "control.lambda_rad_s"),
     ("control.s_o_mps=-1", "control.s_o_mps"),
     ("control.k_n_per_kg=-0.1", "control.k_n_per_kg"),
-    ("control.estimator_bandwidth_hz=250", "control.estimator_bandwidth_hz"),
+    ("control.estimator_bandwidth_hz=0", "control.estimator_bandwidth_hz"),
     ("supervisor.model_max_age_s=0.005", "supervisor.model_max_age_s"),
     ("supervisor.orphan_timeout_s=20", "supervisor.orphan_timeout_s"),
     ("control.gain=1", "control.gain"),
@@ -25,8 +25,3 @@ def test_defaults_are_the_papers_gains(config):
 def test_bad_values_are_named(override, key):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         load_config(overrides=[override])
-
-
-def test_bandwidth_rule_follows_the_period():
-    cfg = load_config(overrides=["dsp.period_ns=500000", "control.estimator_bandwidth_hz=250"])
-    assert cfg.control.estimator_bandwidth_hz == 250

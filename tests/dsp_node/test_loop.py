@@ -1,0 +1,116 @@
+"""The loop shell with a real dual-port RAM and a PC side in the same process, on virtual
+time: commands answered, setpoints consumed, feedback, telemetry and doorbell written, the
+controlled stop, the overrun policy, a shell error latched instead of raised."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from dsp_node._loop import ServoLoop
+from hal import create_board
+from shared.clock import VirtualClock
+from shared.config import load_config
+from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
+from shared.records import SERVO_FEEDBACK, SETPOINT, TELEMETRY
+from shared.servo_states import Fault, ServoState
+
+PERIOD_NS = 1_000_000
+
+
+class LateClock(VirtualClock):
+    """Virtual time that wakes up ``late_ns`` late once, at wake-up number ``at``."""
+
+    def __init__(self, at: int, late_ns: int):
+        super().__init__()
+        self.at, self.late_ns, self.n = at, late_ns, 0
+
+    def sleep_until_ns(self, deadline_ns):
+        self.n += 1
+        if self.n == self.at:
+            self.advance(max(0, deadline_ns - self.t_ns) + self.late_ns)
+        return super().sleep_until_ns(deadline_ns)
+
+
+@pytest.fixture()
+def rig():
+    config = load_config(overrides=[f'dpram.instance="t-loop-{os.getpid()}"'])
+    board = create_board(config, "loopback")
+    dsp = Dpram.create(config.dpram, Side.DSP)
+    pc = Dpram.attach(config.dpram, Side.PC)
+    try:
+        board.configure(0)
+        board.activate()
+        yield config, board, dsp, pc
+    finally:
+        board.close()
+        pc.close()
+        dsp.close()
+
+
+def _answer(pc, serial):
+    got, _, result = unpack_command(pc.peer_command())
+    return result if got == serial else None
+
+
+def test_commands_setpoints_feedback_and_stop(rig):
+    config, board, dsp, pc = rig
+    loop = ServoLoop(config, board, dsp, clock=VirtualClock(), liveness_ticks=1)
+    pc.beat(0)
+    loop.serve(3)
+    serial = pc.post_command(Command.ARM)
+    loop.serve(2)
+    assert _answer(pc, serial) == CommandResult.ACCEPTED
+    assert pc.peer_state() == ServoState.ARMED
+    l0 = loop.core.hold_l_m.copy()
+    entry = np.zeros((), SETPOINT)
+    entry["l_d_m"] = l0
+    for k in range(10):
+        entry["tick"] = 100 + k
+        assert pc.setpoints.push(entry) == Status.OK
+    serial = pc.post_command(Command.RUN)
+    loop.serve(4)
+    assert _answer(pc, serial) == CommandResult.ACCEPTED
+    assert pc.peer_state() == ServoState.RUNNING
+    assert pc.setpoints.level() == 6                   # one a tick from the RUN on
+    fb = np.zeros((), SERVO_FEEDBACK)
+    assert pc.bell.wait(0)
+    assert pc.feedback.read(fb) == Status.OK and fb["tick"] == loop.core.tick - 1
+    batch = np.zeros(64, TELEMETRY)
+    n = pc.telemetry.drain(batch)
+    assert n == loop.timing.ticks
+    assert list(batch["setpoint"]["tick"][n - 4:n]) == [100, 101, 102, 103]
+    # the loopback board is a velocity-mode drive: a force law never brings it to rest, so
+    # the stop ends by its timeout, amplifiers off all the same
+    assert loop.stop()
+    assert loop.core.state == ServoState.IDLE and not loop.core.enable
+    assert pc.peer_state() == ServoState.IDLE
+
+
+def test_missed_deadlines_are_skipped_and_counted(rig):
+    config, board, dsp, pc = rig
+    clock = LateClock(at=5, late_ns=3 * PERIOD_NS + 10)
+    loop = ServoLoop(config, board, dsp, clock=clock)
+    loop.serve(10)
+    assert loop.timing.overruns == 3
+    assert loop.timing.ticks == 10                     # no burst of catch-up ticks
+    assert clock.now_ns() == 13 * PERIOD_NS + 10 - 10  # ten deadlines served, three skipped
+    assert loop.core.faults & Fault.OVERRUN            # 3 > the allowance of 2
+
+
+def test_a_shell_error_latches_internal_and_the_loop_goes_on(rig, monkeypatch):
+    config, board, dsp, pc = rig
+    loop = ServoLoop(config, board, dsp, clock=VirtualClock())
+    loop.serve(2)
+
+    class Broken:
+        def write(self, rec):
+            raise RuntimeError("a bug in the shell")
+
+    monkeypatch.setattr(dsp, "feedback", Broken())
+    loop.serve(3)
+    assert loop.internal_errors == 3
+    assert loop.core.state == ServoState.FAULT and loop.core.faults & Fault.INTERNAL
+    assert not loop.core.enable
