@@ -13,7 +13,8 @@ command acting, as on the machine) and the board's watchdog switches the amplifi
 a gap outlasts it (a board fault: FAULT). A wake-up that missed more than
 ``[supervisor] overrun_allowance`` deadlines latches OVERRUN.
 
-Liveness: ``Dpram.peer_alive`` (a system call) is asked every ``liveness_ticks`` ticks.
+Liveness: ``Dpram.peer_alive`` (a system call) is asked every ``liveness_ticks`` ticks, and
+at once on a tick that brings a new command (a PC that arms right after attaching is alive).
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ class ServoLoop:
         self._parent = os.getppid()
         self.pc_seen = False
         self.internal_errors = 0
+        self._last_word = 0
         self._pc_alive = False
         self._alone_since_ns: int | None = None
 
@@ -64,6 +66,9 @@ class ServoLoop:
         core, board, dp, period = self.core, self.board, self.dpram, self.period_ns
         fb = board.read(t_ns, period)
         word = dp.peer_command()
+        if word != self._last_word:        # a command: ask now whether its PC is alive
+            self._last_word = word
+            self._check_peer(t_ns)
         sp = None
         if core.wants_setpoint(word) and dp.setpoints.pop(self._sp) == _OK:
             sp = self._sp

@@ -114,3 +114,14 @@ def test_a_shell_error_latches_internal_and_the_loop_goes_on(rig, monkeypatch):
     assert loop.internal_errors == 3
     assert loop.core.state == ServoState.FAULT and loop.core.faults & Fault.INTERNAL
     assert not loop.core.enable
+
+
+def test_a_pc_that_arms_at_once_is_seen_alive(rig):
+    config, board, dsp, pc = rig
+    loop = ServoLoop(config, board, dsp, clock=VirtualClock(), liveness_ticks=100)
+    loop.serve(2)                                      # no liveness check yet
+    pc.beat(loop.clock.now_ns())
+    serial = pc.post_command(Command.ARM)
+    loop.serve(3)
+    assert _answer(pc, serial) == CommandResult.ACCEPTED
+    assert loop.core.state == ServoState.ARMED and not loop.core.faults & Fault.PC_LOST
