@@ -91,3 +91,11 @@ def test_killed_pc_makes_the_dsp_stop_by_itself(repo_root, orphan_s):
         if pc is not None:
             _stop(pc)
         _stop(dsp)
+
+
+def test_bad_configuration_is_refused_before_the_dsp_starts(repo_root):
+    proc = subprocess.run([sys.executable, "-m", "pc_host.cli", "dsp", "--set",
+                           "control.lambda_rad_s=-1"], cwd=repo_root, env=_env(repo_root),
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "control.lambda_rad_s" in proc.stderr and "ready" not in proc.stderr

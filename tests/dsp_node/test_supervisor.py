@@ -227,3 +227,17 @@ def test_arm_clears_the_last_runs_faults(rig):
     assert rig.state is S.IDLE and rig.core.faults & Fault.FIFO_UNDERFLOW
     rig.send(Command.ARM)
     assert rig.core.faults == 0
+
+
+def test_tick_allocates_nothing(rig):
+    import tracemalloc
+
+    rig.running()
+    rig.tick(50, dyn=fresh_model(rig))
+    tracemalloc.start()
+    rig.tick(500)                   # numpy's and the interpreter's caches fill here, once
+    first, _ = tracemalloc.get_traced_memory()
+    rig.tick(5000)
+    kept, _ = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert kept - first < 1024, kept - first
