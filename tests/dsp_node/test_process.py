@@ -43,10 +43,17 @@ def _wait_for_line(stream, word: str, timeout_s: float) -> str:
     raise AssertionError(f"no {word!r} within {timeout_s} s; got: {''.join(seen)!r}")
 
 
-def _stop(proc: subprocess.Popen) -> None:
+def _stop(proc: subprocess.Popen, instance: str) -> None:
+    """Kill the DSP if it still runs, then remove what a killed one leaves: its segment and
+    doorbell (the instance name is this test's own, so nothing else is touched)."""
     if proc.poll() is None:
         proc.kill()
     proc.wait(10)
+    for path in (segment_path(instance), segment_path(instance) + ".bell"):
+        try:
+            os.unlink(path)
+        except FileNotFoundError:
+            pass
 
 
 def test_sigint_stops_with_no_process_and_no_segment(repo_root):
@@ -63,7 +70,7 @@ def test_sigint_stops_with_no_process_and_no_segment(repo_root):
         assert not os.path.exists(segment_path(instance))
         assert not os.path.exists(segment_path(instance) + ".bell")
     finally:
-        _stop(dsp)
+        _stop(dsp, instance)
 
 
 @pytest.mark.parametrize("orphan_s", [1.0])
@@ -88,9 +95,11 @@ def test_killed_pc_makes_the_dsp_stop_by_itself(repo_root, orphan_s):
         assert took < 10
         assert not os.path.exists(segment_path(instance))
     finally:
+        if pc is not None and pc.poll() is None:
+            pc.kill()
         if pc is not None:
-            _stop(pc)
-        _stop(dsp)
+            pc.wait(10)
+        _stop(dsp, instance)
 
 
 def test_bad_configuration_is_refused_before_the_dsp_starts(repo_root):
