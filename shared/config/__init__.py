@@ -13,6 +13,7 @@ from shared.config._config import Config
 from shared.config._departures import nominal_plant, plant_departures
 from shared.config._dsp import WATCHDOG_MIN_PERIODS, DspConfig
 from shared.config._hal import Departures, HalConfig, PlantConfig
+from shared.config._host import HostConfig, TelemetryConfig
 from shared.config._layout import circle_points, paired_hexapod_joints
 from shared.config._load import config_to_toml, default_layer, load_config
 from shared.config._machine import (
@@ -37,4 +38,5 @@ __all__ = [
     "PlantConfig", "Rod", "Spec", "World", "circle_points", "config_to_toml", "default_layer",
     "describe", "frozen_array", "load_config", "nominal_plant", "paired_hexapod_joints",
     "param", "plant_departures", "plugin_boards", "section",
+    "HostConfig", "TelemetryConfig",
 ]

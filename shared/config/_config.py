@@ -8,6 +8,7 @@ from shared import geometry
 from shared.config._dpram import DpramConfig
 from shared.config._dsp import DspConfig, watchdog_problems
 from shared.config._hal import HalConfig, PlantConfig
+from shared.config._host import HostConfig, TelemetryConfig
 from shared.config._machine import Actuator, Geometry, Leg, Machine, Platform, World
 from shared.config._rules import nominal_rules
 from shared.config._schema import section
@@ -38,6 +39,8 @@ class Config:
     hal: HalConfig = section(HalConfig, "board backend")
     plant: PlantConfig = section(PlantConfig, "simulated plant (true parameters)")
     dpram: DpramConfig = section(DpramConfig, "dual-port RAM (shared-memory segment)")
+    host: HostConfig = section(HostConfig, "the PC process: feeding, model cycle, approach")
+    telemetry: TelemetryConfig = section(TelemetryConfig, "zenoh telemetry (loopback only)")
 
     @property
     def machine(self) -> Machine:

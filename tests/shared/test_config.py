@@ -233,6 +233,10 @@ UNITLESS = {
     "plant.faults.dac_stuck.channel": "index: DAC channel 0..7",
     "plant.faults.amplifier.enabled": "flag",
     "plant.faults.amplifier.leg": "index: leg 1..6",
+    "host.approach_margin": "dimensionless: a share of the actuator's limits",
+    "telemetry.enabled": "flag",
+    "telemetry.port": "index: a tcp port number",
+    "telemetry.role": "enum: listen | connect",
 }
 _KINDS = ("dimensionless", "enum", "count", "index", "flag", "text")
 
