@@ -1,0 +1,94 @@
+"""The asynchronous model cycle: feedback mailbox -> PcCycle -> dynamics mailbox.
+
+The DSP rings the doorbell after each feedback write; the host loop calls ``on_wake`` then.
+A new feedback (``Status.OK``; ``SAME`` is a spurious or merged ring) goes through
+``shared.dynamics.PcCycle`` (warm-started FK, X_dot, M, V, G) into a dynamics record stamped
+with the feedback's tick, written at once or, with a configured delay, held back until
+``release`` finds its time has come (the paper's PC took 2-3 ms). Nothing here raises on the
+1 ms path: a failed FK is written as "not valid" (the DSP keeps its last good model).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from pc_host.host._histogram import new_histogram
+from shared.dpram import Status
+from shared.records import DYNAMICS, SERVO_FEEDBACK
+
+_OK = Status.OK
+
+
+class ModelCycle:
+    """One dynamics result per new feedback; ``cycle_ns`` holds read -> write times (ns).
+
+    ``delay_ns`` > 0 queues results (up to ``slots``, the oldest overwritten) and writes each
+    when ``release(now_ns)`` runs ``delay_ns`` after its feedback was read.
+    """
+
+    def __init__(self, dpram, pc_cycle, delay_ns: int = 0, slots: int = 64):
+        self.dpram, self.pc = dpram, pc_cycle
+        self.delay_ns = int(delay_ns)
+        self.feedback = np.zeros((), SERVO_FEEDBACK)
+        self._l, self._ld = self.feedback["l_m"], self.feedback["l_dot_mps"]
+        self._out = np.zeros((), DYNAMICS)
+        self._queue = np.zeros(slots, DYNAMICS)
+        self._due = np.zeros(slots, np.int64)
+        self._views = [self._queue[i:i + 1].reshape(()) for i in range(slots)]
+        self._head = self._tail = 0
+        self.cycle_ns = new_histogram()
+        self.latest_tick = -1
+        self.models = 0          # results computed
+        self.invalid = 0         # of which not valid (FK failed)
+        self.dropped = 0         # delayed results overwritten before their release
+
+    def on_wake(self) -> bool:
+        """Read the feedback; if new, compute and write (or queue) its model. True if new."""
+        t0 = time.perf_counter_ns()
+        if self.dpram.feedback.read(self.feedback) != _OK:
+            return False
+        fb = self.feedback
+        self.latest_tick = tick = int(fb["tick"])
+        if self.delay_ns <= 0:
+            self.pc.step_into(self._l, self._ld, self._out, tick)
+            self.dpram.dynamics.write(self._out)
+            self.cycle_ns.record_value(time.perf_counter_ns() - t0)
+            self._count(self._out)
+            return True
+        slot = self._head % len(self._views)
+        if self._head - self._tail >= len(self._views):
+            self._tail += 1
+            self.dropped += 1
+        rec = self._views[slot]
+        self.pc.step_into(self._l, self._ld, rec, tick)
+        self._due[slot] = t0 + self.delay_ns
+        self._head += 1
+        self.cycle_ns.record_value(time.perf_counter_ns() - t0)
+        self._count(rec)
+        return True
+
+    def _count(self, rec) -> None:
+        self.models += 1
+        if not rec["valid"]:
+            self.invalid += 1
+
+    def next_due_ns(self) -> int | None:
+        """When the oldest held-back result is due (perf_counter ns), None if none is."""
+        if self._tail == self._head:
+            return None
+        return int(self._due[self._tail % len(self._views)])
+
+    def release(self, now_ns: int) -> int:
+        """Write every held-back result whose time has come (in order); how many."""
+        n = 0
+        while self._tail < self._head:
+            slot = self._tail % len(self._views)
+            if self._due[slot] > now_ns:
+                break
+            self._out[...] = self._views[slot]
+            self.dpram.dynamics.write(self._out)
+            self._tail += 1
+            n += 1
+        return n
