@@ -29,7 +29,8 @@ def decode_batch(payload: bytes) -> tuple[np.ndarray, int]:
     """(rows, lost) of a batch; ValueError naming what does not match."""
     m = msgpack.unpackb(payload)
     if not isinstance(m, dict) or m.get("v") != records.LAYOUT_VERSION:
-        raise ValueError(f"telemetry batch: layout version {m.get('v') if isinstance(m, dict) else '?'}, "
+        found = m.get("v") if isinstance(m, dict) else type(m).__name__
+        raise ValueError(f"telemetry batch: layout version {found}, "
                          f"expected {records.LAYOUT_VERSION}")
     dtype = records.RECORDS.get(m.get("record"))
     if dtype is None:

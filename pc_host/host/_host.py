@@ -1,0 +1,283 @@
+"""The PC process's shell: attach, check, approach, feed, run the model cycle, stop, detach.
+
+``PcHost(config, trajectory, step=False).run()`` returns a ``RunReport``; every refusal
+before motion raises (nothing was pushed, nothing armed): ``Infeasible`` with the
+feasibility report, ``StartupError`` when no DSP runs. While running it wakes on the
+doorbell (no spinning), beats its heartbeat every wake, keeps the FIFO ahead, drains the
+telemetry ring (model age into a histogram, batches to zenoh) and watches the DSP: HOLD or
+FAULT ends the run with the faults named; a stop request (``request_stop``, e.g. from
+SIGINT) or the plan's end posts STOP and waits for IDLE. The DSP stays up.
+"""
+
+from __future__ import annotations
+
+import resource
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pc_host.feasibility import FeasibilityReport, check_trajectory
+from pc_host.host._cycle import ModelCycle
+from pc_host.host._feed import Feeder
+from pc_host.host._histogram import new_histogram, summary
+from pc_host.host._plan import Phase, RunPlan
+from shared.clock import now_ns
+from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
+from shared.dynamics import PcCycle
+from shared.errors import OperationError, SpmError, SpmTimeoutError, StartupError
+from shared.kinematics import Kinematics
+from shared.records import SERVO_FEEDBACK, TELEMETRY
+from shared.servo_states import ServoState, fault_names
+from shared.telemetry_codec import encode_batch, encode_status
+
+# The first setpoint is for this many ticks after the latest feedback: RUN is served then.
+START_LEAD_TICKS = 5
+_DRAIN_ROWS = 1024
+_LIVENESS_S = 0.1
+
+
+class Infeasible(SpmError, ValueError):
+    """The trajectory (or the run planned from it) fails ``spm check``; nothing moved."""
+
+    def __init__(self, report: FeasibilityReport, what: str):
+        self.report = report
+        super().__init__(f"{what} is not feasible: " + "; ".join(
+            f.describe() for f in report.violations))
+
+
+@dataclass
+class RunReport:
+    """What a run did. ``exit_code`` 0: ran to the end; 1: the DSP held, faulted or left."""
+
+    outcome: str = ""
+    exit_code: int = 0
+    state: str = ""
+    faults: list[str] = field(default_factory=list)
+    phases: dict = field(default_factory=dict)      # phase -> [first tick, last tick]
+    pushed: int = 0
+    models: int = 0
+    cycle_ns: dict = field(default_factory=dict)
+    model_age_ticks: dict = field(default_factory=dict)
+    cpu_share: float = 0.0
+    telemetry_read: int = 0
+    telemetry_lost: int = 0
+    max_error_m: dict = field(default_factory=dict)   # phase -> max |e| over the legs, m
+
+
+class PcHost:
+    def __init__(self, config, trajectory, step: bool = False, publisher=None, log=None):
+        self.config, self.trajectory, self.step = config, trajectory, step
+        self.kin = Kinematics(config.geometry)
+        self.period_ns = config.dsp.period_ns
+        self.publisher = publisher
+        self.log = log or (lambda msg: None)
+        self._stop = False
+        self.report = RunReport()
+        self.dpram: Dpram | None = None
+
+    def request_stop(self) -> None:
+        """Bring the platform to rest and end (safe from a signal handler)."""
+        self._stop = True
+
+    # ---- before motion -----------------------------------------------------------------------
+    def check(self) -> None:
+        """``spm check`` of the trajectory as given; raises Infeasible."""
+        report = check_trajectory(self.config, self.trajectory)
+        if not report.feasible:
+            raise Infeasible(report, f"trajectory {self.trajectory.name}")
+
+    def attach(self) -> Dpram:
+        cfg = self.config.dpram
+        try:
+            self.dpram = Dpram.attach(cfg, Side.PC)
+        except StartupError as e:
+            raise StartupError(f"no DSP is running for instance {cfg.instance!r} (start it "
+                               f"with spm dsp): {e}") from None
+        self.dpram.beat(now_ns())
+        return self.dpram
+
+    def _wait(self, what: str, done, timeout_s: float | None = None):
+        """Beat and wait on the bell until ``done()`` is true (returns its value)."""
+        deadline = now_ns() + int((timeout_s or self.config.host.command_timeout_s) * 1e9)
+        while True:
+            self.dpram.beat(now_ns())
+            value = done()
+            if value:
+                return value
+            if now_ns() > deadline:
+                raise SpmTimeoutError(f"DSP: {what}: not within "
+                                      f"{timeout_s or self.config.host.command_timeout_s:g} s "
+                                      f"(its state: {self._state_name()})")
+            self.dpram.bell.wait(2_000_000)
+
+    def _state_name(self) -> str:
+        try:
+            return ServoState(self.dpram.peer_state()).name
+        except ValueError:
+            return str(self.dpram.peer_state())
+
+    def command(self, cmd: Command) -> None:
+        """Post ``cmd`` and wait for the DSP's acknowledgement; OperationError if refused."""
+        serial = self.dpram.post_command(cmd)
+
+        def answered():
+            s, _, result = unpack_command(self.dpram.peer_command())
+            return result if s == serial and result != CommandResult.PENDING else None
+        result = self._wait(f"acknowledge {cmd.name}", answered)
+        if result != CommandResult.ACCEPTED:
+            raise OperationError(f"DSP refused {cmd.name} in state {self._state_name()}")
+
+    def present_pose(self, pc: PcCycle) -> tuple[np.ndarray, int]:
+        """FK of a fresh feedback: (pose (6,) m and rad, its tick)."""
+        fb, rec = np.zeros((), SERVO_FEEDBACK), PcCycle.new_record()
+        self._wait("publish its feedback", lambda: self.dpram.feedback.read(fb) == Status.OK)
+        pc.step_into(fb["l_m"], fb["l_dot_mps"], rec, int(fb["tick"]))
+        if not rec["valid"]:
+            raise OperationError(f"forward kinematics of the DSP's feedback failed (status "
+                                 f"{int(rec['fk_status'])}, legs {fb['l_m'].tolist()} m)")
+        return rec["pose_m_rad"].copy(), int(fb["tick"])
+
+    # ---- the run -----------------------------------------------------------------------------
+    def run(self) -> RunReport:
+        self.check()
+        self.attach()
+        try:
+            return self._run()
+        finally:
+            self.dpram.close()
+
+    def _run(self) -> RunReport:
+        rep, dp, host = self.report, self.dpram, self.config.host
+        state = self._wait("reach IDLE", lambda: dp.peer_state() in (
+            ServoState.IDLE, ServoState.FAULT) and dp.peer_state())
+        if state == ServoState.FAULT:
+            return self._ended("the DSP is in FAULT", 1)
+        pc = PcCycle(self.config.machine, self.config.kinematics)
+        pose, tick = self.present_pose(pc)
+        plan = RunPlan(self.trajectory, pose, self.config, self.kin, step=self.step)
+        checked = check_trajectory(self.config, plan)
+        if not checked.feasible:
+            raise Infeasible(checked, "the run (approach, trajectory, stop)")
+        self.command(Command.ARM)
+        lookahead = min(max(1, round(host.lookahead_s * 1e9 / self.period_ns)),
+                        self.config.dpram.fifo_capacity - 1)
+        feeder = Feeder(dp.setpoints, plan, self.kin, self.period_ns,
+                        tick + START_LEAD_TICKS, lookahead)
+        for phase in Phase:
+            span = plan.phase_span(phase)
+            if span:
+                rep.phases[phase.name.lower()] = [
+                    feeder.tick0 + round(span[0] * 1e9 / self.period_ns),
+                    feeder.tick0 + round(span[1] * 1e9 / self.period_ns)]
+        feeder.top_up(tick)
+        cycle = ModelCycle(dp, pc, round(host.model_delay_s * 1e9))
+        self.command(Command.RUN)
+        self.log(f"running {self.trajectory.name}: ticks {feeder.tick0}..{feeder.last_tick}")
+        try:
+            self._loop(feeder, cycle)
+        finally:
+            rep.pushed, rep.models = feeder.pushed, cycle.models
+            rep.cycle_ns = summary(cycle.cycle_ns)
+        return rep
+
+    def _loop(self, feeder: Feeder, cycle: ModelCycle) -> None:
+        rep, dp, tel = self.report, self.dpram, self.config.telemetry
+        wake_ns = round(self.config.host.wake_timeout_s * 1e9)
+        batch = np.zeros(_DRAIN_ROWS, TELEMETRY)
+        age = new_histogram()
+        errors = {name: 0.0 for name in rep.phases}
+        spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
+        next_drain = next_status = next_alive = now_ns()
+        cpu0, wall0 = time.process_time_ns(), now_ns()
+        rusage0 = resource.getrusage(resource.RUSAGE_SELF)
+        while True:
+            due = cycle.next_due_ns()
+            timeout = wake_ns if due is None else max(0, min(wake_ns, due - now_ns()))
+            if dp.bell.wait(timeout):
+                cycle.on_wake()
+            now = now_ns()
+            cycle.release(now)
+            dp.beat(now)
+            feeder.top_up(cycle.latest_tick)
+            state = dp.peer_state()
+            if state in (ServoState.HOLD, ServoState.FAULT):
+                faults = fault_names(dp.peer_faults())
+                self._ended(f"the DSP went to {ServoState(state).name}"
+                            + (f": {', '.join(faults)}" if faults else ""), 1)
+                break
+            if now >= next_drain:
+                next_drain = now + round(tel.batch_s * 1e9)
+                self._drain(batch, age, errors, spans)
+            if now >= next_status and self.publisher is not None:
+                next_status = now + round(tel.status_s * 1e9)
+                self.publisher.status(encode_status(self._status(feeder, cycle, "running")))
+            if now >= next_alive:
+                next_alive = now + round(_LIVENESS_S * 1e9)
+                if not dp.peer_alive(now):
+                    self._ended("the DSP stopped (no heartbeat)", 1)
+                    return
+            if self._stop:
+                self._ended("stopped on request", 0)
+                break
+            if feeder.done and cycle.latest_tick >= feeder.last_tick - feeder.lookahead // 2:
+                self._ended("done", 0)
+                break
+        rep.cpu_share = (time.process_time_ns() - cpu0) / max(1, now_ns() - wall0)
+        self.rusage = (rusage0, resource.getrusage(resource.RUSAGE_SELF))
+        self._finish()
+        self._drain(batch, age, errors, spans)
+        rep.model_age_ticks = summary(age)
+        rep.max_error_m = errors
+        if self.publisher is not None:
+            self.publisher.status(encode_status(self._status(feeder, cycle, rep.outcome)))
+
+    def _drain(self, batch, age, errors, spans) -> None:
+        rep, ring = self.report, self.dpram.telemetry
+        while True:
+            n = ring.drain(batch)
+            if n <= 0:
+                break
+            rows = batch[:n]
+            rep.telemetry_read += n
+            running = rows["feedback"]["state"] == ServoState.RUNNING
+            st = rows["status"]
+            for a in st["model_age_ticks"][running & (st["model_tick"] >= 0)]:
+                age.record_value(int(a))
+            ticks = rows["setpoint"]["tick"]
+            e = np.abs(rows["feedback"]["e_m"]).max(axis=1)
+            for name, a, b in spans:
+                inside = running & (ticks >= a) & (ticks <= b)
+                if inside.any():
+                    errors[name] = max(errors[name], float(e[inside].max()))
+            if self.publisher is not None:
+                self.publisher.telemetry(encode_batch(rows, ring.lost))
+            if n < batch.size:
+                break
+        rep.telemetry_lost = ring.lost
+
+    def _status(self, feeder: Feeder, cycle: ModelCycle, what: str) -> dict:
+        return {"state": what, "dsp_tick": cycle.latest_tick, "pushed": feeder.pushed,
+                "last_tick": feeder.last_tick, "phases": self.report.phases,
+                "models": cycle.models, "cycle_ns": summary(cycle.cycle_ns)}
+
+    def _ended(self, outcome: str, code: int) -> RunReport:
+        rep = self.report
+        rep.outcome, rep.exit_code = outcome, code
+        rep.state = self._state_name()
+        rep.faults = fault_names(self.dpram.peer_faults())
+        return rep
+
+    def _finish(self) -> None:
+        """STOP where the amplifiers may be on, then wait for IDLE (FAULT stays FAULT)."""
+        dp = self.dpram
+        if dp.peer_state() in (ServoState.ARMED, ServoState.RUNNING, ServoState.HOLD,
+                               ServoState.STOPPING):
+            try:
+                self.command(Command.STOP)
+                self._wait("come to rest (IDLE)", lambda: dp.peer_state() in (
+                    ServoState.IDLE, ServoState.FAULT), timeout_s=10 * self.config.host.
+                    command_timeout_s)
+            except SpmError as e:
+                self.report.outcome += f"; stop: {e}"
+                self.report.exit_code = 1
