@@ -66,8 +66,11 @@ class RunReport:
 
 
 class PcHost:
-    def __init__(self, config, trajectory, step: bool = False, publisher=None, log=None):
+    def __init__(self, config, trajectory, step: bool = False, duration_s: float | None = None,
+                 publisher=None, log=None):
         self.config, self.trajectory, self.step = config, trajectory, step
+        self.duration_s = duration_s
+        self.plan: RunPlan | None = None
         self.kin = Kinematics(config.geometry)
         self.period_ns = config.dsp.period_ns
         self.publisher = publisher
@@ -155,7 +158,8 @@ class PcHost:
             return self._ended("the DSP is in FAULT", 1)
         pc = PcCycle(self.config.machine, self.config.kinematics)
         pose, tick = self.present_pose(pc)
-        plan = RunPlan(self.trajectory, pose, self.config, self.kin, step=self.step)
+        self.plan = plan = RunPlan(self.trajectory, pose, self.config, self.kin,
+                                   step=self.step, duration_s=self.duration_s)
         checked = check_trajectory(self.config, plan)
         if not checked.feasible:
             raise Infeasible(checked, "the run (approach, trajectory, stop)")
@@ -226,6 +230,7 @@ class PcHost:
         rep.cpu_share = (time.process_time_ns() - cpu0) / max(1, now_ns() - wall0)
         self.rusage = (rusage0, resource.getrusage(resource.RUSAGE_SELF))
         self._finish()
+        rep.state = self._state_name()
         self._drain(batch, age, errors, spans)
         rep.model_age_ticks = summary(age)
         rep.max_error_m = errors

@@ -111,7 +111,8 @@ def tracking_window(traj: Trajectory) -> tuple[float, float]:
 class RunPlan:
     """The whole run as one trajectory of plan time (s, 0 at the first setpoint).
 
-    Satisfies the ``Trajectory`` protocol, so ``spm check``'s ``check_trajectory`` takes it;
+    ``duration_s`` tracks only that much of the trajectory's window (a moving end is still
+    brought to rest). Satisfies the ``Trajectory`` protocol, so ``spm check``'s ``check_trajectory`` takes it;
     ``phase_at`` says which phase a time belongs to, ``segments`` their spans.
     """
 
@@ -119,7 +120,7 @@ class RunPlan:
     highest_frequency_hz = 0.0
 
     def __init__(self, traj: Trajectory, present_pose: np.ndarray, config: Config,
-                 kin: Kinematics, step: bool = False):
+                 kin: Kinematics, step: bool = False, duration_s: float | None = None):
         self.trajectory = traj
         settle = config.host.settle_s
         segs: list[_Segment] = []
@@ -136,6 +137,9 @@ class RunPlan:
             t0, t1 = 0.0, traj.duration_s
         else:
             t0, t1 = tracking_window(traj)
+        if duration_s is not None:      # track only the first duration_s of the window
+            t1 = min(t1, t0 + max(0.0, duration_s))
+        if not step:
             first = traj.sample(t0)
             here = (np.asarray(present_pose, float), rest, rest)
             T, there = move_duration(kin, config, here, lambda T: _state(first))

@@ -1,0 +1,124 @@
+"""A fake DSP for the PC's tests: the DPRAM contract without dsp_node or hal.
+
+A thread that creates the segment as the DSP does, serves ticks at ``period_ns`` on the wall
+clock, acknowledges commands (IDLE -ARM-> ARMED -RUN-> RUNNING -STOP-> IDLE), pops one
+setpoint a tick while RUNNING (skipping entries for past ticks, waiting for future ones),
+moves its "measured" legs a share of the way toward the setpoint, writes feedback and
+telemetry, rings the bell and beats. It records what it popped, the models it read and
+the feedback it wrote, for the tests to compare. Bounded: ``max_ticks``; stopped in finally.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from shared.clock import now_ns, sleep_until_ns
+from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
+from shared.kinematics import Kinematics
+from shared.records import DYNAMICS, SETPOINT, SERVO_FEEDBACK, TELEMETRY
+from shared.servo_states import ServoState
+
+
+class FakeDsp:
+    def __init__(self, config, start_pose=None, gain: float = 1.0, fault_at_run_tick=None,
+                 fault_word: int = 0, go_to: ServoState = ServoState.FAULT,
+                 max_ticks: int = 30_000):
+        self.config = config
+        self.period_ns = config.dsp.period_ns
+        kin = Kinematics(config.geometry)
+        self.l = kin.leg_lengths(np.zeros(6) if start_pose is None else start_pose).copy()
+        self.gain = gain
+        self.fault_at_run_tick, self.fault_word, self.go_to = fault_at_run_tick, fault_word, go_to
+        self.max_ticks = max_ticks
+        self.state = ServoState.IDLE
+        self.commands: list[Command] = []
+        self.popped: list[np.ndarray] = []
+        self.models: list[np.ndarray] = []
+        self.feedback: dict[int, np.ndarray] = {}
+        self.dp = Dpram.create(config.dpram, Side.DSP)
+        self._halt = threading.Event()
+        self._thread = threading.Thread(target=self._serve, daemon=True)
+        self.error: BaseException | None = None
+
+    def __enter__(self) -> FakeDsp:
+        self.dp.set_state(self.state)
+        self.dp.beat(now_ns())
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._halt.set()
+        self._thread.join(5.0)
+        self.dp.close()
+
+    def _serve(self) -> None:
+        try:
+            self._loop()
+        except BaseException as e:  # noqa: BLE001 - reported by the test
+            self.error = e
+
+    def _loop(self) -> None:
+        dp = self.dp
+        fb, tel = np.zeros((), SERVO_FEEDBACK), np.zeros((), TELEMETRY)
+        sp, pending, dyn = np.zeros((), SETPOINT), None, np.zeros((), DYNAMICS)
+        last_cmd, model_tick, run_ticks, hold_l = 0, -1, 0, self.l.copy()
+        l_dot = np.zeros(6)
+        deadline = now_ns()
+        for tick in range(self.max_ticks):
+            if self._halt.is_set():
+                return
+            deadline += self.period_ns
+            sleep_until_ns(deadline)
+            word = dp.peer_command()
+            if word != last_cmd:
+                last_cmd = word
+                _, cmd, _ = unpack_command(word)
+                self.commands.append(cmd)
+                ok = ((cmd == Command.ARM and self.state == ServoState.IDLE)
+                      or (cmd == Command.RUN and self.state == ServoState.ARMED)
+                      or cmd in (Command.STOP, Command.HOLD))
+                dp.acknowledge(word, CommandResult.ACCEPTED if ok else CommandResult.REFUSED)
+                if ok:
+                    self.state = {Command.ARM: ServoState.ARMED, Command.RUN: ServoState.RUNNING,
+                                  Command.STOP: ServoState.IDLE,
+                                  Command.HOLD: ServoState.HOLD}[cmd]
+            target, target_rate, used = hold_l, np.zeros(6), -1
+            if self.state == ServoState.RUNNING:
+                run_ticks += 1
+                if self.fault_at_run_tick is not None and run_ticks >= self.fault_at_run_tick:
+                    self.state = self.go_to
+                    dp.set_faults(self.fault_word)
+                while pending is None and dp.setpoints.pop(sp) == Status.OK:
+                    if sp["tick"] >= tick:
+                        pending = sp.copy()
+                if pending is not None and pending["tick"] == tick:
+                    self.popped.append(pending)
+                    target, target_rate, used = pending["l_d_m"], pending["l_dot_d_mps"], tick
+                    hold_l = target.copy()
+                    pending = None
+            if dp.dynamics.read(dyn) == Status.OK:
+                self.models.append(dyn.copy())
+                model_tick = int(dyn["tick"])
+            new_l = self.l + self.gain * (target - self.l)
+            l_dot = target_rate if self.gain == 1.0 else (new_l - self.l) * 1e9 / self.period_ns
+            self.l = new_l
+            fb["tick"], fb["t_ns"], fb["l_m"], fb["l_dot_mps"] = tick, now_ns(), self.l, l_dot
+            fb["state"], fb["faults"] = self.state, dp.peer_faults() * 0 + self._faults()
+            fb["e_m"] = self.l - target
+            self.feedback[tick] = fb.copy()
+            dp.feedback.write(fb)
+            tel["feedback"] = fb
+            tel["status"]["model_tick"] = model_tick
+            tel["status"]["model_age_ticks"] = tick - model_tick if model_tick >= 0 else 0
+            tel["status"]["setpoint_tick"] = used
+            tel["setpoint"] = sp if used >= 0 else np.zeros((), SETPOINT)
+            tel["setpoint"]["tick"] = used
+            dp.telemetry.write(tel)
+            dp.set_state(self.state)
+            dp.bell.ring()
+            dp.beat(now_ns())
+
+    def _faults(self) -> int:
+        return self.fault_word if self.state in (ServoState.FAULT, ServoState.HOLD) else 0
