@@ -22,6 +22,7 @@ _COMMANDS = (
     "pc_host.cli._kinematics_cmd",
     "pc_host.cli._check_cmd",
     "pc_host.cli._dynamics_cmd",
+    "pc_host.cli._pc_cmd",
 )
 
 

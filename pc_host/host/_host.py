@@ -1,6 +1,7 @@
 """The PC process's shell: attach, check, approach, feed, run the model cycle, stop, detach.
 
-``PcHost(config, trajectory, step=False).run()`` returns a ``RunReport``; every refusal
+``PcHost(config, trajectory, step=False, duration_s=None, open_publisher=None).run()``
+returns a ``RunReport``; every refusal
 before motion raises (nothing was pushed, nothing armed): ``Infeasible`` with the
 feasibility report, ``StartupError`` when no DSP runs. While running it wakes on the
 doorbell (no spinning), beats its heartbeat every wake, keeps the FIFO ahead, drains the
@@ -67,13 +68,14 @@ class RunReport:
 
 class PcHost:
     def __init__(self, config, trajectory, step: bool = False, duration_s: float | None = None,
-                 publisher=None, log=None):
+                 open_publisher=None, log=None):
         self.config, self.trajectory, self.step = config, trajectory, step
         self.duration_s = duration_s
         self.plan: RunPlan | None = None
         self.kin = Kinematics(config.geometry)
         self.period_ns = config.dsp.period_ns
-        self.publisher = publisher
+        self.open_publisher = open_publisher    # called after the attach: zenoh after any fork
+        self.publisher = None
         self.log = log or (lambda msg: None)
         self._stop = False
         self.report = RunReport()
@@ -146,9 +148,13 @@ class PcHost:
         self.check()
         self.attach()
         try:
+            if self.open_publisher is not None:
+                self.publisher = self.open_publisher()
             return self._run()
         finally:
             self.dpram.close()
+            if self.publisher is not None:
+                self.publisher.close()
 
     def _run(self) -> RunReport:
         rep, dp, host = self.report, self.dpram, self.config.host

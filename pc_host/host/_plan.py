@@ -112,8 +112,9 @@ class RunPlan:
     """The whole run as one trajectory of plan time (s, 0 at the first setpoint).
 
     ``duration_s`` tracks only that much of the trajectory's window (a moving end is still
-    brought to rest). Satisfies the ``Trajectory`` protocol, so ``spm check``'s ``check_trajectory`` takes it;
-    ``phase_at`` says which phase a time belongs to, ``segments`` their spans.
+    brought to rest). Satisfies the ``Trajectory`` protocol, so ``spm check``'s
+    ``check_trajectory`` takes it; ``phase_at`` says which phase a time belongs to,
+    ``segments`` their spans.
     """
 
     name = "run"
