@@ -32,7 +32,9 @@ from shared.records import SERVO_FEEDBACK, TELEMETRY
 from shared.servo_states import ServoState, fault_names
 from shared.telemetry_codec import encode_batch, encode_status
 
-# The first setpoint is for this many ticks after the latest feedback: RUN is served then.
+# The first setpoint is for this many ticks after the latest feedback once ARMED: about when
+# the DSP serves RUN. The plan starts at rest at the present pose, so a DSP that skips the
+# entries for ticks already past, or waits for the first one, sees no step either way.
 START_LEAD_TICKS = 5
 _DRAIN_ROWS = 1024
 _LIVENESS_S = 0.1
@@ -170,6 +172,9 @@ class PcHost:
         if not checked.feasible:
             raise Infeasible(checked, "the run (approach, trajectory, stop)")
         self.command(Command.ARM)
+        fb = np.zeros((), SERVO_FEEDBACK)
+        if dp.feedback.read(fb) in (Status.OK, Status.SAME):
+            tick = int(fb["tick"])      # the ARM took ticks: start after the DSP's latest
         lookahead = min(max(1, round(host.lookahead_s * 1e9 / self.period_ns)),
                         self.config.dpram.fifo_capacity - 1)
         feeder = Feeder(dp.setpoints, plan, self.kin, self.period_ns,

@@ -1,0 +1,99 @@
+"""The PC's shell against a fake DSP (tests/pc_host/host/fake_dsp.py): feeding, model
+cycle, refusals, reactions to HOLD and FAULT."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from pc_host.host import START_LEAD_TICKS, Infeasible, PcHost
+from pc_host.trajectory import load_trajectory
+from shared.config import load_config
+from shared.dpram import Command
+from shared.dynamics import DynamicsModel
+from shared.servo_states import Fault, ServoState
+from tests.pc_host.host.fake_dsp import FakeDsp
+
+START = np.array([0.003, -0.002, 0.001, 0.0, 0.01, -0.01])
+
+
+def _config(name: str, *extra: str):
+    return load_config(None, [f"dpram.instance='pct-{name}-{os.getpid()}'",
+                              "host.settle_s=0.05", *extra])
+
+
+def test_a_short_run_feeds_ik_and_answers_with_the_model_of_each_feedback(kin):
+    config = _config("run")
+    with FakeDsp(config, start_pose=START) as dsp:
+        host = PcHost(config, load_trajectory("ptp:x=5mm,T=0.3"))
+        report = host.run()
+    assert dsp.error is None
+    assert report.exit_code == 0 and report.outcome == "done", report
+    assert dsp.commands == [Command.ARM, Command.RUN, Command.STOP]
+    # Setpoints: IK of the plan at their ticks, every tick of the plan, in order.
+    popped = np.array(dsp.popped)
+    ticks = popped["tick"]
+    assert np.array_equal(np.diff(ticks), np.ones(ticks.size - 1))
+    assert ticks.size >= report.pushed - 2 * host.config.host.lookahead_s * 1000
+    tick0 = ticks[0]
+    start = report.phases["approach"][0]
+    assert start >= START_LEAD_TICKS and 0 <= tick0 - start <= 10   # few skipped, if any
+    s = host.plan.sample((ticks - start) * (config.dsp.period_ns * 1e-9))  # as fed
+    l, ld, ldd = kin.leg_motion(s.pose, s.pose_rate, s.pose_acc)
+    assert np.array_equal(popped["l_d_m"], l) and np.array_equal(popped["l_dd_d_mps2"], ldd)
+    # The plan starts at the platform's present pose (FK of the feedback): no step.
+    assert np.abs(host.plan.sample(0.0).pose[0] - START).max() < 1e-9
+    # The dynamics mailbox: the model at the FK pose of the feedback it is stamped with.
+    model = DynamicsModel(config.machine)
+    models = [m for m in dsp.models if m["valid"]]
+    assert len(models) > 0.5 * ticks.size
+    for m in models[:: max(1, len(models) // 40)]:
+        fb = dsp.feedback[int(m["tick"])]
+        pose = m["pose_m_rad"]
+        assert np.abs(kin.leg_lengths(pose) - fb["l_m"]).max() < 1e-9
+        assert np.allclose(kin.jacobian(pose) @ m["pose_rate"], fb["l_dot_mps"], atol=1e-9)
+        M, V, G = model.mvg(pose, m["pose_rate"])
+        assert np.allclose(m["m_kg"], M, rtol=1e-9, atol=1e-9)
+        assert np.allclose(m["v_n"], V, rtol=1e-9, atol=1e-7)
+        assert np.allclose(m["g_n"], G, rtol=1e-9, atol=1e-7)
+    assert report.cycle_ns["count"] == report.models > 0
+    assert report.telemetry_read > 0 and report.model_age_ticks["count"] > 0
+
+
+def test_an_infeasible_trajectory_is_refused_before_anything_moves():
+    config = _config("infeasible")
+    with FakeDsp(config) as dsp:
+        host = PcHost(config, load_trajectory("ptp:x=150mm,T=0.2"))
+        with pytest.raises(Infeasible) as info:
+            host.run()
+    assert not info.value.report.feasible
+    assert dsp.commands == [] and dsp.popped == []
+    assert dsp.dp.setpoints.level() == 0
+
+
+@pytest.mark.parametrize("go_to", [ServoState.FAULT, ServoState.HOLD])
+def test_hold_or_fault_ends_the_run_non_zero_naming_the_fault(go_to):
+    config = _config(f"fault{go_to.value}")
+    word = int(Fault.ENCODER | Fault.STROKE_LIMIT)
+    with FakeDsp(config, fault_at_run_tick=100, fault_word=word, go_to=go_to) as dsp:
+        report = PcHost(config, load_trajectory("ptp:x=5mm,T=1")).run()
+    assert report.exit_code == 1
+    assert go_to.name in report.outcome and "ENCODER" in report.outcome
+    assert report.faults == ["ENCODER", "STROKE_LIMIT"]
+    pushed_then = report.pushed
+    assert pushed_then < 300      # stopped feeding (100 ticks run + the look-ahead)
+    # HOLD: brought to rest (STOP); FAULT: the amplifiers are off already.
+    assert (Command.STOP in dsp.commands) == (go_to is ServoState.HOLD)
+
+
+def test_a_stop_request_brings_the_platform_to_rest():
+    config = _config("stop")
+    with FakeDsp(config) as dsp:
+        host = PcHost(config, load_trajectory("ptp:x=5mm,T=5"))
+        host.log = lambda msg: host.request_stop()    # asked to stop as soon as it runs
+        report = host.run()
+    assert report.exit_code == 0 and report.outcome == "stopped on request"
+    assert dsp.commands == [Command.ARM, Command.RUN, Command.STOP]
+    assert report.state == "IDLE"
