@@ -105,7 +105,7 @@ class FakeDsp:
             l_dot = target_rate if self.gain == 1.0 else (new_l - self.l) * 1e9 / self.period_ns
             self.l = new_l
             fb["tick"], fb["t_ns"], fb["l_m"], fb["l_dot_mps"] = tick, now_ns(), self.l, l_dot
-            fb["state"], fb["faults"] = self.state, dp.peer_faults() * 0 + self._faults()
+            fb["state"], fb["faults"] = self.state, self._faults()
             fb["e_m"] = self.l - target
             self.feedback[tick] = fb.copy()
             dp.feedback.write(fb)
