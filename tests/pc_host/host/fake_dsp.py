@@ -17,7 +17,7 @@ import numpy as np
 from shared.clock import now_ns, sleep_until_ns
 from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
 from shared.kinematics import Kinematics
-from shared.records import DYNAMICS, SETPOINT, SERVO_FEEDBACK, TELEMETRY
+from shared.records import DYNAMICS, SERVO_FEEDBACK, SETPOINT, TELEMETRY
 from shared.servo_states import ServoState
 
 
@@ -122,3 +122,25 @@ class FakeDsp:
 
     def _faults(self) -> int:
         return self.fault_word if self.state in (ServoState.FAULT, ServoState.HOLD) else 0
+
+
+def main(argv=None) -> int:
+    """``python -m tests.pc_host.host.fake_dsp --set k=v ... --seconds S``: serve S seconds
+    (the benchmark runs the fake DSP as its own process, so the PC's CPU share is its own)."""
+    import argparse
+    import time
+
+    from shared.config import load_config
+    p = argparse.ArgumentParser()
+    p.add_argument("--set", action="append", default=[], dest="overrides")
+    p.add_argument("--seconds", type=float, default=10.0)
+    args = p.parse_args(argv)
+    config = load_config(None, args.overrides)
+    with FakeDsp(config, max_ticks=int(args.seconds * 1e9 / config.dsp.period_ns)) as dsp:
+        dsp._thread.join(args.seconds + 5.0)
+        time.sleep(0.0)
+    return 0 if dsp.error is None else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

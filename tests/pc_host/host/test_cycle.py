@@ -1,0 +1,81 @@
+"""The model cycle's hold-back option and the histogram helper (no DSP needed)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pc_host.host import LogHistogram, ModelCycle, new_histogram
+from shared.config import load_config
+from shared.dpram import Status
+from shared.dynamics import PcCycle
+
+
+class _Feedback:
+    """A feedback mailbox with one new record per ``publish``."""
+
+    def __init__(self, l_m):
+        self.l_m, self.tick, self.seen = l_m, -1, -1
+
+    def publish(self, tick):
+        self.tick = tick
+
+    def read(self, out):
+        if self.tick == self.seen:
+            return Status.SAME
+        self.seen = self.tick
+        out["tick"], out["l_m"], out["l_dot_mps"] = self.tick, self.l_m, 0.0
+        return Status.OK
+
+
+class _Dynamics:
+    def __init__(self):
+        self.written = []
+
+    def write(self, rec):
+        self.written.append(rec.copy())
+        return Status.OK
+
+
+class _Dpram:
+    def __init__(self, l_m):
+        self.feedback, self.dynamics = _Feedback(l_m), _Dynamics()
+
+
+def test_results_are_held_back_by_the_delay_and_released_in_order(kin):
+    config = load_config()
+    dp = _Dpram(kin.leg_lengths(np.array([0.01, 0, 0, 0, 0, 0])))
+    cycle = ModelCycle(dp, PcCycle(config.machine, config.kinematics), delay_ns=2_000_000)
+    for tick in range(3):
+        dp.feedback.publish(tick)
+        assert cycle.on_wake()
+    assert not cycle.on_wake()                  # SAME: nothing new, nothing computed
+    assert dp.dynamics.written == []            # held back
+    due = cycle.next_due_ns()
+    assert cycle.release(due - 1) == 0
+    assert cycle.release(due) == 1 and [int(r["tick"]) for r in dp.dynamics.written] == [0]
+    assert cycle.release(due + 10**9) == 2
+    assert [int(r["tick"]) for r in dp.dynamics.written] == [0, 1, 2]
+    assert all(r["valid"] for r in dp.dynamics.written)
+    assert np.allclose(dp.dynamics.written[0]["pose_m_rad"], [0.01, 0, 0, 0, 0, 0], atol=1e-9)
+    assert cycle.next_due_ns() is None and cycle.models == 3
+
+
+def test_without_delay_each_new_feedback_is_written_at_once(kin):
+    config = load_config()
+    dp = _Dpram(kin.leg_lengths(np.zeros(6)))
+    cycle = ModelCycle(dp, PcCycle(config.machine, config.kinematics))
+    dp.feedback.publish(7)
+    assert cycle.on_wake() and int(dp.dynamics.written[-1]["tick"]) == 7
+    assert cycle.cycle_ns.get_total_count() == 1
+
+
+def test_log_histogram_percentiles_within_its_resolution():
+    h = LogHistogram()
+    values = np.arange(1, 10_001) * 1000          # 1 us .. 10 ms, uniform
+    for v in values:
+        h.record_value(int(v))
+    assert h.get_total_count() == values.size and h.get_max_value() == values[-1]
+    for p in (50.0, 99.0):
+        exact = np.percentile(values, p)
+        assert abs(h.get_value_at_percentile(p) - exact) <= 0.025 * exact   # 32 per octave
+    assert new_histogram().get_total_count() == 0
