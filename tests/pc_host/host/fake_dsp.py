@@ -24,7 +24,7 @@ from shared.servo_states import ServoState
 class FakeDsp:
     def __init__(self, config, start_pose=None, gain: float = 1.0, fault_at_run_tick=None,
                  fault_word: int = 0, go_to: ServoState = ServoState.FAULT,
-                 max_ticks: int = 30_000):
+                 max_ticks: int = 30_000, freeze_at_run_tick=None):
         self.config = config
         self.period_ns = config.dsp.period_ns
         kin = Kinematics(config.geometry)
@@ -32,6 +32,7 @@ class FakeDsp:
         self.gain = gain
         self.fault_at_run_tick, self.fault_word, self.go_to = fault_at_run_tick, fault_word, go_to
         self.max_ticks = max_ticks
+        self.freeze_at_run_tick = freeze_at_run_tick    # stop serving (a hung DSP), keep the segment
         self.state = ServoState.IDLE
         self.commands: list[Command] = []
         self.popped: list[np.ndarray] = []
@@ -87,6 +88,9 @@ class FakeDsp:
             target, target_rate, used = hold_l, np.zeros(6), -1
             if self.state == ServoState.RUNNING:
                 run_ticks += 1
+                if self.freeze_at_run_tick is not None and run_ticks >= self.freeze_at_run_tick:
+                    self._halt.wait(10.0)
+                    return
                 if self.fault_at_run_tick is not None and run_ticks >= self.fault_at_run_tick:
                     self.state = self.go_to
                     dp.set_faults(self.fault_word)
@@ -128,6 +132,7 @@ def main(argv=None) -> int:
     """``python -m tests.pc_host.host.fake_dsp --set k=v ... --seconds S``: serve S seconds
     (the benchmark runs the fake DSP as its own process, so the PC's CPU share is its own)."""
     import argparse
+    import signal
     import time
 
     from shared.config import load_config
@@ -137,8 +142,12 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     config = load_config(None, args.overrides)
     with FakeDsp(config, max_ticks=int(args.seconds * 1e9 / config.dsp.period_ns)) as dsp:
-        dsp._thread.join(args.seconds + 5.0)
-        time.sleep(0.0)
+        # SIGTERM/SIGINT: leave through __exit__, which removes the segment (its creator's).
+        for s in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(s, lambda *_: dsp._halt.set())
+        deadline = time.monotonic() + args.seconds + 5.0
+        while dsp._thread.is_alive() and not dsp._halt.is_set() and time.monotonic() < deadline:
+            time.sleep(0.05)
     return 0 if dsp.error is None else 1
 
 

@@ -97,3 +97,12 @@ def test_a_stop_request_brings_the_platform_to_rest():
     assert report.exit_code == 0 and report.outcome == "stopped on request"
     assert dsp.commands == [Command.ARM, Command.RUN, Command.STOP]
     assert report.state == "IDLE"
+
+
+def test_a_dsp_that_stops_beating_ends_the_run_non_zero():
+    config = _config("hung", "dpram.heartbeat_timeout_s=0.2")
+    with FakeDsp(config, freeze_at_run_tick=50) as dsp:
+        report = PcHost(config, load_trajectory("ptp:x=5mm,T=2")).run()
+    assert dsp.error is None
+    assert report.exit_code == 1 and "no heartbeat" in report.outcome
+    assert report.pushed < 500
