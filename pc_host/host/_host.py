@@ -172,28 +172,32 @@ class PcHost:
         if not checked.feasible:
             raise Infeasible(checked, "the run (approach, trajectory, stop)")
         self.command(Command.ARM)
-        fb = np.zeros((), SERVO_FEEDBACK)
-        if dp.feedback.read(fb) in (Status.OK, Status.SAME):
-            tick = int(fb["tick"])      # the ARM took ticks: start after the DSP's latest
-        lookahead = min(max(1, round(host.lookahead_s * 1e9 / self.period_ns)),
-                        self.config.dpram.fifo_capacity - 1)
-        feeder = Feeder(dp.setpoints, plan, self.kin, self.period_ns,
-                        tick + START_LEAD_TICKS, lookahead)
-        for phase in Phase:
-            span = plan.phase_span(phase)
-            if span:
-                rep.phases[phase.name.lower()] = [
-                    feeder.tick0 + round(span[0] * 1e9 / self.period_ns),
-                    feeder.tick0 + round(span[1] * 1e9 / self.period_ns)]
-        feeder.top_up(tick)
-        cycle = ModelCycle(dp, pc, round(host.model_delay_s * 1e9))
-        self.command(Command.RUN)
-        self.log(f"running {self.trajectory.name}: ticks {feeder.tick0}..{feeder.last_tick}")
         try:
-            self._loop(feeder, cycle)
-        finally:
-            rep.pushed, rep.models = feeder.pushed, cycle.models
-            rep.cycle_ns = summary(cycle.cycle_ns)
+            fb = np.zeros((), SERVO_FEEDBACK)
+            if dp.feedback.read(fb) in (Status.OK, Status.SAME):
+                tick = int(fb["tick"])      # the ARM took ticks: start after the DSP's latest
+            lookahead = min(max(1, round(host.lookahead_s * 1e9 / self.period_ns)),
+                            self.config.dpram.fifo_capacity - 1)
+            feeder = Feeder(dp.setpoints, plan, self.kin, self.period_ns,
+                            tick + START_LEAD_TICKS, lookahead)
+            for phase in Phase:
+                span = plan.phase_span(phase)
+                if span:
+                    rep.phases[phase.name.lower()] = [
+                        feeder.tick0 + round(span[0] * 1e9 / self.period_ns),
+                        feeder.tick0 + round(span[1] * 1e9 / self.period_ns)]
+            feeder.top_up(tick)
+            cycle = ModelCycle(dp, pc, round(host.model_delay_s * 1e9))
+            self.command(Command.RUN)
+            self.log(f"running {self.trajectory.name}: ticks {feeder.tick0}..{feeder.last_tick}")
+            try:
+                self._loop(feeder, cycle)
+            finally:
+                rep.pushed, rep.models = feeder.pushed, cycle.models
+                rep.cycle_ns = summary(cycle.cycle_ns)
+        except BaseException:
+            self._finish()      # never leave the platform armed behind an error
+            raise
         return rep
 
     def _loop(self, feeder: Feeder, cycle: ModelCycle) -> None:
