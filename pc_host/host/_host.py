@@ -12,7 +12,6 @@ SIGINT) or the plan's end posts STOP and waits for IDLE. The DSP stays up.
 
 from __future__ import annotations
 
-import resource
 import time
 from dataclasses import dataclass, field
 
@@ -209,7 +208,6 @@ class PcHost:
         spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
         next_drain = next_status = next_alive = now_ns()
         cpu0, wall0 = time.process_time_ns(), now_ns()
-        rusage0 = resource.getrusage(resource.RUSAGE_SELF)
         while True:
             due = cycle.next_due_ns()
             timeout = wake_ns if due is None else max(0, min(wake_ns, due - now_ns()))
@@ -220,9 +218,10 @@ class PcHost:
             dp.beat(now)
             feeder.top_up(cycle.latest_tick)
             state = dp.peer_state()
-            if state in (ServoState.HOLD, ServoState.FAULT):
+            if state not in (ServoState.RUNNING, ServoState.ARMED):
+                # HOLD, FAULT, or a stop of its own (STOPPING, IDLE: e.g. it lost the PC)
                 faults = fault_names(dp.peer_faults())
-                self._ended(f"the DSP went to {ServoState(state).name}"
+                self._ended(f"the DSP went to {self._state_name()}"
                             + (f": {', '.join(faults)}" if faults else ""), 1)
                 break
             if now >= next_drain:
@@ -243,7 +242,6 @@ class PcHost:
                 self._ended("done", 0)
                 break
         rep.cpu_share = (time.process_time_ns() - cpu0) / max(1, now_ns() - wall0)
-        self.rusage = (rusage0, resource.getrusage(resource.RUSAGE_SELF))
         self._finish()
         rep.state = self._state_name()
         self._drain(batch, age, errors, spans)

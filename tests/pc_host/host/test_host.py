@@ -106,3 +106,11 @@ def test_a_dsp_that_stops_beating_ends_the_run_non_zero():
     assert dsp.error is None
     assert report.exit_code == 1 and "no heartbeat" in report.outcome
     assert report.pushed < 500
+
+
+def test_a_dsp_that_stops_by_itself_ends_the_run_non_zero():
+    config = _config("idle")
+    with FakeDsp(config, fault_at_run_tick=100, go_to=ServoState.IDLE) as dsp:
+        report = PcHost(config, load_trajectory("ptp:x=5mm,T=1")).run()
+    assert report.exit_code == 1 and "the DSP went to IDLE" in report.outcome
+    assert Command.STOP not in dsp.commands      # nothing to stop: its amplifiers are off
