@@ -9,6 +9,7 @@ from shared.config._control import ControlConfig, SupervisorConfig
 from shared.config._dpram import DpramConfig
 from shared.config._dsp import DspConfig, watchdog_problems
 from shared.config._hal import HalConfig, PlantConfig
+from shared.config._host import HostConfig, TelemetryConfig
 from shared.config._machine import Actuator, Geometry, Leg, Machine, Platform, World
 from shared.config._rules import nominal_rules
 from shared.config._schema import section
@@ -41,6 +42,8 @@ class Config:
     dpram: DpramConfig = section(DpramConfig, "dual-port RAM (shared-memory segment)")
     control: ControlConfig = section(ControlConfig, "servo law of eq. (9) and its estimator")
     supervisor: SupervisorConfig = section(SupervisorConfig, "the servo's limits and stops")
+    host: HostConfig = section(HostConfig, "the PC process: feeding, model cycle, approach")
+    telemetry: TelemetryConfig = section(TelemetryConfig, "zenoh telemetry (loopback only)")
 
     @property
     def machine(self) -> Machine:
