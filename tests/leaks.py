@@ -9,9 +9,9 @@ only if this process created it (``shm_open`` with O_CREAT, recorded below) or o
 descendants holds it open or mapped; one that a child created and left when it exited is
 not seen (the child itself is, while it lives).
 
-Zenoh sessions are not checked yet: the project has no zenoh wrapper. When it comes (the
-telemetry layer in ``shared/``), it keeps a registry of its open sessions; add those to
-``Snapshot``, ``leaks`` and ``clean_up`` (closing a leaked one) like the segments here.
+Zenoh sessions: the project opens them through ``pc_host.host._zenoh.open_session``, which
+keeps a registry of the open ones; a session a test opened and left open is closed and named.
+(Read only if that module is loaded: the check imports no zenoh of its own.)
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import _posixshmem
 import multiprocessing
 import os
 import signal
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -205,12 +206,29 @@ def clean_up(before: Snapshot) -> list[str]:
             + [f"shared-memory segment {SHM_DIR / name}" for name in names])
 
 
+def zenoh_sessions() -> dict[int, object]:
+    """The project's open zenoh sessions by id (none if its zenoh module is not loaded)."""
+    module = sys.modules.get("pc_host.host._zenoh")
+    return module.open_sessions() if module is not None else {}
+
+
+def close_new_sessions(before: dict[int, object]) -> list[str]:
+    """Close the sessions opened since ``before``; their descriptions."""
+    module = sys.modules.get("pc_host.host._zenoh")
+    found = []
+    for key, session in zenoh_sessions().items():
+        if key not in before:
+            module.close_session(session)
+            found.append(f"zenoh session {session!r}")
+    return found
+
+
 @pytest.fixture(autouse=True)
 def no_leaks():
     """Fail a test that leaves a child process or an spm* shared-memory segment behind
     (after removing them). Torn down after the test's own fixtures, which may clean up."""
-    before = snapshot()
+    before, sessions = snapshot(), zenoh_sessions()
     yield
-    found = clean_up(before)
+    found = clean_up(before) + close_new_sessions(sessions)
     if found:
         pytest.fail("the test left behind (now removed): " + "; ".join(found), pytrace=False)

@@ -1,5 +1,5 @@
-"""The leak fixture (tests/leaks.py): it fails a test that leaves a child process or an spm*
-shared-memory segment behind, names it, and removes it; a clean test passes."""
+"""The leak fixture (tests/leaks.py): it fails a test that leaves a child process, an spm*
+shared-memory segment or a zenoh session behind, names it, and removes it; a clean test passes."""
 
 from __future__ import annotations
 
@@ -142,3 +142,20 @@ def test_unlinking_a_segment_that_is_gone_is_a_no_op():
     name = f"spm_not_there_{os.getpid()}"
     leaks.unlink_segment(name)
     assert not (leaks.SHM_DIR / name).exists()
+
+
+def test_a_zenoh_session_left_open_is_closed_and_named():
+    from pc_host.host import _zenoh
+    from tests.pc_host.host.test_zenoh import _free_port
+
+    before = leaks.zenoh_sessions()
+    session = _zenoh.open_session(_free_port())
+    try:
+        assert id(session) in leaks.zenoh_sessions()
+        found = leaks.close_new_sessions(before)
+        assert len(found) == 1 and found[0].startswith("zenoh session ")
+        assert leaks.zenoh_sessions() == before
+        assert leaks.close_new_sessions(before) == []
+    finally:
+        if id(session) in _zenoh.open_sessions():
+            _zenoh.close_session(session)

@@ -37,19 +37,41 @@ def loopback_config(port: int, role: str = "listen"):
     return c
 
 
+# Sessions opened by ``open_session`` and not yet closed, by id: what the tests' leak check
+# (tests/leaks.py) reads, so that a test leaving a session open fails naming it.
+_open: dict[int, object] = {}
+
+
+def open_session(port: int, role: str = "listen"):
+    """A zenoh session on ``loopback_config(port, role)``, registered until ``close_session``."""
+    import zenoh
+    session = zenoh.open(loopback_config(port, role))
+    _open[id(session)] = session
+    return session
+
+
+def close_session(session) -> None:
+    _open.pop(id(session), None)
+    session.close()
+
+
+def open_sessions() -> dict[int, object]:
+    """The project's zenoh sessions open now, by id."""
+    return dict(_open)
+
+
 class Publisher:
     """The PC's zenoh face: ``telemetry(payload)``, ``status(payload)``; ``close()``."""
 
     def __init__(self, instance: str, port: int, role: str = "listen"):
-        import zenoh
         k = keys(instance)
-        self.session = zenoh.open(loopback_config(port, role))
+        self.session = open_session(port, role)
         try:
             self._telemetry = self.session.declare_publisher(k["telemetry"])
             self._status = self.session.declare_publisher(k["status"])
             self._token = self.session.liveliness().declare_token(k["alive"])
         except BaseException:
-            self.session.close()
+            close_session(self.session)
             raise
 
     def telemetry(self, payload: bytes) -> None:
@@ -64,4 +86,4 @@ class Publisher:
                 thing.undeclare()
             except Exception:   # noqa: BLE001 - already gone with a broken session
                 pass
-        self.session.close()
+        close_session(self.session)
