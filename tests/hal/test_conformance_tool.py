@@ -75,7 +75,10 @@ def test_under_pytest_a_board_that_does_not_start_fails_once():
     assert done.returncode == 1
     summary = re.search(r"\b(\d+) passed, (\d+) skipped, 1 error\b", out)
     assert summary and int(summary[1]) == int(summary[2]) + 1, out[-3000:]   # loopback: all
-    assert out.count("no answer from the board at /dev/dsp0") == 1
+    # Once in the report of the one failing test; pytest's short summary may repeat it (in
+    # full where the CI variable is set, cut short elsewhere), so it is not counted.
+    report = out.split("short test summary info")[0]
+    assert report.count("no answer from the board at /dev/dsp0") == 1, report[-3000:]
     assert "Traceback" not in out and "def " not in out
     assert len(re.findall(r"not run: board '\S+OpenFails' cannot be constructed", out)) == \
         int(summary[2])
