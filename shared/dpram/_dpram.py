@@ -24,9 +24,9 @@ import enum
 from shared import records
 from shared.dpram._doorbell import Doorbell
 from shared.dpram._fifo import FifoConsumer, FifoProducer
-from shared.dpram._map import COMMAND, FAULTS, HEARTBEAT, HEARTBEAT_NS, STATE, Side
+from shared.dpram._map import COMMAND, FAULTS, HEARTBEAT, HEARTBEAT_NS, PID, STATE, Side
 from shared.dpram._ring import RingReader, RingWriter
-from shared.dpram._segment import SHM_DIR, Segment, side_liveness, side_words
+from shared.dpram._segment import SHM_DIR, Segment, pid_alive, side_words
 from shared.dpram._seqlock import MailboxReader, MailboxWriter
 from shared.errors import StartupError
 
@@ -164,10 +164,12 @@ class Dpram:
 
     def peer_alive(self, now_ns: int) -> bool:
         """Whether the peer is attached, its process exists and it beat within the timeout.
-        Not for every tick: it makes a system call (kill(pid, 0))."""
-        pid, _ = side_liveness(self.segment.buf, self.segment.map, Side(1 - self.side),
-                               now_ns, self.heartbeat_timeout_ns)
-        return bool(pid)
+        Not for every tick: it makes a system call (kill(pid, 0)), and only when the heartbeat
+        is fresh. (The peer's words are held since the attach; no message is built.)"""
+        peer = self._peer
+        pid = peer[PID]
+        return (pid != 0 and now_ns - peer[HEARTBEAT_NS] <= self.heartbeat_timeout_ns
+                and pid_alive(pid))
 
     def close(self) -> None:
         """Leave the segment (the creator removes it and its bell). Safe to call twice. The
