@@ -29,11 +29,12 @@ import numpy as np
 from dsp_node import ServoCore, start_model
 from dsp_node._loop import ServoLoop
 from dsp_node._process import realtime_setup, warm_up
-from dsp_node._timing import LoopTiming, Quantiles
+from dsp_node._timing import LoopTiming
 from hal import create_board
 from shared.clock import WallClock, now_ns
 from shared.config import load_config
 from shared.dpram import Command, Dpram, Side
+from shared.latency import Quantiles
 from shared.records import DYNAMICS, SETPOINT
 
 TARGETS = {"compute p50": 30.0, "compute p99": 150.0, "lateness p99": 100.0}
@@ -175,8 +176,7 @@ def hot(config, n: int = 5000) -> Quantiles:
 
 
 def _fmt(q: Quantiles) -> str:
-    return (f"p50 {q.p50_ns / 1e3:7.1f}  p99 {q.p99_ns / 1e3:7.1f}  p99.9 "
-            f"{q.p999_ns / 1e3:8.1f}  max {q.max_ns / 1e3:9.1f} us")
+    return q.line("").lstrip()
 
 
 def main() -> None:
@@ -218,7 +218,7 @@ def main() -> None:
     floor_over = max(rows[0][1].overruns, 1)
     print("targets (loopback): compute p50 {:.1f} <= 30, p99 {:.1f} <= 150, lateness p99 "
           "{:.1f} <= 100 us, overruns {} <= 1.5 x floor {}".format(
-              c.p50_ns / 1e3, c.p99_ns / 1e3, lat.p99_ns / 1e3, lb.overruns,
+              c.p50 / 1e3, c.p99 / 1e3, lat.p99 / 1e3, lb.overruns,
               rows[0][1].overruns) + f" (ratio {lb.overruns / floor_over:.2f})")
 
 

@@ -6,18 +6,16 @@
 - ``ModelCycle``: feedback mailbox -> ``shared.dynamics.PcCycle`` -> dynamics mailbox, on
   the doorbell, optionally held back by a delay.
 - ``PcHost``: the shell (``spm pc``); ``Publisher``: zenoh, loopback only.
-- ``new_histogram``: hdrhistogram if installed, else ``LogHistogram``.
 
 Reaches the DSP only through the dual-port RAM (never imports dsp_node or hal).
 """
 
 from pc_host.host._cycle import ModelCycle
 from pc_host.host._feed import Feeder, plan_ticks, setpoints
-from pc_host.host._histogram import LogHistogram, new_histogram, summary
 from pc_host.host._host import START_LEAD_TICKS, Infeasible, PcHost, RunReport
 from pc_host.host._plan import Phase, RunPlan, quintic, tracking_window
 from pc_host.host._zenoh import Publisher, keys, loopback_config
 
-__all__ = ["START_LEAD_TICKS", "Feeder", "Infeasible", "LogHistogram", "ModelCycle", "PcHost",
+__all__ = ["START_LEAD_TICKS", "Feeder", "Infeasible", "ModelCycle", "PcHost",
            "Phase", "Publisher", "RunPlan", "RunReport", "keys", "loopback_config",
-           "new_histogram", "plan_ticks", "quintic", "setpoints", "summary", "tracking_window"]
+           "plan_ticks", "quintic", "setpoints", "tracking_window"]

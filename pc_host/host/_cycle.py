@@ -14,8 +14,8 @@ import time
 
 import numpy as np
 
-from pc_host.host._histogram import new_histogram
 from shared.dpram import Status
+from shared.latency import new_histogram
 from shared.records import DYNAMICS, SERVO_FEEDBACK
 
 _OK = Status.OK

@@ -20,13 +20,13 @@ import numpy as np
 from pc_host.feasibility import FeasibilityReport, check_trajectory
 from pc_host.host._cycle import ModelCycle
 from pc_host.host._feed import Feeder
-from pc_host.host._histogram import new_histogram, summary
 from pc_host.host._plan import Phase, RunPlan
 from shared.clock import now_ns
 from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
 from shared.dynamics import PcCycle
 from shared.errors import OperationError, SpmError, SpmTimeoutError, StartupError
 from shared.kinematics import Kinematics
+from shared.latency import Quantiles, new_histogram
 from shared.records import SERVO_FEEDBACK, TELEMETRY
 from shared.servo_states import ServoState, fault_names
 from shared.telemetry_codec import encode_batch, encode_status
@@ -193,7 +193,7 @@ class PcHost:
                 self._loop(feeder, cycle)
             finally:
                 rep.pushed, rep.models = feeder.pushed, cycle.models
-                rep.cycle_ns = summary(cycle.cycle_ns)
+                rep.cycle_ns = Quantiles.of(cycle.cycle_ns).as_dict()
         except BaseException:
             self._finish()      # never leave the platform armed behind an error
             raise
@@ -245,7 +245,7 @@ class PcHost:
         self._finish()
         rep.state = self._state_name()
         self._drain(batch, age, errors, spans)
-        rep.model_age_ticks = summary(age)
+        rep.model_age_ticks = Quantiles.of(age).as_dict()
         rep.max_error_m = errors
         if self.publisher is not None:
             self.publisher.status(encode_status(self._status(feeder, cycle, rep.outcome)))
@@ -260,8 +260,11 @@ class PcHost:
             rep.telemetry_read += n
             running = rows["feedback"]["state"] == ServoState.RUNNING
             st = rows["status"]
-            for a in st["model_age_ticks"][running & (st["model_tick"] >= 0)]:
-                age.record_value(int(a))
+            # A handful of distinct ages per batch: one call per value, not per row.
+            ages, counts = np.unique(st["model_age_ticks"][running & (st["model_tick"] >= 0)],
+                                     return_counts=True)
+            for a, c in zip(ages.tolist(), counts.tolist()):
+                age.record_value(a, c)
             ticks = rows["setpoint"]["tick"]
             e = np.abs(rows["feedback"]["e_m"]).max(axis=1)
             for name, a, b in spans:
@@ -277,7 +280,7 @@ class PcHost:
     def _status(self, feeder: Feeder, cycle: ModelCycle, what: str) -> dict:
         return {"state": what, "dsp_tick": cycle.latest_tick, "pushed": feeder.pushed,
                 "last_tick": feeder.last_tick, "phases": self.report.phases,
-                "models": cycle.models, "cycle_ns": summary(cycle.cycle_ns)}
+                "models": cycle.models, "cycle_ns": Quantiles.of(cycle.cycle_ns).as_dict()}
 
     def _ended(self, outcome: str, code: int) -> RunReport:
         rep = self.report

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pc_host.host import LogHistogram, ModelCycle, new_histogram
+from pc_host.host import ModelCycle
 from shared.config import load_config
 from shared.dpram import Status
 from shared.dynamics import PcCycle
@@ -67,15 +67,3 @@ def test_without_delay_each_new_feedback_is_written_at_once(kin):
     dp.feedback.publish(7)
     assert cycle.on_wake() and int(dp.dynamics.written[-1]["tick"]) == 7
     assert cycle.cycle_ns.get_total_count() == 1
-
-
-def test_log_histogram_percentiles_within_its_resolution():
-    h = LogHistogram()
-    values = np.arange(1, 10_001) * 1000          # 1 us .. 10 ms, uniform
-    for v in values:
-        h.record_value(int(v))
-    assert h.get_total_count() == values.size and h.get_max_value() == values[-1]
-    for p in (50.0, 99.0):
-        exact = np.percentile(values, p)
-        assert abs(h.get_value_at_percentile(p) - exact) <= 0.025 * exact   # 32 per octave
-    assert new_histogram().get_total_count() == 0

@@ -1,0 +1,50 @@
+"""Latency histograms for both processes: HdrHistogram (the ``hdrhistogram`` package) and the
+quantiles every report prints.
+
+HdrHistogram records a value in under a microsecond with a fixed footprint and 3 significant
+digits from 1 ns to 60 s: quantiles (p50, p99, p99.9) and the max of millions of ticks
+without keeping them, nothing allocated after construction. Values are non-negative
+integers (ns, or ticks).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from hdrh.histogram import HdrHistogram
+
+HIGHEST = 60_000_000_000
+QUANTILES = (50.0, 99.0, 99.9)
+
+
+def new_histogram(highest: int = HIGHEST) -> HdrHistogram:
+    """A histogram of 0 .. ``highest`` (default 60 s in ns) at 3 significant digits."""
+    return HdrHistogram(1, highest, 3)
+
+
+@dataclass(frozen=True)
+class Quantiles:
+    """p50, p99, p99.9 and max of one histogram (0 when empty); ``count`` values."""
+
+    p50: int
+    p99: int
+    p999: int
+    max: int
+    count: int
+
+    @classmethod
+    def of(cls, h: HdrHistogram) -> Quantiles:
+        if h.get_total_count() == 0:
+            return cls(0, 0, 0, 0, 0)
+        p50, p99, p999 = (h.get_value_at_percentile(q) for q in QUANTILES)
+        return cls(p50, p99, p999, h.get_max_value(), h.get_total_count())
+
+    def as_dict(self) -> dict:
+        """count, p50, p99 and max as plain ints (for a status message or a report)."""
+        return {"count": self.count, "p50": self.p50, "p99": self.p99, "max": self.max}
+
+    def line(self, what: str) -> str:
+        """``what  p50 .. us  p99 .. us  p99.9 .. us  max .. us`` for values in ns."""
+        us = [v / 1000 for v in (self.p50, self.p99, self.p999, self.max)]
+        return (f"{what:<9} p50 {us[0]:8.1f} us  p99 {us[1]:8.1f} us  p99.9 {us[2]:8.1f} us  "
+                f"max {us[3]:9.1f} us")
