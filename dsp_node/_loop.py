@@ -24,7 +24,7 @@ import os
 import numpy as np
 
 from dsp_node._servo import ServoCore
-from dsp_node._supervisor import F_INTERNAL, FAULT, IDLE
+from dsp_node._supervisor import FAULT, IDLE
 from dsp_node._timing import LoopTiming
 from hal import Command as BoardCommand
 from shared.clock import WallClock
@@ -60,6 +60,8 @@ class ServoLoop:
         self._last_word = 0
         self._pc_alive = False
         self._alone_since_ns: int | None = None
+        self._deadline_ns: int | None = None     # the last tick's deadline, kept across serve()
+        self._next_deadline: int | None = None
 
     # ---- one tick ---------------------------------------------------------------------
     def tick(self, t_ns: int, lateness_ns: int) -> None:
@@ -105,9 +107,7 @@ class ServoLoop:
         """The tick raised (the core catches its own; this is the shell's): FAULT with
         INTERNAL, and the amplifiers off by a write that needs nothing else to work."""
         self.internal_errors += 1
-        self.core.supervisor.latch(F_INTERNAL, FAULT)
-        self.core.enable = False
-        self.core.force_n[:] = 0.0
+        self.core.fault_internal()
         cmd = self._cmd
         cmd.force_n = 0.0
         cmd.enable = False
@@ -130,8 +130,19 @@ class ServoLoop:
     def serve(self, n_ticks: int | None, should_stop=None) -> str:
         """Serve ticks (``n_ticks`` at most; None: no limit) until ``should_stop()`` or
         ``orphaned``; returns "stopped", "orphaned" or "ticks"."""
+        period, now = self.period_ns, self.clock.now_ns()
+        # Calls in a row (stop() serves one tick at a time) keep one schedule; a call after
+        # a pause starts a new one instead of counting the pause as overruns.
+        deadline = self._deadline_ns
+        if deadline is None or now - deadline >= period:
+            deadline = now
+        try:
+            return self._serve(n_ticks, should_stop, deadline)
+        finally:
+            self._deadline_ns = self._next_deadline
+
+    def _serve(self, n_ticks, should_stop, deadline: int) -> str:
         clock, period, timing = self.clock, self.period_ns, self.timing
-        deadline = clock.now_ns()
         served = 0
         while n_ticks is None or served < n_ticks:
             deadline += period
@@ -140,6 +151,7 @@ class ServoLoop:
                 missed = lateness // period
                 timing.overruns += missed
                 deadline += missed * period
+            self._next_deadline = deadline
             try:
                 self.tick(clock.now_ns(), lateness)
             except Exception:              # a bug of the shell's: latch it, amplifiers off

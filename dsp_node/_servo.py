@@ -35,7 +35,10 @@ from dsp_node._supervisor import (
     Supervisor,
     SupervisorLimits,
 )
+from shared.dpram import Command
 from shared.records import N_LEGS, TELEMETRY, new_record
+
+_RUN = int(Command.RUN)
 
 
 def start_model(config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -90,11 +93,17 @@ class ServoCore:
     def faults(self) -> int:
         return self.supervisor.faults
 
+    def fault_internal(self) -> None:
+        """A bug of the tick's or the shell's: FAULT with INTERNAL, no force, amplifiers off."""
+        self.supervisor.latch(F_INTERNAL, FAULT)
+        self.force_n[:] = 0.0
+        self.enable = False
+
     def wants_setpoint(self, command_word: int) -> bool:
         """Whether this tick consumes a setpoint: RUNNING, or a new RUN about to be taken
         (the shell pops the FIFO only then, so that the PC may fill it ahead of RUN)."""
         return self.supervisor.state == RUNNING or (
-            command_word != self._last_word and command_word & 0xFF == 2)
+            command_word != self._last_word and command_word & 0xFF == _RUN)
 
     def step(self, fb, setpoint, dynamics, command_word: int, pc_alive: bool, t_ns: int,
              lateness_ns: int = 0, overruns: int = 0, fifo_level: int = 0) -> None:
@@ -105,9 +114,7 @@ class ServoCore:
         try:
             self._step(fb, setpoint, dynamics, command_word, pc_alive, t_ns, lateness_ns)
         except Exception:              # a bug of ours: latch it, amplifiers off, carry on
-            self.supervisor.latch(F_INTERNAL, FAULT)
-            self.force_n[:] = 0.0
-            self.enable = False
+            self.fault_internal()
         st, out = self._st, self._fb
         out["state"] = self.supervisor.state
         out["faults"] = self.supervisor.faults

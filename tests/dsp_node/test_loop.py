@@ -15,7 +15,7 @@ from shared.clock import VirtualClock
 from shared.config import load_config
 from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
 from shared.records import SERVO_FEEDBACK, SETPOINT, TELEMETRY
-from shared.servo_states import Fault, ServoState
+from shared.servo_states import Fault, ServoState, fault_names
 
 PERIOD_NS = 1_000_000
 
@@ -125,3 +125,27 @@ def test_a_pc_that_arms_at_once_is_seen_alive(rig):
     loop.serve(3)
     assert _answer(pc, serial) == CommandResult.ACCEPTED
     assert loop.core.state == ServoState.ARMED and not loop.core.faults & Fault.PC_LOST
+
+
+def test_a_controlled_stop_keeps_the_loops_schedule(rig):
+    """stop() serves a tick at a time: each must wake on the same 1 ms grid as the ticks
+    before it, not a period after the previous tick's work ended."""
+    config, board, dsp, pc = rig
+    clock = VirtualClock()
+    loop = ServoLoop(config, board, dsp, clock=clock)
+    woke, tick = [], loop.tick
+
+    def working_tick(t_ns, lateness_ns):
+        woke.append(t_ns)
+        tick(t_ns, lateness_ns)
+        clock.advance(300_000)                         # the tick's own work: 0.3 ms
+    loop.tick = working_tick
+    pc.beat(0)
+    loop.serve(3)
+    pc.post_command(Command.ARM)
+    loop.serve(2)
+    assert loop.core.state == ServoState.ARMED, fault_names(loop.core.faults)
+    loop.stop(timeout_s=0.01)                          # STOPPING: one serve(1) a tick
+    assert len(woke) >= 10
+    assert set(np.diff(woke).tolist()) == {PERIOD_NS}
+    assert loop.timing.overruns == 0
