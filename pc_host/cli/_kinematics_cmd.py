@@ -15,8 +15,9 @@ from pc_host.cli._common import (
     stroke_warning,
 )
 from pc_host.csv_table import CsvSchema, check_output_path, read_csv_file, write_csv_file
+from shared.geometry import outside_stroke
 from shared.kinematics import FkStatus, ForwardKinematics
-from shared.names import POSE_AXES
+from shared.names import POSE_AXES, leg_label
 
 LEG_SCHEMA = CsvSchema(required=("t", *leg_names("l")),
                        groups=(tuple(leg_names("ld")), tuple(leg_names("ldd"))))
@@ -92,8 +93,8 @@ def _why(config, lengths_m: np.ndarray, residual_m: float) -> str:
     """What made a row fail, for the message: lengths off the stroke, else the residual."""
     g = config.geometry
     lo, hi = g.leg_length_min_m, g.leg_length_max_m
-    outside = [j for j in range(6) if not lo <= lengths_m[j] <= hi]
-    if outside:
-        legs = ", ".join(f"leg {j + 1} {lengths_m[j]:.6g} m" for j in outside)
+    outside = np.flatnonzero(outside_stroke(lengths_m, lo, hi))
+    if outside.size:
+        legs = ", ".join(f"leg {leg_label(j)} {lengths_m[j]:.6g} m" for j in outside)
         return f": {legs} outside the stroke {lo:g}..{hi:g} m"
     return f", residual {residual_m:.3e} m"

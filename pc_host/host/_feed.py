@@ -50,7 +50,6 @@ class Feeder:
         self.total = plan_ticks(plan, period_ns)
         self.last_tick = tick0 + self.total - 1
         self.pushed = 0
-        self.full = 0           # pushes the FIFO refused (it was full): retried later
         self._chunk = np.zeros(0, SETPOINT)
         self._chunk_first = 0
         self._entry_rec = np.zeros((), SETPOINT)
@@ -73,8 +72,7 @@ class Feeder:
         limit = dsp_tick + self.lookahead
         while not self.done and self.tick0 + self.pushed <= limit:
             if self.fifo.push(self._entry(self.pushed)) != Status.OK:
-                self.full += 1
-                break
+                break           # full (the FIFO counts it): retried at the next top-up
             self.pushed += 1
             n += 1
         return n

@@ -113,8 +113,7 @@ class RunPlan:
 
     ``duration_s`` tracks only that much of the trajectory's window (a moving end is still
     brought to rest). Satisfies the ``Trajectory`` protocol, so ``spm check``'s
-    ``check_trajectory`` takes it; ``phase_at`` says which phase a time belongs to,
-    ``segments`` their spans.
+    ``check_trajectory`` takes it; ``segments`` and ``phase_span`` give the phases' spans.
     """
 
     name = "run"
@@ -166,12 +165,6 @@ class RunPlan:
         spans = [(s.start_s, s.start_s + s.duration_s) for s in self.segments
                  if s.phase is phase]
         return (spans[0][0], spans[-1][1]) if spans else None
-
-    def phase_at(self, t_s: float) -> Phase:
-        for s in self.segments:
-            if t_s < s.start_s + s.duration_s:
-                return s.phase
-        return self.segments[-1].phase
 
     def feature_times(self) -> np.ndarray:
         """The segments' joins (s)."""

@@ -10,7 +10,7 @@ from shared.config import KinematicsSettings, Machine
 from shared.dynamics import _cycle_kernel as ck
 from shared.dynamics._tuples import dyn_model_args, dyn_model_of
 from shared.kinematics import fk_settings_of
-from shared.records import DYNAMICS
+from shared.records import DYNAMICS, new_record
 
 
 def _six(x) -> np.ndarray:
@@ -51,7 +51,7 @@ class PcCycle:
     @staticmethod
     def new_record() -> np.ndarray:
         """A zeroed 0-d DYNAMICS record."""
-        return np.zeros((), DYNAMICS)
+        return new_record(DYNAMICS)
 
     @property
     def last_pose(self) -> np.ndarray:

@@ -18,7 +18,8 @@ def warm_up() -> None:
     code and data pages, so the first cycle of a real-time loop pays for neither. Idempotent.
     """
     shared.kinematics.warm_up()
-    model, buf = dyn_model_args(dyn_model_of(Config().machine)), dyn_work_buffer()
+    config = Config()
+    model, buf = dyn_model_args(dyn_model_of(config.machine)), dyn_work_buffer()
     x, m, v, g = np.zeros(6), np.empty((6, 6)), np.empty(6), np.empty(6)
     asm.call_mvg(x, x, model, buf, m, v, g)
     asm.call_forces(x, x, x, model, buf, v)
@@ -26,6 +27,5 @@ def warm_up() -> None:
     asm.call_mvg_batch(xs, xs, model, buf, np.empty((1, 6, 6)), np.empty((1, 6)),
                        np.empty((1, 6)))
     asm.call_forces_batch(xs, xs, xs, model, buf, np.empty((1, 6)))
-    config = Config()
     cycle = PcCycle(config.machine, config.kinematics)
     cycle.step_into(config.geometry.leg_lengths_m(), x, cycle.new_record(), 0)
