@@ -1,0 +1,181 @@
+"""The paper's Figs. 3-6 and a timing histogram of one run, as PNG files.
+
+matplotlib is imported here only, when figures are written (the CLI starts without it), and
+through ``matplotlib.figure.Figure`` (the Agg canvas, no pyplot state, no display).
+Figures show the tracking phase (steps included) against the trajectory's time where it
+is known (eq. 10's clock for ``paper`` / ``paper-smooth``), else the time since tracking
+began; lengths in mm and um, angles in deg and mdeg (users' units).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pc_host.report._metrics import perturbation
+from pc_host.report._offline import Offline, recompute
+from pc_host.report._report import tracking_mask, trajectory_time_offset
+from pc_host.runlog import Run
+from shared.names import POSE_AXES, leg_label
+from shared.servo_states import ServoState
+
+FIGURES = ("fig3_perturbation.png", "fig4_tracking.png", "fig5_sliding.png",
+           "fig6_force.png", "timing.png")
+_DPI = 110
+_LEGS = [f"leg {leg_label(j)}" for j in range(6)]
+# Commands in mm / deg, errors in um / mdeg: a factor from m or rad, and the label.
+_COMMAND = [(1e3, "mm")] * 3 + [(np.degrees(1.0), "deg")] * 3
+_ERROR = [(1e6, "um")] * 3 + [(1e3 * np.degrees(1.0), "mdeg")] * 3
+# m or rad: a command axis whose values stay below this is zero (FK round-off is ~1e-11).
+_ZERO_COMMAND = 1e-7
+
+
+def _figure(rows: int, cols: int = 1, height: float = 2.0, width: float = 9.0,
+            sharex: bool = True):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, 0.8 + height * rows), layout="constrained")
+    axes = fig.subplots(rows, cols, sharex=sharex, squeeze=False)
+    for ax in axes.flat:
+        ax.grid(True, alpha=0.3)
+    return fig, axes
+
+
+def _time(run: Run, rows: np.ndarray) -> tuple[np.ndarray, str]:
+    ticks = run.telemetry["setpoint"]["tick"][rows]
+    t = (ticks - (ticks[0] if len(ticks) else 0)) * (run.config.dsp.period_ns * 1e-9)
+    offset = trajectory_time_offset(run.meta)
+    if offset is None:
+        return t, "time since tracking began (s)"
+    return t + offset, "trajectory time (s)"
+
+
+def _typical_leg(report: dict) -> int:
+    """The leg whose sliding function went farthest from zero (the honest "typical" one)."""
+    s = report.get("sliding_max_abs_mps")
+    return int(np.nanargmax(s)) if s else 0
+
+
+def _fig3(run, off, rows, t, xlabel):
+    _, series = perturbation(run.telemetry, off, rows)
+    at = np.searchsorted(np.flatnonzero(rows), series["row"])
+    fig, axes = _figure(3)
+    labels = ("M: row norm ||dM_j|| / ||M_j||", "V: |dV_j| / RMS total force of leg j",
+              "G: |dG_j| / max_k |G_k|")
+    for ax, key, label in zip(axes[:, 0], ("m", "v", "g"), labels):
+        for j in range(6):
+            ax.plot(t[at], series[key][:, j], lw=0.6, label=_LEGS[j])
+        ax.set_ylabel("perturbation (%)")
+        ax.set_title(label, fontsize=9, loc="left")
+    axes[0, 0].legend(ncol=6, fontsize=7, loc="upper right")
+    axes[-1, 0].set_xlabel(xlabel)
+    fig.suptitle("Fig. 3: perturbation of the nominal M, V, G caused by time-delayed data\n"
+                 "(the model used against the model at the tick's own feedback; V relative "
+                 "to the leg's total force, as V itself passes near zero)", fontsize=9)
+    return fig
+
+
+def _fig4(run, off, rows, t, xlabel):
+    tel = run.telemetry
+    cmd = off.pose_cmd[rows]
+    truth = (tel["truth_valid"][rows] == 1)
+    true_err = np.where(truth[:, None], tel["true_pose_m_rad"][rows] - cmd, np.nan)
+    enc_err = off.pose_enc[rows] - cmd
+    fig, axes = _figure(6, 2, height=1.5, width=11)
+    for i, axis in enumerate(POSE_AXES):
+        (kc, uc), (ke, ue) = _COMMAND[i], _ERROR[i]
+        axes[i, 0].plot(t, kc * cmd[:, i], lw=0.8, color="k")
+        if not np.nanmax(np.abs(cmd[:, i]), initial=0.0) > _ZERO_COMMAND:
+            axes[i, 0].set_ylim(-1.0, 1.0)     # a zero command, not its FK round-off
+        axes[i, 0].set_ylabel(f"{axis} ({uc})")
+        if truth.any():
+            axes[i, 1].plot(t, ke * true_err[:, i], lw=0.6, label="true pose")
+        axes[i, 1].plot(t, ke * enc_err[:, i], lw=0.6, ls="--", label="FK of encoders")
+        axes[i, 1].set_ylabel(f"error {axis} ({ue})")
+    axes[0, 0].set_title("command", fontsize=9)
+    axes[0, 1].set_title("tracking error (pose - command)", fontsize=9)
+    axes[0, 1].legend(fontsize=7, loc="upper right")
+    for ax in axes[-1]:
+        ax.set_xlabel(xlabel)
+    fig.suptitle("Fig. 4: command displacements and tracking errors", fontsize=10)
+    return fig
+
+
+def _fig5(run, report, rows, t, xlabel):
+    j = _typical_leg(report)
+    s = run.telemetry["feedback"]["s_mps"][rows, j]
+    s_o = run.config.control.s_o_mps
+    fig, axes = _figure(1, height=3.5)
+    ax = axes[0, 0]
+    ax.axhspan(-s_o, s_o, color="tab:green", alpha=0.12, label=f"boundary layer +-{s_o:g} m/s")
+    ax.axhline(s_o, color="tab:green", lw=0.8, ls="--")
+    ax.axhline(-s_o, color="tab:green", lw=0.8, ls="--")
+    ax.plot(t, s, lw=0.6, color="tab:blue", label=f"s = e_dot + lambda e, {_LEGS[j]}")
+    ax.set_ylabel("sliding function s (m/s)")
+    ax.set_xlabel(xlabel)
+    ax.legend(fontsize=8, loc="upper right")
+    share = report.get("sliding_inside_boundary_fraction") or [None] * 6
+    inside = "" if share[j] is None else f": {100 * share[j]:.2f} % of ticks inside"
+    fig.suptitle(f"Fig. 5: sliding function of {_LEGS[j]} (farthest from zero of the six) "
+                 f"and its boundary layer{inside}", fontsize=10)
+    return fig
+
+
+def _fig6(run, off, report, rows, t, xlabel):
+    j = _typical_leg(report)
+    u = run.telemetry["feedback"]["u_n"][rows, j]
+    fig, axes = _figure(1, height=3.5)
+    ax = axes[0, 0]
+    ax.plot(t, u, lw=0.7, label="control force u (after the limit)")
+    ax.plot(t, off.feedforward_n[rows, j], lw=0.7, ls="--",
+            label="nominal feed-forward M l_dd_d + V + G (model used)")
+    ax.set_ylabel(f"force of {_LEGS[j]} (N)")
+    ax.set_xlabel(xlabel)
+    ax.legend(fontsize=8, loc="upper right")
+    peak = run.config.actuator.force_peak_n
+    fig.suptitle(f"Fig. 6: control force of {_LEGS[j]} against the nominal feed-forward "
+                 f"(drive peak {peak:g} N)", fontsize=10)
+    return fig
+
+
+def _timing(run):
+    from matplotlib.ticker import MaxNLocator
+
+    st, fb = run.telemetry["status"], run.telemetry["feedback"]
+    fig, axes = _figure(1, 3, height=3.0, width=12, sharex=False)
+    for ax, key, what in ((axes[0, 0], "lateness_ns", "tick lateness"),
+                          (axes[0, 1], "exec_ns", "DSP compute (read -> write)")):
+        us = st[key] * 1e-3
+        ax.hist(us, bins=100, log=True)
+        ax.set_xlabel(f"{what} (us)")
+        ax.set_ylabel("ticks")
+    running = (fb["state"] == ServoState.RUNNING) & (st["model_tick"] >= 0)
+    ages, counts = np.unique(st["model_age_ticks"][running], return_counts=True)
+    axes[0, 2].bar(ages, counts)
+    axes[0, 2].set_xlabel("model age at the DSP (ticks)")
+    axes[0, 2].set_ylabel("ticks (RUNNING)")
+    axes[0, 2].xaxis.set_major_locator(MaxNLocator(integer=True))
+    virtual = " (lock-step: virtual time, no lateness)" if run.meta.get("mode") == "lockstep" \
+        else ""
+    fig.suptitle(f"Timing: lateness and compute time of every tick, model age{virtual}",
+                 fontsize=10)
+    return fig
+
+
+def write_figures(run: Run, report: dict, folder: str | Path,
+                  offline: Offline | None = None) -> list[Path]:
+    """Write ``FIGURES`` into ``folder`` (PNG); the paths written, in that order."""
+    folder = Path(folder)
+    off = offline if offline is not None else recompute(run.config, run.telemetry)
+    rows, _ = tracking_mask(run)
+    t, xlabel = _time(run, rows)
+    figures = (_fig3(run, off, rows, t, xlabel), _fig4(run, off, rows, t, xlabel),
+               _fig5(run, report, rows, t, xlabel), _fig6(run, off, report, rows, t, xlabel),
+               _timing(run))
+    paths = []
+    for name, fig in zip(FIGURES, figures):
+        path = folder / name
+        fig.savefig(path, dpi=_DPI)
+        paths.append(path)
+    return paths

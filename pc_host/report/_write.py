@@ -1,0 +1,26 @@
+"""``write_report(folder)``: a logged run's report.json and figures, beside its log."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pc_host.report._figures import write_figures
+from pc_host.report._offline import recompute
+from pc_host.report._report import compute_report
+from pc_host.runlog import json_safe, load_run, write_json
+
+REPORT_FILE = "report.json"
+
+
+def write_report(folder: str | Path, figures: bool = True) -> dict:
+    """Load the run in ``folder``, compute its report, write report.json (and the figures,
+    unless ``figures`` is False) there; the report, with ``figures`` (file names) in it."""
+    folder = Path(folder)
+    run = load_run(folder)
+    off = recompute(run.config, run.telemetry)
+    report = compute_report(run, offline=off)
+    report["figures"] = ([p.name for p in write_figures(run, report, folder, offline=off)]
+                         if figures else [])
+    report = json_safe(report, "report")
+    write_json(folder / REPORT_FILE, report)
+    return report
