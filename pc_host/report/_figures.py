@@ -53,8 +53,8 @@ def _time(run: Run, rows: np.ndarray) -> tuple[np.ndarray, str]:
 
 def _typical_leg(report: dict) -> int:
     """The leg whose sliding function went farthest from zero (the honest "typical" one)."""
-    s = report.get("sliding_max_abs_mps")
-    return int(np.nanargmax(s)) if s else 0
+    s = [-1.0 if v is None else v for v in report.get("sliding_max_abs_mps") or []]
+    return int(np.argmax(s)) if s else 0
 
 
 def _fig3(run, off, rows, t, xlabel):

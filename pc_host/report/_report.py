@@ -19,7 +19,7 @@ from pc_host.report._metrics import (
 )
 from pc_host.report._offline import Offline, recompute
 from pc_host.report._timing import timing_block
-from pc_host.runlog import Run
+from pc_host.runlog import Run, json_safe
 from pc_host.trajectory import PaperSmoothTrajectory, PaperTrajectory
 from pc_host.trajectory._paper import WINDOW_START_S
 from shared.names import POSE_AXES, POSE_UNITS
@@ -127,7 +127,7 @@ def compute_report(run: Run, offline: Offline | None = None) -> dict:
                                                   config.control.s_o_mps)
     delay, _ = perturbation(tel, off, headline)
     meta = run.meta
-    return {
+    return json_safe({
         "report_version": REPORT_VERSION,
         "run": {"trajectory": meta.get("trajectory"), "mode": meta.get("mode"),
                 "plant": meta.get("plant"), "outcome": meta.get("outcome"),
@@ -146,4 +146,4 @@ def compute_report(run: Run, offline: Offline | None = None) -> dict:
         "units": {"pose": dict(zip(POSE_AXES, POSE_UNITS)), "leg": "m", "force": "N",
                   "sliding": "m/s", "percent": "%", "time": "ns unless named"},
         "definitions": _definitions(run),
-    }
+    }, "report")

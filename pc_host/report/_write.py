@@ -7,7 +7,7 @@ from pathlib import Path
 from pc_host.report._figures import write_figures
 from pc_host.report._offline import recompute
 from pc_host.report._report import compute_report
-from pc_host.runlog import json_safe, load_run, write_json
+from pc_host.runlog import load_run, write_json
 
 REPORT_FILE = "report.json"
 
@@ -21,6 +21,5 @@ def write_report(folder: str | Path, figures: bool = True) -> dict:
     report = compute_report(run, offline=off)
     report["figures"] = ([p.name for p in write_figures(run, report, folder, offline=off)]
                          if figures else [])
-    report = json_safe(report, "report")
     write_json(folder / REPORT_FILE, report)
     return report
