@@ -12,9 +12,9 @@ block repeats them):
 - after the start transient: per leg, from the later of the selection's first tick +
   ``TRANSIENT_S`` and the leg's first tick inside the layer (the end of the reaching phase);
 - chattering: the RMS of the force's second difference u[k+1] - 2 u[k] + u[k-1] over
-  consecutive ticks, N (a smooth force of amplitude A at f Hz gives A (2 pi f T)^2: 0.017 A
-  at 21 Hz and 1 ms; a force switching sign each tick gives 4 A), beside the same of the
-  nominal feed-forward (the smooth part the law adds to);
+  consecutive ticks, N (a smooth force of amplitude A at f Hz has a second difference of
+  amplitude A (2 pi f T)^2, 0.017 A at 21 Hz and 1 ms; a force switching sign each tick
+  gives 4 A), beside the same of the nominal feed-forward (the smooth part the law adds to);
 - delay perturbation (Fig. 3): the model used at tick t (from the feedback of tick
   ``model_tick``) against the model at tick t's own feedback: M per leg as the row norm
   ||dM[j, :]|| / ||M[j, :]||, G per leg |dG_j| / max_k |G_k| (shared.dynamics.
