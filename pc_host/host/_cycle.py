@@ -4,7 +4,9 @@ The DSP rings the doorbell after each feedback write; the host loop calls ``on_w
 A new feedback (``Status.OK``; ``SAME`` is a spurious or merged ring) goes through
 ``shared.dynamics.PcCycle`` (warm-started FK, X_dot, M, V, G) into a dynamics record stamped
 with the feedback's tick, written at once or, with a configured delay, held back until
-``release`` finds its time has come (the paper's PC took 2-3 ms). Nothing here raises on the
+``release`` finds its time has come (the paper's PC took 2-3 ms) on the cycle's clock (the
+wall clock; the lock-step harness's virtual one). A run-log ``sink`` gets each model as it is
+written (``sink.dynamics(rec)``, in order). Nothing here raises on the
 1 ms path: a failed FK is written as "not valid" (the DSP keeps its last good model).
 """
 
@@ -14,6 +16,7 @@ import time
 
 import numpy as np
 
+from shared.clock import WallClock
 from shared.dpram import Status
 from shared.latency import new_histogram
 from shared.records import DYNAMICS, SERVO_FEEDBACK
@@ -25,12 +28,17 @@ class ModelCycle:
     """One dynamics result per new feedback; ``cycle_ns`` holds read -> write times (ns).
 
     ``delay_ns`` > 0 queues results (up to ``slots``, the oldest overwritten) and writes each
-    when ``release(now_ns)`` runs ``delay_ns`` after its feedback was read.
+    when ``release(now_ns)`` runs ``delay_ns`` after its feedback was read (both on
+    ``clock``, default the wall clock; ``cycle_ns`` is always wall time). ``sink``: an
+    object with ``dynamics(rec)`` (common run-log sink), called after each write.
     """
 
-    def __init__(self, dpram, pc_cycle, delay_ns: int = 0, slots: int = 64):
+    def __init__(self, dpram, pc_cycle, delay_ns: int = 0, slots: int = 64, clock=None,
+                 sink=None):
         self.dpram, self.pc = dpram, pc_cycle
         self.delay_ns = int(delay_ns)
+        self.clock = clock or WallClock()
+        self.sink = sink
         self.feedback = np.zeros((), SERVO_FEEDBACK)
         self._l, self._ld = self.feedback["l_m"], self.feedback["l_dot_mps"]
         self._out = np.zeros((), DYNAMICS)
@@ -56,14 +64,17 @@ class ModelCycle:
             self.dpram.dynamics.write(self._out)
             self.cycle_ns.record_value(time.perf_counter_ns() - t0)
             self._count(self._out)
+            if self.sink is not None:
+                self.sink.dynamics(self._out)
             return True
+        due = self.clock.now_ns() + self.delay_ns      # from the read, as real time counts it
         slot = self._head % len(self._views)
         if self._head - self._tail >= len(self._views):
             self._tail += 1
             self.dropped += 1
         rec = self._views[slot]
         self.pc.step_into(self._l, self._ld, rec, tick)
-        self._due[slot] = t0 + self.delay_ns
+        self._due[slot] = due
         self._head += 1
         self.cycle_ns.record_value(time.perf_counter_ns() - t0)
         self._count(rec)
@@ -75,7 +86,7 @@ class ModelCycle:
             self.invalid += 1
 
     def next_due_ns(self) -> int | None:
-        """When the oldest held-back result is due (perf_counter ns), None if none is."""
+        """When the oldest held-back result is due (the clock's ns), None if none is."""
         if self._tail == self._head:
             return None
         return int(self._due[self._tail % len(self._views)])
@@ -89,6 +100,8 @@ class ModelCycle:
                 break
             self._out[...] = self._views[slot]
             self.dpram.dynamics.write(self._out)
+            if self.sink is not None:
+                self.sink.dynamics(self._out)
             self._tail += 1
             n += 1
         return n

@@ -1,13 +1,18 @@
 """The PC process's shell: attach, check, approach, feed, run the model cycle, stop, detach.
 
-``PcHost(config, trajectory, step=False, duration_s=None, open_publisher=None).run()``
-returns a ``RunReport``; every refusal
+``PcHost(config, trajectory, step=False, duration_s=None, open_publisher=None, sink=None)
+.run()`` returns a ``RunReport``; every refusal
 before motion raises (nothing was pushed, nothing armed): ``Infeasible`` with the
 feasibility report, ``StartupError`` when no DSP runs. While running it wakes on the
 doorbell (no spinning), beats its heartbeat every wake, keeps the FIFO ahead, drains the
 telemetry ring (model age into a histogram, batches to zenoh) and watches the DSP: HOLD or
 FAULT ends the run with the faults named; a stop request (``request_stop``, e.g. from
 SIGINT) or the plan's end posts STOP and waits for IDLE. The DSP stays up.
+
+``sink`` (the run-log sink: ``telemetry(rows)``, ``dynamics(rows)``) gets every TELEMETRY
+row drained and every model as ModelCycle writes it. ``clock`` (shared.clock) and ``wait``
+(``wait(timeout_ns) -> bool`` in place of the doorbell's) are the lock-step harness's: it
+passes its virtual clock and a wait that serves the DSP's next tick (pc_host.lockstep).
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from pc_host.feasibility import FeasibilityReport, check_trajectory
 from pc_host.host._cycle import ModelCycle
 from pc_host.host._feed import Feeder
 from pc_host.host._plan import Phase, RunPlan
-from shared.clock import now_ns
+from shared.clock import WallClock
 from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
 from shared.dynamics import PcCycle
 from shared.errors import OperationError, SpmError, SpmTimeoutError, StartupError
@@ -65,11 +70,14 @@ class RunReport:
     telemetry_read: int = 0
     telemetry_lost: int = 0
     max_error_m: dict = field(default_factory=dict)   # phase -> max |e| over the legs, m
+    ticks: int = 0          # DSP ticks from the present pose's feedback to the end (lock-step:
+                            # every tick the harness served)
+    wall_s: float = 0.0     # wall time of the run, s
 
 
 class PcHost:
     def __init__(self, config, trajectory, step: bool = False, duration_s: float | None = None,
-                 open_publisher=None, log=None):
+                 open_publisher=None, log=None, sink=None, clock=None, wait=None):
         self.config, self.trajectory, self.step = config, trajectory, step
         self.duration_s = duration_s
         self.plan: RunPlan | None = None
@@ -78,6 +86,9 @@ class PcHost:
         self.open_publisher = open_publisher    # called after the attach: zenoh after any fork
         self.publisher = None
         self.log = log or (lambda msg: None)
+        self.sink = sink
+        self.clock = clock or WallClock()
+        self._bell_wait = wait
         self._stop = False
         self.report = RunReport()
         self.dpram: Dpram | None = None
@@ -100,11 +111,14 @@ class PcHost:
         except StartupError as e:
             raise StartupError(f"no DSP is running for instance {cfg.instance!r} (start it "
                                f"with spm dsp): {e}") from None
-        self.dpram.beat(now_ns())
+        self.dpram.beat(self.clock.now_ns())
+        if self._bell_wait is None:
+            self._bell_wait = self.dpram.bell.wait
         return self.dpram
 
     def _wait(self, what: str, done, timeout_s: float | None = None):
         """Beat and wait on the bell until ``done()`` is true (returns its value)."""
+        now_ns = self.clock.now_ns
         deadline = now_ns() + int((timeout_s or self.config.host.command_timeout_s) * 1e9)
         while True:
             self.dpram.beat(now_ns())
@@ -115,7 +129,7 @@ class PcHost:
                 raise SpmTimeoutError(f"DSP: {what}: not within "
                                       f"{timeout_s or self.config.host.command_timeout_s:g} s "
                                       f"(its state: {self._state_name()})")
-            self.dpram.bell.wait(2_000_000)
+            self._bell_wait(2_000_000)
 
     def _state_name(self) -> str:
         try:
@@ -147,12 +161,19 @@ class PcHost:
     # ---- the run -----------------------------------------------------------------------------
     def run(self) -> RunReport:
         self.check()
+        return self.run_checked()
+
+    def run_checked(self) -> RunReport:
+        """``run`` after the caller's own ``check()`` (the lock-step harness checks before it
+        creates the DSP's segment, so that the attach finds the DSP's heartbeat fresh)."""
+        wall0 = time.perf_counter()
         self.attach()
         try:
             if self.open_publisher is not None:
                 self.publisher = self.open_publisher()
             return self._run()
         finally:
+            self.report.wall_s = time.perf_counter() - wall0
             self.dpram.close()
             if self.publisher is not None:
                 self.publisher.close()
@@ -165,6 +186,7 @@ class PcHost:
             return self._ended("the DSP is in FAULT", 1)
         pc = PcCycle(self.config.machine, self.config.kinematics)
         pose, tick = self.present_pose(pc)
+        first_tick = tick
         self.plan = plan = RunPlan(self.trajectory, pose, self.config, self.kin,
                                    step=self.step, duration_s=self.duration_s)
         checked = check_trajectory(self.config, plan)
@@ -186,13 +208,15 @@ class PcHost:
                         feeder.tick0 + round(span[0] * 1e9 / self.period_ns),
                         feeder.tick0 + round(span[1] * 1e9 / self.period_ns)]
             feeder.top_up(tick)
-            cycle = ModelCycle(dp, pc, round(host.model_delay_s * 1e9))
+            cycle = ModelCycle(dp, pc, round(host.model_delay_s * 1e9), clock=self.clock,
+                               sink=self.sink)
             self.command(Command.RUN)
             self.log(f"running {self.trajectory.name}: ticks {feeder.tick0}..{feeder.last_tick}")
             try:
                 self._loop(feeder, cycle)
             finally:
                 rep.pushed, rep.models = feeder.pushed, cycle.models
+                rep.ticks = max(0, cycle.latest_tick - first_tick)
                 rep.cycle_ns = Quantiles.of(cycle.cycle_ns).as_dict()
         except BaseException:
             self._finish()      # never leave the platform armed behind an error
@@ -201,17 +225,18 @@ class PcHost:
 
     def _loop(self, feeder: Feeder, cycle: ModelCycle) -> None:
         rep, dp, tel = self.report, self.dpram, self.config.telemetry
+        now_ns, bell_wait = self.clock.now_ns, self._bell_wait
         wake_ns = round(self.config.host.wake_timeout_s * 1e9)
         batch = np.zeros(_DRAIN_ROWS, TELEMETRY)
         age = new_histogram()
         errors = {name: 0.0 for name in rep.phases}
         spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
         next_drain = next_status = next_alive = now_ns()
-        cpu0, wall0 = time.process_time_ns(), now_ns()
+        cpu0, wall0 = time.process_time_ns(), time.perf_counter_ns()   # CPU per wall time
         while True:
             due = cycle.next_due_ns()
             timeout = wake_ns if due is None else max(0, min(wake_ns, due - now_ns()))
-            if dp.bell.wait(timeout):
+            if bell_wait(timeout):
                 cycle.on_wake()
             now = now_ns()
             cycle.release(now)
@@ -241,7 +266,7 @@ class PcHost:
             if feeder.done and cycle.latest_tick >= feeder.last_tick - feeder.lookahead // 2:
                 self._ended("done", 0)
                 break
-        rep.cpu_share = (time.process_time_ns() - cpu0) / max(1, now_ns() - wall0)
+        rep.cpu_share = (time.process_time_ns() - cpu0) / max(1, time.perf_counter_ns() - wall0)
         self._finish()
         rep.state = self._state_name()
         self._drain(batch, age, errors, spans)
@@ -258,6 +283,8 @@ class PcHost:
                 break
             rows = batch[:n]
             rep.telemetry_read += n
+            if self.sink is not None:
+                self.sink.telemetry(rows)
             running = rows["feedback"]["state"] == ServoState.RUNNING
             st = rows["status"]
             # A handful of distinct ages per batch: one call per value, not per row.

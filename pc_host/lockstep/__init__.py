@@ -1,0 +1,14 @@
+"""The lock-step harness (``spm sim``): the PC's and the DSP's steps in one process on a
+virtual clock, deterministic and faster than real time (docs/lockstep.md).
+
+- ``run_lockstep(config, trajectory, *, step=False, duration_s=None, sink=None,
+  progress=None) -> LockstepResult`` (PcHost's RunReport);
+- ``lockstep_config(config)``: the configuration one run uses (its own segment, the model
+  delay of ``[lockstep]``).
+
+The one module that imports both sides (dsp_node and hal; ARCHITECTURE.md).
+"""
+
+from pc_host.lockstep._harness import PROGRESS_TICKS, LockstepResult, lockstep_config, run_lockstep
+
+__all__ = ["PROGRESS_TICKS", "LockstepResult", "lockstep_config", "run_lockstep"]
