@@ -36,10 +36,13 @@ from shared.records import SERVO_FEEDBACK, TELEMETRY
 from shared.servo_states import ServoState, fault_names
 from shared.telemetry_codec import encode_batch, encode_status
 
-# The first setpoint is for this many ticks after the latest feedback once ARMED: about when
-# the DSP serves RUN. The plan starts at rest at the present pose, so a DSP that skips the
-# entries for ticks already past, or waits for the first one, sees no step either way.
-START_LEAD_TICKS = 5
+# The first setpoint is for the tick after the latest feedback once ARMED: the tick that takes
+# the RUN posted right after the pre-fill. The DSP never reads the stamp: it pops one entry a
+# tick from the tick that takes RUN (dsp_node ServoLoop.tick, ServoCore.wants_setpoint), so
+# the stamps are its ticks exactly when no tick falls between that feedback and the RUN (always
+# in lock-step; in real time a tick that does makes the stamps lag by one). The plan starts at
+# rest at the present pose, so a late RUN holds there a tick longer: no step either way.
+START_LEAD_TICKS = 1
 _DRAIN_ROWS = 1024
 _LIVENESS_S = 0.1
 
@@ -194,7 +197,10 @@ class PcHost:
             raise Infeasible(checked, "the run (approach, trajectory, stop)")
         self.command(Command.ARM)
         try:
+            cycle = ModelCycle(dp, pc, round(host.model_delay_s * 1e9), clock=self.clock,
+                               sink=self.sink)
             fb = np.zeros((), SERVO_FEEDBACK)
+            # From this read to the RUN: as little as may be (see START_LEAD_TICKS).
             if dp.feedback.read(fb) in (Status.OK, Status.SAME):
                 tick = int(fb["tick"])      # the ARM took ticks: start after the DSP's latest
             lookahead = min(max(1, round(host.lookahead_s * 1e9 / self.period_ns)),
@@ -208,8 +214,6 @@ class PcHost:
                         feeder.tick0 + round(span[0] * 1e9 / self.period_ns),
                         feeder.tick0 + round(span[1] * 1e9 / self.period_ns)]
             feeder.top_up(tick)
-            cycle = ModelCycle(dp, pc, round(host.model_delay_s * 1e9), clock=self.clock,
-                               sink=self.sink)
             self.command(Command.RUN)
             self.log(f"running {self.trajectory.name}: ticks {feeder.tick0}..{feeder.last_tick}")
             try:
