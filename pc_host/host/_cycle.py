@@ -49,6 +49,7 @@ class ModelCycle:
         self.cycle_ns = new_histogram()
         self.latest_tick = -1
         self.models = 0          # results computed
+        self.written = 0         # results written to the mailbox
         self.invalid = 0         # of which not valid (FK failed)
         self.dropped = 0         # delayed results overwritten before their release
 
@@ -64,6 +65,7 @@ class ModelCycle:
             self.dpram.dynamics.write(self._out)
             self.cycle_ns.record_value(time.perf_counter_ns() - t0)
             self._count(self._out)
+            self.written += 1
             if self.sink is not None:
                 self.sink.dynamics(self._out)
             return True
@@ -100,6 +102,7 @@ class ModelCycle:
                 break
             self._out[...] = self._views[slot]
             self.dpram.dynamics.write(self._out)
+            self.written += 1
             if self.sink is not None:
                 self.sink.dynamics(self._out)
             self._tail += 1

@@ -92,6 +92,7 @@ class PcHost:
         self.sink = sink
         self.clock = clock or WallClock()
         self._bell_wait = wait
+        self._cycle: ModelCycle | None = None    # runs on every wake once it exists
         self._stop = False
         self.report = RunReport()
         self.dpram: Dpram | None = None
@@ -132,7 +133,17 @@ class PcHost:
                 raise SpmTimeoutError(f"DSP: {what}: not within "
                                       f"{timeout_s or self.config.host.command_timeout_s:g} s "
                                       f"(its state: {self._state_name()})")
-            self._bell_wait(2_000_000)
+            self._wake(2_000_000)
+
+    def _wake(self, timeout_ns: int) -> None:
+        """Wait on the bell; then the model cycle (once it runs): from the present pose on,
+        the DSP gets a model of every feedback, also while ARMED and STOPPING."""
+        rang = self._bell_wait(timeout_ns)
+        cycle = self._cycle
+        if cycle is not None:
+            if rang:
+                cycle.on_wake()
+            cycle.release(self.clock.now_ns())
 
     def _state_name(self) -> str:
         try:
@@ -190,6 +201,8 @@ class PcHost:
         pc = PcCycle(self.config.machine, self.config.kinematics)
         pose, tick = self.present_pose(pc)
         first_tick = tick
+        self._cycle = cycle = ModelCycle(dp, pc, round(host.model_delay_s * 1e9),
+                                         clock=self.clock, sink=self.sink)
         self.plan = plan = RunPlan(self.trajectory, pose, self.config, self.kin,
                                    step=self.step, duration_s=self.duration_s)
         checked = check_trajectory(self.config, plan)
@@ -197,8 +210,9 @@ class PcHost:
             raise Infeasible(checked, "the run (approach, trajectory, stop)")
         self.command(Command.ARM)
         try:
-            cycle = ModelCycle(dp, pc, round(host.model_delay_s * 1e9), clock=self.clock,
-                               sink=self.sink)
+            # The start model's age counts from tick -1: RUN before a model would hold at once
+            # (MODEL_TOO_OLD) on a DSP up for longer than supervisor.model_max_age_s.
+            self._wait("take a first model", lambda: cycle.written > 0)
             fb = np.zeros((), SERVO_FEEDBACK)
             # From this read to the RUN: as little as may be (see START_LEAD_TICKS).
             if dp.feedback.read(fb) in (Status.OK, Status.SAME):
@@ -229,7 +243,7 @@ class PcHost:
 
     def _loop(self, feeder: Feeder, cycle: ModelCycle) -> None:
         rep, dp, tel = self.report, self.dpram, self.config.telemetry
-        now_ns, bell_wait = self.clock.now_ns, self._bell_wait
+        now_ns = self.clock.now_ns
         wake_ns = round(self.config.host.wake_timeout_s * 1e9)
         batch = np.zeros(_DRAIN_ROWS, TELEMETRY)
         age = new_histogram()
@@ -240,10 +254,8 @@ class PcHost:
         while True:
             due = cycle.next_due_ns()
             timeout = wake_ns if due is None else max(0, min(wake_ns, due - now_ns()))
-            if bell_wait(timeout):
-                cycle.on_wake()
+            self._wake(timeout)
             now = now_ns()
-            cycle.release(now)
             dp.beat(now)
             feeder.top_up(cycle.latest_tick)
             state = dp.peer_state()

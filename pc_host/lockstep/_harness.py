@@ -34,14 +34,18 @@ import time
 from dsp_node._loop import ServoLoop
 from hal import create_board
 from pc_host.host import PcHost, RunReport
-from shared.clock import VirtualClock
+from shared.clock import VirtualClock, now_ns
 from shared.dpram import Dpram, Side
 
+# The DSP serves this many ticks in IDLE before the PC attaches, as a DSP that has been up
+# for a while (longer than the default supervisor.model_max_age_s of 100 ticks).
+IDLE_TICKS = 200
 # Progress is reported every this many ticks (a bar at 1 kHz: a few updates a virtual second).
 PROGRESS_TICKS = 250
 
 LockstepResult = RunReport
-"""What a lock-step run did: PcHost's RunReport, with ``ticks`` every DSP tick served and
+"""What a lock-step run did: PcHost's RunReport, with ``ticks`` every DSP tick served (from
+IDLE_TICKS before the PC attached) and
 ``wall_s`` the wall time of the whole call (check, set-up, run)."""
 
 _runs = itertools.count(1)
@@ -86,7 +90,8 @@ class _Pump:
 def run_lockstep(config, trajectory, *, step: bool = False, duration_s: float | None = None,
                  sink=None, progress=None) -> LockstepResult:
     """Run ``trajectory`` (pc_host.trajectory) on the simulated board in lock-step: home,
-    ARM, the approach from the homing pose, the trajectory, the stop to rest, IDLE.
+    IDLE_TICKS in IDLE, ARM, the approach from the homing pose, the trajectory, the stop to
+    rest, IDLE.
 
     ``step`` and ``duration_s`` as ``spm pc``'s; ``sink``: the run-log sink (every TELEMETRY
     row from the DSP's first tick, every model the PC wrote); ``progress(done_ticks,
@@ -109,6 +114,11 @@ def run_lockstep(config, trajectory, *, step: bool = False, duration_s: float | 
         dsp_side = Dpram.create(config.dpram, Side.DSP)
         pump.loop = ServoLoop(config, board, dsp_side, clock=clock)
         board.activate()
+        pump.loop.serve(IDLE_TICKS)
+        pump.ticks = IDLE_TICKS
+        # The attach judges the DSP's liveness on the wall clock: one beat of that, then the
+        # DSP's next tick beats virtual time again (both sides' own checks compare virtual).
+        dsp_side.beat(now_ns())
         report = host.run_checked()
     finally:
         board.close()
