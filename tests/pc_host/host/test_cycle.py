@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.lib.recfunctions import repack_fields
 
 from pc_host.host import ModelCycle
+from shared.clock import VirtualClock
 from shared.config import load_config
 from shared.dpram import Status
 from shared.dynamics import PcCycle
@@ -67,3 +69,30 @@ def test_without_delay_each_new_feedback_is_written_at_once(kin):
     dp.feedback.publish(7)
     assert cycle.on_wake() and int(dp.dynamics.written[-1]["tick"]) == 7
     assert cycle.cycle_ns.get_total_count() == 1
+
+
+class _Sink:
+    def __init__(self):
+        self.rows = []
+
+    def dynamics(self, rows):
+        self.rows.append(np.array(rows, copy=True))
+
+
+def test_the_hold_back_counts_on_the_cycles_clock_and_the_sink_gets_what_is_written(kin):
+    config = load_config()
+    dp, clock, sink = _Dpram(kin.leg_lengths(np.zeros(6))), VirtualClock(5_000_000), _Sink()
+    cycle = ModelCycle(dp, PcCycle(config.machine, config.kinematics), delay_ns=1_000_000,
+                       clock=clock, sink=sink)
+    for tick in range(3):
+        dp.feedback.publish(tick)
+        assert cycle.on_wake()
+        clock.advance(1_000_000)
+        assert cycle.release(clock.now_ns()) == 1       # each due one virtual ms later
+    assert cycle.next_due_ns() is None
+    assert [int(r["tick"]) for r in sink.rows] == [0, 1, 2] and cycle.written == 3
+    fields = [repack_fields(r).tobytes() for r in sink.rows]      # not the padding
+    assert fields == [repack_fields(r).tobytes() for r in dp.dynamics.written]
+    dp.feedback.publish(3)
+    assert cycle.on_wake() and cycle.next_due_ns() == clock.now_ns() + 1_000_000
+    assert cycle.written == 3 and len(sink.rows) == 3   # held back: not yet written
