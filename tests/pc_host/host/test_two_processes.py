@@ -1,9 +1,8 @@
 """``spm dsp`` + ``spm pc`` as two processes: a short trajectory to the end, nothing left.
 
 The real DSP (simulated board, real time) and the real PC, each its own process, by PID;
-every wait bounded, every process stopped in ``finally``. On this VM a host stall longer than
-the board's watchdog timeout can fault the DSP (a board fault, named in the PC's output):
-the test then fails with that output, which tells it apart from a fault of the code.
+every wait bounded, every process stopped in ``finally``. A fault of the DSP fails the test
+with the PC's output, which names it.
 """
 
 from __future__ import annotations
@@ -52,6 +51,9 @@ def _kill(p: subprocess.Popen | None) -> None:
 
 def test_spm_dsp_and_spm_pc_run_a_trajectory_to_the_end_and_leave_nothing():
     instance = f"two-{os.getpid()}"
+    # The board's default 5 ms watchdog: this VM's stalls (up to ~140 ms) fault the DSP within
+    # seconds, even in IDLE (the helper "dspfast" works on that); 0.2 s keeps this test about
+    # the two processes. An OVERRUN warning may still be latched (and named).
     sets = ["--set", f"dpram.instance='{instance}'", "--set", "host.settle_s=0.1",
             "--set", "hal.watchdog.timeout_s=0.2"]
     dsp = _spawn("dsp", "--rt-priority", "0", "--no-mlock", *sets)
