@@ -1,0 +1,225 @@
+"""What the live dashboard shows, and nothing else: fed like a run-log sink, rendered on demand.
+
+``DashboardState`` keeps the latest telemetry row, the last second of ticks (``TickWindow``),
+the PC's latest status and the counts of what was lost; ``render()`` turns a snapshot of
+that into a rich renderable and ``log_line()`` into one plain line. No clock, no I/O, no
+thread: the shell (``LiveDashboard``, ``spm monitor``, ``spm run``) feeds it and decides
+when to draw.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from rich.console import Group
+from rich.table import Table
+from rich.text import Text
+
+from pc_host.dashboard._window import TickWindow, WindowStats
+from shared.names import leg_label
+from shared.records import N_LEGS, TELEMETRY
+from shared.servo_states import ServoState, fault_names
+
+WINDOW_S = 1.0          # the span of the windowed figures (lateness, |e|, peak |u|)
+NEAR_LIMIT = 0.9        # a peak force at this share of the limit is flagged "near limit"
+
+_STATE_STYLE = {ServoState.RUNNING: "bold green", ServoState.ARMED: "yellow",
+                ServoState.HOLD: "bold yellow", ServoState.STOPPING: "yellow",
+                ServoState.FAULT: "bold red"}
+
+
+def state_name(value: int) -> str:
+    """The servo state's name, or its number when it is none of ours."""
+    try:
+        return ServoState(int(value)).name
+    except ValueError:
+        return f"state {int(value)}"
+
+
+class DashboardState:
+    """The dashboard's data. ``telemetry``/``dynamics`` are the run-log sink's interface
+    (cheap, they copy what they keep); ``pc_status`` takes the PC's status dict (PcHost's, or
+    the zenoh status payload) and the telemetry ring's lost count."""
+
+    def __init__(self, config, window_s: float = WINDOW_S):
+        self.force_limit_n = float(config.machine.actuator.force_peak_n)
+        self.s_o_mps = float(config.control.s_o_mps)
+        self.period_ns = int(config.dsp.period_ns)
+        self.window = TickWindow(max(1, round(window_s * 1e9 / self.period_ns)))
+        self.window_s = self.window.size * self.period_ns / 1e9
+        self.latest: np.ndarray | None = None      # the last TELEMETRY row (a copy)
+        self.rows = 0               # telemetry rows received
+        self.missing_ticks = 0      # ticks skipped between the rows received (any cause)
+        self.restarts = 0           # times the tick went backwards (a new DSP run)
+        self.lost = 0               # the ring's own count of rows it dropped
+        self.status: dict = {}
+        self.models = 0
+        self.models_invalid = 0
+        self.model_compute_ns = 0
+        self.presence: bool | None = None   # the emulator's liveliness (None: not watched)
+
+    # ---- feeding ------------------------------------------------------------------------------
+    def telemetry(self, rows: np.ndarray) -> None:
+        """rows: TELEMETRY rows (1-d) in tick order, as drained or received."""
+        if rows.size == 0:
+            return
+        if rows.dtype != TELEMETRY:
+            raise TypeError(f"dashboard telemetry: found {rows.dtype}, expected TELEMETRY rows")
+        ticks = rows["feedback"]["tick"]
+        first = int(ticks[0])
+        if self.latest is not None:
+            last = int(self.latest["feedback"]["tick"])
+            if first <= last:           # a new DSP run counts from 0 again
+                self.window.clear()
+                self.restarts += 1
+            else:
+                self.missing_ticks += first - last - 1
+        steps = np.diff(ticks)
+        self.missing_ticks += int((steps[steps > 1] - 1).sum())
+        self.window.add(rows)
+        self.latest = rows[-1].copy()
+        self.rows += rows.size
+
+    def dynamics(self, rows: np.ndarray) -> None:
+        """rows: DYNAMICS rows (1-d, or one 0-d record) the PC computed."""
+        rows = np.atleast_1d(rows)
+        if rows.size == 0:
+            return
+        self.models += rows.size
+        self.models_invalid += int((rows["valid"] == 0).sum())
+        self.model_compute_ns = int(rows["compute_ns"][-1])
+
+    def pc_status(self, status: dict, lost: int) -> None:
+        """status: the PC's status dict (state, dsp_tick, last_tick, phases, cycle_ns, ...);
+        lost: telemetry rows the ring dropped so far."""
+        self.status = dict(status)
+        self.lost = int(lost)
+
+    def set_presence(self, alive: bool | None) -> None:
+        """Whether the emulator's liveliness token is seen (``spm monitor``)."""
+        self.presence = alive
+
+    # ---- what is shown ------------------------------------------------------------------------
+    def tick(self) -> int | None:
+        """The latest DSP tick known: the telemetry's, else the PC status's."""
+        if self.latest is not None:
+            return int(self.latest["feedback"]["tick"])
+        t = self.status.get("dsp_tick")
+        return None if t is None else int(t)
+
+    def phase(self) -> tuple[str, float] | None:
+        """(phase name, progress 0..1 of the whole plan) at the latest tick, from the PC's
+        phase tick ranges; None before the PC said."""
+        phases, tick = self.status.get("phases") or {}, self.tick()
+        if not phases or tick is None:
+            return None
+        start = min(a for a, _ in phases.values())
+        end = max(int(self.status.get("last_tick", 0)), max(b for _, b in phases.values()))
+        name = next((n for n, (a, b) in phases.items() if a <= tick <= b),
+                    "before" if tick < start else "after")
+        return name, min(1.0, max(0.0, (tick - start) / max(1, end - start)))
+
+    def faults(self) -> list[str]:
+        return [] if self.latest is None else fault_names(int(self.latest["feedback"]["faults"]))
+
+    def force_flags(self, w: WindowStats) -> list[str]:
+        """Per leg: "AT LIMIT" (the law asked for the peak force or more), "near limit" (a
+        peak at NEAR_LIMIT of it or more), or ""."""
+        lim = self.force_limit_n
+        return ["AT LIMIT" if max(r, u) >= lim else "near limit" if u >= NEAR_LIMIT * lim
+                else "" for u, r in zip(w.u_peak_n.tolist(), w.u_request_peak_n.tolist())]
+
+    def render(self):
+        """A rich renderable of the present state (a snapshot: later data do not change it)."""
+        w = self.window.stats()
+        return Group(self._header(), self._timing(w), self._legs(w))
+
+    def _header(self) -> Text:
+        t = Text()
+        if self.presence is not None:
+            t.append("emulator present  " if self.presence else "emulator absent  ",
+                     style="green" if self.presence else "bold red")
+        if self.latest is None:
+            t.append("waiting for telemetry", style="dim")
+        else:
+            state = int(self.latest["feedback"]["state"])
+            t.append(state_name(state), style=_STATE_STYLE.get(state, "dim"))
+            faults = self.faults()
+            t.append("  faults: ")
+            t.append(", ".join(faults) if faults else "none", style="bold red" if faults else "")
+            t.append(f"  tick {self.tick()}")
+        where = self.phase()
+        if where is not None:
+            t.append(f"  phase {where[0]} {100 * where[1]:.0f} %")
+        if self.status.get("state"):
+            t.append(f"  PC: {self.status['state']}")
+        return t
+
+    def _timing(self, w: WindowStats) -> Text:
+        c = self.status.get("cycle_ns") or {}
+        last = self.latest["status"] if self.latest is not None else None
+        age = "-" if last is None or int(last["model_tick"]) < 0 else \
+            f"{int(last['model_age_ticks'])}"
+        lines = [
+            f"last {self.window_s:g} s: lateness p99 {w.lateness_p99_ns / 1e3:.1f} us, max "
+            f"{w.lateness_max_ns / 1e3:.1f} us; overruns "
+            f"{'-' if last is None else int(last['overruns'])}",
+            f"PC cycle p50 {c.get('p50', 0) / 1e3:.1f} us, p99 {c.get('p99', 0) / 1e3:.1f} us; "
+            f"model age {age} ticks (max {max(w.model_age_max_ticks, 0)}); FIFO "
+            f"{'-' if last is None else int(last['fifo_level'])} (min {w.fifo_min})",
+            f"telemetry {self.rows} rows, {self.missing_ticks} ticks missing, "
+            f"{self.lost} lost in the ring",
+        ]
+        t = Text("\n".join(lines))
+        if self.lost or self.missing_ticks:
+            t.stylize("yellow", len(lines[0]) + len(lines[1]) + 2)
+        return t
+
+    def _legs(self, w: WindowStats) -> Table:
+        table = Table(title=None, show_edge=False, pad_edge=False)
+        for name in ("leg", "e mm", f"max |e| {self.window_s:g} s mm", "u N",
+                     f"peak |u| {self.window_s:g} s N", "of limit", "max |s|/s_o", ""):
+            table.add_column(name, justify="right" if name else "left")
+        fb = self.latest["feedback"] if self.latest is not None else None
+        flags = self.force_flags(w)
+        for i in range(N_LEGS):
+            share = w.u_peak_n[i] / self.force_limit_n
+            flag = Text(flags[i], style="bold red" if flags[i] == "AT LIMIT" else "yellow")
+            table.add_row(
+                str(leg_label(i)),
+                "-" if fb is None else f"{fb['e_m'][i] * 1e3:+.4f}",
+                f"{w.e_max_m[i] * 1e3:.4f}",
+                "-" if fb is None else f"{fb['u_n'][i]:+.1f}",
+                f"{w.u_peak_n[i]:.1f}",
+                Text(f"{100 * share:.0f} %", style=flag.style if flags[i] else ""),
+                f"{w.s_max_mps[i] / self.s_o_mps:.2f}",
+                flag)
+        return table
+
+    def log_line(self) -> str:
+        """One plain line of the same figures, for a log (stdout not a terminal)."""
+        w = self.window.stats()
+        if self.latest is None:
+            head = "waiting for telemetry"
+        else:
+            faults = self.faults()
+            head = (f"{state_name(int(self.latest['feedback']['state']))} tick {self.tick()}"
+                    + (f" faults {','.join(faults)}" if faults else ""))
+        if self.presence is not None:
+            head = ("present " if self.presence else "absent ") + head
+        where = self.phase()
+        if where is not None:
+            head += f" phase {where[0]} {100 * where[1]:.0f}%"
+        c = self.status.get("cycle_ns") or {}
+        flags = self.force_flags(w)
+        legs = ",".join(f"{leg_label(i)}:{f}" for i, f in enumerate(flags) if f)
+        worst_e, worst_u = int(np.argmax(w.e_max_m)), int(np.argmax(w.u_peak_n))
+        overruns = "-" if self.latest is None else int(self.latest["status"]["overruns"])
+        fifo = "-" if self.latest is None else int(self.latest["status"]["fifo_level"])
+        return (f"{head} | late p99 {w.lateness_p99_ns / 1e3:.1f} us max "
+                f"{w.lateness_max_ns / 1e3:.1f} us | overruns {overruns} | cycle p99 "
+                f"{c.get('p99', 0) / 1e3:.1f} us | age max {max(w.model_age_max_ticks, 0)} | "
+                f"fifo {fifo} | max|e| {w.e_max_m[worst_e] * 1e3:.4f} mm leg "
+                f"{leg_label(worst_e)} | peak|u| {w.u_peak_n[worst_u]:.0f} N leg "
+                f"{leg_label(worst_u)} of {self.force_limit_n:.0f}"
+                + (f" ({legs})" if legs else "")
+                + f" | missing {self.missing_ticks} lost {self.lost}")
