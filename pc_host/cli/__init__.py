@@ -24,6 +24,7 @@ _COMMANDS = (
     "pc_host.cli._dynamics_cmd",
     "pc_host.cli._dsp_cmd",
     "pc_host.cli._pc_cmd",
+    "pc_host.cli._monitor_cmd",
 )
 
 

@@ -197,15 +197,13 @@ class DashboardState:
 
     def log_line(self) -> str:
         """One plain line of the same figures, for a log (stdout not a terminal)."""
-        w = self.window.stats()
+        presence = "" if self.presence is None else "present " if self.presence else "absent "
         if self.latest is None:
-            head = "waiting for telemetry"
-        else:
-            faults = self.faults()
-            head = (f"{state_name(int(self.latest['feedback']['state']))} tick {self.tick()}"
-                    + (f" faults {','.join(faults)}" if faults else ""))
-        if self.presence is not None:
-            head = ("present " if self.presence else "absent ") + head
+            return presence + "waiting for telemetry"
+        w = self.window.stats()
+        faults = self.faults()
+        head = (f"{presence}{state_name(int(self.latest['feedback']['state']))} tick "
+                f"{self.tick()}" + (f" faults {','.join(faults)}" if faults else ""))
         where = self.phase()
         if where is not None:
             head += f" phase {where[0]} {100 * where[1]:.0f}%"
@@ -213,8 +211,8 @@ class DashboardState:
         flags = self.force_flags(w)
         legs = ",".join(f"{leg_label(i)}:{f}" for i, f in enumerate(flags) if f)
         worst_e, worst_u = int(np.argmax(w.e_max_m)), int(np.argmax(w.u_peak_n))
-        overruns = "-" if self.latest is None else int(self.latest["status"]["overruns"])
-        fifo = "-" if self.latest is None else int(self.latest["status"]["fifo_level"])
+        overruns, fifo = int(self.latest["status"]["overruns"]), \
+            int(self.latest["status"]["fifo_level"])
         return (f"{head} | late p99 {w.lateness_p99_ns / 1e3:.1f} us max "
                 f"{w.lateness_max_ns / 1e3:.1f} us | overruns {overruns} | cycle p99 "
                 f"{c.get('p99', 0) / 1e3:.1f} us | age max {max(w.model_age_max_ticks, 0)} | "

@@ -1,16 +1,27 @@
-"""Zenoh publishing of the PC: telemetry batches, its status, a liveliness token.
+"""Zenoh sessions of the PC and the monitor: telemetry batches, the PC's status, a liveliness
+token.
 
-Every session is loopback only: multicast and gossip scouting off, one endpoint
-``tcp/127.0.0.1:<port>`` to listen on (or connect to), never another address. Open it only
-after any fork (a session does not survive ``fork``), and never call zenoh from inside one of
-its callbacks.
+Every session is loopback only by default: multicast and gossip scouting off, one endpoint
+``tcp/127.0.0.1:<port>`` to listen on (or connect to), never another address. The one
+exception is asked for by name: ``spm monitor --connect tcp/HOST:PORT`` connects to that
+endpoint (a zenohd router on another machine, docs/monitor.md) and listens nowhere. Open a
+session only after any fork (a session does not survive ``fork``), and never call zenoh from
+inside one of its callbacks.
 """
 
 from __future__ import annotations
 
 import json
+import re
 
 from shared.config._host import LOOPBACK
+
+# An endpoint the monitor may connect to: protocol/host:port, the host a name, an IPv4
+# address or a bracketed IPv6 address.
+_ENDPOINT = re.compile(r"(tcp|tls|quic)/(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9.-]*):(\d{1,5})")
+# A connecting session retries every 0.2 s at first, then at most every 1 s (zenoh's own
+# default is 1 s up to 4 s): a monitor started before the emulator sees it within a second.
+_RETRY = '{"period_init_ms": 200, "period_max_ms": 1000, "period_increase_factor": 2}'
 
 
 def keys(instance: str) -> dict[str, str]:
@@ -23,17 +34,35 @@ def keys(instance: str) -> dict[str, str]:
 def loopback_config(port: int, role: str = "listen"):
     """A zenoh.Config of a peer that listens on (role "listen") or connects to (role
     "connect") ``tcp/127.0.0.1:<port>`` and nothing else."""
+    endpoint = f"tcp/{LOOPBACK}:{int(port)}"
+    return _peer_config([endpoint] if role == "listen" else [],
+                        [endpoint] if role == "connect" else [])
+
+
+def endpoint_config(endpoint: str):
+    """A zenoh.Config of a peer that connects to ``endpoint`` (``tcp/HOST:PORT``, e.g. a
+    zenohd router) and listens nowhere; ValueError naming what does not fit."""
+    m = _ENDPOINT.fullmatch(endpoint)
+    if m is None or not 1 <= int(m.group(3)) <= 65535:
+        raise ValueError(f"zenoh endpoint: found {endpoint!r}, expected PROTOCOL/HOST:PORT "
+                         "with PROTOCOL tcp, tls or quic and PORT 1..65535 (e.g. "
+                         "tcp/192.168.1.20:7447)")
+    return _peer_config([], [endpoint])
+
+
+def _peer_config(listen: list[str], connect: list[str]):
     import zenoh
     c = zenoh.Config()
-    endpoint = json.dumps([f"tcp/{LOOPBACK}:{int(port)}"])
     c.insert_json5("mode", '"peer"')
     c.insert_json5("scouting/multicast/enabled", "false")
     c.insert_json5("scouting/gossip/enabled", "false")
     # Zenoh 1.x's shared-memory transport leaves a /dev/shm/<n>.zenoh file behind every
     # process that opened a session; over loopback TCP it buys nothing here.
     c.insert_json5("transport/shared_memory/enabled", "false")
-    c.insert_json5("listen/endpoints", endpoint if role == "listen" else "[]")
-    c.insert_json5("connect/endpoints", endpoint if role == "connect" else "[]")
+    c.insert_json5("listen/endpoints", json.dumps(listen))
+    c.insert_json5("connect/endpoints", json.dumps(connect))
+    if connect:
+        c.insert_json5("connect/retry", _RETRY)
     return c
 
 
@@ -42,10 +71,12 @@ def loopback_config(port: int, role: str = "listen"):
 _open: dict[int, object] = {}
 
 
-def open_session(port: int, role: str = "listen"):
-    """A zenoh session on ``loopback_config(port, role)``, registered until ``close_session``."""
+def open_session(port: int, role: str = "listen", endpoint: str | None = None):
+    """A zenoh session on ``loopback_config(port, role)`` (or, given ``endpoint``, on
+    ``endpoint_config(endpoint)``), registered until ``close_session``."""
     import zenoh
-    session = zenoh.open(loopback_config(port, role))
+    config = loopback_config(port, role) if endpoint is None else endpoint_config(endpoint)
+    session = zenoh.open(config)
     _open[id(session)] = session
     return session
 

@@ -1,0 +1,89 @@
+"""``spm monitor``: the live dashboard of an emulator's zenoh telemetry, from another terminal
+(or another machine, through a zenohd router: docs/monitor.md)."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import time
+
+from pc_host.cli._common import config_from_args
+from pc_host.cli._console import stderr_console, stdout_console
+from pc_host.dashboard import DashboardState, LiveDashboard
+from shared.clock import now_ns
+from shared.errors import ConfigError, Problem
+
+_POLL_S = 0.02              # the main loop's sleep between polls of the channels
+_GET_TIMEOUT_S = 1.0        # the first liveliness get
+
+
+def add_parser(subparsers, parents) -> None:
+    p = subparsers.add_parser(
+        "monitor", parents=parents, help="live view of a running emulator's telemetry (zenoh)",
+        description="Connects to tcp/127.0.0.1:<telemetry.port> (loopback only, no scouting) "
+                    "or to --connect's endpoint, subscribes the [dpram] instance's telemetry "
+                    "and PC status and shows them live (a log line every few seconds when "
+                    "stdout is not a terminal), and says when the emulator appears and "
+                    "vanishes (its liveliness token). Runs until --duration or Ctrl-C "
+                    "(exit 0).")
+    p.add_argument("--connect", metavar="ENDPOINT", default=None,
+                   help="connect to this zenoh endpoint instead, e.g. tcp/192.168.1.20:7447 "
+                        "(a zenohd router; docs/monitor.md)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="stop after S seconds (default: until Ctrl-C)")
+    p.add_argument("--refresh-hz", type=float, default=4.0, metavar="HZ",
+                   help="redraws a second on a terminal (default 4)")
+    p.add_argument("--log-s", type=float, default=5.0, metavar="S",
+                   help="seconds between log lines when stdout is not a terminal (default 5)")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pc_host.dashboard._monitor import Monitor  # zenoh loads only for this command
+
+    config = config_from_args(args)
+    problems = [Problem(f"--{name.replace('_', '-')}", f"{value!r}", "> 0")
+                for name, value in (("duration", args.duration), ("refresh_hz", args.refresh_hz),
+                                    ("log_s", args.log_s))
+                if value is not None and not value > 0]
+    if problems:
+        raise ConfigError(problems, "arguments")
+    instance, out = config.dpram.instance, stdout_console()
+    stop = []
+    previous = {s: signal.signal(s, lambda *_: stop.append(1))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        try:
+            monitor = Monitor(instance, config.telemetry.port, args.connect)
+        except ValueError as e:
+            raise ConfigError([Problem("--connect", repr(args.connect),
+                                       str(e).split(", expected ")[-1])], "arguments") from None
+        with monitor:
+            state = DashboardState(config)
+            t0 = now_ns()
+            end = None if args.duration is None else t0 + round(args.duration * 1e9)
+            with LiveDashboard(state, out, args.refresh_hz, args.log_s) as dash:
+                def say(text: str) -> None:
+                    dash.event(f"{(now_ns() - t0) / 1e9:7.2f} s  {text}")
+                say(f"monitoring instance {instance!r} on {monitor.where}")
+                present = monitor.present_now(_GET_TIMEOUT_S)
+                state.set_presence(present)
+                say("emulator present" if present else "no emulator yet")
+                while not stop and (end is None or now_ns() < end):
+                    for event in monitor.poll(state):
+                        say(event)
+                    dash.tick(now_ns())
+                    time.sleep(_POLL_S)
+                for event in monitor.poll(state):
+                    say(event)
+            c = monitor.counts
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+    out.print(f"spm monitor: {c.rows} telemetry rows in {c.batches} batches, {c.statuses} "
+              f"statuses; emulator appeared {c.appeared}, vanished {c.vanished} times; "
+              f"{state.missing_ticks} ticks missing", soft_wrap=True)
+    if c.refused:
+        stderr_console().print(f"spm monitor: {c.refused} messages refused, the last: "
+                               f"{c.refused_why}")
+    return 0

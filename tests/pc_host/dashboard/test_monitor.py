@@ -1,0 +1,157 @@
+"""``spm monitor`` over loopback: a Publisher appears, publishes, vanishes; the monitor sees it."""
+
+from __future__ import annotations
+
+import os
+import select
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from pc_host.dashboard import DashboardState
+from pc_host.dashboard._monitor import Monitor
+from pc_host.host import Publisher
+from pc_host.host._zenoh import endpoint_config
+from shared.servo_states import Fault, ServoState
+from shared.telemetry_codec import encode_batch, encode_status
+from tests.conftest import REPO
+from tests.pc_host.dashboard.telemetry_rows import rows
+
+_WAIT_S = 30.0              # bound on any wait for the child (a loaded 2-core machine)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _status(tick: int) -> bytes:
+    return encode_status({"state": "running", "dsp_tick": tick, "pushed": tick,
+                          "last_tick": 2000, "phases": {"approach": [0, 99], "track": [100, 2000]},
+                          "models": tick, "cycle_ns": {"count": 1, "p50": 16_000,
+                                                       "p99": 47_000, "max": 60_000}})
+
+
+def _start(port: int, instance: str, *extra: str) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    return subprocess.Popen(
+        [sys.executable, "-m", "pc_host.cli", "monitor", "--log-s", "0.25",
+         "--set", f"telemetry.port={port}", "--set", f"dpram.instance='{instance}'", *extra],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=REPO, text=True)
+
+
+def _read_until(proc: subprocess.Popen, text: str, lines: list[str]) -> None:
+    """Read the child's stdout lines into ``lines`` until one holds ``text`` (bounded)."""
+    deadline = time.monotonic() + _WAIT_S
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stdout], [], [], 0.5)
+        if ready:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line.rstrip("\n"))
+            if text in line:
+                return
+    raise AssertionError(f"{text!r} not in the monitor's output: {lines}")
+
+
+def _finish(proc: subprocess.Popen, lines: list[str]) -> tuple[int, str]:
+    try:
+        out, err = proc.communicate(timeout=_WAIT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    lines.extend(out.splitlines())
+    return proc.returncode, err
+
+
+def test_the_monitor_reports_the_appearance_the_data_and_the_disappearance():
+    port, instance = _free_port(), f"mon-{os.getpid()}"
+    proc, lines = _start(port, instance, "--duration", "4"), []
+    try:
+        _read_until(proc, "no emulator yet", lines)
+        pub = Publisher(instance, port, "listen")
+        try:
+            _read_until(proc, "emulator appeared", lines)
+            for k in range(5):
+                state = ServoState.RUNNING if k < 4 else ServoState.HOLD
+                faults = 0 if k < 4 else int(Fault.FIFO_UNDERFLOW)
+                pub.telemetry(encode_batch(rows(np.arange(100 * k, 100 * k + 100), state=state,
+                                                faults=faults, u_n=700.0), lost=3))
+                pub.status(_status(100 * k + 99))
+            _read_until(proc, "HOLD tick 499 faults FIFO_UNDERFLOW", lines)
+        finally:
+            pub.close()
+        _read_until(proc, "emulator vanished", lines)
+    finally:
+        code, err = _finish(proc, lines)
+    assert code == 0, err
+    data = next(line for line in lines if "HOLD tick 499" in line)
+    assert "present HOLD tick 499 faults FIFO_UNDERFLOW phase track" in data
+    assert "1:near limit" in data and "missing 0 lost 3" in data
+    assert lines[-1] == ("spm monitor: 500 telemetry rows in 5 batches, 5 statuses; emulator "
+                         "appeared 1, vanished 1 times; 0 ticks missing")
+    assert lines[-2].startswith("absent HOLD tick 499")       # the final draw
+
+
+def test_an_emulator_already_there_is_present_and_ctrl_c_exits_0():
+    port, instance = _free_port(), f"mon-int-{os.getpid()}"
+    pub = Publisher(instance, port, "listen")
+    try:
+        proc, lines = _start(port, instance), []
+        try:
+            _read_until(proc, "emulator present", lines)
+            proc.send_signal(signal.SIGINT)
+        finally:
+            code, err = _finish(proc, lines)
+    finally:
+        pub.close()
+    assert code == 0, err
+    assert lines[-1].startswith("spm monitor: 0 telemetry rows in 0 batches")
+
+
+def test_a_batch_of_another_layout_is_refused_and_counted_not_fatal(config):
+    port, instance = _free_port(), f"mon-bad-{os.getpid()}"
+    state = DashboardState(config)
+    with Monitor(instance, port) as mon:
+        pub = Publisher(instance, port, "listen")
+        try:
+            deadline = time.monotonic() + _WAIT_S
+            while not mon.alive and time.monotonic() < deadline:
+                mon.poll(state)
+                time.sleep(0.02)
+            assert mon.alive, "the Publisher's token never arrived"
+            bad = bytearray(encode_batch(rows(np.arange(3))))
+            pub.telemetry(bytes(bad).replace(b"\xa1v\x01", b"\xa1v\x63"))   # version 99
+            pub.telemetry(encode_batch(rows(np.arange(3, 6))))
+            while mon.counts.batches < 1 and time.monotonic() < deadline:
+                mon.poll(state)
+                time.sleep(0.02)
+        finally:
+            pub.close()
+    assert (mon.counts.refused, mon.counts.batches, state.rows) == (1, 1, 3)
+    assert "layout version 99" in mon.counts.refused_why
+
+
+@pytest.mark.parametrize("endpoint", ["tcp/192.168.1.20:7447", "tls/router.lab:7447",
+                                      "tcp/[::1]:7447"])
+def test_an_endpoint_to_connect_to_is_the_only_one(endpoint):
+    import json
+    c = endpoint_config(endpoint)
+    assert json.loads(c.get_json("connect/endpoints")) == [endpoint]
+    assert json.loads(c.get_json("listen/endpoints")) == []
+    assert json.loads(c.get_json("scouting/multicast/enabled")) is False
+
+
+@pytest.mark.parametrize("endpoint", ["192.168.1.20:7447", "tcp/host", "tcp/host:0",
+                                      "udp/host:7447", "tcp/host:7447 x"])
+def test_a_malformed_endpoint_is_refused_naming_it(endpoint):
+    with pytest.raises(ValueError, match="expected PROTOCOL/HOST:PORT"):
+        endpoint_config(endpoint)
