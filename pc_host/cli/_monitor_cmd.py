@@ -11,7 +11,7 @@ from pc_host.cli._common import config_from_args
 from pc_host.cli._console import stderr_console, stdout_console
 from pc_host.dashboard import DashboardState, LiveDashboard
 from shared.clock import now_ns
-from shared.errors import ConfigError, Problem
+from shared.errors import ConfigError, Problem, StartupError
 
 _POLL_S = 0.02              # the main loop's sleep between polls of the channels
 _GET_TIMEOUT_S = 1.0        # the first liveliness get
@@ -27,8 +27,8 @@ def add_parser(subparsers, parents) -> None:
                     "vanishes (its liveliness token). Runs until --duration or Ctrl-C "
                     "(exit 0).")
     p.add_argument("--connect", metavar="ENDPOINT", default=None,
-                   help="connect to this zenoh endpoint instead, e.g. tcp/192.168.1.20:7447 "
-                        "(a zenohd router; docs/monitor.md)")
+                   help="be a client of the zenohd router at this endpoint instead, e.g. "
+                        "tcp/192.168.1.20:7447 (docs/monitor.md)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="stop after S seconds (default: until Ctrl-C)")
     p.add_argument("--refresh-hz", type=float, default=4.0, metavar="HZ",
@@ -54,10 +54,13 @@ def run(args: argparse.Namespace) -> int:
                 for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         try:
-            monitor = Monitor(instance, config.telemetry.port, args.connect)
+            monitor = Monitor(instance, config.telemetry.port, router=args.connect)
         except ValueError as e:
             raise ConfigError([Problem("--connect", repr(args.connect),
                                        str(e).split(", expected ")[-1])], "arguments") from None
+        except StartupError as e:
+            stderr_console().print(f"spm monitor: {e}")
+            return 2
         with monitor:
             state = DashboardState(config)
             t0 = now_ns()

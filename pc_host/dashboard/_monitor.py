@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from pc_host.host._zenoh import close_session, keys, open_session
+from shared.errors import StartupError
 from shared.records import TELEMETRY
 from shared.telemetry_codec import decode_batch, decode_status
 
@@ -44,17 +45,22 @@ class Monitor:
     """Subscribes an instance's keys on a connecting session; ``poll(state)`` feeds what
     arrived to a ``DashboardState`` and returns the presence changes as lines.
 
-    port: the loopback port (``[telemetry] port``); endpoint: ``tcp/HOST:PORT`` of a zenohd
-    router instead (docs/monitor.md)."""
+    port: the loopback port (``[telemetry] port``), where the PC listens (a peer);
+    router: ``tcp/HOST:PORT`` of a zenohd router instead, the PC connecting to it too
+    (docs/monitor.md). StartupError when the router is not there (a client needs it at
+    open; a peer on loopback waits for the PC and retries)."""
 
-    def __init__(self, instance: str, port: int, endpoint: str | None = None):
+    def __init__(self, instance: str, port: int, router: str | None = None):
         import zenoh
         self.keys = keys(instance)
-        self.where = endpoint or f"tcp/127.0.0.1:{int(port)}"
+        self.where = router or f"tcp/127.0.0.1:{int(port)}"
         self.counts = MonitorCounts()
         self.alive: set[str] = set()
         self.lost = 0
-        self.session = open_session(port, "connect", endpoint)
+        try:
+            self.session = open_session(port, "connect", router)
+        except zenoh.ZError as e:
+            raise StartupError(f"no zenoh router at {router}: {e}") from None
         self._subs = []
         try:
             ring = zenoh.handlers.RingChannel

@@ -163,7 +163,8 @@ class DashboardState:
             f"last {self.window_s:g} s: lateness p99 {w.lateness_p99_ns / 1e3:.1f} us, max "
             f"{w.lateness_max_ns / 1e3:.1f} us; overruns "
             f"{'-' if last is None else int(last['overruns'])}",
-            f"PC cycle p50 {c.get('p50', 0) / 1e3:.1f} us, p99 {c.get('p99', 0) / 1e3:.1f} us; "
+            (f"PC cycle p50 {c['p50'] / 1e3:.1f} us, p99 {c['p99'] / 1e3:.1f} us; " if
+             "p99" in c and "p50" in c else "PC cycle -; ") +
             f"model age {age} ticks (max {max(w.model_age_max_ticks, 0)}); FIFO "
             f"{'-' if last is None else int(last['fifo_level'])} (min {w.fifo_min})",
             f"telemetry {self.rows} rows, {self.missing_ticks} ticks missing, "
@@ -215,7 +216,7 @@ class DashboardState:
             int(self.latest["status"]["fifo_level"])
         return (f"{head} | late p99 {w.lateness_p99_ns / 1e3:.1f} us max "
                 f"{w.lateness_max_ns / 1e3:.1f} us | overruns {overruns} | cycle p99 "
-                f"{c.get('p99', 0) / 1e3:.1f} us | age max {max(w.model_age_max_ticks, 0)} | "
+                + (f"{c['p99'] / 1e3:.1f} us" if "p99" in c else "-") + f" | age max {max(w.model_age_max_ticks, 0)} | "
                 f"fifo {fifo} | max|e| {w.e_max_m[worst_e] * 1e3:.4f} mm leg "
                 f"{leg_label(worst_e)} | peak|u| {w.u_peak_n[worst_u]:.0f} N leg "
                 f"{leg_label(worst_u)} of {self.force_limit_n:.0f}"

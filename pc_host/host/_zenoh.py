@@ -3,8 +3,8 @@ token.
 
 Every session is loopback only by default: multicast and gossip scouting off, one endpoint
 ``tcp/127.0.0.1:<port>`` to listen on (or connect to), never another address. The one
-exception is asked for by name: ``spm monitor --connect tcp/HOST:PORT`` connects to that
-endpoint (a zenohd router on another machine, docs/monitor.md) and listens nowhere. Open a
+exception is asked for by name: ``spm monitor --connect tcp/HOST:PORT`` is a client of the
+zenohd router there (on another machine, docs/monitor.md) and listens nowhere. Open a
 session only after any fork (a session does not survive ``fork``), and never call zenoh from
 inside one of its callbacks.
 """
@@ -39,21 +39,24 @@ def loopback_config(port: int, role: str = "listen"):
                         [endpoint] if role == "connect" else [])
 
 
-def endpoint_config(endpoint: str):
-    """A zenoh.Config of a peer that connects to ``endpoint`` (``tcp/HOST:PORT``, e.g. a
-    zenohd router) and listens nowhere; ValueError naming what does not fit."""
+def router_config(endpoint: str):
+    """A zenoh.Config of a client of the zenoh router (zenohd) at ``endpoint``
+    (``tcp/HOST:PORT``), listening nowhere; ValueError naming what does not fit.
+
+    A client, not a peer: zenoh 1.10's router passes a peer's data on to clients, not to
+    other peers that also only connect to it (measured: a peer monitor got nothing)."""
     m = _ENDPOINT.fullmatch(endpoint)
     if m is None or not 1 <= int(m.group(3)) <= 65535:
         raise ValueError(f"zenoh endpoint: found {endpoint!r}, expected PROTOCOL/HOST:PORT "
                          "with PROTOCOL tcp, tls or quic and PORT 1..65535 (e.g. "
                          "tcp/192.168.1.20:7447)")
-    return _peer_config([], [endpoint])
+    return _peer_config([], [endpoint], mode="client")
 
 
-def _peer_config(listen: list[str], connect: list[str]):
+def _peer_config(listen: list[str], connect: list[str], mode: str = "peer"):
     import zenoh
     c = zenoh.Config()
-    c.insert_json5("mode", '"peer"')
+    c.insert_json5("mode", json.dumps(mode))
     c.insert_json5("scouting/multicast/enabled", "false")
     c.insert_json5("scouting/gossip/enabled", "false")
     # Zenoh 1.x's shared-memory transport leaves a /dev/shm/<n>.zenoh file behind every
@@ -61,7 +64,7 @@ def _peer_config(listen: list[str], connect: list[str]):
     c.insert_json5("transport/shared_memory/enabled", "false")
     c.insert_json5("listen/endpoints", json.dumps(listen))
     c.insert_json5("connect/endpoints", json.dumps(connect))
-    if connect:
+    if connect and mode == "peer":
         c.insert_json5("connect/retry", _RETRY)
     return c
 
@@ -71,11 +74,11 @@ def _peer_config(listen: list[str], connect: list[str]):
 _open: dict[int, object] = {}
 
 
-def open_session(port: int, role: str = "listen", endpoint: str | None = None):
-    """A zenoh session on ``loopback_config(port, role)`` (or, given ``endpoint``, on
-    ``endpoint_config(endpoint)``), registered until ``close_session``."""
+def open_session(port: int, role: str = "listen", router: str | None = None):
+    """A zenoh session on ``loopback_config(port, role)`` (or, given ``router``, on
+    ``router_config(router)``), registered until ``close_session``."""
     import zenoh
-    config = loopback_config(port, role) if endpoint is None else endpoint_config(endpoint)
+    config = loopback_config(port, role) if router is None else router_config(router)
     session = zenoh.open(config)
     _open[id(session)] = session
     return session

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import select
 import signal
@@ -12,11 +13,13 @@ import time
 
 import numpy as np
 import pytest
+import zenoh
 
 from pc_host.dashboard import DashboardState
 from pc_host.dashboard._monitor import Monitor
 from pc_host.host import Publisher
-from pc_host.host._zenoh import endpoint_config
+from pc_host.host._zenoh import loopback_config, router_config
+from shared.errors import StartupError
 from shared.servo_states import Fault, ServoState
 from shared.telemetry_codec import encode_batch, encode_status
 from tests.conftest import REPO
@@ -142,9 +145,9 @@ def test_a_batch_of_another_layout_is_refused_and_counted_not_fatal(config):
 
 @pytest.mark.parametrize("endpoint", ["tcp/192.168.1.20:7447", "tls/router.lab:7447",
                                       "tcp/[::1]:7447"])
-def test_an_endpoint_to_connect_to_is_the_only_one(endpoint):
-    import json
-    c = endpoint_config(endpoint)
+def test_a_router_to_connect_to_is_the_only_endpoint(endpoint):
+    c = router_config(endpoint)
+    assert json.loads(c.get_json("mode")) == "client"
     assert json.loads(c.get_json("connect/endpoints")) == [endpoint]
     assert json.loads(c.get_json("listen/endpoints")) == []
     assert json.loads(c.get_json("scouting/multicast/enabled")) is False
@@ -154,4 +157,43 @@ def test_an_endpoint_to_connect_to_is_the_only_one(endpoint):
                                       "udp/host:7447", "tcp/host:7447 x"])
 def test_a_malformed_endpoint_is_refused_naming_it(endpoint):
     with pytest.raises(ValueError, match="expected PROTOCOL/HOST:PORT"):
-        endpoint_config(endpoint)
+        router_config(endpoint)
+
+
+def _router(port: int):
+    """A zenoh router on loopback, standing in for zenohd (not installed here)."""
+    c = loopback_config(port, "listen")
+    c.insert_json5("mode", '"router"')
+    return zenoh.open(c)
+
+
+def _poll_until(mon, state, done) -> None:
+    deadline = time.monotonic() + _WAIT_S
+    while not done() and time.monotonic() < deadline:
+        mon.poll(state)
+        time.sleep(0.02)
+
+
+def test_through_a_router_the_monitor_is_a_client_and_sees_a_pc_that_connects_to_it(config):
+    port, instance = _free_port(), f"mon-rt-{os.getpid()}"
+    router = _router(port)
+    try:
+        state = DashboardState(config)
+        with Monitor(instance, 1, router=f"tcp/127.0.0.1:{port}") as mon:
+            pub = Publisher(instance, port, "connect")      # telemetry.role = "connect"
+            try:
+                _poll_until(mon, state, lambda: mon.alive)
+                pub.telemetry(encode_batch(rows(np.arange(7))))
+                _poll_until(mon, state, lambda: mon.counts.batches)
+            finally:
+                pub.close()
+            _poll_until(mon, state, lambda: not mon.alive)
+    finally:
+        router.close()
+    assert (mon.counts.appeared, mon.counts.vanished, state.rows) == (1, 1, 7)
+
+
+def test_no_router_there_is_a_startup_error_naming_it():
+    where = f"tcp/127.0.0.1:{_free_port()}"
+    with pytest.raises(StartupError, match=f"no zenoh router at {where}"):
+        Monitor("nobody", 1, router=where)

@@ -58,6 +58,7 @@ def test_a_fault_is_named_and_the_state_shown_by_name(config):
     s.telemetry(rows(np.arange(10), state=ServoState.HOLD, faults=word))
     text = _text(s.render())
     assert "HOLD" in text and "faults: MODEL_STALE, FIFO_UNDERFLOW" in text
+    assert "PC cycle -;" in text and "cycle p99 - |" in s.log_line()      # no PC status yet
     assert "HOLD" in s.log_line() and "faults MODEL_STALE,FIFO_UNDERFLOW" in s.log_line()
 
 
