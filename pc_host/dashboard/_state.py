@@ -209,16 +209,19 @@ class DashboardState:
         if where is not None:
             head += f" phase {where[0]} {100 * where[1]:.0f}%"
         c = self.status.get("cycle_ns") or {}
-        flags = self.force_flags(w)
-        legs = ",".join(f"{leg_label(i)}:{f}" for i, f in enumerate(flags) if f)
+        legs = ",".join(f"{leg_label(i)}:{f}" for i, f in enumerate(self.force_flags(w)) if f)
         worst_e, worst_u = int(np.argmax(w.e_max_m)), int(np.argmax(w.u_peak_n))
-        overruns, fifo = int(self.latest["status"]["overruns"]), \
-            int(self.latest["status"]["fifo_level"])
-        return (f"{head} | late p99 {w.lateness_p99_ns / 1e3:.1f} us max "
-                f"{w.lateness_max_ns / 1e3:.1f} us | overruns {overruns} | cycle p99 "
-                + (f"{c['p99'] / 1e3:.1f} us" if "p99" in c else "-") + f" | age max {max(w.model_age_max_ticks, 0)} | "
-                f"fifo {fifo} | max|e| {w.e_max_m[worst_e] * 1e3:.4f} mm leg "
-                f"{leg_label(worst_e)} | peak|u| {w.u_peak_n[worst_u]:.0f} N leg "
-                f"{leg_label(worst_u)} of {self.force_limit_n:.0f}"
-                + (f" ({legs})" if legs else "")
-                + f" | missing {self.missing_ticks} lost {self.lost}")
+        st = self.latest["status"]
+        parts = [
+            head,
+            f"late p99 {w.lateness_p99_ns / 1e3:.1f} us max {w.lateness_max_ns / 1e3:.1f} us",
+            f"overruns {int(st['overruns'])}",
+            "cycle p99 " + (f"{c['p99'] / 1e3:.1f} us" if "p99" in c else "-"),
+            f"age max {max(w.model_age_max_ticks, 0)}",
+            f"fifo {int(st['fifo_level'])}",
+            f"max|e| {w.e_max_m[worst_e] * 1e3:.4f} mm leg {leg_label(worst_e)}",
+            f"peak|u| {w.u_peak_n[worst_u]:.0f} N leg {leg_label(worst_u)} of "
+            f"{self.force_limit_n:.0f}" + (f" ({legs})" if legs else ""),
+            f"missing {self.missing_ticks} lost {self.lost}",
+        ]
+        return " | ".join(parts)
