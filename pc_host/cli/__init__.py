@@ -18,6 +18,7 @@ from shared.errors import SpmError
 
 # Each module has add_parser(subparsers, parents) and sets ``run`` on its parser(s).
 _COMMANDS = (
+    "pc_host.cli._run_cmd",
     "pc_host.cli._config_cmd",
     "pc_host.cli._kinematics_cmd",
     "pc_host.cli._check_cmd",

@@ -268,9 +268,9 @@ class PcHost:
             if now >= next_drain:
                 next_drain = now + round(tel.batch_s * 1e9)
                 self._drain(batch, age, errors, spans)
-            if now >= next_status and self.publisher is not None:
+            if now >= next_status:
                 next_status = now + round(tel.status_s * 1e9)
-                self.publisher.status(encode_status(self._status(feeder, cycle, "running")))
+                self._publish_status(feeder, cycle, "running")
             if now >= next_alive:
                 next_alive = now + round(_LIVENESS_S * 1e9)
                 if not dp.peer_alive(now):
@@ -288,8 +288,18 @@ class PcHost:
         self._drain(batch, age, errors, spans)
         rep.model_age_ticks = Quantiles.of(age).as_dict()
         rep.max_error_m = errors
+        self._publish_status(feeder, cycle, rep.outcome)
+
+    def _publish_status(self, feeder: Feeder, cycle: ModelCycle, what: str) -> None:
+        """The PC's status to zenoh and to a sink that takes it (the live dashboard)."""
+        to_sink = getattr(self.sink, "status", None)
+        if self.publisher is None and to_sink is None:
+            return
+        status = self._status(feeder, cycle, what)
         if self.publisher is not None:
-            self.publisher.status(encode_status(self._status(feeder, cycle, rep.outcome)))
+            self.publisher.status(encode_status(status))
+        if to_sink is not None:
+            to_sink(status)
 
     def _drain(self, batch, age, errors, spans) -> None:
         rep, ring = self.report, self.dpram.telemetry
@@ -323,7 +333,8 @@ class PcHost:
     def _status(self, feeder: Feeder, cycle: ModelCycle, what: str) -> dict:
         return {"state": what, "dsp_tick": cycle.latest_tick, "pushed": feeder.pushed,
                 "last_tick": feeder.last_tick, "phases": self.report.phases,
-                "models": cycle.models, "cycle_ns": Quantiles.of(cycle.cycle_ns).as_dict()}
+                "models": cycle.models, "cycle_ns": Quantiles.of(cycle.cycle_ns).as_dict(),
+                "telemetry_lost": self.dpram.telemetry.lost}
 
     def _ended(self, outcome: str, code: int) -> RunReport:
         rep = self.report

@@ -1,0 +1,136 @@
+"""``spm run`` (both processes, real time) and ``spm sim`` (lock-step, virtual time): the
+paper's experiment end to end, into a run folder with its report and figures."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+
+from pc_host.cli._common import config_from_args
+from pc_host.cli._console import stderr_console, stdout_console, styled
+from pc_host.host import Infeasible
+from pc_host.run import render_summary, run_folder
+from pc_host.trajectory import load_trajectory
+from shared.config import nominal_plant
+from shared.errors import StartupError
+
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--trajectory", default="paper", metavar="TRAJ",
+                   help="paper | paper-smooth | FILE.csv | ptp:x=20mm,T=2 ... (default paper: "
+                        "eq. 10, approached from the homing pose)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="track only the first S seconds of the trajectory")
+    p.add_argument("--step", action="store_true",
+                   help="no approach: feed the trajectory as printed from its time 0 (paper: "
+                        "the 28 mm step at 0.2 s, a step test)")
+    p.add_argument("--plant", choices=("default", "nominal"), default="default",
+                   help="nominal: the plant equal to the controller's model ([plant.*] "
+                        "departures, friction, amplifier lag and disturbance off)")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="the run folder (new or empty; default runs/<UTC time>-<trajectory>)")
+
+
+def add_parser(subparsers, parents) -> None:
+    p = subparsers.add_parser(
+        "run", parents=parents, help="the experiment in real time: DSP and PC processes",
+        description="Starts the DSP process (the 1 ms servo on the simulated board) and the "
+                    "PC host, homes, arms, approaches the trajectory's start, tracks it, "
+                    "brings the platform to rest and stops both; writes the run folder (log, "
+                    "config, report.json, figures). Ctrl-C/SIGTERM: a controlled stop, then "
+                    "the same clean-up. Exit 0 only for a run completed without a fault.")
+    _common(p)
+    p.add_argument("--no-telemetry", action="store_true", help="do not open zenoh")
+    p.set_defaults(run=run_realtime)
+    s = subparsers.add_parser(
+        "sim", parents=parents, help="the same experiment in lock-step (virtual time)",
+        description="The PC and DSP steps in one process on a virtual clock against the "
+                    "simulated board: deterministic, faster than real time; the same run "
+                    "folder, report and figures as spm run.")
+    _common(s)
+    s.set_defaults(run=run_lockstep)
+
+
+def _prepare(args):
+    config = config_from_args(args)
+    if args.plant == "nominal":
+        config = nominal_plant(config)
+    traj = load_trajectory(args.trajectory)
+    return config, traj, run_folder(args.out, traj.name)
+
+
+def _refused(err, e: Infeasible) -> int:
+    for f in e.report.violations:
+        err.print(styled("violation: ", "red") + f.describe())
+    err.print(f"{e.args[0].split(':')[0]}; nothing was moved")
+    return 1
+
+
+class _Signals:
+    """SIGINT/SIGTERM -> ``stop()`` while inside; the previous handlers back afterwards."""
+
+    def __init__(self, stop):
+        self.stop, self.previous = stop, {}
+
+    def __enter__(self):
+        self.previous = {s: signal.signal(s, lambda *_: self.stop()) for s in _SIGNALS}
+        return self
+
+    def __exit__(self, *exc):
+        for s, h in self.previous.items():
+            signal.signal(s, h)
+
+
+def run_realtime(args: argparse.Namespace) -> int:
+    from pc_host.dashboard import DashboardState, LiveDashboard
+    from pc_host.report import write_report
+    from pc_host.run import DashboardSink, RealtimeRun
+
+    out, err = stdout_console(), stderr_console()
+    config, traj, folder = _prepare(args)
+    state = DashboardState(config)
+    live = LiveDashboard(state, out)       # plain log lines when stdout is not a terminal
+    session = RealtimeRun(config, traj, folder, plant=args.plant, step=args.step,
+                          duration_s=args.duration, telemetry=not args.no_telemetry,
+                          sink=DashboardSink(state, live), log=live.event,
+                          write_report=write_report)
+    try:
+        with _Signals(session.request_stop), live:
+            result = session.run()
+    except Infeasible as e:
+        return _refused(err, e)
+    except StartupError as e:
+        err.print(f"spm run: {e}")
+        return 1
+    return _finish(out, err, result)
+
+
+def run_lockstep(args: argparse.Namespace) -> int:
+    from pc_host.report import write_report
+    from pc_host.run import LockstepRun
+
+    out, err = stdout_console(), stderr_console()
+    config, traj, folder = _prepare(args)
+    session = LockstepRun(config, traj, folder, plant=args.plant, step=args.step,
+                          duration_s=args.duration, console=err,
+                          write_report=write_report)
+    try:
+        with _Signals(session.request_stop):
+            result = session.run()
+    except Infeasible as e:
+        return _refused(err, e)
+    return _finish(out, err, result)
+
+
+def _finish(out, err, result) -> int:
+    if result.report is not None:
+        out.print(render_summary(result.report, result))
+    else:
+        err.print(f"the report could not be written: {result.report_error}")
+    line = f"run folder: {result.folder}"
+    out.print(line)
+    if result.exit_code != 0:
+        err.print(f"run not completed: {result.outcome}")
+    return result.exit_code

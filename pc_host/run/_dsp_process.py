@@ -1,0 +1,103 @@
+"""The launcher's DSP child: ``python -m dsp_node`` started by module name, watched by PID.
+
+The child runs in a session of its own, so that Ctrl-C at the terminal reaches the launcher
+only: the launcher brings the platform to rest through the PC first and then stops the DSP
+itself (SIGINT, then SIGKILL after a timeout). Its standard output and error go to a log file
+in the run folder (never a pipe: a full pipe would block the 1 ms loop on a write), which the
+launcher reads for the DSP's "ready" line and, at the end, for its timing summary. If the
+launcher dies, the DSP sees its parent change and its PC gone, and stops by itself
+(``[supervisor] orphan_timeout_s``); a segment left by a killed DSP is reaped.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from shared.dpram import reap
+from shared.errors import StartupError
+
+MODULE = "dsp_node"
+READY = "spm dsp: ready"
+_POLL_S = 0.05
+
+
+class DspProcess:
+    """One DSP child. ``start`` returns once it is ready (raises StartupError naming the log's
+    last lines if it exits first or does not get ready in ``ready_timeout_s``); ``stop``
+    ends it (idempotent); ``log_text()`` is what it printed so far."""
+
+    def __init__(self, config_file: Path, log_file: Path, dpram, extra_args: tuple[str, ...] = ()):
+        """``config_file``: the TOML the DSP loads (the launcher's resolved config);
+        ``dpram``: that config's ``[dpram]`` section (the instance to reap after it, and the
+        heartbeat timeout that tells a dead side from a live one)."""
+        self.config_file, self.log_file = Path(config_file), Path(log_file)
+        self.instance = dpram.instance
+        self._stale_ns = round(dpram.heartbeat_timeout_s * 1e9)
+        self.argv = [sys.executable, "-m", MODULE, "--config", str(config_file), *extra_args]
+        self.proc: subprocess.Popen | None = None
+        self.returncode: int | None = None
+        self.reaped: str | None = None     # what reap() removed after the child ended
+
+    @property
+    def pid(self) -> int | None:
+        return None if self.proc is None else self.proc.pid
+
+    def start(self, ready_timeout_s: float) -> None:
+        with open(self.log_file, "wb") as log:
+            self.proc = subprocess.Popen(self.argv, stdin=subprocess.DEVNULL, stdout=log,
+                                         stderr=subprocess.STDOUT, start_new_session=True)
+        deadline = time.monotonic() + ready_timeout_s
+        while READY not in self.log_text():
+            if self.proc.poll() is not None:
+                self._ended()
+                raise StartupError(f"the DSP process exited with code {self.returncode} "
+                                   f"before it was ready: {self.tail()}")
+            if time.monotonic() > deadline:
+                self.stop(timeout_s=5.0)
+                raise StartupError(f"the DSP process was not ready within "
+                                   f"{ready_timeout_s:g} s: {self.tail()}")
+            time.sleep(_POLL_S)
+
+    def running(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def stop(self, timeout_s: float = 15.0) -> int | None:
+        """SIGINT (its controlled stop), SIGKILL if it has not exited in ``timeout_s``;
+        then reap a segment it may have left. Returns its exit code."""
+        proc = self.proc
+        if proc is None:
+            return None
+        if proc.poll() is None:
+            try:
+                os.kill(proc.pid, signal.SIGINT)
+                proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5.0)
+            except ProcessLookupError:
+                proc.wait(5.0)
+        self._ended()
+        return self.returncode
+
+    def _ended(self) -> None:
+        self.returncode = self.proc.wait()
+        if self.reaped is None:
+            try:      # a killed DSP leaves its segment: remove it (never a live one's)
+                self.reaped = reap(self.instance, self._stale_ns)
+            except StartupError:      # not ours to judge: leave it, the next DSP says why
+                pass
+
+    def log_text(self) -> str:
+        try:
+            return self.log_file.read_text(errors="replace")
+        except FileNotFoundError:
+            return ""
+
+    def tail(self, lines: int = 6) -> str:
+        text = self.log_text().strip().splitlines()
+        return " | ".join(text[-lines:]) if text else "(it printed nothing)"

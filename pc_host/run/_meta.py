@@ -1,0 +1,40 @@
+"""The run's own account for run.json: what ran, how it ended, the PC's timing figures."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+
+def run_meta(config, trajectory, *, mode: str, plant: str, step: bool,
+             duration_s: float | None, outcome: str, exit_code: int, host, started: float,
+             dsp_log: str = "") -> dict:
+    """JSON-safe metadata of one run. ``host``: the PC's RunReport (lock-step: the
+    harness's); ``started``: wall time (time.time()) the run began; ``dsp_log``: what the DSP
+    process printed (real time), its timing summary included."""
+    rep = dataclasses.asdict(host) if dataclasses.is_dataclass(host) else dict(host or {})
+    meta = {
+        "mode": mode,
+        "plant": plant,
+        "trajectory": trajectory.name,
+        "step": bool(step),
+        "duration_s": duration_s,
+        "period_ns": int(config.dsp.period_ns),
+        "instance": config.dpram.instance,
+        "outcome": outcome,
+        "exit_code": int(exit_code),
+        "state": rep.get("state", ""),
+        "faults": list(rep.get("faults", [])),
+        "phases": rep.get("phases", {}),
+        "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started)),
+        "wall_s": round(time.time() - started, 3),
+        "pc": {k: rep[k] for k in ("pushed", "models", "ticks", "max_error_m") if k in rep},
+        # The report's timing block carries this beside its own figures from the telemetry.
+        "timing": {name: rep[key] for name, key in (
+            ("pc_cycle_ns", "cycle_ns"), ("pc_model_age_ticks", "model_age_ticks"),
+            ("pc_cpu_share", "cpu_share"), ("telemetry_read", "telemetry_read"),
+            ("telemetry_lost", "telemetry_lost"), ("wall_s", "wall_s")) if key in rep},
+    }
+    if dsp_log:
+        meta["dsp_log"] = dsp_log.strip().splitlines()[-20:]
+    return meta

@@ -1,0 +1,106 @@
+"""``spm run``'s sequence: both processes in real time, the run folder, the report.
+
+Check the trajectory (nothing starts if it fails) -> the run folder and its config.toml ->
+the DSP child from that very file (so both sides run one configuration) -> the PC host in
+this process (approach, trajectory, stop at rest, disarm) with the run log and the dashboard
+on its telemetry -> the DSP stopped (SIGINT, its controlled stop) -> run.json, report.json,
+figures. A stop request at any point (``request_stop``, from SIGINT/SIGTERM) ends at rest and
+still writes what was recorded; the DSP is stopped and its segment gone whatever happens.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pc_host.host import PcHost, Publisher, RunReport
+from pc_host.run._dsp_process import DspProcess
+from pc_host.run._meta import run_meta
+from pc_host.run._tee import Tee
+from pc_host.runlog import CONFIG_FILE, RunLog
+
+
+@dataclass
+class RunResult:
+    """What a run (real time or lock-step) left: its folder, exit code (0: completed without
+    a fault), outcome in words, the report (None if it could not be written: ``report_error``
+    says why), and the PC's own RunReport."""
+
+    folder: Path
+    exit_code: int
+    outcome: str
+    report: dict | None = None
+    report_error: str = ""
+    host: RunReport | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+class RealtimeRun:
+    """One ``spm run``. ``run()`` returns a RunResult; ``request_stop()`` is safe from a
+    signal handler at any moment (before the DSP is ready it skips the motion)."""
+
+    def __init__(self, config, trajectory, folder: Path, *, plant: str = "default",
+                 step: bool = False, duration_s: float | None = None, telemetry: bool = True,
+                 sink=None, log=None, ready_timeout_s: float = 180.0,
+                 write_report=None):
+        self.config, self.trajectory, self.folder = config, trajectory, Path(folder)
+        self.plant, self.step, self.duration_s = plant, step, duration_s
+        self.sink, self.log = sink, log or (lambda msg: None)
+        self.ready_timeout_s = ready_timeout_s
+        self.write_report = write_report
+        tel = config.telemetry
+        opener = None
+        if telemetry and tel.enabled:
+            def opener():
+                return Publisher(config.dpram.instance, tel.port, tel.role)
+        self.runlog: RunLog | None = None
+        self.host = PcHost(config, trajectory, step=step, duration_s=duration_s,
+                           open_publisher=opener, log=self.log)
+        self.dsp: DspProcess | None = None
+        self._stop = False
+
+    def request_stop(self) -> None:
+        self._stop = True
+        self.host.request_stop()
+
+    def run(self) -> RunResult:
+        self.host.check()                      # Infeasible: nothing created, nothing started
+        self.runlog = RunLog(self.folder, self.config)
+        self.host.sink = Tee(self.runlog, self.sink)
+        config_file = self.folder / CONFIG_FILE        # written by RunLog: the DSP loads it
+        self.dsp = DspProcess(config_file, self.folder / "dsp.log", self.config.dpram)
+        started = time.time()
+        rep, outcome, code = None, "", 1
+        try:
+            if not self._stop:
+                self.log(f"starting the DSP process (log: {self.dsp.log_file})")
+                self.dsp.start(self.ready_timeout_s)
+                self.log(f"DSP ready (pid {self.dsp.pid})")
+            if self._stop:
+                outcome = "stopped on request before the motion"
+            else:
+                rep = self.host.run_checked()
+                outcome, code = rep.outcome, rep.exit_code
+        except BaseException as exc:
+            outcome = f"{type(exc).__name__}: {exc}"
+            raise
+        finally:
+            dsp_code = self.dsp.stop()
+            if dsp_code not in (0, None):
+                code = 1
+                outcome += f"; the DSP process exited with code {dsp_code}"
+            if self._stop and code == 0:
+                code = 1                       # stopped early: not a completed run
+            self.runlog.close(run_meta(
+                self.config, self.trajectory, mode="realtime", plant=self.plant,
+                step=self.step, duration_s=self.duration_s, outcome=outcome, exit_code=code,
+                host=rep if rep is not None else self.host.report, started=started,
+                dsp_log=self.dsp.log_text()))
+        result = RunResult(self.folder, code, outcome, host=rep)
+        if self.write_report is not None:
+            try:
+                result.report = self.write_report(self.folder)
+            except Exception as exc:          # the run's data is on disk: say, do not lose
+                result.report_error = f"{type(exc).__name__}: {exc}"
+        return result

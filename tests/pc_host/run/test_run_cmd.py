@@ -1,0 +1,116 @@
+"""``spm run`` and ``spm sim`` end to end: the run folder, the report, exit codes, Ctrl-C,
+refusals; nothing left behind (tests/leaks.py checks processes and segments as well)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from pc_host.runlog import load_run
+from shared.dpram import segment_path
+from tests.processes import free_port, kill, spawn_cli, wait_for_line
+
+RUN_TIMEOUT_S = 180.0          # DSP start-up (imports, warm-up) and the run, loaded machine
+SHORT = "ptp:z=5mm,T=0.5"
+FIGURES = ("fig3_perturbation.png", "fig4_tracking.png", "fig5_sliding.png",
+           "fig6_force.png", "timing.png")
+
+
+def _sets(instance: str) -> list[str]:
+    return ["--set", f"dpram.instance='{instance}'", "--set", "host.settle_s=0.1",
+            "--set", f"telemetry.port={free_port()}"]
+
+
+def _finished(p, timeout_s: float = RUN_TIMEOUT_S) -> tuple[int, str, str]:
+    try:
+        out, err = p.communicate(timeout=timeout_s)
+    except BaseException:
+        kill(p)
+        raise
+    return p.returncode, out, err
+
+
+def _assert_sane_report(folder, mode: str) -> dict:
+    report = json.loads((folder / "report.json").read_text())
+    assert report["run"]["mode"] == mode
+    assert report["run"]["exit_code"] == 0
+    for key in ("pose_error_rms", "pose_error_max"):
+        for source in ("true", "encoder"):
+            values = np.array(report[key][source])
+            assert values.shape == (6,) and np.all(np.isfinite(values)), (key, source)
+    # A 5 mm move in z: errors of um, far below the move; the force near the weight's share.
+    assert max(report["pose_error_max"]["true"][:3]) < 1e-3
+    assert min(report["sliding_inside_boundary_fraction_after_transient"]) > 0.99
+    assert 100 < min(report["force_peak_n"]) and max(report["force_peak_n"]) < 720
+    for name in FIGURES:
+        data = (folder / name).read_bytes()
+        assert data.startswith(b"\x89PNG") and len(data) > 10_000, name
+    run = load_run(folder)
+    assert run.meta["exit_code"] == 0 and run.meta["phases"]["track"]
+    assert len(run.telemetry) == report["timing"]["ticks"] > 1000
+    return report
+
+
+def test_spm_sim_runs_a_trajectory_into_a_run_folder_with_its_report(tmp_path):
+    folder = tmp_path / "sim"
+    p = spawn_cli("sim", "--trajectory", SHORT, "--out", str(folder), *_sets("sim-e2e"))
+    code, out, err = _finished(p)
+    assert code == 0, out + err
+    assert f"run folder: {folder}" in out and "completed" in out
+    _assert_sane_report(folder, "lockstep")
+
+
+@pytest.mark.slow
+def test_spm_run_both_processes_to_the_end_and_nothing_left(tmp_path):
+    instance, folder = f"run-e2e-{os.getpid()}", tmp_path / "rt"
+    p = spawn_cli("run", "--trajectory", SHORT, "--out", str(folder), *_sets(instance),
+                  "--set", "hal.watchdog.timeout_s=0.05",
+                  "--set", "supervisor.overrun_allowance=10")
+    code, out, err = _finished(p)
+    assert code == 0, out + err
+    report = _assert_sane_report(folder, "realtime")
+    assert report["timing"]["lateness_ns"]["count"] > 1000
+    assert "servo:" in (folder / "dsp.log").read_text()    # the DSP's own timing summary
+    assert not os.path.exists(segment_path(instance))
+
+
+@pytest.mark.slow
+def test_ctrl_c_in_the_middle_of_a_run_stops_at_rest_and_leaves_nothing(tmp_path):
+    instance, folder = f"run-int-{os.getpid()}", tmp_path / "rt"
+    p = spawn_cli("run", "--trajectory", "ptp:z=5mm,T=20", "--out", str(folder),
+                  *_sets(instance), "--set", "hal.watchdog.timeout_s=0.05",
+                  "--set", "supervisor.overrun_allowance=10")
+    try:
+        wait_for_line(p.stdout, "running ptp", RUN_TIMEOUT_S)
+        p.send_signal(signal.SIGINT)
+        code, out, err = _finished(p, 60.0)
+    finally:
+        kill(p)
+    assert code == 1, out + err                   # stopped early: not a completed run
+    meta = json.loads((folder / "run.json").read_text())
+    assert meta["outcome"].startswith("stopped on request")
+    assert meta["state"] == "IDLE"                # at rest, amplifiers off, when it ended
+    assert meta["log"]["complete"] is True
+    assert (folder / "report.json").exists()      # what was recorded is still reported
+    assert not os.path.exists(segment_path(instance))
+
+
+def test_an_infeasible_trajectory_starts_nothing_and_writes_no_folder(tmp_path):
+    folder = tmp_path / "never"
+    p = spawn_cli("run", "--trajectory", "ptp:z=500mm,T=1", "--out", str(folder),
+                  *_sets(f"run-bad-{os.getpid()}"))
+    code, out, err = _finished(p, 60.0)
+    assert code == 1 and "violation" in err and "nothing was moved" in err
+    assert not folder.exists()
+
+
+def test_an_out_folder_that_holds_a_run_is_refused(tmp_path):
+    (tmp_path / "old.txt").write_text("an earlier run")
+    p = spawn_cli("sim", "--trajectory", SHORT, "--out", str(tmp_path))
+    code, out, err = _finished(p, 60.0)
+    assert code == 2 and "--out" in err and "not empty" in err
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["old.txt"]

@@ -1,0 +1,51 @@
+"""Helpers for tests that start the CLI as processes: spawn, wait for a line, kill, a port."""
+
+from __future__ import annotations
+
+import os
+import select
+import socket
+import subprocess
+import sys
+import time
+
+from tests.conftest import REPO
+
+
+def spawn_cli(*args: str, cwd=REPO) -> subprocess.Popen:
+    """``spm ARGS`` as a child (this checkout first on its path), text pipes, unbuffered."""
+    env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen([sys.executable, "-m", "pc_host.cli", *args], cwd=cwd, env=env,
+                            text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def wait_for_line(stream, word: str, timeout_s: float) -> str:
+    """The first line of ``stream`` holding ``word``; AssertionError with what came instead."""
+    end, seen = time.monotonic() + timeout_s, []
+    while time.monotonic() < end:
+        ready, _, _ = select.select([stream], [], [], max(0.0, end - time.monotonic()))
+        if not ready:
+            break
+        line = stream.readline()
+        if not line:
+            break
+        seen.append(line)
+        if word in line:
+            return line
+    raise AssertionError(f"no {word!r} within {timeout_s} s; got: {''.join(seen)!r}")
+
+
+def kill(p: subprocess.Popen | None) -> tuple[str, str]:
+    """Kill ``p`` if it still runs (a test's own child, by its handle); its remaining output."""
+    if p is None:
+        return "", ""
+    if p.poll() is None:
+        p.kill()
+    return p.communicate(timeout=10)
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
