@@ -35,7 +35,9 @@ from dsp_node._loop import ServoLoop
 from hal import create_board
 from pc_host.host import PcHost, RunReport
 from shared.clock import VirtualClock, now_ns
+from shared.config import lockstep_problems
 from shared.dpram import Dpram, Side
+from shared.errors import ConfigError
 
 # The DSP serves this many ticks in IDLE before the PC attaches, as a DSP that has been up
 # for a while (longer than the default supervisor.model_max_age_s of 100 ticks).
@@ -96,10 +98,14 @@ def run_lockstep(config, trajectory, *, step: bool = False, duration_s: float | 
     ``step`` and ``duration_s`` as ``spm pc``'s; ``sink``: the run-log sink (every TELEMETRY
     row from the DSP's first tick, every model the PC wrote); ``progress(done_ticks,
     total_ticks)`` every PROGRESS_TICKS ticks and once at the end. Raises what PcHost
-    raises before motion (``pc_host.host.Infeasible``: nothing was created), StartupError
-    for a board that cannot run in lock-step. ``exit_code`` 0: ran to the end.
+    raises before motion (``pc_host.host.Infeasible``: nothing was created), ConfigError
+    when ``lockstep_problems`` finds one, StartupError for a board that cannot run in
+    lock-step. ``exit_code`` 0: ran to the end.
     """
     wall0 = time.perf_counter()
+    problems = lockstep_problems(config)
+    if problems:
+        raise ConfigError(problems, "lock-step")
     config = lockstep_config(config)
     clock = VirtualClock()
     pump = _Pump(round((config.supervisor.rest_time_s + config.host.settle_s) * 1e9

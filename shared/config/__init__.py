@@ -17,7 +17,7 @@ from shared.config._hal import Departures, HalConfig, PlantConfig
 from shared.config._host import HostConfig, TelemetryConfig
 from shared.config._layout import circle_points, paired_hexapod_joints
 from shared.config._load import config_to_toml, default_layer, load_config
-from shared.config._lockstep import LockstepConfig
+from shared.config._lockstep import LockstepConfig, lockstep_problems
 from shared.config._machine import (
     MACHINE_SECTIONS,
     Actuator,
@@ -41,5 +41,5 @@ __all__ = [
     "circle_points", "config_to_toml", "default_layer",
     "describe", "frozen_array", "load_config", "nominal_plant", "paired_hexapod_joints",
     "param", "plant_departures", "plugin_boards", "section",
-    "HostConfig", "LockstepConfig", "TelemetryConfig",
+    "HostConfig", "LockstepConfig", "TelemetryConfig", "lockstep_problems",
 ]

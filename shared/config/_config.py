@@ -10,7 +10,7 @@ from shared.config._dpram import DpramConfig
 from shared.config._dsp import DspConfig, watchdog_problems
 from shared.config._hal import HalConfig, PlantConfig
 from shared.config._host import HostConfig, TelemetryConfig
-from shared.config._lockstep import LockstepConfig, lockstep_problems
+from shared.config._lockstep import LockstepConfig
 from shared.config._machine import Actuator, Geometry, Leg, Machine, Platform, World
 from shared.config._rules import nominal_rules
 from shared.config._schema import section
@@ -56,15 +56,12 @@ class Config:
         """Rules across sections: the board's reference pose must lie within the nominal
         machine's stroke, or the zero offsets would be nonsense. (The plant's power-up pose
         is checked against the plant's true geometry by the loader, once it has resolved it.)
-        The board's watchdog must outlast the servo period with margin (see _dsp); the
-        lock-step model delay must stay within the model's maximum age (_lockstep); the DAC,
+        The board's watchdog must outlast the servo period with margin (see _dsp); the DAC,
         encoder and timer rules are _rules'."""
         return [*self.geometry.stroke_problems("hal.homing.reference_pose",
                                                self.hal.homing.reference_pose, "[geometry]"),
                 *self._condition_problems(),
                 *watchdog_problems(self.dsp, self.hal.watchdog.timeout_s),
-                *lockstep_problems(self.lockstep, self.dsp.period_ns,
-                                   self.supervisor.model_max_age_s),
                 *nominal_rules(self)]
 
     def _condition_problems(self) -> list[Problem]:

@@ -18,10 +18,13 @@ class LockstepConfig:
                                    "2-3 ms)", ge=1, le=1000)
 
 
-def lockstep_problems(lockstep: LockstepConfig, period_ns: int,
-                      model_max_age_s: float) -> list[Problem]:
-    """A lock-step model delay beyond ``supervisor.model_max_age_s`` would HOLD every run
-    with MODEL_TOO_OLD (the supervisor's rule: age > max age ticks)."""
+def lockstep_problems(config) -> list[Problem]:
+    """The rule of a configuration that runs in lock-step (the harness checks it; not at
+    load, where it would refuse a slow servo's configuration that never runs in lock-step):
+    a model delay beyond ``supervisor.model_max_age_s`` in ticks would HOLD every run with
+    MODEL_TOO_OLD (the supervisor's rule: age > max age ticks)."""
+    lockstep, period_ns = config.lockstep, config.dsp.period_ns
+    model_max_age_s = config.supervisor.model_max_age_s
     max_ticks = max(1, round(model_max_age_s * 1e9 / period_ns))
     if lockstep.model_delay_ticks <= max_ticks:
         return []

@@ -9,7 +9,7 @@ from numpy.lib.recfunctions import repack_fields
 from pc_host.host import Infeasible, setpoints
 from pc_host.lockstep import PROGRESS_TICKS, run_lockstep
 from pc_host.trajectory import load_trajectory
-from shared.config import load_config, nominal_plant
+from shared.config import load_config, lockstep_problems, nominal_plant
 from shared.dynamics import DynamicsModel
 from shared.errors import ConfigError
 from shared.kinematics import Kinematics
@@ -180,9 +180,12 @@ def test_an_infeasible_trajectory_is_refused_before_anything_exists():
     assert sink.tel == [] and sink.dyn == []     # no tick served: nothing moved
 
 
-def test_a_model_delay_beyond_the_models_maximum_age_is_refused():
-    with pytest.raises(ConfigError) as info:
-        load_config(None, ["lockstep.model_delay_ticks=101"])
-    assert "lockstep.model_delay_ticks" in str(info.value) and "<= 100" in str(info.value)
-    assert load_config(None, ["lockstep.model_delay_ticks=100"]).lockstep.model_delay_ticks \
-        == 100
+def test_a_model_delay_beyond_the_models_maximum_age_is_refused_before_anything_exists():
+    sink = Recorder()
+    config = load_config(None, ["lockstep.model_delay_ticks=101"])     # loads: a slow servo's
+    with pytest.raises(ConfigError) as info:                          # config may never run
+        run_lockstep(config, load_trajectory(SPEC), sink=sink)       # in lock-step
+    assert "lock-step: 1 problem" in str(info.value)
+    assert "lockstep.model_delay_ticks: found 101" in str(info.value)
+    assert "<= 100" in str(info.value) and sink.tel == []
+    assert lockstep_problems(load_config(None, ["lockstep.model_delay_ticks=100"])) == []
