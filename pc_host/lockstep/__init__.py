@@ -9,6 +9,12 @@ virtual clock, deterministic and faster than real time (docs/lockstep.md).
 The one module that imports both sides (dsp_node and hal; ARCHITECTURE.md).
 """
 
-from pc_host.lockstep._harness import PROGRESS_TICKS, LockstepResult, lockstep_config, run_lockstep
+from pc_host.lockstep._harness import (
+    IDLE_TICKS,
+    PROGRESS_TICKS,
+    LockstepResult,
+    lockstep_config,
+    run_lockstep,
+)
 
-__all__ = ["PROGRESS_TICKS", "LockstepResult", "lockstep_config", "run_lockstep"]
+__all__ = ["IDLE_TICKS", "PROGRESS_TICKS", "LockstepResult", "lockstep_config", "run_lockstep"]
