@@ -10,8 +10,10 @@ counted in ``timing.overruns``, never caught up with a burst of ticks); the next
 the first one still ahead. The tick counter counts ticks served, one setpoint each, so a gap
 delays the trajectory instead of jumping along it; the plant moves on during the gap (the old
 command acting, as on the machine) and the board's watchdog switches the amplifiers off when
-a gap outlasts it (a board fault: FAULT). A wake-up that missed more than
-``[supervisor] overrun_allowance`` deadlines latches OVERRUN.
+a gap outlasts it. With the amplifiers on (ARMED, RUNNING, HOLD, STOPPING) that bite is a
+FAULT, and a wake-up that missed more than ``[supervisor] overrun_allowance`` deadlines
+latches OVERRUN (a warning); in IDLE (amplifiers off, brakes on) both are only counted - the
+overruns here, the bites in ``Supervisor.idle_rearms`` - and the board is re-armed.
 
 Liveness: ``Dpram.peer_alive`` (a system call) is asked every ``liveness_ticks`` ticks, and
 at once on a tick that brings a new command (a PC that arms right after attaching is alive).
@@ -84,13 +86,12 @@ class ServoLoop:
         done_ns = self.clock.now_ns()
         if core.ack_word is not None:
             dp.acknowledge(core.ack_word, core.ack_result)
-        tel = core.telemetry
-        st = tel["status"]
+        tel, st = core.telemetry, core.status
         st["board_status"] = st["board_status"] | status
         st["exec_ns"] = done_ns - t_ns
         if board.truth_valid:
-            tel["true_l_m"] = board.truth_l_m
-            tel["true_pose_m_rad"] = board.truth_pose_m_rad
+            core.true_l_m[:] = board.truth_l_m
+            core.true_pose_m_rad[:] = board.truth_pose_m_rad
         tel["truth_valid"] = board.truth_valid
         dp.feedback.write(core.feedback)
         dp.telemetry.write(tel)
@@ -98,7 +99,7 @@ class ServoLoop:
         dp.beat(done_ns)
         dp.set_state(core.state)
         dp.set_faults(core.faults)
-        if core.supervisor.reset_board:        # FAULT -> IDLE: the board's faults too
+        if core.supervisor.reset_board:        # FAULT -> IDLE, or a bite in IDLE: re-arm
             core.supervisor.reset_board = False
             self._reset_board(done_ns)
         self.timing.record(lateness_ns, done_ns - t_ns)
@@ -181,6 +182,12 @@ class ServoLoop:
         if self._alone_since_ns is None or now_ns - self._alone_since_ns < self.orphan_ns:
             return False
         return self.pc_seen or os.getppid() != self._parent
+
+    def summary(self) -> str:
+        """The lines ``spm dsp`` prints when it stops: the timing, and the watchdog bites
+        in IDLE that were re-armed."""
+        return (self.timing.summary() + f"\nboard watchdog: {self.core.supervisor.idle_rearms} "
+                "bites in IDLE (re-armed, amplifiers were off)")
 
     def stop(self, timeout_s: float | None = None) -> bool:
         """A controlled stop: STOP to the supervisor, ticks served until the servo is IDLE

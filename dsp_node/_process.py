@@ -136,7 +136,7 @@ def _run(args, stop) -> int:
             print("spm dsp: no PC and no launcher left: stopping by itself", file=sys.stderr)
         if not at_rest:
             print("spm dsp: the controlled stop timed out; amplifiers off", file=sys.stderr)
-        print(loop.timing.summary(), flush=True)
+        print(loop.summary(), flush=True)
         return 0
     finally:
         if board is not None:

@@ -53,7 +53,8 @@ class ServoCore:
     """The servo's state and its one tick. Outputs (records of ``shared.records``, owned
     here, overwritten each tick): ``telemetry`` (TELEMETRY), ``feedback`` (its
     SERVO_FEEDBACK part, a view), ``force_n`` (6,) and ``enable`` for the board command;
-    ``ack_word`` / ``ack_result`` (the command answered this tick; None: none)."""
+    ``ack_word`` / ``ack_result`` (the command answered this tick; None: none). Views into
+    ``telemetry`` for the shell: ``status`` (SERVO_STATUS), ``true_l_m``, ``true_pose_m_rad``."""
 
     def __init__(self, config, model: tuple | None = None, controller: Controller | None = None):
         period_ns = config.dsp.period_ns
@@ -84,6 +85,9 @@ class ServoCore:
         self._sp_l, self._sp_ld, self._sp_ldd = sp["l_d_m"], sp["l_dot_d_mps"], sp["l_dd_d_mps2"]
         self._u_req = tel["u_request_n"]
         self._fb, self._st, self._sp = fb, st, sp
+        # Views the shell fills (bound once: indexing a record makes a new view each time).
+        self.status = st
+        self.true_l_m, self.true_pose_m_rad = tel["true_l_m"], tel["true_pose_m_rad"]
 
     @property
     def state(self) -> int:

@@ -16,6 +16,12 @@ table):
                             or an internal error: amplifiers off at once
     FAULT -> IDLE           STOP: the faults are reset (the board's too, by the shell)
 
+Host gaps (docs/servo.md, "Timing and the overrun policy"): in IDLE the amplifiers are off
+and the brakes hold, so a watchdog bite (the only board fault a gap causes) is counted in
+``idle_rearms`` and the board re-armed (``reset_board``), not latched, and a missed deadline
+is only counted by the shell; with the amplifiers on, a bite is a FAULT and a wake-up that
+missed more than ``overrun_allowance`` deadlines latches OVERRUN (a warning).
+
 Plain ints on the hot path (IntEnum arithmetic costs about a microsecond a go).
 """
 
@@ -29,10 +35,11 @@ ACTIVE = frozenset((ARMED, RUNNING, HOLD, STOPPING))     # amplifiers on
 _ARM, _RUN, _HOLD, _STOP, _ESTOP = (int(c) for c in (Command.ARM, Command.RUN, Command.HOLD,
                                                      Command.STOP, Command.EMERGENCY_STOP))
 ACCEPTED, REFUSED = int(CommandResult.ACCEPTED), int(CommandResult.REFUSED)
-F_STROKE, F_SAT, F_STALE, F_OLD, F_FIFO, F_PC, F_ESTOP, F_OVERRUN, F_INTERNAL = (
+F_STROKE, F_SAT, F_STALE, F_OLD, F_FIFO, F_PC, F_ESTOP, F_OVERRUN, F_INTERNAL, F_WATCHDOG = (
     int(f) for f in (Fault.STROKE_LIMIT, Fault.SATURATION, Fault.MODEL_STALE,
                      Fault.MODEL_TOO_OLD, Fault.FIFO_UNDERFLOW, Fault.PC_LOST,
-                     Fault.EMERGENCY_STOP, Fault.OVERRUN, Fault.INTERNAL))
+                     Fault.EMERGENCY_STOP, Fault.OVERRUN, Fault.INTERNAL,
+                     Fault.BOARD_WATCHDOG))
 # hal.Status's sticky bits are the fault word's first four, bit for bit (a test holds it).
 BOARD_FAULTS = Fault.board()
 
@@ -60,8 +67,9 @@ class Supervisor:
     """The state, the fault word and the counters the transitions need; no clock, no I/O.
 
     The servo calls ``command`` for a new command word, then ``check`` once a tick with what
-    the tick saw; both change ``state`` and ``faults``. ``reset_board`` is set when a reset
-    from FAULT asks the shell to reset the board's sticky faults.
+    the tick saw; both change ``state`` and ``faults``. ``reset_board`` is set when the
+    shell is to reset the board's sticky faults and re-arm it: a reset from FAULT, or a
+    watchdog bite in IDLE (counted in ``idle_rearms``).
     """
 
     def __init__(self, limits: SupervisorLimits):
@@ -69,6 +77,7 @@ class Supervisor:
         self.state = BOOT
         self.faults = 0
         self.reset_board = False
+        self.idle_rearms = 0          # watchdog bites in IDLE: re-armed, not latched
         self.entered = False          # the state changed this tick (the servo re-targets)
         self._sat_ticks = 0
         self._pc_lost_ticks = 0
@@ -121,10 +130,15 @@ class Supervisor:
         lim = self.limits
         if self.state == BOOT:
             self._go(IDLE)
-        if board_status & BOARD_FAULTS:
-            self.latch(board_status & BOARD_FAULTS, FAULT)
-        if missed > lim.overrun_allowance:
+        if missed > lim.overrun_allowance and self.state in ACTIVE:
             self.faults |= F_OVERRUN          # a warning: the watchdog acts on long gaps
+        board = board_status & BOARD_FAULTS
+        if board == F_WATCHDOG and self.state == IDLE:
+            # Amplifiers off, brakes on: a host gap outlasted the watchdog and nothing moved.
+            self.idle_rearms += 1
+            self.reset_board = True
+        elif board:
+            self.latch(board, FAULT)
         st = self.state
         if st not in ACTIVE:
             return

@@ -51,9 +51,13 @@ class SupervisorConfig:
     stop_timeout_s: float = param(2.0, "s", "a controlled stop that is not at rest by then "
                                   "switches the amplifiers off anyway (brakes hold)", gt=0,
                                   le=600)
-    overrun_allowance: int = param(2, "ticks", "a wake-up that missed more deadlines than "
-                                   "this latches OVERRUN (a warning; the board's watchdog "
-                                   "acts on longer gaps)", ge=0, le=1_000_000)
+    # 10 ms: gaps of 1-8 ms are routine on the shared VMs (hundreds a minute), longer ones
+    # rare; a warning on every routine gap would say nothing. Only while the amplifiers are
+    # on (in IDLE missed deadlines are only counted).
+    overrun_allowance: int = param(10, "ticks", "with the amplifiers on, a wake-up that "
+                                   "missed more deadlines than this latches OVERRUN (a "
+                                   "warning; the board's watchdog acts on longer gaps)",
+                                   ge=0, le=1_000_000)
     orphan_timeout_s: float = param(5.0, "s", "spm dsp stops itself when its PC has been "
                                     "gone, or its launcher gone with no PC, this long", gt=0,
                                     le=8.0)

@@ -37,8 +37,14 @@ class ScalingConfig:
 class WatchdogConfig:
     """The board's DAC watchdog: outputs forced to 0 V when not refreshed in time."""
 
-    # 5 periods of the default [dsp] period_ns; the loader refuses less than 2 periods.
-    timeout_s: float = param(0.005, "s", "DACs go to 0 V this long after the last write "
+    # 50 periods of the default [dsp] period_ns (the loader refuses less than 2), chosen
+    # against the host gaps measured on the shared development VMs (docs/servo.md, "Timing
+    # and the overrun policy"): stalls of 5-42 ms happen every few seconds there, and each
+    # one longer than the watchdog would cut the amplifiers of a moving platform (FAULT).
+    # The price: a loop that has really died keeps its last force for up to 50 ms; with the
+    # last command held the platform moved 0.79 mm in a 40 ms gap at 18.75 mm/s (it goes on
+    # at its speed: v x 50 ms). On a real-time host set it to a few periods.
+    timeout_s: float = param(0.05, "s", "DACs go to 0 V this long after the last write "
                              "(>= 2 x dsp.period_ns)", gt=0, le=1.0)
 
 

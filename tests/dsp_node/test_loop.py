@@ -16,6 +16,7 @@ from shared.config import load_config
 from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
 from shared.records import SERVO_FEEDBACK, SETPOINT, TELEMETRY
 from shared.servo_states import Fault, ServoState, fault_names
+from tests.dsp_node.gaps import ride
 
 PERIOD_NS = 1_000_000
 
@@ -91,13 +92,76 @@ def test_commands_setpoints_feedback_and_stop(rig):
 
 def test_missed_deadlines_are_skipped_and_counted(rig):
     config, board, dsp, pc = rig
-    clock = LateClock(at=5, late_ns=3 * PERIOD_NS + 10)
+    missed = config.supervisor.overrun_allowance + 1
+    clock = LateClock(at=5, late_ns=missed * PERIOD_NS + 10)
     loop = ServoLoop(config, board, dsp, clock=clock)
     loop.serve(10)
-    assert loop.timing.overruns == 3
+    assert loop.timing.overruns == missed
     assert loop.timing.ticks == 10                     # no burst of catch-up ticks
-    assert clock.now_ns() == 13 * PERIOD_NS + 10 - 10  # ten deadlines served, three skipped
-    assert loop.core.faults & Fault.OVERRUN            # 3 > the allowance of 2
+    assert clock.now_ns() == (10 + missed) * PERIOD_NS  # ten deadlines served, the rest skipped
+    assert loop.core.faults == 0                       # IDLE: counted, not latched
+
+
+def _armed(config, board, dsp, pc, clock) -> ServoLoop:
+    loop = ServoLoop(config, board, dsp, clock=clock, liveness_ticks=1)
+    pc.beat(0)
+    loop.serve(3)
+    pc.post_command(Command.ARM)
+    loop.serve(2)
+    assert loop.core.state == ServoState.ARMED, fault_names(loop.core.faults)
+    return loop
+
+
+def test_an_overrun_with_the_amplifiers_on_is_latched_as_a_warning(rig):
+    config, board, dsp, pc = rig
+    allowance = config.supervisor.overrun_allowance
+    clock = LateClock(at=8, late_ns=allowance * PERIOD_NS + 10)      # within the allowance
+    loop = _armed(config, board, dsp, pc, clock)
+    loop.serve(5)
+    assert loop.timing.overruns == allowance and loop.core.faults == 0
+    clock.at, clock.late_ns = clock.n + 2, (allowance + 1) * PERIOD_NS
+    pc.beat(clock.now_ns() + (allowance + 5) * PERIOD_NS)          # fresh after the gap
+    loop.serve(5)
+    assert loop.core.faults == Fault.OVERRUN and loop.core.state == ServoState.ARMED
+
+
+def test_a_watchdog_bite_in_idle_is_counted_and_the_board_rearmed(rig):
+    config, board, dsp, pc = rig
+    timeout_ns = round(config.hal.watchdog.timeout_s * 1e9)
+    loop = ServoLoop(config, board, dsp, clock=LateClock(at=5, late_ns=2 * timeout_ns))
+    loop.serve(10)
+    assert loop.core.supervisor.idle_rearms == 1
+    assert loop.core.state == ServoState.IDLE and loop.core.faults == 0
+    assert board.faults == 0 and not board.port._watchdog.bitten      # re-armed
+    assert "1 bites in IDLE" in loop.summary()
+    pc.beat(loop.clock.now_ns())
+    serial = pc.post_command(Command.ARM)                              # the next PC may arm
+    loop.serve(2)
+    assert _answer(pc, serial) == CommandResult.ACCEPTED
+    assert loop.core.state == ServoState.ARMED
+
+
+def test_a_watchdog_bite_with_the_amplifiers_on_is_a_fault(rig):
+    config, board, dsp, pc = rig
+    timeout_ns = round(config.hal.watchdog.timeout_s * 1e9)
+    clock = LateClock(at=8, late_ns=timeout_ns + PERIOD_NS)
+    loop = _armed(config, board, dsp, pc, clock)
+    pc.beat(timeout_ns + 10 * PERIOD_NS)                               # the PC is not the cause
+    loop.serve(3)
+    assert loop.core.state == ServoState.FAULT
+    assert loop.core.faults & Fault.BOARD_WATCHDOG and not loop.core.enable
+    assert loop.core.supervisor.idle_rearms == 0
+    serial = pc.post_command(Command.ARM)               # a FAULT refuses ARM ...
+    loop.serve(2)
+    assert _answer(pc, serial) == CommandResult.REFUSED
+    serial = pc.post_command(Command.STOP)              # ... a PC clears it with STOP
+    loop.serve(2)
+    assert _answer(pc, serial) == CommandResult.ACCEPTED
+    assert loop.core.state == ServoState.IDLE and loop.core.faults == 0 and board.faults == 0
+    serial = pc.post_command(Command.ARM)
+    loop.serve(2)
+    assert _answer(pc, serial) == CommandResult.ACCEPTED
+    assert loop.core.state == ServoState.ARMED
 
 
 def test_a_shell_error_latches_internal_and_the_loop_goes_on(rig, monkeypatch):
@@ -149,3 +213,26 @@ def test_a_controlled_stop_keeps_the_loops_schedule(rig):
     assert len(woke) >= 10
     assert set(np.diff(woke).tolist()) == {PERIOD_NS}
     assert loop.timing.overruns == 0
+
+
+# ---- host gaps on the simulated board in real time (tests/dsp_node/gaps.py) ----------------
+def test_a_gap_while_running_shorter_than_the_watchdog_is_ridden_through():
+    """40 ms at 18.75 mm/s with the last force held: the platform moves on by about v x gap
+    (0.75 mm), the servo wakes up RUNNING and pulls it back; OVERRUN says it happened."""
+    r = ride(40, watchdog_s=0.05)
+    assert r["state"] == ServoState.RUNNING, fault_names(r["faults"])
+    assert r["faults"] == Fault.OVERRUN
+    assert r["drift_m"] == pytest.approx(0.79e-3, abs=0.05e-3)     # measured 0.789 mm
+    assert r["error_m"] < 0.75e-3                                  # measured 0.666 mm
+
+
+def test_a_gap_while_running_longer_than_the_watchdog_faults():
+    r = ride(60, watchdog_s=0.05)
+    assert r["state"] == ServoState.FAULT
+    assert r["faults"] & Fault.BOARD_WATCHDOG and r["faults"] & Fault.OVERRUN
+
+
+def test_a_gap_in_idle_longer_than_the_watchdog_does_not_latch():
+    r = ride(60, at_s=None, watchdog_s=0.05)
+    assert r["idle_rearms"] == 1 and r["board_faults"] == 0
+    assert r["state"] == ServoState.RUNNING and r["faults"] == 0   # armed and ran afterwards

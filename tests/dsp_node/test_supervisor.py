@@ -193,6 +193,26 @@ def test_board_faults_cut_the_amplifiers(rig, status, fault):
     assert not rig.core.enable and rig.core.force_n == pytest.approx(np.zeros(6))
 
 
+def test_a_watchdog_bite_in_idle_is_rearmed_not_latched(rig):
+    rig.tick(status=int(Status.WATCHDOG))
+    sup = rig.core.supervisor
+    assert rig.state is S.IDLE and rig.core.faults == 0
+    assert sup.idle_rearms == 1 and sup.reset_board
+
+
+@pytest.mark.parametrize("status", [Status.IO_ERROR, Status.AMPLIFIER, Status.ENCODER,
+                                    Status.WATCHDOG | Status.ENCODER])
+def test_other_board_faults_in_idle_still_fault(rig, status):
+    rig.tick(status=int(status))
+    assert rig.state is S.FAULT and rig.core.faults == int(status)
+    assert rig.core.supervisor.idle_rearms == 0
+
+
+def test_missed_deadlines_in_idle_are_not_latched(rig):
+    rig.tick(lateness_ns=(rig.limits.overrun_allowance + 5) * PERIOD_NS)
+    assert rig.state is S.IDLE and rig.core.faults == 0
+
+
 def test_emergency_stop_and_reset_from_fault(rig):
     rig.running()
     assert rig.send(Command.EMERGENCY_STOP) == CommandResult.ACCEPTED

@@ -214,7 +214,7 @@ def test_a_diverged_plant_is_an_io_error_not_an_exception(make_sim, tmp_path, mo
 
 
 def test_realtime_watchdog_bites_when_a_call_lands_exactly_on_its_deadline(make_sim):
-    board = make_sim(timing="realtime")
+    board = make_sim("hal.watchdog.timeout_s=0.005", timing="realtime")
     timeout_ns = round(board.config.hal.watchdog.timeout_s * 1e9)
     _driving(board)
     fb = board.read(timeout_ns, PERIOD_NS)           # exactly at the deadline

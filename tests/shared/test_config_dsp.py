@@ -37,14 +37,15 @@ def test_the_watchdog_must_outlast_two_periods():
     assert problem.key == "hal.watchdog.timeout_s" and problem.found == "0.001999"
     assert "2 servo periods of dsp.period_ns = 1000000 ns" in problem.expected
     assert ">= 0.002 s" in problem.expected
-    (problem,) = problems("dsp.period_ns=4000000")        # 5 ms is 1.25 periods of 4 ms
+    (problem,) = problems("dsp.period_ns=4000000",        # 5 ms is 1.25 periods of 4 ms
+                          "hal.watchdog.timeout_s=0.005")
     assert problem.key == "hal.watchdog.timeout_s" and ">= 0.008 s" in problem.expected
     assert load_config(None, ["dsp.period_ns=500000", "hal.watchdog.timeout_s=0.001"]
                        ).hal.watchdog.timeout_s == 0.001
 
 
-def test_the_default_timeout_is_the_documented_five_periods(config):
-    assert round(config.hal.watchdog.timeout_s * 1e9) == 5 * config.dsp.period_ns
+def test_the_default_timeout_is_the_documented_fifty_periods(config):
+    assert round(config.hal.watchdog.timeout_s * 1e9) == 50 * config.dsp.period_ns
 
 
 def test_it_is_reported_with_the_other_cross_section_problems():

@@ -1,0 +1,134 @@
+"""Host gaps provoked on virtual time: the real loop shell (ServoLoop) and the simulated board
+in real time, on a clock that stalls once, with its PC (heartbeat, setpoints, the dynamics
+model of the measured state) in the same thread. The gap tests and the figures of
+docs/servo.md ("Timing and the overrun policy") come from here:
+
+    PYTHONPATH=$PWD .venv/bin/python -m tests.dsp_node.gaps
+
+prints, for gaps of several lengths at the fastest point of ``ptp:z=10mm,T=1``, how far the
+platform moved with the last command held and the largest tracking error afterwards.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from dsp_node._loop import ServoLoop
+from hal import create_board
+from shared.clock import VirtualClock
+from shared.config import load_config
+from shared.dpram import Command, Dpram, Side
+from shared.dynamics import PcCycle
+from tests.dsp_node.lockstep import min_jerk, setpoints
+
+PERIOD_NS = 1_000_000
+
+
+class GapClock(VirtualClock):
+    """Virtual time whose wake-up number ``at`` comes ``gap_ns`` late (one host stall)."""
+
+    def __init__(self, at: int, gap_ns: int):
+        super().__init__()
+        self.at, self.gap_ns, self.n = at, gap_ns, 0
+
+    def sleep_until_ns(self, deadline_ns: int) -> int:
+        self.n += 1
+        if self.n == self.at:
+            self.advance(max(0, deadline_ns - self.t_ns) + self.gap_ns)
+        return super().sleep_until_ns(deadline_ns)
+
+
+class FedLoop(ServoLoop):
+    """The loop with its PC in the same thread: a beat every tick, the FIFO topped up from
+    ``sps`` (SETPOINT records), the model of the last feedback every tick."""
+
+    def __init__(self, config, board, dsp, pc, sps, clock):
+        super().__init__(config, board, dsp, clock=clock, liveness_ticks=10)
+        self.pc, self.sps, self.next_sp = pc, sps, 0
+        self.cycle = PcCycle(config.machine, config.kinematics)
+        self.model = PcCycle.new_record()
+        self.entry = np.zeros((), sps.dtype)
+
+    def tick(self, t_ns: int, lateness_ns: int) -> None:
+        pc = self.pc
+        pc.beat(t_ns)
+        while self.next_sp < len(self.sps) and pc.setpoints.level() < 16:
+            self.entry[...] = self.sps[self.next_sp]
+            pc.setpoints.push(self.entry)
+            self.next_sp += 1
+        f = self.core.feedback
+        self.cycle.step_into(f["l_m"], f["l_dot_mps"], self.model, self.core.tick)
+        pc.dynamics.write(self.model)
+        super().tick(t_ns, lateness_ns)
+
+
+def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = None,
+         move_s: float = 1.0, z_m: float = 0.010, after_s: float = 0.1) -> dict:
+    """A ``move_s`` min-jerk move of ``z_m`` up, RUNNING on the sim board in real time, with
+    one host gap of ``gap_ms`` at ``at_s`` into the move (None: while IDLE, before ARM).
+
+    Returns: ``state``, ``faults`` at the end; ``drift_m``, how far the true pose moved
+    (translation) during the gap; ``error_m``, the largest |l - l_d| of a leg from the gap to
+    ``after_s`` past it; ``idle_rearms``; ``board_faults`` (the board's sticky bits)."""
+    over = [f'dpram.instance="t-gap-{os.getpid()}"']
+    if watchdog_s is not None:
+        over.append(f"hal.watchdog.timeout_s={watchdog_s}")
+    config = load_config(overrides=over)
+    n = round(move_s * 1e9 / PERIOD_NS) + 1
+    pose, rate, acc = min_jerk(n, PERIOD_NS * 1e-9, np.array([0, 0, z_m, 0, 0, 0]))
+    pose += config.hal.homing.reference_pose
+    sps = setpoints(config, pose, rate, acc, 0)
+    idle_ticks, arm_ticks = 20, 30
+    if at_s is None:
+        at = idle_ticks // 2
+    else:
+        at = idle_ticks + arm_ticks + round(at_s * 1e9 / PERIOD_NS)
+    clock = GapClock(at, round(gap_ms * 1e6))
+    board = create_board(config, "sim", timing="realtime")
+    dsp = Dpram.create(config.dpram, Side.DSP)
+    pc = Dpram.attach(config.dpram, Side.PC)
+    try:
+        board.configure(0)
+        loop = FedLoop(config, board, dsp, pc, sps, clock)
+        board.activate()
+        pc.beat(0)
+        loop.serve(idle_ticks)
+        pc.post_command(Command.ARM)
+        loop.serve(arm_ticks)
+        pc.post_command(Command.RUN)
+        before = board.truth_pose_m_rad.copy()
+        served = idle_ticks + arm_ticks
+        while served < at - 1:
+            loop.serve(1)
+            served += 1
+            before[:] = board.truth_pose_m_rad
+        loop.serve(1)                           # the tick that wakes after the gap
+        drift = float(np.linalg.norm(board.truth_pose_m_rad[:3] - before[:3]))
+        error = 0.0
+        for _ in range(round(after_s * 1e9 / PERIOD_NS)):
+            error = max(error, float(np.abs(loop.core.feedback["e_m"]).max()))
+            loop.serve(1)
+        return {"state": loop.core.state, "faults": loop.core.faults, "drift_m": drift,
+                "error_m": error, "idle_rearms": loop.core.supervisor.idle_rearms,
+                "board_faults": board.faults}
+    finally:
+        board.close()
+        pc.close()
+        dsp.close()
+
+
+def main() -> None:
+    from shared.servo_states import ServoState, fault_names
+
+    print("gap at 0.5 s into ptp:z=10mm,T=1 (18.75 mm/s), watchdog 1 s (never bites here)")
+    for gap in (1, 5, 10, 20, 40, 60, 100):
+        r = ride(gap, watchdog_s=1.0)
+        print(f"gap {gap:4d} ms: moved {r['drift_m'] * 1e3:6.3f} mm during it, largest leg "
+              f"error after {r['error_m'] * 1e3:6.3f} mm, {ServoState(r['state']).name} "
+              f"{', '.join(fault_names(r['faults']))}")
+
+
+if __name__ == "__main__":
+    main()
