@@ -58,6 +58,7 @@ class ServoLoop:
         self._dyn = np.zeros((), DYNAMICS)
         self._parent = os.getppid()
         self.pc_seen = False
+        self.pc_lost_active = False     # the last PC vanished with the servo not in IDLE
         self.internal_errors = 0
         self._last_word = 0
         self._pc_alive = False
@@ -169,19 +170,25 @@ class ServoLoop:
 
     def _check_peer(self, now_ns: int) -> None:
         alive = self.dpram.peer_alive(now_ns)
+        if self._pc_alive and not alive:
+            # A PC that ends its run leaves the servo IDLE; one that dies mid-run does not.
+            self.pc_lost_active = self.core.state != IDLE
         self._pc_alive = alive
         self.pc_seen |= alive
         if alive:
             self._alone_since_ns = None
+            self.pc_lost_active = False
         elif self._alone_since_ns is None:
             self._alone_since_ns = now_ns
 
     def orphaned(self, now_ns: int) -> bool:
-        """No PC for ``[supervisor] orphan_timeout_s``, and either a PC had been attached
-        (it has gone) or the launcher has (the parent PID changed): nobody will come."""
+        """No PC for ``[supervisor] orphan_timeout_s``, and either the launcher has gone
+        (the parent PID changed) or the last PC died mid-run (it vanished with the servo
+        not in IDLE): nobody will come. A PC that finished its run (the servo back in IDLE)
+        leaves the DSP waiting for the next one while its launcher lives."""
         if self._alone_since_ns is None or now_ns - self._alone_since_ns < self.orphan_ns:
             return False
-        return self.pc_seen or os.getppid() != self._parent
+        return self.pc_lost_active or os.getppid() != self._parent
 
     def summary(self) -> str:
         """The lines ``spm dsp`` prints when it stops: the timing, and the watchdog bites

@@ -53,19 +53,21 @@ class Board:
         self.dac = ForceDac(config.hal.scaling.force_per_volt_n_per_v, act.force_peak_n, N_LEGS)
         self.aux_dac = VoltsDac(N_DAC - N_LEGS)
         self.adc = CurrentAdc(config.hal.scaling.current_per_volt_a_per_v)
-        self.feedback = Feedback()
+        self.feedback = fb = Feedback()
         self.faults = 0              # sticky Status bits
         self.dac_codes = np.zeros(N_DAC, dtype=np.int64)   # as last written
-        self._aux_codes = self.dac_codes[N_LEGS:]          # a view: the spare channels
         self._zero_codes = np.zeros(N_DAC, dtype=np.int64)
         self._raw = RawInputs()
+        # The feedback's arrays, bound once (a slice or a record field is a new view a call).
+        self._fb_l, self._fb_counts, self._fb_raw = fb.leg_length_m, fb.counts, fb.raw_counts
+        self._fb_adc, self._fb_amps, self._fb_dac = fb.adc_v, fb.motor_current_a, fb.dac_v
+        self._fb_adc_legs = fb.adc_v[:N_LEGS]
         self.truth_l_m = np.zeros(N_LEGS)
         self.truth_pose_m_rad = np.zeros(N_LEGS)
         self.truth_valid = False
         self.port_failures = 0
         self.last_port_error: BaseException | None = None
         self._last_read_ns: int | None = None
-        self._abs_delta = np.zeros(N_LEGS, dtype=np.int64)
         # Counts per ns a leg may move between two reads (plus 2 counts of quantisation).
         self._max_counts_per_ns = config.hal.encoder.max_speed_mps / act.metres_per_count * 1e-9
 
@@ -198,22 +200,26 @@ class Board:
             fb.status = self.faults
             self.truth_valid = False
             return fb
-        delta = self.unwrap.update(raw.counters)
+        unwrap = self.unwrap
+        delta = unwrap.step(raw.counters.tolist())
         if self._last_read_ns is not None:
             # The time the legs had to move: the caller's time since the last read, but never
             # less than one period (in lockstep t_ns may stand still or go back).
             limit = 2 + self._max_counts_per_ns * max(t_ns - self._last_read_ns, period_ns)
-            np.abs(delta, out=self._abs_delta)
-            if self._abs_delta.max() > limit:
-                fb.encoder_fault_mask |= int(np.dot(self._abs_delta > limit, _BITS))
+            if max(delta) > limit or -min(delta) > limit:
+                mask = 0
+                for i, d in enumerate(delta):
+                    if abs(d) > limit:
+                        mask |= 1 << i
+                fb.encoder_fault_mask |= mask
                 self.faults |= _ENCODER
         self._last_read_ns = t_ns
-        self.unwrap.position_into(fb.leg_length_m)
-        fb.counts[:] = self.unwrap.wide
-        fb.raw_counts[:] = raw.counters
-        self.adc.volts_into(raw.adc_codes, fb.adc_v)
-        self.adc.amps_into(fb.adc_v[:N_LEGS], fb.motor_current_a)
-        codes_to_volts_into(raw.dac_readback_codes, fb.dac_v)
+        self._fb_l[:] = unwrap.positions()
+        self._fb_counts[:] = unwrap.wide_list
+        self._fb_raw[:] = raw.counters
+        self.adc.volts_into(raw.adc_codes, self._fb_adc)
+        self.adc.amps_into(self._fb_adc_legs, self._fb_amps)
+        codes_to_volts_into(raw.dac_readback_codes, self._fb_dac)
         fb.timer_ticks = raw.timer_ticks
         fb.amp_enabled = raw.amp_enabled
         amp = (raw.status >> AMP_FAULT_SHIFT) & ALL_LEGS
@@ -244,17 +250,21 @@ class Board:
         status = 0
         codes = self.dac_codes
         if self.state is BoardState.ACTIVE:
-            result = self.dac.codes_into(command.force_n, codes)
+            lst, result = self.dac.codes_list(command.force_n.tolist())
             if result:                  # both bits may be set: each reported on its own
                 if result & _DAC_SATURATED:
                     status |= _SATURATED
                 if result & _DAC_NOT_FINITE:
                     status |= _BAD_COMMAND
-            if command.aux_v.any():     # NaN counts as "any"
-                if self.aux_dac.codes_into(command.aux_v, self._aux_codes):
+            aux = command.aux_v.tolist()
+            if any(aux):                # NaN is true
+                aux, result = self.aux_dac.codes_list(aux)
+                if result:
                     status |= _BAD_COMMAND
+                lst += aux
             else:
-                self._aux_codes[:] = 0
+                lst += _NO_AUX
+            codes[:] = lst
             enable = ALL_LEGS if command.enable else 0
         else:
             codes[:] = 0
@@ -285,7 +295,7 @@ class Board:
         self.close()
 
 
-_BITS = 1 << np.arange(N_LEGS)
+_NO_AUX = [0] * (N_DAC - N_LEGS)
 # Plain ints on the hot path (IntFlag arithmetic costs a microsecond a go).
 _IO_ERROR, _WATCHDOG, _AMPLIFIER, _ENCODER = (int(Status.IO_ERROR), int(Status.WATCHDOG),
                                               int(Status.AMPLIFIER), int(Status.ENCODER))

@@ -1,9 +1,14 @@
 """Device logic written once above the raw port: encoder unwrap, DAC and ADC scaling.
 
-Pure arithmetic on preallocated arrays; no clock, no I/O, nothing raises on the 1 ms path.
+Pure arithmetic; no clock, no I/O, nothing raises on the 1 ms path. The per-leg parts run
+in plain Python over lists (``EncoderUnwrap.step``, ``ForceDac.codes_list``): six values
+cost about 0.1 us an operation there, against about 1 us a call for small numpy arrays,
+and ``import hal`` stays free of a compiler (tests/hal/test_no_numba.py).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -13,7 +18,7 @@ from hal._port import (
     COUNTER_BITS,
     VOLTS_PER_CODE,
     codes_to_volts_into,
-    volts_to_codes_into,
+    volts_to_code,
 )
 
 
@@ -25,52 +30,79 @@ class EncoderUnwrap:
     moves less than 2^23 counts (17 m at 2.08 um/count) between two updates.
     Position = (wide - zero_offset) * metres_per_count; the zero offset (in counts, not an
     integer) comes from homing or a known reference pose.
+
+    The state is kept in Python lists (``step`` and ``positions``, the servo cycle's path:
+    six values cost less in plain Python than in small numpy calls); ``wide`` (n,) int64,
+    ``zero_offset`` (n,) and ``update``/``position_into`` are the array face of the same.
     """
 
     def __init__(self, n: int, metres_per_count: float, bits: int = COUNTER_BITS):
         self.modulus = 1 << bits
         self.half = 1 << (bits - 1)
         self.metres_per_count = float(metres_per_count)
-        self.last_raw = np.zeros(n, dtype=np.int64)
-        self.wide = np.zeros(n, dtype=np.int64)
-        self.delta = np.zeros(n, dtype=np.int64)
-        self.zero_offset = np.zeros(n)
+        self._mask = self.modulus - 1
+        self._last = [0] * n
+        self._wide = [0] * n
+        self._zero = [0.0] * n
+
+    @property
+    def wide(self) -> np.ndarray:
+        """The wide counts (n,) int64 (a copy)."""
+        return np.array(self._wide, dtype=np.int64)
+
+    @property
+    def wide_list(self) -> list:
+        """The wide counts as a list of ints (no copy: do not change it)."""
+        return self._wide
+
+    @property
+    def zero_offset(self) -> np.ndarray:
+        """The zero offsets (n,), counts (a copy)."""
+        return np.array(self._zero)
 
     def start(self, raw: np.ndarray) -> None:
         """Take the first reading: the wide count starts at the raw one."""
-        self.last_raw[:] = raw
-        self.wide[:] = raw
-        self.delta[:] = 0
+        self._last = [int(r) for r in raw]
+        self._wide = list(self._last)
+
+    def step(self, raw: list) -> list:
+        """Accumulate one reading, ``raw`` a list of ints; returns the per-counter changes
+        (a list, counts). The sign-extended modular difference: (raw - last + half) mod
+        2^bits - half (the modulus is a power of two: the mod is a mask)."""
+        half, mask = self.half, self._mask
+        d = [((r - q + half) & mask) - half for r, q in zip(raw, self._last)]
+        self._wide = [w + x for w, x in zip(self._wide, d)]
+        self._last = raw
+        return d
 
     def update(self, raw: np.ndarray) -> np.ndarray:
-        """Accumulate one reading; returns the per-counter change ``delta`` (counts)."""
-        d = self.delta
-        np.subtract(raw, self.last_raw, out=d)
-        d += self.half                  # sign-extend the modular difference:
-        np.remainder(d, self.modulus, out=d)   # (raw - last + half) mod 2^bits - half
-        d -= self.half
-        self.wide += d
-        self.last_raw[:] = raw
-        return d
+        """``step`` on an array: returns the per-counter change ``delta`` (n,) int64."""
+        return np.array(self.step([int(r) for r in raw]), dtype=np.int64)
 
     def set_position(self, position_m: np.ndarray) -> None:
         """Zero offsets such that the present wide counts mean ``position_m`` (6,), m."""
-        self.zero_offset[:] = self.wide - np.asarray(position_m, float) / self.metres_per_count
+        m = self.metres_per_count
+        self._zero = [w - p / m for w, p in zip(self._wide, np.asarray(position_m, float).tolist())]
+
+    def positions(self) -> list:
+        """Positions (n,) as a list, m."""
+        m = self.metres_per_count
+        return [(w - z) * m for w, z in zip(self._wide, self._zero)]
 
     def position_into(self, out: np.ndarray) -> np.ndarray:
-        """Positions (6,), m, written into ``out``."""
-        np.subtract(self.wide, self.zero_offset, out=out)
-        out *= self.metres_per_count
+        """Positions (n,), m, written into ``out``."""
+        out[:] = self.positions()
         return out
 
 
 class ForceDac:
     """Force -> volts -> DAC code, saturating at the amplifier's peak force.
 
-    code = round(F / force_per_volt / volts_per_code), limited to the codes of +-peak force
-    and to the converter's range (-2048..2047); ``force_of_codes`` is the inverse on codes.
-    ``codes_into`` returns bit flags, both may be set: SATURATED (a requested force was
-    beyond +-peak: clipped), NOT_FINITE (a non-finite force: sent as 0 N).
+    code = round(F / force_per_volt / volts_per_code) (to even, as np.rint), limited to the
+    codes of +-peak force and to the converter's range (-2048..2047); ``force_of_codes`` is
+    the inverse on codes. ``codes_list`` and ``codes_into`` return bit flags, both may be
+    set: SATURATED (a requested force was beyond +-peak: clipped), NOT_FINITE (a non-finite
+    force: sent as 0 N).
     """
 
     OK, SATURATED, NOT_FINITE = 0, 1, 2
@@ -79,41 +111,40 @@ class ForceDac:
         self.force_per_volt = float(force_per_volt_n_per_v)
         self.force_peak_n = float(force_peak_n)
         self.codes_per_newton = 1.0 / (self.force_per_volt * VOLTS_PER_CODE)
-        peak_codes = np.floor(self.force_peak_n * self.codes_per_newton + 1e-9)
+        peak_codes = math.floor(self.force_peak_n * self.codes_per_newton + 1e-9)
         self.code_high = float(min(peak_codes, CODE_MAX))
         self.code_low = float(max(-peak_codes, CODE_MIN))
         # Up to this |force| a code needs no clipping and nothing is flagged: the fast path.
         self._fast_limit_n = min(self.force_peak_n, self.code_high / self.codes_per_newton)
-        self._f = np.zeros(n)
-        self._g = np.zeros(n)
-        self._bad = np.zeros(n, dtype=bool)
 
-    def codes_into(self, force_n: np.ndarray, out: np.ndarray) -> int:
-        """Codes of ``force_n`` (n <= 8,) into ``out[:n]`` (int64); returns the flags
-        (OK, or SATURATED and/or NOT_FINITE). Allocates nothing."""
-        n = len(force_n)
-        f, g = self._f[:n], self._g[:n]
-        np.abs(force_n, out=g)
-        worst = g.max()                       # NaN propagates
-        np.multiply(force_n, self.codes_per_newton, out=f)
-        np.rint(f, out=f)
-        status = self.OK
-        if not worst <= self._fast_limit_n:   # rare path: clip, zero what is not finite
-            bad = self._bad[:n]
-            np.isfinite(g, out=bad)
-            np.logical_not(bad, out=bad)
-            if bad.any():
+    def codes_list(self, force_n: list) -> tuple[list, int]:
+        """Codes (a list of ints) of ``force_n`` (a list of floats) and the flags (OK, or
+        SATURATED and/or NOT_FINITE). Plain Python: the servo cycle's path."""
+        cpn, fast = self.codes_per_newton, self._fast_limit_n
+        codes = [round(f * cpn) if -fast <= f <= fast else None for f in force_n]  # NaN: None
+        if None not in codes:
+            return codes, self.OK
+        status = self.OK                      # rare path: clip, zero what is not finite
+        low, high = int(self.code_low), int(self.code_high)
+        for i, f in enumerate(force_n):
+            if codes[i] is not None:
+                continue
+            if not math.isfinite(f):
                 status |= self.NOT_FINITE
-                np.copyto(f, 0.0, where=bad)
-                np.copyto(g, 0.0, where=bad)
+                codes[i] = 0
+                continue
             # Saturation is about the force asked for, not the code: a force within +-peak
             # whose code falls beyond the converter's last code (720 N -> 2048) is clipped
             # to that code silently, as a quantisation edge.
-            if g.max() > self.force_peak_n:
+            if abs(f) > self.force_peak_n:
                 status |= self.SATURATED
-            np.minimum(f, self.code_high, out=f)
-            np.maximum(f, self.code_low, out=f)
-        out[:n] = f
+            codes[i] = min(max(round(f * cpn), low), high)
+        return codes, status
+
+    def codes_into(self, force_n: np.ndarray, out: np.ndarray) -> int:
+        """Codes of ``force_n`` (n <= 8,) into ``out[:n]`` (int64); returns the flags."""
+        codes, status = self.codes_list(np.asarray(force_n, float).tolist())
+        out[:len(codes)] = codes
         return status
 
     def force_of_codes(self, codes: np.ndarray) -> np.ndarray:
@@ -124,25 +155,24 @@ class ForceDac:
 class VoltsDac:
     """Volts -> DAC codes for the spare channels: rounded and clipped to the converter's
     range (+-10 V, as the converter itself would); a non-finite voltage is sent as 0 V and
-    reported (NOT_FINITE). Preallocated: ``codes_into`` allocates nothing."""
+    reported (NOT_FINITE)."""
 
     OK, NOT_FINITE = 0, ForceDac.NOT_FINITE
 
     def __init__(self, n: int):
-        self._v = np.zeros(n)
-        self._bad = np.zeros(n, dtype=bool)
+        self.n = n
+
+    def codes_list(self, volts: list) -> tuple[list, int]:
+        """Codes (a list of ints) of ``volts`` (a list of floats); OK or NOT_FINITE."""
+        codes = [volts_to_code(v) if math.isfinite(v) else None for v in volts]
+        if None not in codes:
+            return codes, self.OK
+        return [0 if c is None else c for c in codes], self.NOT_FINITE
 
     def codes_into(self, volts: np.ndarray, out: np.ndarray) -> int:
         """Codes of ``volts`` (n,) into ``out`` (n,) int64; returns OK or NOT_FINITE."""
-        v, bad = self._v, self._bad
-        status = self.OK
-        np.isfinite(volts, out=bad)
-        v[:] = volts
-        if not bad.all():
-            status = self.NOT_FINITE
-            np.logical_not(bad, out=bad)
-            np.copyto(v, 0.0, where=bad)
-        volts_to_codes_into(v, out, v)
+        codes, status = self.codes_list(np.asarray(volts, float).tolist())
+        out[:] = codes
         return status
 
 

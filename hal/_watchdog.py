@@ -51,6 +51,18 @@ class SoftwareWatchdog:
         self.bitten = False
         self.armed = False
 
+    def run_until(self, t_ns: int, advance, on_bite) -> None:
+        """Bring a board's model to ``t_ns`` under this watchdog: when it expires on the
+        way, the bite lands at its deadline, not at this call - ``advance(deadline_ns)``,
+        bite, ``on_bite()`` (the port zeroes its outputs) - then ``advance(t_ns)``.
+        ``advance(t_ns)`` moves the model to the caller's time (a no-op for a port whose model
+        does not follow time). The one definition for hal.loopback and hal.sim."""
+        if self.armed and not self.bitten and t_ns >= self.deadline_ns:
+            advance(self.deadline_ns)
+            self.bitten = True
+            on_bite()
+        advance(t_ns)
+
 
 class BoardTimer:
     """A free-running ``bits``-bit counter at ``hz``, read at the caller's ``t_ns``."""

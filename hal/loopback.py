@@ -12,20 +12,21 @@ driver: every line marked ``# HW:`` is where a real driver talks to its board in
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hal import (
     COUNTER_BITS,
-    N_ADC,
     N_COUNTERS,
     N_DAC,
     N_LEGS,
+    VOLTS_PER_CODE,
     WATCHDOG_BITTEN,
     BoardTimer,
     RawInputs,
     RawPort,
     SoftwareWatchdog,
-    codes_to_volts_into,
 )
 
 COUNTS_PER_S_PER_V = 10_000.0
@@ -44,10 +45,10 @@ class LoopbackPort(RawPort):
         super().__init__(config)
         self.address = config.hal.address              # HW: device path, IP address, ...
         self.timeout_ns = round(config.hal.watchdog.timeout_s * 1e9)
-        self._dac = np.zeros(N_DAC, dtype=np.int64)
+        # Plain lists: a few values a cycle cost less in Python than in small numpy calls.
+        self._dac = [0] * N_DAC
         self._enable = 0
-        self._counts = np.zeros(N_COUNTERS)
-        self._volts = np.zeros(N_LEGS)
+        self._counts = [0.0] * N_COUNTERS
         self._watchdog = SoftwareWatchdog(self.timeout_ns)   # HW: the board's own
         self._timer = BoardTimer(self.timer_hz)              # HW: the board's own
         self._t_ns = 0
@@ -62,8 +63,8 @@ class LoopbackPort(RawPort):
         #     self._dev = vendor_dsp.open(self.address or "/dev/dsp0")
         #     self._dev.set_watchdog(self.timeout_ns)
         rng = np.random.default_rng(0)
-        self._counts[:] = rng.integers(0, 1 << 24, N_COUNTERS)   # arbitrary at power-up
-        self._dac[:] = 0
+        self._counts = [float(c) for c in rng.integers(0, 1 << 24, N_COUNTERS)]  # arbitrary
+        self._dac = [0] * N_DAC
         self._enable = 0
         self._watchdog.reset()                 # disarmed until the first write
         self._t_ns = t_ns
@@ -75,10 +76,8 @@ class LoopbackPort(RawPort):
             return False
         self._run_until(t_ns)
         # HW: one block read of the latched registers, then unpack into ``inputs``.
-        np.floor(self._counts, out=inputs.counters, casting="unsafe")
-        np.bitwise_and(inputs.counters, _COUNTER_MASK, out=inputs.counters)
-        inputs.adc_codes[:N_DAC] = self._dac
-        inputs.adc_codes[N_DAC:N_ADC] = 0
+        inputs.counters[:] = [math.floor(c) & _COUNTER_MASK for c in self._counts]
+        inputs.adc_codes[:N_DAC] = self._dac          # ADC 8..15 read 0 V (RawInputs' zeros)
         inputs.dac_readback_codes[:] = self._dac
         inputs.timer_ticks = self._timer.ticks(t_ns)
         inputs.status = WATCHDOG_BITTEN if self._watchdog.bitten else 0
@@ -90,11 +89,12 @@ class LoopbackPort(RawPort):
         if not self._open:
             self.io_error = True
             return False
-        self._run_until(t_ns)                 # a write on or after the deadline is too late
+        # A write on or after the watchdog's deadline is too late.
+        self._run_until(t_ns)
         if self._watchdog.refresh(t_ns):
             # HW: one block write of the DAC registers and the enable bits; it also
             # refreshes the board's watchdog.
-            self._dac[:] = dac_codes
+            self._dac = dac_codes.tolist()
             self._enable = amp_enable
         return True
 
@@ -102,34 +102,34 @@ class LoopbackPort(RawPort):
         super().reset(t_ns)
         # HW: re-arm the watchdog, clear the amplifiers' fault latches.
         self._watchdog.reset()
-        self._dac[:] = 0
-        self._enable = 0
+        self._outputs_off()
 
     def preset_counters(self, t_ns: int, counts: np.ndarray) -> None:
         # Optional (the suite checks the 24-bit wrap with it). HW: load the counter registers.
         self._run_until(t_ns)
-        self._counts[:] = counts
+        self._counts = [float(c) for c in counts]
 
     def close(self) -> None:
         # HW: outputs to 0 V, enables off, release the device. Must be idempotent.
-        self._dac[:] = 0
-        self._enable = 0
+        self._outputs_off()
         self._open = False
 
     # ---- the loopback's "hardware" (a real driver has none of this) -----------------------
     def _run_until(self, t_ns: int) -> None:
-        watchdog = self._watchdog
-        if watchdog.expired(t_ns):            # it bit at its deadline, not at this call
-            self._run(watchdog.deadline_ns)
-            watchdog.bite()
-            self._dac[:] = 0
-            self._enable = 0
-        self._run(t_ns)
+        self._watchdog.run_until(t_ns, self._run, self._outputs_off)
+
+    def _outputs_off(self) -> None:
+        self._dac = [0] * N_DAC
+        self._enable = 0
 
     def _run(self, t_ns: int) -> None:
+        """The drives from the last call to ``t_ns`` under the outputs on the pins."""
         dt = max(t_ns - self._t_ns, 0) * 1e-9
         self._t_ns = max(t_ns, self._t_ns)
-        if self._enable and dt:
-            on = (self._enable >> np.arange(N_LEGS)) & 1
-            volts = codes_to_volts_into(self._dac[:N_LEGS], self._volts)
-            self._counts += on * volts * COUNTS_PER_S_PER_V * dt
+        enable = self._enable
+        if enable and dt:
+            gain = VOLTS_PER_CODE * COUNTS_PER_S_PER_V * dt
+            counts, dac = self._counts, self._dac
+            for i in range(N_LEGS):
+                if enable >> i & 1:
+                    counts[i] += dac[i] * gain

@@ -106,7 +106,9 @@ class _BenchLoop(ServoLoop):
             self.model["tick"] = self.core.tick
             pc.dynamics.write(self.model)
         self.k += 1
-        super().tick(t_ns, lateness_ns)
+        # The PC is another process on the machine: its work here is not the servo's, so the
+        # tick (and its compute, read -> write) starts after it.
+        super().tick(self.clock.now_ns(), lateness_ns)
 
 
 def floor(seconds: float, period_ns: int) -> tuple[LoopTiming, dict]:

@@ -67,6 +67,7 @@ class SimPort(RawPort):
         self.bitten_at_ns = -1
         self._epoch_ns = None          # realtime, once running: plant time = t_ns - epoch
         self._starting = False         # realtime: the next call starts the plant's clock
+        self._limit_ns = 0             # realtime: plant time the present catch-up stops at
 
     @property
     def plant(self):
@@ -187,8 +188,8 @@ class SimPort(RawPort):
             self._epoch_ns = t_ns - self.devices.plant.time_ns
         if self._epoch_ns is not None:
             self._catch_up(t_ns)
-        elif self.watchdog.expired(t_ns):
-            self._bite()
+        else:                              # the plant does not follow t_ns
+            self.watchdog.run_until(t_ns, _stand_still, self._bite)
 
     def _bite(self) -> None:
         self.watchdog.bite()
@@ -199,15 +200,23 @@ class SimPort(RawPort):
         """Realtime: advance the plant to plant time t_ns - epoch under the present outputs,
         biting on the way at the watchdog's deadline; beyond ``max_catchup`` the rest of the
         gap is lost (the host stole the CPU): skipped_ns, and the epoch moves on."""
-        plant, amps, watchdog = self.devices.plant, self.devices.amplifiers, self.watchdog
         target = t_ns - self._epoch_ns
-        bite_at = watchdog.deadline_ns - self._epoch_ns if watchdog.expired(t_ns) else None
-        excess = target - plant.time_ns - self.max_catchup_ns
+        excess = target - self.devices.plant.time_ns - self.max_catchup_ns
+        self._limit_ns = target
         if excess > 0:
             self.skipped_ns += excess
+            self._limit_ns = target - excess
+        # A bite whose deadline fell in the skipped part lands where the simulation ends.
+        self.watchdog.run_until(t_ns, self._advance_to, self._bite)
+        if excess > 0:
             self._epoch_ns += excess
-            target -= excess
-        if bite_at is not None:            # in the skipped part: where the simulation ends
-            plant.advance(min(bite_at, target) - plant.time_ns, amps)
-            self._bite()
-        plant.advance(target - plant.time_ns, amps)
+
+    def _advance_to(self, t_ns: int) -> None:
+        """Realtime: the plant to plant time t_ns - epoch, at most to ``_limit_ns``."""
+        plant = self.devices.plant
+        plant.advance(min(t_ns - self._epoch_ns, self._limit_ns) - plant.time_ns,
+                      self.devices.amplifiers)
+
+
+def _stand_still(t_ns: int) -> None:
+    """The plant before its clock runs (or in lockstep): calls do not advance it."""

@@ -236,3 +236,32 @@ def test_a_gap_in_idle_longer_than_the_watchdog_does_not_latch():
     r = ride(60, at_s=None, watchdog_s=0.05)
     assert r["idle_rearms"] == 1 and r["board_faults"] == 0
     assert r["state"] == ServoState.RUNNING and r["faults"] == 0   # armed and ran afterwards
+
+
+def _orphan_rig(rig, arm: bool):
+    config, board, dsp, pc = rig
+    config = load_config(overrides=[f'dpram.instance="{config.dpram.instance}"',
+                                    "supervisor.orphan_timeout_s=0.05"])
+    clock = VirtualClock()
+    loop = ServoLoop(config, board, dsp, clock=clock, liveness_ticks=10)
+    pc.beat(0)
+    loop.serve(20)
+    if arm:
+        pc.post_command(Command.ARM)
+        loop.serve(5)
+        assert loop.core.state == ServoState.ARMED
+    # The PC goes quiet: no beat after this; the heartbeat times out, then the orphan timeout.
+    ticks = round((config.dpram.heartbeat_timeout_s + 0.2) * 1e9 / PERIOD_NS)
+    return loop, loop.serve(ticks)
+
+
+def test_a_pc_gone_from_idle_does_not_orphan_the_dsp(rig):
+    """Its run over, the servo IDLE: the launcher still lives, so the DSP waits for the
+    next PC (five spm pc runs in a row against one spm dsp)."""
+    loop, why = _orphan_rig(rig, arm=False)
+    assert why == "ticks" and loop.pc_seen and not loop.pc_lost_active
+
+
+def test_a_pc_lost_mid_run_orphans_the_dsp(rig):
+    loop, why = _orphan_rig(rig, arm=True)
+    assert why == "orphaned" and loop.pc_lost_active

@@ -35,7 +35,7 @@ class OpenKeepsOutputs(LoopbackPort):
     """open() leaves the outputs of a previous session on the pins."""
     def open(self, t_ns):
         super().open(t_ns)
-        self._dac[:] = 1000
+        self._dac = [1000] * len(self._dac)
         self._enable = 0b111111
 
 
