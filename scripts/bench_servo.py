@@ -161,6 +161,28 @@ def servo(config, board_name: str, seconds: float, instance: str):
         dsp.close()
 
 
+def hot_board(config, n: int = 5000) -> tuple[Quantiles, Quantiles]:
+    """The loopback board's read and write alone, back to back (device logic + port)."""
+    from hal import Command as BoardCommand
+
+    board = create_board(config, "loopback")
+    board.configure(0)
+    board.activate()
+    cmd = BoardCommand()
+    cmd.force_n, cmd.enable = np.linspace(-100.0, 100.0, 6), True
+    r, w = LoopTiming(), LoopTiming()
+    for k in range(1, n):
+        t0 = time.perf_counter_ns()
+        board.read(k * 1_000_000, 1_000_000)
+        t1 = time.perf_counter_ns()
+        board.write(k * 1_000_000, 1_000_000, cmd)
+        t2 = time.perf_counter_ns()
+        r.record(0, t1 - t0)
+        w.record(0, t2 - t1)
+    board.close()
+    return Quantiles.of(r.compute), Quantiles.of(w.compute)
+
+
 def hot(config, n: int = 5000) -> Quantiles:
     core = ServoCore(config)
     board = create_board(config, "loopback")
@@ -192,7 +214,12 @@ def main() -> None:
     refused = [] if args.no_rt else realtime_setup(50, None, True)
     print(f"real-time settings refused: {refused or 'none'}; SCHED_FIFO "
           f"{'off' if args.no_rt else 'asked'}; {args.seconds:g} s a phase")
+    fifo = "refused" if args.no_rt or any("SCHED_FIFO" in r for r in refused) else "granted"
+    print(f"SCHED_FIFO here: {fifo}")
     print(f"hot tick (core.step alone, loopback feedback): {_fmt(hot(config))}")
+    r, w = hot_board(config)
+    print(f"hot loopback Board.read: {_fmt(r)}")
+    print(f"hot loopback Board.write: {_fmt(w)}")
     gc.collect()
     gc.freeze()
     gc.disable()
