@@ -1,7 +1,7 @@
 """A minimal PC for the process tests: attach to the DSP's segment, beat, ARM, and wait to
 be killed. ``python -m tests.dsp_node.fake_pc INSTANCE``; prints "armed" once the DSP is
-ARMED. A DSP in FAULT (on a loaded VM a host gap longer than the board's watchdog timeout
-bites it, also in IDLE) is reset with STOP first, as an operator would."""
+ARMED. A DSP in FAULT (e.g. a board fault) is reset with STOP first, as a PC that finds a
+FAULT may do (docs/servo.md)."""
 
 from __future__ import annotations
 
