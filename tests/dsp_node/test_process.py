@@ -4,7 +4,6 @@ PC killed it stops by itself. Every process is stopped in ``finally``; every wai
 from __future__ import annotations
 
 import os
-import select
 import signal
 import subprocess
 import sys
@@ -13,34 +12,14 @@ import time
 import pytest
 
 from shared.dpram import segment_path
+from tests.processes import spawn_cli, wait_for_line
 
 READY_TIMEOUT_S = 60.0       # imports and warm-up on a loaded 2-core machine
 
 
-def _env(repo_root) -> dict:
-    return {**os.environ, "PYTHONPATH": str(repo_root)}
-
-
-def _start_dsp(repo_root, instance: str, *extra: str) -> subprocess.Popen:
-    argv = [sys.executable, "-m", "pc_host.cli", "dsp", "--rt-priority", "0", "--no-mlock",
-            "--set", f'dpram.instance="{instance}"', *extra]
-    return subprocess.Popen(argv, cwd=repo_root, env=_env(repo_root), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-
-
-def _wait_for_line(stream, word: str, timeout_s: float) -> str:
-    end, seen = time.monotonic() + timeout_s, []
-    while time.monotonic() < end:
-        ready, _, _ = select.select([stream], [], [], max(0.0, end - time.monotonic()))
-        if not ready:
-            break
-        line = stream.readline()
-        if not line:
-            break
-        seen.append(line)
-        if word in line:
-            return line
-    raise AssertionError(f"no {word!r} within {timeout_s} s; got: {''.join(seen)!r}")
+def _start_dsp(repo_root, instance: str, *extra: str):
+    return spawn_cli("dsp", "--rt-priority", "0", "--no-mlock",
+                     "--set", f'dpram.instance="{instance}"', *extra, cwd=repo_root)
 
 
 def _stop(proc: subprocess.Popen, instance: str) -> None:
@@ -60,7 +39,7 @@ def test_sigint_stops_with_no_process_and_no_segment(repo_root):
     instance = f"t-dsp-int-{os.getpid()}"
     dsp = _start_dsp(repo_root, instance)
     try:
-        _wait_for_line(dsp.stderr, "ready", READY_TIMEOUT_S)
+        wait_for_line(dsp.stderr, "ready", READY_TIMEOUT_S)
         assert os.path.exists(segment_path(instance))
         time.sleep(0.3)
         dsp.send_signal(signal.SIGINT)
@@ -79,11 +58,11 @@ def test_killed_pc_makes_the_dsp_stop_by_itself(repo_root, orphan_s):
     dsp = _start_dsp(repo_root, instance, "--set", f"supervisor.orphan_timeout_s={orphan_s}")
     pc = None
     try:
-        _wait_for_line(dsp.stderr, "ready", READY_TIMEOUT_S)
+        wait_for_line(dsp.stderr, "ready", READY_TIMEOUT_S)
         pc = subprocess.Popen([sys.executable, "-m", "tests.dsp_node.fake_pc", instance],
-                              cwd=repo_root, env=_env(repo_root), stdout=subprocess.PIPE,
-                              text=True)
-        _wait_for_line(pc.stdout, "armed", 30)
+                              cwd=repo_root, env={**os.environ, "PYTHONPATH": str(repo_root)},
+                              stdout=subprocess.PIPE, text=True)
+        wait_for_line(pc.stdout, "armed", 30)
         pc.kill()
         pc.wait(10)
         killed = time.monotonic()
@@ -104,7 +83,8 @@ def test_killed_pc_makes_the_dsp_stop_by_itself(repo_root, orphan_s):
 
 def test_bad_configuration_is_refused_before_the_dsp_starts(repo_root):
     proc = subprocess.run([sys.executable, "-m", "pc_host.cli", "dsp", "--set",
-                           "control.lambda_rad_s=-1"], cwd=repo_root, env=_env(repo_root),
+                           "control.lambda_rad_s=-1"], cwd=repo_root,
+                          env={**os.environ, "PYTHONPATH": str(repo_root)},
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert "control.lambda_rad_s" in proc.stderr and "ready" not in proc.stderr

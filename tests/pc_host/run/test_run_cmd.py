@@ -67,9 +67,7 @@ def test_spm_sim_runs_a_trajectory_into_a_run_folder_with_its_report(tmp_path):
 @pytest.mark.slow
 def test_spm_run_both_processes_to_the_end_and_nothing_left(tmp_path):
     instance, folder = f"run-e2e-{os.getpid()}", tmp_path / "rt"
-    p = spawn_cli("run", "--trajectory", SHORT, "--out", str(folder), *_sets(instance),
-                  "--set", "hal.watchdog.timeout_s=0.05",
-                  "--set", "supervisor.overrun_allowance=10")
+    p = spawn_cli("run", "--trajectory", SHORT, "--out", str(folder), *_sets(instance))
     code, out, err = _finished(p)
     assert code == 0, out + err
     report = _assert_sane_report(folder, "realtime")
@@ -82,8 +80,7 @@ def test_spm_run_both_processes_to_the_end_and_nothing_left(tmp_path):
 def test_ctrl_c_in_the_middle_of_a_run_stops_at_rest_and_leaves_nothing(tmp_path):
     instance, folder = f"run-int-{os.getpid()}", tmp_path / "rt"
     p = spawn_cli("run", "--trajectory", "ptp:z=5mm,T=20", "--out", str(folder),
-                  *_sets(instance), "--set", "hal.watchdog.timeout_s=0.05",
-                  "--set", "supervisor.overrun_allowance=10")
+                  *_sets(instance))
     try:
         wait_for_line(p.stdout, "running ptp", RUN_TIMEOUT_S)
         p.send_signal(signal.SIGINT)
