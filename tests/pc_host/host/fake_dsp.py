@@ -2,7 +2,7 @@
 
 A thread that creates the segment as the DSP does, serves ticks at ``period_ns`` on the wall
 clock, acknowledges commands (IDLE -ARM-> ARMED -RUN-> RUNNING -STOP-> IDLE), pops one
-setpoint a tick while RUNNING (skipping entries for past ticks, waiting for future ones),
+setpoint a tick while RUNNING (as the real DSP: the next entry, whatever its stamp),
 moves its "measured" legs a share of the way toward the setpoint, writes feedback and
 telemetry, rings the bell and beats. It records what it popped, the models it read and
 the feedback it wrote, for the tests to compare. Bounded: ``max_ticks``; stopped in finally.
@@ -63,7 +63,7 @@ class FakeDsp:
     def _loop(self) -> None:
         dp = self.dp
         fb, tel = np.zeros((), SERVO_FEEDBACK), np.zeros((), TELEMETRY)
-        sp, pending, dyn = np.zeros((), SETPOINT), None, np.zeros((), DYNAMICS)
+        sp, dyn = np.zeros((), SETPOINT), np.zeros((), DYNAMICS)
         last_cmd, model_tick, run_ticks, hold_l = 0, -1, 0, self.l.copy()
         l_dot = np.zeros(6)
         deadline = now_ns()
@@ -94,14 +94,10 @@ class FakeDsp:
                 if self.fault_at_run_tick is not None and run_ticks >= self.fault_at_run_tick:
                     self.state = self.go_to
                     dp.set_faults(self.fault_word)
-                while pending is None and dp.setpoints.pop(sp) == Status.OK:
-                    if sp["tick"] >= tick:
-                        pending = sp.copy()
-                if pending is not None and pending["tick"] == tick:
-                    self.popped.append(pending)
-                    target, target_rate, used = pending["l_d_m"], pending["l_dot_d_mps"], tick
+                if dp.setpoints.pop(sp) == Status.OK:      # one a tick, as the real DSP
+                    self.popped.append(sp.copy())
+                    target, target_rate, used = sp["l_d_m"], sp["l_dot_d_mps"], int(sp["tick"])
                     hold_l = target.copy()
-                    pending = None
             if dp.dynamics.read(dyn) == Status.OK:
                 self.models.append(dyn.copy())
                 model_tick = int(dyn["tick"])
