@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 from rich.console import Group
-from rich.table import Table
 from rich.text import Text
 
 from pc_host.dashboard._window import TickWindow, WindowStats
@@ -21,6 +20,10 @@ from shared.servo_states import ServoState, fault_names
 
 WINDOW_S = 1.0          # the span of the windowed figures (lateness, |e|, peak |u|)
 NEAR_LIMIT = 0.9        # a peak force at this share of the limit is flagged "near limit"
+_SEP = " │ "
+# Lines cropped at the terminal's width, never wrapped: rich's word wrapping was most of a
+# redraw's cost (about 3 of 4 ms), and a wrapped table is unreadable anyway.
+_NO_WRAP = {"no_wrap": True, "overflow": "crop"}
 
 _STATE_STYLE = {ServoState.RUNNING: "bold green", ServoState.ARMED: "yellow",
                 ServoState.HOLD: "bold yellow", ServoState.STOPPING: "yellow",
@@ -134,7 +137,7 @@ class DashboardState:
         return Group(self._header(), self._timing(w), self._legs(w))
 
     def _header(self) -> Text:
-        t = Text()
+        t = Text(**_NO_WRAP)
         if self.presence is not None:
             t.append("emulator present  " if self.presence else "emulator absent  ",
                      style="green" if self.presence else "bold red")
@@ -170,31 +173,38 @@ class DashboardState:
             f"telemetry {self.rows} rows, {self.missing_ticks} ticks missing, "
             f"{self.lost} lost in the ring",
         ]
-        t = Text("\n".join(lines))
+        t = Text("\n".join(lines), **_NO_WRAP)
         if self.lost or self.missing_ticks:
             t.stylize("yellow", len(lines[0]) + len(lines[1]) + 2)
         return t
 
-    def _legs(self, w: WindowStats) -> Table:
-        table = Table(title=None, show_edge=False, pad_edge=False)
-        for name in ("leg", "e mm", f"max |e| {self.window_s:g} s mm", "u N",
-                     f"peak |u| {self.window_s:g} s N", "of limit", "max |s|/s_o", ""):
-            table.add_column(name, justify="right" if name else "left")
+    def _legs(self, w: WindowStats) -> Text:
+        # Fixed-width columns in one Text, not a rich Table: a Table of 7 rows costs about
+        # 10 ms to lay out and draw here, the Text under 1 ms (the PC's loop draws it).
+        win = f"{self.window_s:g} s"
+        heads = ("leg", "e mm", f"max |e| {win} mm", "u N", f"peak |u| {win} N", "of limit",
+                 "max |s|/s_o")
+        widths = [max(len(h), 9) for h in heads]
+        widths[0] = 3
+        t = Text(_SEP.join(h.rjust(n) for h, n in zip(heads, widths)) + "\n", **_NO_WRAP)
+        t.stylize("bold", 0, len(t) - 1)
         fb = self.latest["feedback"] if self.latest is not None else None
-        flags = self.force_flags(w)
-        for i in range(N_LEGS):
-            share = w.u_peak_n[i] / self.force_limit_n
-            flag = Text(flags[i], style="bold red" if flags[i] == "AT LIMIT" else "yellow")
-            table.add_row(
-                str(leg_label(i)),
-                "-" if fb is None else f"{fb['e_m'][i] * 1e3:+.4f}",
-                f"{w.e_max_m[i] * 1e3:.4f}",
-                "-" if fb is None else f"{fb['u_n'][i]:+.1f}",
-                f"{w.u_peak_n[i]:.1f}",
-                Text(f"{100 * share:.0f} %", style=flag.style if flags[i] else ""),
-                f"{w.s_max_mps[i] / self.s_o_mps:.2f}",
-                flag)
-        return table
+        for i, flag in enumerate(self.force_flags(w)):
+            style = "bold red" if flag == "AT LIMIT" else "yellow" if flag else ""
+            cells = (str(leg_label(i)),
+                     "-" if fb is None else f"{fb['e_m'][i] * 1e3:+.4f}",
+                     f"{w.e_max_m[i] * 1e3:.4f}",
+                     "-" if fb is None else f"{fb['u_n'][i]:+.1f}",
+                     f"{w.u_peak_n[i]:.1f}",
+                     f"{100 * w.u_peak_n[i] / self.force_limit_n:.0f} %",
+                     f"{w.s_max_mps[i] / self.s_o_mps:.2f}")
+            line = [c.rjust(n) for c, n in zip(cells, widths)]
+            t.append(_SEP.join(line[:5]) + _SEP)
+            t.append(line[5], style=style)
+            t.append(_SEP + line[6] + _SEP)
+            t.append(flag, style=style)
+            t.append("\n" if i < N_LEGS - 1 else "")
+        return t
 
     def log_line(self) -> str:
         """One plain line of the same figures, for a log (stdout not a terminal)."""
