@@ -30,7 +30,7 @@ def add_parser(subparsers, parents) -> None:
                    help="be a client of the zenohd router at this endpoint instead, e.g. "
                         "tcp/192.168.1.20:7447 (docs/monitor.md)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="stop after S seconds (default: until Ctrl-C)")
+                   help="stop S seconds after connecting (default: until Ctrl-C)")
     p.add_argument("--refresh-hz", type=float, default=4.0, metavar="HZ",
                    help="redraws a second on a terminal (default 4)")
     p.add_argument("--log-s", type=float, default=5.0, metavar="S",
