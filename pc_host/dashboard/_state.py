@@ -169,7 +169,8 @@ class DashboardState:
             (f"PC cycle p50 {c['p50'] / 1e3:.1f} us, p99 {c['p99'] / 1e3:.1f} us; " if
              "p99" in c and "p50" in c else "PC cycle -; ") +
             f"model age {age} ticks (max {max(w.model_age_max_ticks, 0)}); FIFO "
-            f"{'-' if last is None else int(last['fifo_level'])} (min {w.fifo_min})",
+            f"{'-' if last is None else int(last['fifo_level'])} (min {w.fifo_min})"
+            + self._models(),
             f"telemetry {self.rows} rows, {self.missing_ticks} ticks missing, "
             f"{self.lost} lost in the ring",
         ]
@@ -177,6 +178,14 @@ class DashboardState:
         if self.lost or self.missing_ticks:
             t.stylize("yellow", len(lines[0]) + len(lines[1]) + 2)
         return t
+
+    def _models(self) -> str:
+        """"; models N (K not valid)" from the dynamics sink, else the PC status's count."""
+        if self.models:
+            bad = f" ({self.models_invalid} not valid)" if self.models_invalid else ""
+            return f"; models {self.models}{bad}"
+        n = self.status.get("models")
+        return "" if n is None else f"; models {int(n)}"
 
     def _legs(self, w: WindowStats) -> Text:
         # Fixed-width columns in one Text, not a rich Table: a Table of 7 rows costs about

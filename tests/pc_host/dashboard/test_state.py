@@ -45,7 +45,7 @@ def test_the_state_the_legs_and_the_timing_are_shown(config):
     assert "RUNNING" in text and "faults: none" in text and "tick 3999" in text
     assert "phase track" in text
     assert "lateness p99 99.0 us, max 99.9 us" in text
-    assert "PC cycle p50 16.2 us, p99 47.2 us" in text and "FIFO 48 (min 48)" in text
+    assert "PC cycle p50 16.2 us, p99 47.2 us" in text and "FIFO 48 (min 48); models 0" in text
     legs = _leg_rows(text)
     assert sorted(legs) == [1, 2, 3, 4, 5, 6]               # the user's numbers, not 0..5
     for n in range(1, 7):
@@ -129,6 +129,7 @@ def test_dynamics_rows_are_counted(config):
     s.dynamics(d)
     s.dynamics(d[0])                                # one 0-d record
     assert (s.models, s.models_invalid, s.model_compute_ns) == (4, 1, 10)
+    assert "; models 4 (1 not valid)" in _text(s.render())
 
 
 def test_telemetry_of_another_record_is_refused_by_name(config):
