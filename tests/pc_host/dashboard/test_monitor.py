@@ -77,7 +77,9 @@ def _finish(proc: subprocess.Popen, lines: list[str]) -> tuple[int, str]:
 
 def test_the_monitor_reports_the_appearance_the_data_and_the_disappearance():
     port, instance = _free_port(), f"mon-{os.getpid()}"
-    proc, lines = _start(port, instance, "--duration", "4"), []
+    # 6 s from the monitor's connection: its retry (at most 1 s), the batches and the
+    # disappearance fit on a loaded machine; the monitor ends by --duration.
+    proc, lines = _start(port, instance, "--duration", "6"), []
     try:
         _read_until(proc, "no emulator yet", lines)
         pub = Publisher(instance, port, "listen")
