@@ -6,6 +6,8 @@
 - ``LiveDashboard(state, console, refresh_hz=4)``: draws it from the caller's thread when
   due: ``rich.live.Live`` on a terminal, a log line every few seconds otherwise.
 - ``TickWindow``: the last second of ticks the windowed figures come from.
+- ``pc_host.dashboard._monitor.Monitor``: ``spm monitor``'s zenoh side (imported by that
+  command only: it is the one user of zenoh's subscriber side).
 """
 
 from pc_host.dashboard._live import LiveDashboard
