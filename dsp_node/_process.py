@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import gc
+import json
 import os
 import signal
 import sys
@@ -21,6 +22,7 @@ import sys
 from dsp_node._loop import ServoLoop
 from dsp_node._servo import ServoCore
 from shared.errors import SpmError
+from shared.latency import Quantiles, measure_floor
 
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 
@@ -36,6 +38,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no-mlock", action="store_true", help="do not lock memory")
     p.add_argument("--duration-s", type=float, default=None,
                    help="stop by itself after this long (benchmarks, tests)")
+    p.add_argument("--floor-s", type=float, default=1.0, metavar="S",
+                   help="measure the machine's floor (a bare paced loop) for S seconds before "
+                        "ready, to report beside the loop's timing (0: not measured)")
+    p.add_argument("--timing-json", metavar="PATH", default=None,
+                   help="write the timing summary (loop and floor) to PATH as JSON at the end")
     return p
 
 
@@ -77,6 +84,22 @@ def warm_up(config, board) -> None:
     sp["l_d_m"] = fb["leg_length_m"]
     for i in range(20):
         scratch.step(fb, sp if i % 2 else None, None, 0, True, i * config.dsp.period_ns)
+
+
+def write_timing_json(path: str, loop: ServoLoop, floor) -> None:
+    """The loop's timing and the floor as JSON (for a launcher's run report); written beside
+    and renamed, so a reader never sees half a file."""
+    t = loop.timing
+    doc = {"ticks": t.ticks, "overruns": t.overruns,
+           "lateness_ns": Quantiles.of(t.lateness).as_dict(),
+           "compute_ns": Quantiles.of(t.compute).as_dict(),
+           "idle_watchdog_rearms": loop.core.supervisor.idle_rearms,
+           "internal_errors": loop.internal_errors,
+           "floor": None if floor is None else floor.as_dict()}
+    tmp = f"{path}.tmp"
+    with open(tmp, "w") as f:
+        json.dump(doc, f, indent=1)
+    os.replace(tmp, path)
 
 
 def main(argv=None) -> int:
@@ -121,6 +144,9 @@ def _run(args, stop) -> int:
         def should_stop() -> bool:
             return stop["signal"] is not None or (end_ns is not None and now_ns() >= end_ns)
 
+        # The floor with the loop's own settings (scheduler, affinity, memory lock), just
+        # before it: the machine's share of every timing figure the loop will report.
+        floor = measure_floor(args.floor_s, config.dsp.period_ns) if args.floor_s > 0 else None
         gc.collect()
         gc.freeze()
         gc.disable()
@@ -137,6 +163,10 @@ def _run(args, stop) -> int:
         if not at_rest:
             print("spm dsp: the controlled stop timed out; amplifiers off", file=sys.stderr)
         print(loop.summary(), flush=True)
+        if floor is not None:
+            print(floor.line(), flush=True)
+        if args.timing_json:
+            write_timing_json(args.timing_json, loop, floor)
         return 0
     finally:
         if board is not None:

@@ -27,6 +27,9 @@ def add_parser(subparsers, parents) -> None:
     p.add_argument("--no-mlock", action="store_true", help="do not lock memory (mlockall)")
     p.add_argument("--duration-s", type=float, default=None, metavar="S",
                    help="stop by itself after S seconds (benchmarks)")
+    p.add_argument("--floor-s", type=float, default=1.0, metavar="S",
+                   help="measure the machine's floor (a bare paced loop) for S s before ready "
+                        "and print it beside the timing summary (default 1; 0: not measured)")
     p.set_defaults(run=run)
 
 
@@ -43,6 +46,7 @@ def dsp_argv(args: argparse.Namespace) -> list[str]:
         argv.append("--no-mlock")
     if args.duration_s is not None:
         argv += ["--duration-s", repr(args.duration_s)]
+    argv += ["--floor-s", repr(args.floor_s)]
     return argv
 
 

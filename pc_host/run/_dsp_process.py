@@ -11,6 +11,7 @@ launcher dies, the DSP sees its parent change and its PC gone, and stops by itse
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -31,14 +32,19 @@ class DspProcess:
     last lines if it exits first or does not get ready in ``ready_timeout_s``); ``stop``
     ends it (idempotent); ``log_text()`` is what it printed so far."""
 
-    def __init__(self, config_file: Path, log_file: Path, dpram, extra_args: tuple[str, ...] = ()):
+    def __init__(self, config_file: Path, log_file: Path, dpram, timing_file: Path | None = None,
+                 extra_args: tuple[str, ...] = ()):
         """``config_file``: the TOML the DSP loads (the launcher's resolved config);
         ``dpram``: that config's ``[dpram]`` section (the instance to reap after it, and the
-        heartbeat timeout that tells a dead side from a live one)."""
+        heartbeat timeout that tells a dead side from a live one); ``timing_file``: where the
+        DSP writes its timing summary and floor as JSON when it stops (``timing()``)."""
         self.config_file, self.log_file = Path(config_file), Path(log_file)
+        self.timing_file = None if timing_file is None else Path(timing_file)
         self.instance = dpram.instance
         self._stale_ns = round(dpram.heartbeat_timeout_s * 1e9)
         self.argv = [sys.executable, "-m", MODULE, "--config", str(config_file), *extra_args]
+        if self.timing_file is not None:
+            self.argv += ["--timing-json", str(self.timing_file)]
         self.proc: subprocess.Popen | None = None
         self.returncode: int | None = None
         self.reaped: str | None = None     # what reap() removed after the child ended
@@ -91,6 +97,14 @@ class DspProcess:
                 self.reaped = reap(self.instance, self._stale_ns)
             except StartupError:      # not ours to judge: leave it, the next DSP says why
                 pass
+
+    def timing(self) -> dict | None:
+        """The DSP's timing summary (loop and floor) it wrote when it stopped; None if it
+        wrote none (killed, or not asked)."""
+        try:
+            return json.loads(self.timing_file.read_text())
+        except (AttributeError, FileNotFoundError, ValueError):
+            return None
 
     def log_text(self) -> str:
         try:

@@ -8,10 +8,11 @@ import time
 
 def run_meta(config, trajectory, *, mode: str, plant: str, step: bool,
              duration_s: float | None, outcome: str, exit_code: int, host, started: float,
-             dsp_log: str = "") -> dict:
+             dsp_log: str = "", dsp_timing: dict | None = None) -> dict:
     """JSON-safe metadata of one run. ``host``: the PC's RunReport (lock-step: the
     harness's); ``started``: wall time (time.time()) the run began; ``dsp_log``: what the DSP
-    process printed (real time), its timing summary included."""
+    process printed (real time), its timing summary included; ``dsp_timing``: its timing
+    summary as it wrote it (the whole loop's lateness, compute, overruns, and the floor)."""
     rep = dataclasses.asdict(host) if dataclasses.is_dataclass(host) else dict(host or {})
     meta = {
         "mode": mode,
@@ -35,6 +36,8 @@ def run_meta(config, trajectory, *, mode: str, plant: str, step: bool,
             ("pc_cpu_share", "cpu_share"), ("telemetry_read", "telemetry_read"),
             ("telemetry_lost", "telemetry_lost"), ("wall_s", "wall_s")) if key in rep},
     }
+    if dsp_timing is not None:
+        meta["timing"]["dsp"] = dsp_timing
     if dsp_log:
         meta["dsp_log"] = dsp_log.strip().splitlines()[-20:]
     return meta

@@ -69,7 +69,8 @@ class RealtimeRun:
         self.runlog = RunLog(self.folder, self.config)
         self.host.sink = Tee(self.runlog, self.sink)
         config_file = self.folder / CONFIG_FILE        # written by RunLog: the DSP loads it
-        self.dsp = DspProcess(config_file, self.folder / "dsp.log", self.config.dpram)
+        self.dsp = DspProcess(config_file, self.folder / "dsp.log", self.config.dpram,
+                              timing_file=self.folder / "dsp_timing.json")
         started = time.time()
         rep, outcome, code = None, "", 1
         try:
@@ -96,7 +97,7 @@ class RealtimeRun:
                 self.config, self.trajectory, mode="realtime", plant=self.plant,
                 step=self.step, duration_s=self.duration_s, outcome=outcome, exit_code=code,
                 host=rep if rep is not None else self.host.report, started=started,
-                dsp_log=self.dsp.log_text()))
+                dsp_log=self.dsp.log_text(), dsp_timing=self.dsp.timing()))
         result = RunResult(self.folder, code, outcome, host=rep)
         if self.write_report is not None:
             try:

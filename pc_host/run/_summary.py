@@ -70,4 +70,13 @@ def render_summary(report: dict, result) -> Group:
         f"{_q(t.get('model_age_ticks'), 'p99', 1, 0)} ticks; PC model p50 "
         f"{_q(t.get('pc_compute_ns'), 'p50', 1e-3)} us; {t.get('ticks', '-')} ticks, "
         f"{t.get('ticks_missing', '-')} missing from the log")
-    return Group(Text(title, style="bold green" if ok else "bold red"), pose, legs, timing)
+    parts = [Text(title, style="bold green" if ok else "bold red"), pose, legs, timing]
+    dsp = (t.get("meta") or {}).get("dsp")
+    if dsp and dsp.get("floor"):
+        f = dsp["floor"]
+        parts.append(Text(
+            f"beside the floor: the DSP loop missed {dsp['overruns']} deadlines in "
+            f"{dsp['ticks']} ticks; a bare loop {f['overruns']} in {f['ticks']} ticks just "
+            f"before it ({f['gaps_over_1ms']} wake-ups >= 1 ms late, worst "
+            f"{_q(f.get('lateness_ns'), 'max', 1e-6, 2)} ms)"))
+    return Group(*parts)

@@ -18,7 +18,7 @@ def _dsp(tmp_path, instance: str, log: str = "dsp.log") -> DspProcess:
     config = load_config(None, [f'dpram.instance="{instance}"'])
     path = tmp_path / "config.toml"
     path.write_text(config_to_toml(config))
-    return DspProcess(path, tmp_path / log, config.dpram)
+    return DspProcess(path, tmp_path / log, config.dpram, timing_file=tmp_path / f"{log}.json")
 
 
 def test_start_ready_stop_leaves_no_process_and_no_segment(tmp_path):
@@ -33,6 +33,10 @@ def test_start_ready_stop_leaves_no_process_and_no_segment(tmp_path):
         assert not os.path.exists(segment_path(instance))
         assert not os.path.exists(segment_path(instance) + ".bell")
         assert "servo:" in dsp.log_text()        # its timing summary, printed at the end
+        assert "floor: a bare loop" in dsp.log_text()
+        timing = dsp.timing()                     # and written as JSON for the run report
+        assert timing["ticks"] > 0 and timing["lateness_ns"]["count"] == timing["ticks"]
+        assert timing["floor"]["ticks"] == 1000   # 1 s of 1 ms wake-ups before ready
     finally:
         dsp.stop(timeout_s=5.0)
 
@@ -62,6 +66,7 @@ def test_a_dsp_that_ignores_sigint_is_killed_and_its_segment_reaped(tmp_path):
         code = dsp.stop(timeout_s=1.0)
         assert code == -9
         assert dsp.reaped is not None and "removed" in dsp.reaped
+        assert dsp.timing() is None               # killed: it wrote none
         assert not os.path.exists(segment_path(instance))
     finally:
         dsp.stop(timeout_s=5.0)
