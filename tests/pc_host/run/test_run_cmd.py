@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
+import time
 
 import numpy as np
 import pytest
 
 from pc_host.runlog import load_run
-from shared.dpram import segment_path
+from shared.dpram import pid_alive, segment_path
 from tests.processes import free_port, kill, spawn_cli, wait_for_line
 
 RUN_TIMEOUT_S = 180.0          # DSP start-up (imports, warm-up) and the run, loaded machine
@@ -111,3 +113,29 @@ def test_an_out_folder_that_holds_a_run_is_refused(tmp_path):
     code, out, err = _finished(p, 60.0)
     assert code == 2 and "--out" in err and "not empty" in err
     assert sorted(x.name for x in tmp_path.iterdir()) == ["old.txt"]
+
+
+@pytest.mark.slow
+def test_a_killed_launcher_leaves_no_dsp_behind(tmp_path):
+    """SIGKILL to spm run mid-run (no clean-up of its own): the DSP sees its launcher and its
+    PC gone and stops by itself, removing its segment ([supervisor] orphan_timeout_s)."""
+    instance, folder = f"run-kill-{os.getpid()}", tmp_path / "rt"
+    p = spawn_cli("run", "--trajectory", "ptp:z=5mm,T=20", "--out", str(folder),
+                  *_sets(instance), "--set", "supervisor.orphan_timeout_s=1.0")
+    dsp_pid = None
+    try:
+        wait_for_line(p.stdout, "running ptp", RUN_TIMEOUT_S)
+        dsp_pid = int(re.search(r"ready \(pid (\d+)", (folder / "dsp.log").read_text())[1])
+        p.kill()
+        p.wait(10)
+        end = time.monotonic() + 20.0          # heartbeat 1 s + orphan 1 s + the stop: < 10 s
+        while pid_alive(dsp_pid) and time.monotonic() < end:
+            time.sleep(0.1)
+        assert not pid_alive(dsp_pid), "the DSP outlived its killed launcher"
+        assert not os.path.exists(segment_path(instance))
+        assert "stopping by itself" in (folder / "dsp.log").read_text()
+    finally:
+        kill(p)
+        if dsp_pid is not None and pid_alive(dsp_pid) and \
+                str(folder) in open(f"/proc/{dsp_pid}/cmdline").read():   # ours, surely
+            os.kill(dsp_pid, signal.SIGKILL)
