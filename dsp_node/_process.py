@@ -137,6 +137,10 @@ def _run(args, stop) -> int:
         if refused:
             print("spm dsp: warning: not permitted here: " + "; ".join(refused),
                   file=sys.stderr)
+        # The floor with the loop's own settings (scheduler, affinity, memory lock), just
+        # before it (the board still inactive: no watchdog to feed): the machine's share of
+        # every timing figure the loop will report.
+        floor = measure_floor(args.floor_s, config.dsp.period_ns) if args.floor_s > 0 else None
         loop = ServoLoop(config, board, dpram)
         board.activate()
         end_ns = None if args.duration_s is None else now_ns() + round(args.duration_s * 1e9)
@@ -144,12 +148,10 @@ def _run(args, stop) -> int:
         def should_stop() -> bool:
             return stop["signal"] is not None or (end_ns is not None and now_ns() >= end_ns)
 
-        # The floor with the loop's own settings (scheduler, affinity, memory lock), just
-        # before it: the machine's share of every timing figure the loop will report.
-        floor = measure_floor(args.floor_s, config.dsp.period_ns) if args.floor_s > 0 else None
         gc.collect()
         gc.freeze()
         gc.disable()
+        dpram.beat(now_ns())      # a PC that attaches at "ready" finds the heartbeat fresh
         print(f"spm dsp: ready (pid {os.getpid()}, segment {dpram.segment.path})",
               file=sys.stderr, flush=True)
         try:
