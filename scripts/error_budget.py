@@ -60,7 +60,9 @@ CAUSES = {
     "integrator ->rk4 0.25ms": (["hal.sim.integrator=rk4", "hal.sim.timestep_s=0.00025"],
                                 False),
 }
-# More integrators on the default plant, for the choice of [hal.sim]'s default.
+# The integrators for the choice of [hal.sim]'s default, each against the finest (REFERENCE)
+# on the same plant.
+REFERENCE = "rk4 0.125ms"
 INTEGRATORS = {
     "euler 0.5ms": ["hal.sim.integrator=euler", "hal.sim.timestep_s=0.0005"],
     "euler 0.25ms": ["hal.sim.integrator=euler", "hal.sim.timestep_s=0.00025"],
@@ -92,8 +94,9 @@ def variants() -> list[Variant]:
             out.append(Variant(f"nominal +{cause}", "default", tuple(others), cause))
         else:
             out.append(Variant(f"nominal -{cause}", "nominal", tuple(items), cause))
-    for name, items in INTEGRATORS.items():
-        out.append(Variant(f"default {name}", "default", tuple(items)))
+    for base in ("default", "nominal"):
+        for name, items in INTEGRATORS.items():
+            out.append(Variant(f"{base} {name}", base, tuple(items)))
     return out
 
 
@@ -176,6 +179,38 @@ def budget(results: dict[str, dict]) -> list[dict]:
             row["alone"] = _shares(c, e, base_d["_err"])
         out.append(row)
     return out
+
+
+def integrator_errors(results: dict[str, dict]) -> list[dict]:
+    """Each integrator's error: the RMS of its pose-error signal minus the REFERENCE's on the
+    same plant, position um and angles mdeg, and as a share of that plant's error RMS
+    (``of_plant``) and of the default plant's (``of_default``)."""
+    out = []
+    for base in ("default", "nominal"):
+        ref = results.get(f"{base} {REFERENCE}")
+        if ref is None:
+            continue
+        for name in INTEGRATORS:
+            r = results.get(f"{base} {name}")
+            if r is not None and name != REFERENCE:
+                c, e = contribution(r, ref)
+                own = _shares(c, e, ref["_err"])
+                of_default = _shares(c, e, results["default"]["_err"])
+                out.append({"plant": base, "integrator": name, "um": own["rms_pos"],
+                            "mdeg": own["rms_ang"], "of_plant": [own["share_pos"],
+                                                                 own["share_ang"]],
+                            "of_default": [of_default["share_pos"], of_default["share_ang"]]})
+    return out
+
+
+def print_integrators(rows: list[dict], file=sys.stdout) -> None:
+    print(f"integrators against {REFERENCE} on the same plant (RMS of the difference of the "
+          "pose-error signals; % of that plant's error, % of the default plant's)", file=file)
+    for r in rows:
+        print(f"  {r['plant']:8s} {r['integrator']:20s} {r['um']:7.2f} um {r['mdeg']:7.3f} mdeg"
+              f"   of plant {r['of_plant'][0] * 100:5.1f}% {r['of_plant'][1] * 100:5.1f}%"
+              f"   of default {r['of_default'][0] * 100:5.1f}% {r['of_default'][1] * 100:5.1f}%",
+              file=file)
 
 
 def linearity(results: dict[str, dict]) -> tuple[float, float] | None:
@@ -261,7 +296,9 @@ def main(argv=None) -> int:
         lin = linearity(results)
         print_table(trajectory, list(results.values()))
         print_budget(rows, lin)
-        report[trajectory] = {
+        integrators = integrator_errors(results)
+        print_integrators(integrators)
+        report[trajectory] = {"integrators": integrators,
             "variants": [{k: v for k, v in r.items() if not k.startswith("_")}
                          for r in results.values()],
             "budget": rows, "linearity": lin}
