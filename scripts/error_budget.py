@@ -22,7 +22,8 @@ default-plant contributions against default minus nominal).
     PYTHONPATH=$PWD .venv/bin/python scripts/error_budget.py [--quick] [--trajectory paper]
         [--only default,-friction,...] [--set key=value ...] [--json FILE]
 
-``--quick``: 3 s of each trajectory (window 1..3 s), about a quarter of the time.
+``--quick``: 3 s of each trajectory (window 1..3 s): about half the time (the check, set-up,
+approach and report cost the same).
 """
 
 from __future__ import annotations
