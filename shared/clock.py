@@ -17,6 +17,17 @@ from typing import Protocol
 # desktop kernel, more on a VM), so the last part of a wait is spun. Not all of it: a
 # SCHED_FIFO task that spins for long is throttled (sched_rt_runtime_us: 50 ms a second).
 DEFAULT_SPIN_NS = 200_000
+NS_PER_S = 1_000_000_000
+
+
+def seconds_to_ns(seconds: float) -> int:
+    """A duration in seconds (a config key's ``_s``) as integer ns, rounded to the nearest."""
+    return round(seconds * NS_PER_S)
+
+
+def seconds_to_ticks(seconds: float, period_ns: int) -> int:
+    """A duration in seconds as a whole number of servo periods (``period_ns``), rounded."""
+    return round(seconds * NS_PER_S / period_ns)
 
 
 def now_ns() -> int:

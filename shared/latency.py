@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from hdrh.histogram import HdrHistogram
 
-from shared.clock import WallClock
+from shared.clock import WallClock, seconds_to_ticks
 
 HIGHEST = 60_000_000_000
 QUANTILES = (50.0, 99.0, 99.9)
@@ -84,7 +84,7 @@ def measure_floor(seconds: float, period_ns: int, clock=None) -> Floor:
     skip missed deadlines. Bounded: ``seconds / period`` wake-ups at most."""
     clock = clock or WallClock()
     hist, overruns, gaps_1ms, gaps_10ms = new_histogram(), 0, 0, 0
-    n = max(0, round(seconds * 1e9 / period_ns))
+    n = max(0, seconds_to_ticks(seconds, period_ns))
     deadline = clock.now_ns()
     for _ in range(n):
         deadline += period_ns

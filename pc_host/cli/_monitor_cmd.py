@@ -10,7 +10,7 @@ import time
 from pc_host.cli._common import config_from_args
 from pc_host.cli._console import stderr_console, stdout_console
 from pc_host.dashboard import DashboardState, LiveDashboard
-from shared.clock import now_ns
+from shared.clock import now_ns, seconds_to_ns
 from shared.errors import ConfigError, Problem, StartupError
 
 _POLL_S = 0.02              # the main loop's sleep between polls of the channels
@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         with monitor:
             state = DashboardState(config)
             t0 = now_ns()
-            end = None if args.duration is None else t0 + round(args.duration * 1e9)
+            end = None if args.duration is None else t0 + seconds_to_ns(args.duration)
             with LiveDashboard(state, out, args.refresh_hz, args.log_s) as dash:
                 def say(text: str) -> None:
                     dash.event(f"{(now_ns() - t0) / 1e9:7.2f} s  {text}")

@@ -14,6 +14,7 @@ from rich.console import Group
 from rich.text import Text
 
 from pc_host.dashboard._window import TickWindow, WindowStats
+from shared.clock import seconds_to_ticks
 from shared.names import leg_label
 from shared.records import N_LEGS, TELEMETRY
 from shared.servo_states import ServoState, fault_names
@@ -47,7 +48,7 @@ class DashboardState:
         self.force_limit_n = float(config.machine.actuator.force_peak_n)
         self.s_o_mps = float(config.control.s_o_mps)
         self.period_ns = int(config.dsp.period_ns)
-        self.window = TickWindow(max(1, round(window_s * 1e9 / self.period_ns)))
+        self.window = TickWindow(max(1, seconds_to_ticks(window_s, self.period_ns)))
         self.window_s = self.window.size * self.period_ns / 1e9
         self.latest: np.ndarray | None = None      # the last TELEMETRY row (a copy)
         self.rows = 0               # telemetry rows received

@@ -26,7 +26,7 @@ from pc_host.feasibility import FeasibilityReport, check_trajectory
 from pc_host.host._cycle import ModelCycle
 from pc_host.host._feed import Feeder
 from pc_host.host._plan import Phase, RunPlan
-from shared.clock import WallClock
+from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
 from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
 from shared.dynamics import PcCycle
 from shared.errors import OperationError, SpmError, SpmTimeoutError, StartupError
@@ -123,7 +123,7 @@ class PcHost:
     def _wait(self, what: str, done, timeout_s: float | None = None):
         """Beat and wait on the bell until ``done()`` is true (returns its value)."""
         now_ns = self.clock.now_ns
-        deadline = now_ns() + int((timeout_s or self.config.host.command_timeout_s) * 1e9)
+        deadline = now_ns() + seconds_to_ns(timeout_s or self.config.host.command_timeout_s)
         while True:
             self.dpram.beat(now_ns())
             value = done()
@@ -201,7 +201,7 @@ class PcHost:
         pc = PcCycle(self.config.machine, self.config.kinematics)
         pose, tick = self.present_pose(pc)
         first_tick = tick
-        self._cycle = cycle = ModelCycle(dp, pc, round(host.model_delay_s * 1e9),
+        self._cycle = cycle = ModelCycle(dp, pc, seconds_to_ns(host.model_delay_s),
                                          clock=self.clock, sink=self.sink)
         self.plan = plan = RunPlan(self.trajectory, pose, self.config, self.kin,
                                    step=self.step, duration_s=self.duration_s)
@@ -217,7 +217,7 @@ class PcHost:
             # From this read to the RUN: as little as may be (see START_LEAD_TICKS).
             if dp.feedback.read(fb) in (Status.OK, Status.SAME):
                 tick = int(fb["tick"])      # the ARM took ticks: start after the DSP's latest
-            lookahead = min(max(1, round(host.lookahead_s * 1e9 / self.period_ns)),
+            lookahead = min(max(1, seconds_to_ticks(host.lookahead_s, self.period_ns)),
                             self.config.dpram.fifo_capacity - 1)
             feeder = Feeder(dp.setpoints, plan, self.kin, self.period_ns,
                             tick + START_LEAD_TICKS, lookahead)
@@ -225,8 +225,8 @@ class PcHost:
                 span = plan.phase_span(phase)
                 if span:
                     rep.phases[phase.name.lower()] = [
-                        feeder.tick0 + round(span[0] * 1e9 / self.period_ns),
-                        feeder.tick0 + round(span[1] * 1e9 / self.period_ns)]
+                        feeder.tick0 + seconds_to_ticks(span[0], self.period_ns),
+                        feeder.tick0 + seconds_to_ticks(span[1], self.period_ns)]
             feeder.top_up(tick)
             self.command(Command.RUN)
             self.log(f"running {self.trajectory.name}: ticks {feeder.tick0}..{feeder.last_tick}")
@@ -244,7 +244,7 @@ class PcHost:
     def _loop(self, feeder: Feeder, cycle: ModelCycle) -> None:
         rep, dp, tel = self.report, self.dpram, self.config.telemetry
         now_ns = self.clock.now_ns
-        wake_ns = round(self.config.host.wake_timeout_s * 1e9)
+        wake_ns = seconds_to_ns(self.config.host.wake_timeout_s)
         batch = np.zeros(_DRAIN_ROWS, TELEMETRY)
         age = new_histogram()
         errors = {name: 0.0 for name in rep.phases}
@@ -266,13 +266,13 @@ class PcHost:
                             + (f": {', '.join(faults)}" if faults else ""), 1)
                 break
             if now >= next_drain:
-                next_drain = now + round(tel.batch_s * 1e9)
+                next_drain = now + seconds_to_ns(tel.batch_s)
                 self._drain(batch, age, errors, spans)
             if now >= next_status:
-                next_status = now + round(tel.status_s * 1e9)
+                next_status = now + seconds_to_ns(tel.status_s)
                 self._publish_status(feeder, cycle, "running")
             if now >= next_alive:
-                next_alive = now + round(_LIVENESS_S * 1e9)
+                next_alive = now + seconds_to_ns(_LIVENESS_S)
                 if not dp.peer_alive(now):
                     self._ended("the DSP stopped (no heartbeat)", 1)
                     return

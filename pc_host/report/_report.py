@@ -22,6 +22,7 @@ from pc_host.report._timing import timing_block
 from pc_host.runlog import Run, json_safe
 from pc_host.trajectory import PaperSmoothTrajectory, PaperTrajectory
 from pc_host.trajectory._paper import WINDOW_START_S
+from shared.clock import seconds_to_ticks
 from shared.names import POSE_AXES, POSE_UNITS
 
 REPORT_VERSION = 1
@@ -52,7 +53,7 @@ def _steps(run: Run, track: np.ndarray) -> list[list[int]]:
     limit = run.config.actuator.speed_max_mps * period_ns * 1e-9
     pair = track[1:] & track[:-1] & (np.diff(ticks) == 1)
     jump = pair & (np.abs(np.diff(l_d, axis=0)).max(axis=1) > limit)
-    settle = round(STEP_SETTLE_S * 1e9 / period_ns)
+    settle = seconds_to_ticks(STEP_SETTLE_S, period_ns)
     return [[int(t), int(t) + settle] for t in ticks[1:][jump]]
 
 

@@ -19,6 +19,7 @@ import sys
 import time
 from pathlib import Path
 
+from shared.clock import seconds_to_ns
 from shared.dpram import reap
 from shared.errors import StartupError
 
@@ -41,7 +42,7 @@ class DspProcess:
         self.config_file, self.log_file = Path(config_file), Path(log_file)
         self.timing_file = None if timing_file is None else Path(timing_file)
         self.instance = dpram.instance
-        self._stale_ns = round(dpram.heartbeat_timeout_s * 1e9)
+        self._stale_ns = seconds_to_ns(dpram.heartbeat_timeout_s)
         self.argv = [sys.executable, "-m", MODULE, "--config", str(config_file), *extra_args]
         if self.timing_file is not None:
             self.argv += ["--timing-json", str(self.timing_file)]

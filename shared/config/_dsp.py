@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from shared.clock import seconds_to_ns
 from shared.config._schema import param
 from shared.errors import Problem
 
@@ -24,7 +25,7 @@ class DspConfig:
 def watchdog_problems(dsp: DspConfig, timeout_s: float) -> list[Problem]:
     """``hal.watchdog.timeout_s`` must be at least WATCHDOG_MIN_PERIODS servo periods."""
     least_ns = WATCHDOG_MIN_PERIODS * dsp.period_ns
-    if round(timeout_s * 1e9) >= least_ns:
+    if seconds_to_ns(timeout_s) >= least_ns:
         return []
     return [Problem("hal.watchdog.timeout_s", f"{timeout_s:g}",
                     f"at least {WATCHDOG_MIN_PERIODS} servo periods of dsp.period_ns = "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from shared.clock import seconds_to_ticks
 from shared.config._schema import param
 from shared.errors import Problem
 
@@ -25,7 +26,7 @@ def lockstep_problems(config) -> list[Problem]:
     MODEL_TOO_OLD (the supervisor's rule: age > max age ticks)."""
     lockstep, period_ns = config.lockstep, config.dsp.period_ns
     model_max_age_s = config.supervisor.model_max_age_s
-    max_ticks = max(1, round(model_max_age_s * 1e9 / period_ns))
+    max_ticks = max(1, seconds_to_ticks(model_max_age_s, period_ns))
     if lockstep.model_delay_ticks <= max_ticks:
         return []
     return [Problem("lockstep.model_delay_ticks", str(lockstep.model_delay_ticks),

@@ -16,6 +16,7 @@ plant's true machine too (the loader, once it has resolved it).
 
 from __future__ import annotations
 
+from shared.clock import seconds_to_ns
 from shared.errors import Problem
 from shared.records import COUNTER_BITS, FULL_SCALE_V, TIMER_BITS
 
@@ -87,7 +88,7 @@ def _encoder_problems(prefix: str, actuator, speed_mps: float, config) -> list[P
 def _sim_problems(config) -> list[Problem]:
     sim, period_ns = config.hal.sim, config.dsp.period_ns
     problems = []
-    if round(sim.max_catchup_s * 1e9) < period_ns:
+    if seconds_to_ns(sim.max_catchup_s) < period_ns:
         problems.append(Problem("hal.sim.max_catchup_s, dsp.period_ns",
                                 f"{sim.max_catchup_s:g} s, shorter than the {period_ns} ns period",
                                 f"at least one servo period, {period_ns * 1e-9:g} s (lock-step "

@@ -8,7 +8,7 @@ the oldest, counts the lost, ``_ring``) and a doorbell FIFO beside it (``_doorbe
 creator owns removal (``_segment``); :class:`Dpram` is one side's view. The protocols and why
 they are safe in CPython: docs/dual-port-ram.md.
 
-Imports nothing of the project but ``shared.records`` and ``shared.errors``.
+Imports nothing of the project but ``shared.records``, ``shared.clock`` and ``shared.errors``.
 """
 
 from shared.dpram._doorbell import Doorbell

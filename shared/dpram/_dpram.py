@@ -22,6 +22,7 @@ from __future__ import annotations
 import enum
 
 from shared import records
+from shared.clock import seconds_to_ns
 from shared.dpram._doorbell import Doorbell
 from shared.dpram._fifo import FifoConsumer, FifoProducer
 from shared.dpram._map import COMMAND, FAULTS, HEARTBEAT, HEARTBEAT_NS, PID, STATE, Side
@@ -103,20 +104,20 @@ class Dpram:
         """Create the segment of ``cfg`` (a config.dpram section) as ``side``; raises
         StartupError if a live instance holds the name (naming its PID)."""
         seg = Segment.create(cfg.instance, side, cfg.fifo_capacity, cfg.telemetry_capacity,
-                             _ns(cfg.heartbeat_timeout_s), cfg.checksum, shm_dir)
+                             seconds_to_ns(cfg.heartbeat_timeout_s), cfg.checksum, shm_dir)
         return cls._open(seg, cfg)
 
     @classmethod
     def attach(cls, cfg, side: Side = Side.DSP, shm_dir: str = SHM_DIR) -> Dpram:
         """Attach to the segment of ``cfg`` as ``side`` (never removes it); raises
         StartupError if it is missing, refused (header) or stale, or the side is taken."""
-        return cls._open(Segment.attach(cfg.instance, side, _ns(cfg.heartbeat_timeout_s),
+        return cls._open(Segment.attach(cfg.instance, side, seconds_to_ns(cfg.heartbeat_timeout_s),
                                         shm_dir), cfg)
 
     @classmethod
     def _open(cls, seg: Segment, cfg) -> Dpram:
         try:
-            return cls(seg, cfg.read_retries, _ns(cfg.heartbeat_timeout_s))
+            return cls(seg, cfg.read_retries, seconds_to_ns(cfg.heartbeat_timeout_s))
         except BaseException:
             seg.close()
             raise
@@ -184,7 +185,3 @@ class Dpram:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-def _ns(seconds: float) -> int:
-    return int(round(seconds * 1e9))

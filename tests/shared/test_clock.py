@@ -5,7 +5,15 @@ from __future__ import annotations
 
 import pytest
 
-from shared.clock import DEFAULT_SPIN_NS, VirtualClock, WallClock, now_ns, sleep_until_ns
+from shared.clock import (
+    DEFAULT_SPIN_NS,
+    VirtualClock,
+    WallClock,
+    now_ns,
+    seconds_to_ns,
+    seconds_to_ticks,
+    sleep_until_ns,
+)
 
 
 def test_virtual_clock_jumps_to_its_deadlines():
@@ -66,3 +74,11 @@ def test_wall_clock_sleeps_like_the_function():
     clock = WallClock(spin_ns=50_000)
     deadline = clock.now_ns() + 1_000_000
     assert clock.sleep_until_ns(deadline) >= 0 and clock.now_ns() >= deadline
+
+
+def test_seconds_become_ns_and_ticks_rounded_not_truncated():
+    assert 0.3 * 1e9 < 300_000_000                      # why int() would lose a ns
+    assert seconds_to_ns(0.3) == 300_000_000
+    assert seconds_to_ns(0.0000000006) == 1 and seconds_to_ns(0) == 0
+    assert seconds_to_ticks(0.05, 1_000_000) == 50
+    assert seconds_to_ticks(0.0029, 1_000_000) == 3
