@@ -77,8 +77,8 @@ def test_wall_clock_sleeps_like_the_function():
 
 
 def test_seconds_become_ns_and_ticks_rounded_not_truncated():
-    assert 0.3 * 1e9 < 300_000_000                      # why int() would lose a ns
-    assert seconds_to_ns(0.3) == 300_000_000
+    assert int(1.025 * 1e9) == 1_024_999_999            # why int() would lose a ns
+    assert seconds_to_ns(1.025) == 1_025_000_000
     assert seconds_to_ns(0.0000000006) == 1 and seconds_to_ns(0) == 0
     assert seconds_to_ticks(0.05, 1_000_000) == 50
     assert seconds_to_ticks(0.0029, 1_000_000) == 3
