@@ -72,3 +72,29 @@ def stroke_warning(command: str, config: Config, t_s: np.ndarray, l: np.ndarray)
     return (f"spm {command}: warning: {int(outside.any(axis=1).sum())} sample(s) outside the "
             f"stroke, first at t = {t_s[k]:.4f} s, leg {leg_label(int(leg))}: {l[k, leg]:.6f} m, "
             f"stroke {lo:g}..{hi:g} m (see spm check)")
+
+
+def add_run_arguments(parser: argparse.ArgumentParser, default_trajectory: str) -> None:
+    """--trajectory, --duration and --step, as every command that runs a trajectory on the
+    machine (spm pc, spm run, spm sim) takes them."""
+    parser.add_argument("--trajectory", default=default_trajectory, metavar="TRAJ",
+                        help="paper | paper-smooth | FILE.csv | ptp:x=20mm,T=2 ... "
+                             f"(default {default_trajectory}; approached from the present "
+                             "pose)")
+    parser.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="track only the first S seconds of the trajectory")
+    parser.add_argument("--step", action="store_true",
+                        help="no approach: feed the trajectory as printed from its time 0 "
+                             "(paper: the 28 mm step at 0.2 s, a step test)")
+
+
+def print_refusal(err, infeasible, command: str) -> int:
+    """An infeasible trajectory's violations, one a line on ``err``, and that nothing moved;
+    returns the exit code (1)."""
+    from pc_host.cli._console import styled
+
+    for f in infeasible.report.violations:
+        err.print(styled("violation: ", "red") + f.describe())
+    err.print(f"{command}: {infeasible.args[0].split(':')[0]}; nothing was moved")
+    return 1
+

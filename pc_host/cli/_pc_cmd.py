@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import signal
 
-from pc_host.cli._common import config_from_args
-from pc_host.cli._console import stderr_console, stdout_console, styled
+from pc_host.cli._common import add_run_arguments, config_from_args, print_refusal
+from pc_host.cli._console import stderr_console, stdout_console
 from pc_host.host import Infeasible, PcHost, Publisher
 from pc_host.trajectory import load_trajectory
 from shared.errors import StartupError
@@ -22,14 +22,7 @@ def add_parser(subparsers, parents) -> None:
                     "(the DSP stays up). Exit 0 at the end, 1 if the DSP held or faulted "
                     "(named), 2 if no DSP runs or the input is bad. SIGINT/SIGTERM stop at "
                     "rest.")
-    p.add_argument("--trajectory", default="paper-smooth", metavar="TRAJ",
-                   help="paper | paper-smooth | FILE.csv | ptp:x=20mm,T=2 ... "
-                        "(default paper-smooth)")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="track only the first S seconds of the trajectory")
-    p.add_argument("--step", action="store_true",
-                   help="no approach: feed the trajectory as printed from its time 0 (paper: "
-                        "the 28 mm step at 0.2 s, a step test)")
+    add_run_arguments(p, "paper-smooth")
     p.add_argument("--no-telemetry", action="store_true", help="do not open zenoh")
     p.set_defaults(run=run)
 
@@ -50,10 +43,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         report = host.run()
     except Infeasible as e:
-        for f in e.report.violations:
-            err.print(styled("violation: ", "red") + f.describe())
-        err.print(f"spm pc: {e.args[0].split(':')[0]}; nothing was moved")
-        return 1
+        return print_refusal(err, e, "spm pc")
     except StartupError as e:
         err.print(f"spm pc: {e}")
         return 2

@@ -6,8 +6,8 @@ from __future__ import annotations
 import argparse
 import signal
 
-from pc_host.cli._common import config_from_args
-from pc_host.cli._console import stderr_console, stdout_console, styled
+from pc_host.cli._common import add_run_arguments, config_from_args, print_refusal
+from pc_host.cli._console import stderr_console, stdout_console
 from pc_host.host import Infeasible
 from pc_host.run import render_summary, run_folder
 from pc_host.trajectory import load_trajectory
@@ -18,14 +18,7 @@ _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--trajectory", default="paper", metavar="TRAJ",
-                   help="paper | paper-smooth | FILE.csv | ptp:x=20mm,T=2 ... (default paper: "
-                        "eq. 10, approached from the homing pose)")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="track only the first S seconds of the trajectory")
-    p.add_argument("--step", action="store_true",
-                   help="no approach: feed the trajectory as printed from its time 0 (paper: "
-                        "the 28 mm step at 0.2 s, a step test)")
+    add_run_arguments(p, "paper")
     p.add_argument("--plant", choices=("default", "nominal"), default="default",
                    help="nominal: the plant equal to the controller's model ([plant.*] "
                         "departures, friction, amplifier lag and disturbance off)")
@@ -61,13 +54,6 @@ def _prepare(args):
     return config, traj, run_folder(args.out, traj.name)
 
 
-def _refused(err, e: Infeasible) -> int:
-    for f in e.report.violations:
-        err.print(styled("violation: ", "red") + f.describe())
-    err.print(f"{e.args[0].split(':')[0]}; nothing was moved")
-    return 1
-
-
 class _Signals:
     """SIGINT/SIGTERM -> ``stop()`` while inside; the previous handlers back afterwards."""
 
@@ -100,7 +86,7 @@ def run_realtime(args: argparse.Namespace) -> int:
         with _Signals(session.request_stop), live:
             result = session.run()
     except Infeasible as e:
-        return _refused(err, e)
+        return print_refusal(err, e, "spm run")
     except StartupError as e:
         err.print(f"spm run: {e}")
         return 1
@@ -120,7 +106,7 @@ def run_lockstep(args: argparse.Namespace) -> int:
         with _Signals(session.request_stop):
             result = session.run()
     except Infeasible as e:
-        return _refused(err, e)
+        return print_refusal(err, e, "spm sim")
     return _finish(out, err, result)
 
 

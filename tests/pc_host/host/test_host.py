@@ -15,6 +15,7 @@ from shared.dpram import Command
 from shared.dynamics import DynamicsModel
 from shared.servo_states import Fault, ServoState
 from tests.pc_host.host.fake_dsp import FakeDsp
+from tests.pc_host.model_checks import assert_model_of_feedback
 
 START = np.array([0.003, -0.002, 0.001, 0.0, 0.01, -0.01])
 
@@ -51,13 +52,7 @@ def test_a_short_run_feeds_ik_and_answers_with_the_model_of_each_feedback(kin):
     assert len(models) > 0.5 * ticks.size
     for m in models[:: max(1, len(models) // 40)]:
         fb = dsp.feedback[int(m["tick"])]
-        pose = m["pose_m_rad"]
-        assert np.abs(kin.leg_lengths(pose) - fb["l_m"]).max() < 1e-9
-        assert np.allclose(kin.jacobian(pose) @ m["pose_rate"], fb["l_dot_mps"], atol=1e-9)
-        M, V, G = model.mvg(pose, m["pose_rate"])
-        assert np.allclose(m["m_kg"], M, rtol=1e-9, atol=1e-9)
-        assert np.allclose(m["v_n"], V, rtol=1e-9, atol=1e-7)
-        assert np.allclose(m["g_n"], G, rtol=1e-9, atol=1e-7)
+        assert_model_of_feedback(kin, model, m, fb)
     assert report.cycle_ns["count"] == report.models > 0
     assert report.telemetry_read > 0 and report.model_age_ticks["count"] > 0
 

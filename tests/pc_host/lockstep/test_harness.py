@@ -15,6 +15,7 @@ from shared.errors import ConfigError
 from shared.kinematics import Kinematics
 from shared.records import DYNAMICS, TELEMETRY
 from shared.servo_states import ServoState
+from tests.pc_host.model_checks import assert_model_of_feedback
 
 SPEC = "ptp:x=10mm,z=5mm,T=0.6"
 OVERRIDES = ("host.settle_s=0.05",)
@@ -126,13 +127,7 @@ def test_the_dynamics_mailbox_carries_the_model_at_the_fk_pose_of_its_feedback(r
     assert valid.size == dyn.size > 100
     for m in valid[:: valid.size // 30]:
         fb = tel["feedback"][by_tick[int(m["tick"])]]
-        pose = m["pose_m_rad"]
-        assert np.abs(kin.leg_lengths(pose) - fb["l_m"]).max() < 1e-9
-        assert np.allclose(kin.jacobian(pose) @ m["pose_rate"], fb["l_dot_mps"], atol=1e-9)
-        M, V, G = model.mvg(pose, m["pose_rate"])
-        assert np.allclose(m["m_kg"], M, rtol=1e-9, atol=1e-9)
-        assert np.allclose(m["v_n"], V, rtol=1e-9, atol=1e-7)
-        assert np.allclose(m["g_n"], G, rtol=1e-9, atol=1e-7)
+        assert_model_of_feedback(kin, model, m, fb)
 
 
 @pytest.mark.parametrize("delay", [1, 2, 4])
