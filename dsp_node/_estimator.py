@@ -40,8 +40,8 @@ class TrackingObserver:
                              f"{1e9 / period_ns / 5:g} Hz")
         self.omega = 2 * math.pi * bandwidth_hz
         self.period_ns = int(period_ns)
-        self.length_m = np.zeros(N_LEGS)
-        self.rate_mps = np.zeros(N_LEGS)
+        self.state = np.zeros((2, N_LEGS))       # rows: length_m, rate_mps (one block)
+        self.length_m, self.rate_mps = self.state
         self._no_acc = np.zeros(N_LEGS)
         self._t_ns: int | None = None
         self._dt_ns = -1
@@ -59,12 +59,13 @@ class TrackingObserver:
             p = math.exp(-self.omega * dt_ns * 1e-9)
             self._alpha, self._beta = 1.0 - p * p, (1.0 - p) ** 2
 
-    def update(self, length_m: np.ndarray, t_ns: int, acc_mps2: np.ndarray | None) -> np.ndarray:
-        """One measurement ``length_m`` (6,) at ``t_ns``; ``acc_mps2`` (6,) the acceleration
-        fed forward (None: 0). Returns ``rate_mps`` (the estimate, a view kept by this)."""
+    def advance(self, t_ns: int) -> float:
+        """Move the observer's time to ``t_ns``; returns the step dt, s, with ``alpha`` and
+        ``beta`` set for it, or 0.0 for the first measurement (the caller resets: length
+        to the measurement, rate 0). ``update`` uses it; so does the servo's fused tick."""
         if self._t_ns is None:
-            self.reset(length_m, t_ns)
-            return self.rate_mps
+            self._t_ns = int(t_ns)
+            return 0.0
         # A time that stands still or runs back (lock-step callers) counts as one period;
         # a gap is bounded so that one late read cannot blow the prediction up.
         dt_ns = t_ns - self._t_ns
@@ -73,10 +74,27 @@ class TrackingObserver:
         dt_ns = min(dt_ns, 50 * self.period_ns)
         self._t_ns = t_ns
         self._gains(dt_ns)
+        return dt_ns * 1e-9
+
+    @property
+    def alpha(self) -> float:
+        return self._alpha
+
+    @property
+    def beta(self) -> float:
+        return self._beta
+
+    def update(self, length_m: np.ndarray, t_ns: int, acc_mps2: np.ndarray | None) -> np.ndarray:
+        """One measurement ``length_m`` (6,) at ``t_ns``; ``acc_mps2`` (6,) the acceleration
+        fed forward (None: 0). Returns ``rate_mps`` (the estimate, a view kept by this)."""
+        dt = self.advance(t_ns)
+        if dt == 0.0:
+            self.reset(length_m, t_ns)
+            return self.rate_mps
         has_acc = acc_mps2 is not None
         observer_update(self.length_m, self.rate_mps, length_m,
-                        acc_mps2 if has_acc else self._no_acc, has_acc, dt_ns * 1e-9,
-                        self._alpha, self._beta)
+                        acc_mps2 if has_acc else self._no_acc, has_acc, dt, self._alpha,
+                        self._beta)
         return self.rate_mps
 
 

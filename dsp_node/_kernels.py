@@ -8,9 +8,11 @@ _law); each loop here is over the six legs.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 from shared import numba_cache
+from shared.records import BOARD_FEEDBACK, DYNAMICS, SETPOINT, TELEMETRY
+from shared.servo_states import Fault
 
 numba_cache.install()  # before the first @njit (see shared.numba_cache)
 
@@ -76,9 +78,201 @@ def outside_or_rate(l, l_dot, l_d, check_target, lo, hi, clip_out):    # pragma:
     return outside, rate
 
 
+# ---- the whole tick in one call ---------------------------------------------------------
+# The records are passed as int64 views of their bytes (``record_words``) and read and
+# written at fixed word offsets (below, from shared.records, which is in KERNEL_SOURCES: a
+# layout change recompiles). One call instead of a dozen field writes and three kernel
+# calls: in the paced loop every Python-level operation costs 3-10x its hot figure.
+
+def _offset(dtype: np.dtype, *path: str) -> int:
+    """Byte offset of the nested field ``path`` of ``dtype``."""
+    off = 0
+    for name in path:
+        sub, at = dtype.fields[name][:2]
+        off, dtype = off + at, sub
+    return off
+
+
+def _word(dtype: np.dtype, *path: str) -> int:
+    off = _offset(dtype, *path)
+    assert off % 8 == 0, path       # align=True puts 8-byte fields on 8-byte boundaries
+    return off // 8
+
+
+def record_words(rec: np.ndarray) -> np.ndarray:
+    """The bytes of one record (a 0-d structured array) as an int64 view (n,), shared."""
+    return rec.reshape(1).view(np.int64)
+
+
+_TEL, _FB, _SP, _DYN = TELEMETRY, BOARD_FEEDBACK, SETPOINT, DYNAMICS
+T_TICK, T_T = _word(_TEL, "feedback", "tick"), _word(_TEL, "feedback", "t_ns")
+T_L, T_LD = _word(_TEL, "feedback", "l_m"), _word(_TEL, "feedback", "l_dot_mps")
+T_U, T_S, T_E = (_word(_TEL, "feedback", f) for f in ("u_n", "s_mps", "e_m"))
+T_FAULTS = _word(_TEL, "feedback", "faults")
+T_LATE, T_OVER, T_BSTAT, T_MTICK, T_MAGE, T_SPTICK = (
+    _word(_TEL, "status", f) for f in ("lateness_ns", "overruns", "board_status", "model_tick",
+                                       "model_age_ticks", "setpoint_tick"))
+T_SP = _word(_TEL, "setpoint")
+T_SPL, T_SPLD, T_SPLDD = (T_SP + _word(_SP, f) for f in ("l_d_m", "l_dot_d_mps", "l_dd_d_mps2"))
+T_UREQ = _word(_TEL, "u_request_n")
+T_STATE4 = _offset(_TEL, "feedback", "state") // 4      # int32 fields: the shell's int32 view
+T_FIFO4 = _offset(_TEL, "status", "fifo_level") // 4
+SP_WORDS, SP_TICK = _SP.itemsize // 8, _word(_SP, "tick")
+FB_L, FB_STATUS = _word(_FB, "leg_length_m"), _word(_FB, "status")
+D_TICK, D_M, D_V, D_G = (_word(_DYN, f) for f in ("tick", "m_kg", "v_n", "g_n"))
+D_VALID = _offset(_DYN, "valid")                        # a byte
+BOARD_FAULT_BITS = int(Fault.board())
+# Hold modes of the target (ServoCore): follow the legs (amplifiers off), hold where they
+# stand inside the soft limits (just armed), keep it.
+FOLLOW, RETARGET, KEEP = 0, 1, 2
+# Parameter vector ``par`` (float64): the law's gains and limit, the soft stroke limits, the
+# supervisor's quiet-tick thresholds.
+P_LAM, P_INV_SO, P_K, P_LIMIT, P_LO, P_HI, P_STALE, P_MAX_AGE, P_ALLOW, P_PERIOD, P_N = range(11)
+# The tick's answer: bits of what the supervisor has to look at.
+OUTSIDE, LIMITED, QUIET = 1, 2, 4
+
+# Eager signatures: a call with other types is converted or refused (a TypeError, which the
+# servo latches as INTERNAL), never compiled on the 1 ms path.
+_W, _F, _F2, _B, _I = (types.int64[::1], types.float64[::1], types.float64[:, ::1],
+                       types.boolean, types.int64)
+_PREPARE = (_W, _W, _W, _B, _W, _B, _F2, _W, _I, _F)
+_TAIL = (_B, _B, _B, _B, _I, _I, _I)          # active, running, pc_alive, has_sp, tick, t_ns, late
+_A = types.float64[:]
+SIG_TICK = _I(*_PREPARE, _F2, types.float64, types.float64, types.float64, _F2, *_TAIL)
+SIG_PREPARE = types.none(*_PREPARE)
+SIG_FINISH = _I(_W, _W, _W, _B, _F2, _W, _F, _A, _A, _A, _A, _A, _B, *_TAIL)
+
+
+@njit(cache=True, nogil=True)
+def quiet_tick(running, board_status, pc_alive, has_sp, model_age, outside, limited,
+               lateness_ns, par):                                   # pragma: no cover
+    """True when Supervisor.check would only clear its counters: RUNNING with a setpoint,
+    the PC alive, no board fault, nothing outside the stroke or limited, the model fresh,
+    no overrun beyond the allowance (test_supervisor checks it against ``check``)."""
+    return (running and pc_alive and has_sp and not outside and not limited
+            and board_status & BOARD_FAULT_BITS == 0 and model_age <= par[P_STALE]
+            and model_age <= par[P_MAX_AGE]
+            and lateness_ns // np.int64(par[P_PERIOD]) <= par[P_ALLOW])
+
+
+@njit(cache=True, nogil=True)
+def _prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par):  # pragma: no cover
+    """The model (a new valid DYNAMICS), the hold target and the setpoint tracked."""
+    tf, ff = tel.view(np.float64), fb.view(np.float64)
+    if has_dyn and dyn.view(np.uint8)[D_VALID]:
+        df = dyn.view(np.float64)
+        for i in range(36):
+            block[i // 6, i % 6] = df[D_M + i]
+        for j in range(6):
+            block[6, j] = df[D_V + j]
+            block[7, j] = df[D_G + j]
+        ints[0] = dyn[D_TICK]
+    hold = block[8]
+    lo, hi = par[P_LO], par[P_HI]
+    for j in range(6):
+        lj = ff[FB_L + j]
+        if mode == FOLLOW:
+            hold[j] = lj
+        elif mode == RETARGET:
+            hold[j] = min(max(lj, lo), hi)
+    if tracking:
+        for i in range(SP_WORDS):
+            tel[T_SP + i] = sp[i]
+        for j in range(6):
+            hold[j] = tf[T_SPL + j]
+    else:
+        tel[T_SP + SP_TICK] = -1
+        for j in range(6):
+            tf[T_SPL + j] = hold[j]
+            tf[T_SPLD + j] = 0.0
+            tf[T_SPLDD + j] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def _finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limited, active,
+            running, pc_alive, has_sp, tick, t_ns, lateness_ns):    # pragma: no cover
+    """The supervision inputs, the force (``active``: the state before the supervisor's
+    check; the caller corrects it when the check changes that) and the telemetry."""
+    tf, ff = tel.view(np.float64), fb.view(np.float64)
+    l = ff[FB_L:FB_L + 6]
+    outside, rate = outside_or_rate(l, l_dot, tf[T_SPL:T_SPL + 6], tracking, par[P_LO],
+                                    par[P_HI], block[9])
+    block[10, 0] = rate
+    model_age = tick - ints[0]
+    for j in range(6):
+        tf[T_L + j] = l[j]
+        tf[T_LD + j] = l_dot[j]
+        tf[T_U + j] = u[j] if active else 0.0
+        tf[T_S + j] = s[j]
+        tf[T_E + j] = e[j]
+        tf[T_UREQ + j] = u_req[j]
+    board_status = fb[FB_STATUS]
+    tel[T_TICK] = tick
+    tel[T_T] = t_ns
+    tel[T_BSTAT] = board_status
+    tel[T_MTICK] = ints[0]
+    tel[T_MAGE] = model_age
+    tel[T_SPTICK] = sp[SP_TICK] if tracking else -1
+    code = (OUTSIDE if outside else 0) | (LIMITED if limited else 0)
+    if quiet_tick(running, board_status, pc_alive, has_sp, model_age, outside, limited,
+                  lateness_ns, par):
+        code |= QUIET
+    return code
+
+
+@njit(SIG_TICK, cache=True, nogil=True)
+def servo_tick(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par, est, dt, alpha,
+               beta, law, active, running, pc_alive, has_sp, tick, t_ns,
+               lateness_ns):                                        # pragma: no cover
+    """One tick of ServoCore with the TrackingObserver and the SlidingModeLaw: _prepare,
+    the observer (fed the acceleration tracked; ``dt`` 0: its first measurement, a reset),
+    eq. (9) and the limit into ``law`` (rows u_request, u, e, e_dot, s, n), _finish.
+    Returns the OUTSIDE | LIMITED | QUIET bits."""
+    _prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par)
+    tf, ff = tel.view(np.float64), fb.view(np.float64)
+    l = ff[FB_L:FB_L + 6]
+    x, v = est[0], est[1]
+    if dt == 0.0:
+        for j in range(6):
+            x[j] = l[j]
+            v[j] = 0.0
+    else:
+        observer_update(x, v, l, tf[T_SPLDD:T_SPLDD + 6], True, dt, alpha, beta)
+    limited = sliding_mode(l, v, tf[T_SPL:T_SPL + 6], tf[T_SPLD:T_SPLD + 6],
+                           tf[T_SPLDD:T_SPLDD + 6], block[0:6], block[6], block[7],
+                           par[P_LAM], par[P_INV_SO], par[P_K], par[P_LIMIT], law[2], law[3],
+                           law[4], law[5], law[0], law[1])
+    return _finish(tel, fb, sp, tracking, block, ints, par, v, law[1], law[4], law[2], law[0],
+                   limited, active, running, pc_alive, has_sp, tick, t_ns, lateness_ns)
+
+
+@njit(SIG_PREPARE, cache=True, nogil=True)
+def servo_prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode,
+                  par):                                             # pragma: no cover
+    """_prepare alone (ServoCore with another estimator or law: they run in between)."""
+    _prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par)
+
+
+@njit(SIG_FINISH, cache=True, nogil=True)
+def servo_finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limited,
+                 active, running, pc_alive, has_sp, tick, t_ns,
+                 lateness_ns):                                      # pragma: no cover
+    """_finish alone (see servo_prepare)."""
+    return _finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limited,
+                   active, running, pc_alive, has_sp, tick, t_ns, lateness_ns)
+
+
 def warm() -> None:
     """Run each kernel once (a fresh process compiles or loads them here, not in a tick)."""
     z, m = np.zeros(6), np.eye(6)
     observer_update(z.copy(), z.copy(), z, z, True, 1e-3, 0.5, 0.1)
     sliding_mode(z, z, z, z, z, m, z, z, 1.0, 1.0, 1.0, 1.0, *(np.zeros(6) for _ in range(6)))
     outside_or_rate(z, z, z, True, 0.0, 1.0, np.zeros(6))
+    tel, fb = (record_words(np.zeros((), d)) for d in (TELEMETRY, BOARD_FEEDBACK))
+    sp, dyn = (record_words(np.zeros((), d)) for d in (SETPOINT, DYNAMICS))
+    block, ints, par, law = np.zeros((11, 6)), np.zeros(1, np.int64), np.ones(P_N), np.zeros((6, 6))
+    servo_tick(tel, fb, sp, True, dyn, True, block, ints, KEEP, par, np.zeros((2, 6)), 1e-3, 0.5,
+               0.1, law, True, True, True, True, 1, 1, 0)
+    servo_prepare(tel, fb, sp, True, dyn, True, block, ints, KEEP, par)
+    servo_finish(tel, fb, sp, True, block, ints, par, z, z, z, z, z, False, True, True, True,
+                 True, 1, 1, 0)

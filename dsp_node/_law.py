@@ -59,12 +59,10 @@ class SlidingModeLaw:
         self.force_limit_n = float(force_limit_n)
         self._lam, self._inv_so, self._k = (float(gains.lambda_rad_s), 1.0 / gains.s_o_mps,
                                             float(gains.k_n_per_kg))
-        self.u_request_n = np.zeros(N_LEGS)
-        self.u_n = np.zeros(N_LEGS)
-        self.e_m = np.zeros(N_LEGS)
-        self.e_dot_mps = np.zeros(N_LEGS)
-        self.s_mps = np.zeros(N_LEGS)
-        self.n_n = np.zeros(N_LEGS)
+        # One block (6, 6), its rows the outputs: the servo's fused tick fills it in one call.
+        self.out = np.zeros((6, N_LEGS))
+        (self.u_request_n, self.u_n, self.e_m, self.e_dot_mps, self.s_mps,
+         self.n_n) = self.out
 
     def step(self, l_m, l_dot_mps, l_d_m, l_dot_d_mps, l_dd_d_mps2, m_kg, v_n, g_n) -> bool:
         """Eq. (9) into ``u_request_n``, ``u_n``, ``e_m``, ``e_dot_mps``, ``s_mps``, ``n_n``;

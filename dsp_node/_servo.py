@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from dsp_node import _kernels as K
 from dsp_node._estimator import TrackingObserver
-from dsp_node._kernels import outside_or_rate
 from dsp_node._law import Controller, SlidingModeGains, SlidingModeLaw
 from dsp_node._supervisor import (
     ACTIVE,
@@ -36,9 +36,11 @@ from dsp_node._supervisor import (
     SupervisorLimits,
 )
 from shared.dpram import Command
-from shared.records import N_LEGS, TELEMETRY, new_record
+from shared.records import BOARD_FEEDBACK, DYNAMICS, N_LEGS, SETPOINT, TELEMETRY, new_record
 
 _RUN = int(Command.RUN)
+_NOTHING = object()
+_FOLLOW, _RETARGET, _KEEP = K.FOLLOW, K.RETARGET, K.KEEP
 
 
 def start_model(config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -59,35 +61,54 @@ class ServoCore:
     def __init__(self, config, model: tuple | None = None, controller: Controller | None = None):
         period_ns = config.dsp.period_ns
         self.period_ns = period_ns
-        self.supervisor = Supervisor(SupervisorLimits(config.supervisor, config.geometry,
-                                                      period_ns))
+        self.supervisor = sup = Supervisor(SupervisorLimits(config.supervisor, config.geometry,
+                                                            period_ns))
         self.law = controller or SlidingModeLaw(SlidingModeGains.of(config.control),
                                                 config.actuator.force_peak_n)
         self.estimator = TrackingObserver(
             min(config.control.estimator_bandwidth_hz, 1e9 / period_ns / 5), period_ns)
+        # The tick's own state in one block (rows: M (6), V, G, the hold target, the legs
+        # clipped inside the soft limits, a scratch row: the largest rate), for one call.
+        self._block = np.zeros((11, N_LEGS))
+        self.m_kg, self.v_n, self.g_n = self._block[:6], self._block[6], self._block[7]
+        self.hold_l_m, self._clipped = self._block[8], self._block[9]
         m, v, g = model if model is not None else start_model(config)
-        self.m_kg, self.v_n, self.g_n = (np.array(m, float), np.array(v, float),
-                                         np.array(g, float))
-        self.model_tick = -1
+        self.m_kg[...], self.v_n[:], self.g_n[:] = m, v, g
+        self._ints = np.array([-1], np.int64)          # the model's tick (-1: the start model)
         self.tick = 0
-        self.hold_l_m = np.zeros(N_LEGS)
-        self._clipped = np.zeros(N_LEGS)
         self._last_word = 0
         self.ack_word: int | None = None
         self.ack_result = 0
-        self.force_n = np.zeros(N_LEGS)
         self.enable = False
         self.telemetry = tel = new_record(TELEMETRY)
         self.feedback = tel["feedback"]
-        fb, st, sp = tel["feedback"], tel["status"], tel["setpoint"]
-        self._fb_l, self._fb_ld, self._fb_u = fb["l_m"], fb["l_dot_mps"], fb["u_n"]
-        self._fb_s, self._fb_e = fb["s_mps"], fb["e_m"]
+        self._tel = K.record_words(tel)
+        self._tel4 = tel.reshape(1).view(np.int32)
+        fb, sp = tel["feedback"], tel["setpoint"]
+        self.force_n = fb["u_n"]         # the board command's forces: the telemetry's u_n
         self._sp_l, self._sp_ld, self._sp_ldd = sp["l_d_m"], sp["l_dot_d_mps"], sp["l_dd_d_mps2"]
-        self._u_req = tel["u_request_n"]
-        self._fb, self._st, self._sp = fb, st, sp
         # Views the shell fills (bound once: indexing a record makes a new view each time).
-        self.status = st
+        self.status = tel["status"]
         self.true_l_m, self.true_pose_m_rad = tel["true_l_m"], tel["true_pose_m_rad"]
+        lim, law = sup.limits, self.law
+        par = np.zeros(K.P_N)
+        par[K.P_LO], par[K.P_HI] = lim.stroke_lo_m, lim.stroke_hi_m
+        par[K.P_STALE], par[K.P_MAX_AGE] = lim.stale_ticks, lim.max_age_ticks
+        par[K.P_ALLOW], par[K.P_PERIOD] = lim.overrun_allowance, period_ns
+        if isinstance(law, SlidingModeLaw):
+            par[K.P_LAM], par[K.P_INV_SO], par[K.P_K] = law._lam, law._inv_so, law._k
+            par[K.P_LIMIT] = law.force_limit_n
+        self._par = par
+        # The records the caller hands in, as int64 views, kept while it hands in the same.
+        self._fb_in, self._sp_in, self._dyn_in = (
+            [_NOTHING, None, d, own, K.record_words(own)]
+            for d, own in ((d, new_record(d)) for d in (BOARD_FEEDBACK, SETPOINT, DYNAMICS)))
+        self._none_sp, self._none_dyn = self._sp_in[4], self._dyn_in[4]   # no input: unread
+
+    @property
+    def model_tick(self) -> int:
+        """Tick of the dynamics model in use (-1: the start model)."""
+        return int(self._ints[0])
 
     @property
     def state(self) -> int:
@@ -119,72 +140,89 @@ class ServoCore:
             self._step(fb, setpoint, dynamics, command_word, pc_alive, t_ns, lateness_ns)
         except Exception:              # a bug of ours: latch it, amplifiers off, carry on
             self.fault_internal()
-        st, out = self._st, self._fb
-        out["state"] = self.supervisor.state
-        out["faults"] = self.supervisor.faults
-        st["lateness_ns"] = lateness_ns
-        st["overruns"] = overruns
-        st["fifo_level"] = fifo_level
+        tel, sup = self._tel, self.supervisor
+        self._tel4[_T_STATE4] = sup.state
+        tel[_T_FAULTS] = sup.faults
+        tel[_T_LATE] = lateness_ns
+        tel[_T_OVER] = overruns
+        self._tel4[_T_FIFO4] = fifo_level
         self.tick += 1
 
+    @staticmethod
+    def _words(slot: list, rec) -> np.ndarray:
+        """The int64 view of the caller's record ``rec``; ``slot``: [the record last seen,
+        its view, the dtype, this core's own record, its view]. The cached view while the
+        caller hands in the same object; a new one for another 0-d record of the dtype; else
+        a copy into the core's own (a row of a trace array, say; raises on a wrong one)."""
+        if rec is slot[0]:
+            return slot[1]
+        if (isinstance(rec, np.ndarray) and rec.shape == () and rec.dtype == slot[2]
+                and rec.flags.c_contiguous):
+            slot[0], slot[1] = rec, K.record_words(rec)
+            return slot[1]
+        if not (isinstance(rec, (np.ndarray, np.void)) and rec.dtype == slot[2]):
+            raise TypeError(f"servo input: found {type(rec).__name__}, expected a record "
+                            f"of dtype {slot[2]}")
+        slot[3][...] = rec
+        return slot[4]
+
     def _step(self, fb, setpoint, dynamics, word, pc_alive, t_ns, lateness_ns) -> None:
-        sup, law = self.supervisor, self.law
+        sup, law, est = self.supervisor, self.law, self.estimator
         sup.entered = False
         self.ack_word = None
         if word != self._last_word:
             self._last_word = word
             self.ack_word, self.ack_result = word, sup.command(word & 0xFF)
-        if dynamics is not None and dynamics["valid"]:
-            self.m_kg[...] = dynamics["m_kg"]
-            self.v_n[:] = dynamics["v_n"]
-            self.g_n[:] = dynamics["g_n"]
-            self.model_tick = int(dynamics["tick"])
-        l_m = fb["leg_length_m"]
-        tracking = sup.state == RUNNING and setpoint is not None
-        if sup.state not in ACTIVE:
-            self.hold_l_m[:] = l_m   # amplifiers off: the target follows the legs
-        elif sup.entered and sup.state == ARMED:
-            self._retarget(l_m)      # armed: hold where it stands; HOLD keeps the last l_d
-        if tracking:
-            self._sp[...] = setpoint
-            self.hold_l_m[:] = self._sp_l
+        fbw = self._words(self._fb_in, fb)
+        has_sp = setpoint is not None
+        spw = self._words(self._sp_in, setpoint) if has_sp else self._none_sp
+        has_dyn = dynamics is not None
+        dynw = self._words(self._dyn_in, dynamics) if has_dyn else self._none_dyn
+        state = sup.state
+        running = state == RUNNING
+        tracking = running and has_sp
+        active = state in ACTIVE
+        if not active:
+            mode = _FOLLOW           # amplifiers off: the target follows the legs
+        elif sup.entered and state == ARMED:
+            mode = _RETARGET         # armed: hold where it stands; HOLD keeps the last l_d
         else:
-            self._sp["tick"] = -1
-            self._sp_l[:] = self.hold_l_m
-            self._sp_ld[:] = 0.0
-            self._sp_ldd[:] = 0.0
-        l_dot = self.estimator.update(l_m, t_ns, self._sp_ldd)
-        limited = law.step(l_m, l_dot, self._sp_l, self._sp_ld, self._sp_ldd,
-                           self.m_kg, self.v_n, self.g_n)
-        lim = sup.limits
-        outside, max_rate = outside_or_rate(l_m, l_dot, self._sp_l, tracking, lim.stroke_lo_m,
-                                            lim.stroke_hi_m, self._clipped)
-        model_age = self.tick - self.model_tick
-        sup.check(int(fb["status"]), pc_alive, setpoint is not None, model_age, outside,
-                  limited, max_rate, lateness_ns // self.period_ns)
+            mode = _KEEP
+        tick, block, ints, par = self.tick, self._block, self._ints, self._par
+        if type(law) is SlidingModeLaw and type(est) is TrackingObserver:
+            dt = est.advance(t_ns)
+            code = K.servo_tick(self._tel, fbw, spw, tracking, dynw, has_dyn, block, ints, mode,
+                                par, est.state, dt, est.alpha, est.beta, law.out, active,
+                                running, pc_alive, has_sp, tick, t_ns, lateness_ns)
+        else:                        # another estimator or law: they run in between
+            K.servo_prepare(self._tel, fbw, spw, tracking, dynw, has_dyn, block, ints, mode,
+                            par)
+            l_m = fbw[K.FB_L:K.FB_L + N_LEGS].view(np.float64)
+            l_dot = est.update(l_m, t_ns, self._sp_ldd)
+            limited = bool(law.step(l_m, l_dot, self._sp_l, self._sp_ld, self._sp_ldd,
+                                    self.m_kg, self.v_n, self.g_n))
+            code = K.servo_finish(self._tel, fbw, spw, tracking, block, ints, par, l_dot,
+                                  law.u_n, law.s_mps, law.e_m, law.u_request_n, limited,
+                                  active, running, pc_alive, has_sp, tick, t_ns, lateness_ns)
+        self.enable = active
+        if code & _QUIET:            # RUNNING and nothing to act on: the supervisor's counters
+            sup.quiet()
+            return
+        tel = self._tel
+        sup.check(int(tel[_T_BSTAT]), pc_alive, has_sp, int(tel[_T_MAGE]),
+                  bool(code & _OUTSIDE), bool(code & _LIMITED), float(block[10, 0]),
+                  lateness_ns // self.period_ns)
         if sup.entered and sup.state == STOPPING and sup.faults & F_STROKE:
             self.hold_l_m[:] = self._clipped   # hold inside the soft limits, not beyond
         on = sup.state in ACTIVE
-        self.enable = on
-        if on:
-            self.force_n[:] = law.u_n
-        else:
-            self.force_n[:] = 0.0
-        out, st = self._fb, self._st
-        out["tick"] = self.tick
-        out["t_ns"] = t_ns
-        self._fb_l[:] = l_m
-        self._fb_ld[:] = l_dot
-        self._fb_u[:] = self.force_n
-        self._fb_s[:] = law.s_mps
-        self._fb_e[:] = law.e_m
-        self._u_req[:] = law.u_request_n
-        st["board_status"] = fb["status"]
-        st["model_tick"] = self.model_tick
-        st["model_age_ticks"] = model_age
-        st["setpoint_tick"] = setpoint["tick"] if tracking else -1
+        if on != active:             # the check switched the amplifiers (the tick assumed not)
+            self.enable = on
+            if on:
+                self.force_n[:] = law.u_n
+            else:
+                self.force_n[:] = 0.0
 
-    def _retarget(self, l_m) -> None:
-        """Hold where the legs are (inside the soft stroke limits)."""
-        lim = self.supervisor.limits
-        np.clip(l_m, lim.stroke_lo_m, lim.stroke_hi_m, out=self.hold_l_m)
+
+_QUIET, _OUTSIDE, _LIMITED = K.QUIET, K.OUTSIDE, K.LIMITED
+_T_STATE4, _T_FIFO4, _T_FAULTS = K.T_STATE4, K.T_FIFO4, K.T_FAULTS
+_T_LATE, _T_OVER, _T_BSTAT, _T_MAGE = K.T_LATE, K.T_OVER, K.T_BSTAT, K.T_MAGE

@@ -124,6 +124,12 @@ class Supervisor:
             return REFUSED
         return ACCEPTED
 
+    def quiet(self) -> None:
+        """``check`` on a tick the servo's kernel found quiet (``_kernels.quiet_tick``:
+        RUNNING, nothing to act on): all it does then is clear the two counters."""
+        self._sat_ticks = 0
+        self._pc_lost_ticks = 0
+
     def check(self, board_status: int, pc_alive: bool, has_setpoint: bool, model_age: int,
               outside_stroke: bool, limited: bool, max_rate_mps: float, missed: int) -> None:
         """One tick's supervision (after the law ran on what the tick had)."""
