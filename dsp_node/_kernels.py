@@ -11,7 +11,15 @@ import numpy as np
 from numba import njit, types
 
 from shared import numba_cache
-from shared.records import BOARD_FEEDBACK, DYNAMICS, SETPOINT, TELEMETRY
+from shared.records import (
+    BOARD_FEEDBACK,
+    DYNAMICS,
+    SETPOINT,
+    TELEMETRY,
+    field_offset,
+    field_word,
+    record_words,
+)
 from shared.servo_states import Fault
 
 numba_cache.install()  # before the first @njit (see shared.numba_cache)
@@ -79,48 +87,29 @@ def outside_or_rate(l, l_dot, l_d, check_target, lo, hi, clip_out):    # pragma:
 
 
 # ---- the whole tick in one call ---------------------------------------------------------
-# The records are passed as int64 views of their bytes (``record_words``) and read and
-# written at fixed word offsets (below, from shared.records, which is in KERNEL_SOURCES: a
+# The records are passed as int64 views of their bytes (shared.records.record_words) and
+# read and written at fixed word offsets (below; shared.records is in KERNEL_SOURCES: a
 # layout change recompiles). One call instead of a dozen field writes and three kernel
 # calls: in the paced loop every Python-level operation costs 3-10x its hot figure.
 
-def _offset(dtype: np.dtype, *path: str) -> int:
-    """Byte offset of the nested field ``path`` of ``dtype``."""
-    off = 0
-    for name in path:
-        sub, at = dtype.fields[name][:2]
-        off, dtype = off + at, sub
-    return off
-
-
-def _word(dtype: np.dtype, *path: str) -> int:
-    off = _offset(dtype, *path)
-    assert off % 8 == 0, path       # align=True puts 8-byte fields on 8-byte boundaries
-    return off // 8
-
-
-def record_words(rec: np.ndarray) -> np.ndarray:
-    """The bytes of one record (a 0-d structured array) as an int64 view (n,), shared."""
-    return rec.reshape(1).view(np.int64)
-
-
 _TEL, _FB, _SP, _DYN = TELEMETRY, BOARD_FEEDBACK, SETPOINT, DYNAMICS
-T_TICK, T_T = _word(_TEL, "feedback", "tick"), _word(_TEL, "feedback", "t_ns")
-T_L, T_LD = _word(_TEL, "feedback", "l_m"), _word(_TEL, "feedback", "l_dot_mps")
-T_U, T_S, T_E = (_word(_TEL, "feedback", f) for f in ("u_n", "s_mps", "e_m"))
-T_FAULTS = _word(_TEL, "feedback", "faults")
+T_TICK, T_T = field_word(_TEL, "feedback", "tick"), field_word(_TEL, "feedback", "t_ns")
+T_L, T_LD = field_word(_TEL, "feedback", "l_m"), field_word(_TEL, "feedback", "l_dot_mps")
+T_U, T_S, T_E = (field_word(_TEL, "feedback", f) for f in ("u_n", "s_mps", "e_m"))
+T_FAULTS = field_word(_TEL, "feedback", "faults")
 T_LATE, T_OVER, T_BSTAT, T_MTICK, T_MAGE, T_SPTICK = (
-    _word(_TEL, "status", f) for f in ("lateness_ns", "overruns", "board_status", "model_tick",
-                                       "model_age_ticks", "setpoint_tick"))
-T_SP = _word(_TEL, "setpoint")
-T_SPL, T_SPLD, T_SPLDD = (T_SP + _word(_SP, f) for f in ("l_d_m", "l_dot_d_mps", "l_dd_d_mps2"))
-T_UREQ = _word(_TEL, "u_request_n")
-T_STATE4 = _offset(_TEL, "feedback", "state") // 4      # int32 fields: the shell's int32 view
-T_FIFO4 = _offset(_TEL, "status", "fifo_level") // 4
-SP_WORDS, SP_TICK = _SP.itemsize // 8, _word(_SP, "tick")
-FB_L, FB_STATUS = _word(_FB, "leg_length_m"), _word(_FB, "status")
-D_TICK, D_M, D_V, D_G = (_word(_DYN, f) for f in ("tick", "m_kg", "v_n", "g_n"))
-D_VALID = _offset(_DYN, "valid")                        # a byte
+    field_word(_TEL, "status", f) for f in ("lateness_ns", "overruns", "board_status",
+                                            "model_tick", "model_age_ticks", "setpoint_tick"))
+T_SP = field_word(_TEL, "setpoint")
+T_SPL, T_SPLD, T_SPLDD = (T_SP + field_word(_SP, f)
+                          for f in ("l_d_m", "l_dot_d_mps", "l_dd_d_mps2"))
+T_UREQ = field_word(_TEL, "u_request_n")
+T_STATE4 = field_offset(_TEL, "feedback", "state") // 4   # int32 fields: via an int32 view
+T_FIFO4 = field_offset(_TEL, "status", "fifo_level") // 4
+SP_WORDS, SP_TICK = _SP.itemsize // 8, field_word(_SP, "tick")
+FB_L, FB_STATUS = field_word(_FB, "leg_length_m"), field_word(_FB, "status")
+D_TICK, D_M, D_V, D_G = (field_word(_DYN, f) for f in ("tick", "m_kg", "v_n", "g_n"))
+D_VALID = field_offset(_DYN, "valid")                        # a byte
 BOARD_FAULT_BITS = int(Fault.board())
 # Hold modes of the target (ServoCore): follow the legs (amplifiers off), hold where they
 # stand inside the soft limits (just armed), keep it.

@@ -36,7 +36,15 @@ from dsp_node._supervisor import (
     SupervisorLimits,
 )
 from shared.dpram import Command
-from shared.records import BOARD_FEEDBACK, DYNAMICS, N_LEGS, SETPOINT, TELEMETRY, new_record
+from shared.records import (
+    BOARD_FEEDBACK,
+    DYNAMICS,
+    N_LEGS,
+    SETPOINT,
+    TELEMETRY,
+    new_record,
+    record_words,
+)
 
 _RUN = int(Command.RUN)
 _NOTHING = object()
@@ -82,7 +90,7 @@ class ServoCore:
         self.enable = False
         self.telemetry = tel = new_record(TELEMETRY)
         self.feedback = tel["feedback"]
-        self._tel = K.record_words(tel)
+        self._tel = record_words(tel)
         self._tel4 = tel.reshape(1).view(np.int32)
         fb, sp = tel["feedback"], tel["setpoint"]
         self.force_n = fb["u_n"]         # the board command's forces: the telemetry's u_n
@@ -101,7 +109,7 @@ class ServoCore:
         self._par = par
         # The records the caller hands in, as int64 views, kept while it hands in the same.
         self._fb_in, self._sp_in, self._dyn_in = (
-            [_NOTHING, None, d, own, K.record_words(own)]
+            [_NOTHING, None, d, own, record_words(own)]
             for d, own in ((d, new_record(d)) for d in (BOARD_FEEDBACK, SETPOINT, DYNAMICS)))
         self._none_sp, self._none_dyn = self._sp_in[4], self._dyn_in[4]   # no input: unread
 
@@ -158,7 +166,7 @@ class ServoCore:
             return slot[1]
         if (isinstance(rec, np.ndarray) and rec.shape == () and rec.dtype == slot[2]
                 and rec.flags.c_contiguous):
-            slot[0], slot[1] = rec, K.record_words(rec)
+            slot[0], slot[1] = rec, record_words(rec)
             return slot[1]
         if not (isinstance(rec, (np.ndarray, np.void)) and rec.dtype == slot[2]):
             raise TypeError(f"servo input: found {type(rec).__name__}, expected a record "

@@ -26,6 +26,7 @@ from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac
 from hal._types import BoardState, Command, Feedback, Status
 from shared.errors import OperationError, SpmError, StartupError
 from shared.geometry import leg_lengths
+from shared.records import BOARD_FEEDBACK, field_word, record_words
 
 
 class Board:
@@ -59,9 +60,13 @@ class Board:
         self._zero_codes = np.zeros(N_DAC, dtype=np.int64)
         self._raw = RawInputs()
         # The feedback's arrays, bound once (a slice or a record field is a new view a call).
-        self._fb_l, self._fb_counts, self._fb_raw = fb.leg_length_m, fb.counts, fb.raw_counts
+        self._fb_l = fb.leg_length_m
         self._fb_adc, self._fb_amps, self._fb_dac = fb.adc_v, fb.motor_current_a, fb.dac_v
         self._fb_adc_legs = fb.adc_v[:N_LEGS]
+        # The scalars by word index and counts + raw_counts (adjacent) as one slice: a field
+        # descriptor or an extra small numpy call a read costs more than the work itself.
+        self._fb_words = words = record_words(fb.record)
+        self._fb_counts_raw = words[_W_COUNTS:_W_COUNTS + 2 * N_LEGS]
         self.truth_l_m = np.zeros(N_LEGS)
         self.truth_pose_m_rad = np.zeros(N_LEGS)
         self.truth_valid = False
@@ -183,8 +188,9 @@ class Board:
     def read(self, t_ns: int, period_ns: int) -> Feedback:
         """Latch the inputs: leg lengths, currents, DAC readback, status. Returns the
         board's one Feedback object, overwritten by the next read."""
-        fb = self.feedback
-        fb.t_ns, fb.period_ns = t_ns, period_ns
+        fb, words = self.feedback, self._fb_words
+        words[_W_T] = t_ns
+        words[_W_PERIOD] = period_ns
         if self.state is BoardState.UNCONFIGURED or self.state is BoardState.CLOSED:
             fb.status = int(Status.NOT_READY) | self.faults
             return fb
@@ -201,7 +207,8 @@ class Board:
             self.truth_valid = False
             return fb
         unwrap = self.unwrap
-        delta = unwrap.step(raw.counters.tolist())
+        raw_list = raw.counters.tolist()
+        delta = unwrap.step(raw_list)
         if self._last_read_ns is not None:
             # The time the legs had to move: the caller's time since the last read, but never
             # less than one period (in lockstep t_ns may stand still or go back).
@@ -215,22 +222,22 @@ class Board:
                 self.faults |= _ENCODER
         self._last_read_ns = t_ns
         self._fb_l[:] = unwrap.positions()
-        self._fb_counts[:] = unwrap.wide_list
-        self._fb_raw[:] = raw.counters
+        self._fb_counts_raw[:] = unwrap.wide_list + raw_list
         self.adc.volts_into(raw.adc_codes, self._fb_adc)
         self.adc.amps_into(self._fb_adc_legs, self._fb_amps)
         codes_to_volts_into(raw.dac_readback_codes, self._fb_dac)
-        fb.timer_ticks = raw.timer_ticks
-        fb.amp_enabled = raw.amp_enabled
+        words = self._fb_words
+        words[_W_TIMER] = raw.timer_ticks
+        words[_W_AMP_ENABLED] = raw.amp_enabled
         amp = (raw.status >> AMP_FAULT_SHIFT) & ALL_LEGS
-        fb.amp_fault_mask = amp
+        words[_W_AMP_FAULT] = amp
         if amp:
             self.faults |= _AMPLIFIER
         if raw.status & WATCHDOG_BITTEN:
             self.faults |= _WATCHDOG
         if self.port.io_error:
             self.faults |= _IO_ERROR
-        fb.status = self.faults
+        words[_W_STATUS] = self.faults
         try:
             self.truth_valid = bool(self.port.truth_into(self.truth_l_m, self.truth_pose_m_rad))
         except Exception:              # optional and for telemetry only: never the servo's end
@@ -302,3 +309,8 @@ _IO_ERROR, _WATCHDOG, _AMPLIFIER, _ENCODER = (int(Status.IO_ERROR), int(Status.W
 _SATURATED, _BAD_COMMAND, _NOT_ACTIVE = (int(Status.SATURATED), int(Status.BAD_COMMAND),
                                          int(Status.NOT_ACTIVE))
 _DAC_SATURATED, _DAC_NOT_FINITE = ForceDac.SATURATED, ForceDac.NOT_FINITE
+_W_T, _W_PERIOD, _W_COUNTS, _W_TIMER, _W_AMP_ENABLED, _W_AMP_FAULT, _W_STATUS = (
+    field_word(BOARD_FEEDBACK, f) for f in ("t_ns", "period_ns", "counts", "timer_ticks",
+                                            "amp_enabled", "amp_fault_mask", "status"))
+if field_word(BOARD_FEEDBACK, "raw_counts") != _W_COUNTS + N_LEGS:     # one slice for both
+    raise ImportError("shared.records.BOARD_FEEDBACK: raw_counts must follow counts")

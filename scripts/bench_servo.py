@@ -15,6 +15,7 @@ median <= 30 us, p99 <= 150 us; lateness p99 <= 100 us; overruns <= 1.5 x the fl
 A hot figure (the tick alone, back to back) is printed for reference.
 
     PYTHONPATH=$PWD .venv/bin/python scripts/bench_servo.py [--seconds 10] [--no-rt]
+        [--boards loopback,sim]
 """
 
 from __future__ import annotations
@@ -63,17 +64,33 @@ class _Timed:
 
 
 class _TimedCore:
-    """Wraps core.step: the servo's own share of the tick (estimator, law, supervisor), ns."""
+    """Wraps core.step: the servo's own share of the tick (estimator, law, supervisor), ns.
+    Kept in a preallocated array (a histogram's record inside the tick would count its own
+    microseconds in the compute figure); ``hist`` builds the histogram afterwards."""
 
-    def __init__(self, core):
-        self.hist = LoopTiming()
+    def __init__(self, core, capacity: int):
         self._step = core.step
+        self._ns = np.zeros(capacity, np.int64)
+        self.n = 0
         core.step = self.step
 
     def step(self, *args):
         t0 = time.perf_counter_ns()
         self._step(*args)
-        self.hist.record(0, time.perf_counter_ns() - t0)
+        n = self.n
+        if n < self._ns.size:
+            self._ns[n] = time.perf_counter_ns() - t0
+            self.n = n + 1
+
+    @property
+    def hist(self) -> LoopTiming:
+        t = LoopTiming()
+        for v in self._ns[:self.n].tolist():
+            t.record(0, v)
+        return t
+
+    def restart(self) -> None:
+        self.n = 0
 
 
 class _BenchLoop(ServoLoop):
@@ -136,7 +153,7 @@ def servo(config, board_name: str, seconds: float, instance: str):
         warm_up(config, board)
         timed = _Timed(board.port) if board_name == "sim" else None
         loop = _BenchLoop(config, board, dsp, pc, config.geometry.leg_lengths_m())
-        core_t = _TimedCore(loop.core)
+        core_t = _TimedCore(loop.core, round(seconds * 1e9 / config.dsp.period_ns) + 1000)
         board.activate()
         pc.beat(now_ns())
         loop.serve(200)                      # IDLE, liveness seen
@@ -147,7 +164,7 @@ def servo(config, board_name: str, seconds: float, instance: str):
         loop.timing = LoopTiming()
         if timed:
             timed.hist = LoopTiming()
-        core_t.hist = LoopTiming()
+        core_t.restart()
         loop.serve(round(seconds * 1e9 / config.dsp.period_ns))
         timing, plant = loop.timing, timed.hist if timed else None
         timing.core = core_t.hist
@@ -207,6 +224,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--no-rt", action="store_true", help="no SCHED_FIFO, no mlockall")
+    ap.add_argument("--boards", default="loopback,sim",
+                    help="the servo phases to run, in order (default loopback,sim)")
     args = ap.parse_args()
     instance = f"bench-servo-{os.getpid()}"
     config = load_config(overrides=[f'dpram.instance="{instance}"'])
@@ -227,7 +246,7 @@ def main() -> None:
     try:
         ft, gaps = floor(args.seconds, period)
         rows.append(("floor", ft, None, None, None))
-        for name in ("loopback", "sim"):
+        for name in args.boards.split(","):
             t, plant, state, faults = servo(config, name, args.seconds, instance)
             rows.append((name, t, plant, state, faults))
     finally:

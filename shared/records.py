@@ -140,6 +140,33 @@ def new_record(dtype: np.dtype) -> np.ndarray:
     return np.zeros((), dtype)
 
 
+def field_offset(dtype: np.dtype, *path: str) -> int:
+    """Byte offset of the (nested) field ``path`` in a record of ``dtype``:
+    ``field_offset(TELEMETRY, "feedback", "l_m")``."""
+    off = 0
+    for name in path:
+        sub, at = dtype.fields[name][:2]
+        off, dtype = off + at, sub
+    return off
+
+
+def field_word(dtype: np.dtype, *path: str) -> int:
+    """The offset of an 8-byte field (or an array of them) in int64 words: its index in
+    ``record_words`` of a record."""
+    off = field_offset(dtype, *path)
+    if off % 8:
+        raise ValueError(f"record field {'.'.join(path)}: found byte offset {off}, expected "
+                         "a multiple of 8")
+    return off // 8
+
+
+def record_words(rec: np.ndarray) -> np.ndarray:
+    """The bytes of one record (a 0-d structured array; every layout here is a whole number
+    of words) as an int64 array (n,) sharing its memory: compiled code and hot paths read
+    and write fields there by ``field_word`` index, without a field lookup."""
+    return rec.reshape(1).view(np.int64)
+
+
 class _ArrayField:
     """An array field: reading gives the view into the record; assigning writes in place."""
 
