@@ -191,7 +191,8 @@ class Board:
         fb, words = self.feedback, self._fb_words
         words[_W_T] = t_ns
         words[_W_PERIOD] = period_ns
-        if self.state is BoardState.UNCONFIGURED or self.state is BoardState.CLOSED:
+        state = self.state
+        if state is _UNCONFIGURED or state is _CLOSED:
             fb.status = int(Status.NOT_READY) | self.faults
             return fb
         raw = self._raw
@@ -252,11 +253,12 @@ class Board:
         clipped to +-10 V like the converter. Outside ACTIVE every DAC gets 0 V and the
         amplifiers are disabled (NOT_ACTIVE).
         """
-        if self.state is BoardState.UNCONFIGURED or self.state is BoardState.CLOSED:
+        state = self.state
+        if state is _UNCONFIGURED or state is _CLOSED:
             return int(Status.NOT_READY) | self.faults
         status = 0
         codes = self.dac_codes
-        if self.state is BoardState.ACTIVE:
+        if state is _ACTIVE:
             lst, result = self.dac.codes_list(command.force_n.tolist())
             if result:                  # both bits may be set: each reported on its own
                 if result & _DAC_SATURATED:
@@ -303,6 +305,8 @@ class Board:
 
 
 _NO_AUX = [0] * (N_DAC - N_LEGS)
+# Module constants on the hot path (an Enum member looked up on its class costs ~75 ns).
+_UNCONFIGURED, _CLOSED, _ACTIVE = BoardState.UNCONFIGURED, BoardState.CLOSED, BoardState.ACTIVE
 # Plain ints on the hot path (IntFlag arithmetic costs a microsecond a go).
 _IO_ERROR, _WATCHDOG, _AMPLIFIER, _ENCODER = (int(Status.IO_ERROR), int(Status.WATCHDOG),
                                               int(Status.AMPLIFIER), int(Status.ENCODER))
