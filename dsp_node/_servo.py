@@ -181,11 +181,16 @@ class ServoCore:
         if word != self._last_word:
             self._last_word = word
             self.ack_word, self.ack_result = word, sup.command(word & 0xFF)
-        fbw = self._words(self._fb_in, fb)
+        slot = self._fb_in            # the same record as last tick: its view (inline)
+        fbw = slot[1] if fb is slot[0] else self._words(slot, fb)
         has_sp = setpoint is not None
-        spw = self._words(self._sp_in, setpoint) if has_sp else self._none_sp
+        slot = self._sp_in
+        spw = ((slot[1] if setpoint is slot[0] else self._words(slot, setpoint)) if has_sp
+               else self._none_sp)
         has_dyn = dynamics is not None
-        dynw = self._words(self._dyn_in, dynamics) if has_dyn else self._none_dyn
+        slot = self._dyn_in
+        dynw = ((slot[1] if dynamics is slot[0] else self._words(slot, dynamics)) if has_dyn
+                else self._none_dyn)
         state = sup.state
         running = state == RUNNING
         tracking = running and has_sp
