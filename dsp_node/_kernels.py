@@ -3,6 +3,15 @@ ufunc on these machines, 40 of them a tick) is most of a tick in plain numpy, an
 it to about a microsecond a call. Arrays (6,) and (6, 6) float64, the caller's, written in
 place; nothing allocates. The formulas are documented where they are used (_estimator,
 _law); each loop here is over the six legs.
+
+``servo_tick`` is the whole of ServoCore's tick but the supervisor's decisions in one call
+(eager signature): the model, the hold target and the setpoint tracked, the observer, eq.
+(9) and the limit, the supervision inputs and every telemetry field of the tick, written
+through int64 views of the records (``shared.records.record_words``), and whether the
+supervisor has anything to act on (``quiet_tick``). In the paced loop each Python-level
+operation costs 3-10x its hot figure, so one call with 22 arguments beats a dozen field
+writes and three kernel calls. ``servo_prepare`` / ``servo_finish`` are its two halves, for
+a ServoCore given another estimator or law (they run in between, in Python).
 """
 
 from __future__ import annotations

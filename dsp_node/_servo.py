@@ -14,6 +14,10 @@ One tick (``ServoCore.step``):
 6. the supervisor's checks (board faults, stroke, saturation, model age, PC, rest);
 7. the servo feedback and telemetry records.
 
+Steps 2-7 but the supervisor's decisions are one compiled call (``_kernels.servo_tick``;
+with another estimator or law, ``servo_prepare``, theirs, ``servo_finish``); on a quiet
+tick (RUNNING, nothing to act on) the supervisor only clears two counters.
+
 Any exception inside is caught: Fault.INTERNAL is latched, the amplifiers go off (FAULT).
 """
 
@@ -62,9 +66,13 @@ def start_model(config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 class ServoCore:
     """The servo's state and its one tick. Outputs (records of ``shared.records``, owned
     here, overwritten each tick): ``telemetry`` (TELEMETRY), ``feedback`` (its
-    SERVO_FEEDBACK part, a view), ``force_n`` (6,) and ``enable`` for the board command;
-    ``ack_word`` / ``ack_result`` (the command answered this tick; None: none). Views into
-    ``telemetry`` for the shell: ``status`` (SERVO_STATUS), ``true_l_m``, ``true_pose_m_rad``."""
+    SERVO_FEEDBACK part, a view), ``force_n`` (6,) and ``enable`` for the board command
+    (``force_n`` is the feedback's ``u_n``, a view); ``ack_word`` / ``ack_result`` (the
+    command answered this tick; None: none). Views into ``telemetry`` for the shell:
+    ``status`` (SERVO_STATUS), ``true_l_m``, ``true_pose_m_rad``.
+
+    ``law`` and ``estimator`` may be replaced; the tick is one compiled call for the
+    SlidingModeLaw it was built with and a TrackingObserver, three calls otherwise."""
 
     def __init__(self, config, model: tuple | None = None, controller: Controller | None = None):
         period_ns = config.dsp.period_ns
@@ -103,10 +111,11 @@ class ServoCore:
         par[K.P_LO], par[K.P_HI] = lim.stroke_lo_m, lim.stroke_hi_m
         par[K.P_STALE], par[K.P_MAX_AGE] = lim.stale_ticks, lim.max_age_ticks
         par[K.P_ALLOW], par[K.P_PERIOD] = lim.overrun_allowance, period_ns
-        if isinstance(law, SlidingModeLaw):
-            par[K.P_LAM], par[K.P_INV_SO], par[K.P_K] = law._lam, law._inv_so, law._k
-            par[K.P_LIMIT] = law.force_limit_n
-        self._par = par
+        if isinstance(law, SlidingModeLaw):       # the fused tick's law: its gains in ``par``
+            gains = law.gains
+            par[K.P_LAM], par[K.P_INV_SO] = gains.lambda_rad_s, 1.0 / gains.s_o_mps
+            par[K.P_K], par[K.P_LIMIT] = gains.k_n_per_kg, law.force_limit_n
+        self._par, self._par_law = par, law
         # The records the caller hands in, as int64 views, kept while it hands in the same.
         self._fb_in, self._sp_in, self._dyn_in = (
             [_NOTHING, None, d, own, record_words(own)]
@@ -202,7 +211,7 @@ class ServoCore:
         else:
             mode = _KEEP
         tick, block, ints, par = self.tick, self._block, self._ints, self._par
-        if type(law) is SlidingModeLaw and type(est) is TrackingObserver:
+        if type(law) is SlidingModeLaw and law is self._par_law and type(est) is TrackingObserver:
             dt = est.advance(t_ns)
             code = K.servo_tick(self._tel, fbw, spw, tracking, dynw, has_dyn, block, ints, mode,
                                 par, est.state, dt, est.alpha, est.beta, law.out, active,
