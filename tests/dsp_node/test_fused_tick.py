@@ -81,3 +81,21 @@ def test_serving_ticks_compiles_nothing(config):
         rig.tick(5, status=int(Status.ENCODER))     # a board fault: FAULT
         rig.send(Command.STOP)
     assert recorder.buffer == []
+
+
+def test_a_law_replaced_after_construction_is_the_one_used(config):
+    """The fused call carries the gains of the law the core was built with: a law put in
+    later (other gains) must still be the one that acts."""
+    from shared.config import load_config
+
+    other = load_config(overrides=["control.k_n_per_kg=4.0", "control.lambda_rad_s=30.0"])
+    built, replaced = Rig(other), Rig(config)
+    replaced.core.law = SlidingModeLaw(SlidingModeGains.of(other.control),
+                                       other.actuator.force_peak_n)
+    for rig in (built, replaced):
+        rig.tick()
+        rig.running()
+        rig.fb["leg_length_m"] = rig.fb["leg_length_m"] + 1e-4
+        rig.tick(5)
+    assert np.abs(built.core.telemetry["u_request_n"]).max() > 0
+    assert built.core.telemetry.tobytes() == replaced.core.telemetry.tobytes()
