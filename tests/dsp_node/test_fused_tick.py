@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 from numba.core import event
 
 from dsp_node import ServoCore, SlidingModeGains, SlidingModeLaw
-from dsp_node._kernels import P_N, quiet_tick
+from dsp_node import _kernels as K
+from dsp_node._kernels import quiet_tick
 from dsp_node._supervisor import RUNNING, Supervisor, SupervisorLimits
 from hal import Status
 from shared.dpram import Command
@@ -18,9 +19,7 @@ from tests.dsp_node.test_supervisor import PERIOD_NS, Rig, fresh_model
 
 
 def _params(limits: SupervisorLimits) -> np.ndarray:
-    par = np.zeros(P_N)
-    from dsp_node import _kernels as K
-
+    par = np.zeros(K.P_N)
     par[K.P_STALE], par[K.P_MAX_AGE] = limits.stale_ticks, limits.max_age_ticks
     par[K.P_ALLOW], par[K.P_PERIOD] = limits.overrun_allowance, PERIOD_NS
     return par
