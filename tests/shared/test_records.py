@@ -124,3 +124,23 @@ def test_board_feedback_and_command_are_views_with_their_old_attributes():
     assert cmd.enable is True and bool(cmd.record["enable"])
     with pytest.raises(AttributeError):
         fb.not_a_field = 1                       # slots: a typo cannot add a field silently
+
+
+def test_record_words_index_every_8_byte_field_in_place():
+    from shared.records import TELEMETRY, field_word, new_record, record_words
+
+    tel = new_record(TELEMETRY)
+    words = record_words(tel)
+    assert words.size * 8 == TELEMETRY.itemsize
+    words[field_word(TELEMETRY, "status", "model_tick")] = -7
+    assert tel["status"]["model_tick"] == -7
+    l_m = field_word(TELEMETRY, "feedback", "l_m")
+    words[l_m:l_m + 6].view(np.float64)[:] = np.arange(6.0)
+    assert tel["feedback"]["l_m"].tolist() == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
+
+
+def test_field_word_refuses_a_field_off_the_word_grid():
+    from shared.records import DYNAMICS, field_word
+
+    with pytest.raises(ValueError, match=r"fk_iterations: found byte offset \d+"):
+        field_word(DYNAMICS, "fk_iterations")           # the second of two int32: 4 mod 8
