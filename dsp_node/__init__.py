@@ -12,8 +12,9 @@ Imports ``shared`` and ``hal`` only; the PC reaches it through the DPRAM. docs/s
 
 from dsp_node._estimator import Differencer, TrackingObserver
 from dsp_node._law import Controller, SlidingModeGains, SlidingModeLaw
+from dsp_node._loop import ServoLoop
 from dsp_node._servo import ServoCore, start_model
 from dsp_node._supervisor import Supervisor, SupervisorLimits
 
-__all__ = ["Controller", "Differencer", "ServoCore", "SlidingModeGains", "SlidingModeLaw",
-           "Supervisor", "SupervisorLimits", "TrackingObserver", "start_model"]
+__all__ = ["Controller", "Differencer", "ServoCore", "ServoLoop", "SlidingModeGains",
+           "SlidingModeLaw", "Supervisor", "SupervisorLimits", "TrackingObserver", "start_model"]

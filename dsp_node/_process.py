@@ -120,7 +120,7 @@ def main(argv=None) -> int:
 
 def _run(args, stop) -> int:
     from hal import create_board
-    from shared.clock import now_ns
+    from shared.clock import now_ns, seconds_to_ns
     from shared.config import load_config
     from shared.dpram import Dpram, Side
 
@@ -143,7 +143,7 @@ def _run(args, stop) -> int:
         floor = measure_floor(args.floor_s, config.dsp.period_ns) if args.floor_s > 0 else None
         loop = ServoLoop(config, board, dpram)
         board.activate()
-        end_ns = None if args.duration_s is None else now_ns() + round(args.duration_s * 1e9)
+        end_ns = None if args.duration_s is None else now_ns() + seconds_to_ns(args.duration_s)
 
         def should_stop() -> bool:
             return stop["signal"] is not None or (end_ns is not None and now_ns() >= end_ns)

@@ -24,6 +24,7 @@ from hal import (
     create_board,
 )
 from hal.conformance._deadline import raised_at
+from shared.clock import seconds_to_ns
 from shared.errors import OperationError
 from shared.geometry import leg_lengths
 
@@ -252,7 +253,7 @@ def _no_bite_expected(calls, timeout_ns, what):
 def test_watchdog_bites_at_its_timeout_and_holds_until_reset(board, clock, board_config):
     """Not refreshed for 0.8 x timeout: no bite; for 1.2 x timeout: 0 V on every DAC, the
     WATCHDOG bit, and writes do not revive the outputs until reset_faults."""
-    timeout_ns = round(board_config.hal.watchdog.timeout_s * 1e9)
+    timeout_ns = seconds_to_ns(board_config.hal.watchdog.timeout_s)
     board.activate()
     cmd = Command()
     cmd.force_n[:] = 100.0

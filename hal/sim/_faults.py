@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from hal._port import N_DAC
 from hal.sim._disturbance import Disturbance
+from shared.clock import seconds_to_ns
 from shared.names import leg_index as _leg_index
 
 
@@ -50,7 +51,7 @@ class FaultInjector:
         """An extra wrench on the platform's COM for ``duration_s`` from when it is applied
         (its sine's phase counts from there)."""
         self._add(at_s, "disturbance", (force_n, torque_nm, sine_force_n, sine_frequency_hz,
-                                        round(duration_s * 1e9)))
+                                        seconds_to_ns(duration_s)))
 
     def from_config(self, plant) -> None:
         """Schedule the enabled faults of ``[plant.faults]`` and the ``[plant.disturbance]``
@@ -73,7 +74,7 @@ class FaultInjector:
 
     # ---- applied by the port -----------------------------------------------------------
     def _add(self, at_s, kind, args) -> None:
-        at_ns = -1 if at_s is None else round(float(at_s) * 1e9)
+        at_ns = -1 if at_s is None else seconds_to_ns(float(at_s))
         self._pending.append((at_ns, kind, args))
         self._pending.sort(key=lambda item: item[0])    # stable: ties keep their order
         self.next_ns = self._pending[0][0]

@@ -8,6 +8,7 @@ import numpy as np
 
 from hal.sim._disturbance import Disturbance
 from hal.sim.mujoco_model import PlatformModel, build_platform_model
+from shared.clock import seconds_to_ns
 
 _BADQPOS, _BADQVEL, _BADQACC = (int(mujoco.mjtWarning.mjWARN_BADQPOS),
                                 int(mujoco.mjtWarning.mjWARN_BADQVEL),
@@ -30,7 +31,7 @@ class Plant:
             closure_impedance=closure_impedance)
         self.model = self.pm.model          # this plant's own copy: it retunes opt.timestep
         self.data = mujoco.MjData(self.model)
-        self.max_step_ns = round(max_step_s * 1e9)
+        self.max_step_ns = seconds_to_ns(max_step_s)
         self.time_ns = 0
         self.coulomb_n = np.asarray(coulomb_friction_n, float).copy()
         self.brake_force_n = float(brake_force_n)

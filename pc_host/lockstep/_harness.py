@@ -31,7 +31,7 @@ import itertools
 import os
 import time
 
-from dsp_node._loop import ServoLoop
+from dsp_node import ServoLoop
 from hal import create_board
 from pc_host.host import PcHost, RunReport
 from shared.clock import VirtualClock, now_ns
