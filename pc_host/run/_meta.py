@@ -36,6 +36,7 @@ def run_meta(config, trajectory, *, mode: str, plant: str, step: bool,
             ("pc_cpu_share", "cpu_share"), ("telemetry_read", "telemetry_read"),
             ("telemetry_lost", "telemetry_lost"), ("wall_s", "wall_s")) if key in rep},
     }
+    meta["timing"].setdefault("wall_s", meta["wall_s"])   # a run stopped early: the whole call
     if dsp_timing is not None:
         meta["timing"]["dsp"] = dsp_timing
     if dsp_log:
