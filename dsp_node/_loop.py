@@ -77,7 +77,7 @@ class ServoLoop:
         sp = None
         if core.wants_setpoint(word) and dp.setpoints.pop(self._sp) == _OK:
             sp = self._sp
-        dyn = self._dyn if dp.dynamics.read(self._dyn) == _OK else None
+        dyn = self._dyn if dp.dynamics.read_new(self._dyn) == _OK else None
         core.step(fb.record, sp, dyn, word, self._pc_alive, t_ns, lateness_ns,
                   self.timing.overruns, dp.setpoints.level())
         cmd = self._cmd

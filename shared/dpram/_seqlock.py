@@ -16,9 +16,9 @@ order (aarch64) the brackets can leak; the crc32 of the payload then still refus
 two writes (all but 2^-32 of them), so a reader gets a whole record, at worst one write old.
 The crc is on by default except on x86-64 (config ``dpram.checksum``; the creator decides).
 
-Hot path: ``write`` and ``read`` take caller-owned records (0-d arrays of the block's dtype),
-allocate nothing that outlives the call and never raise: a record of another dtype gets
-Status.BAD_RECORD.
+Hot path: ``write``, ``read`` and ``read_new`` take caller-owned records (0-d arrays of the
+block's dtype), allocate nothing that outlives the call and never raise: a record of another
+dtype gets Status.BAD_RECORD.
 """
 
 from __future__ import annotations
@@ -151,3 +151,13 @@ class MailboxReader:
             self.retries += 1
         self.torn += 1
         return _TORN
+
+    def read_new(self, out) -> Status:
+        """``read``, but SAME without touching ``out`` when the block's sequence is still the
+        one this reader last read whole (no copy, no checksum: the servo tick's path, where
+        the PC writes a new model every few ticks). OK, EMPTY, TORN and BAD_RECORD as
+        ``read``. Use ``read`` where SAME must (re)fill ``out``."""
+        seq = self.seq
+        if seq and self._ctl[0] == seq:     # seq even and nonzero: a whole write, already read
+            return _SAME
+        return self.read(out)

@@ -122,3 +122,33 @@ def test_a_read_only_record_is_refused_not_written(pair):
     out = np.zeros((), records.SERVO_FEEDBACK)
     out.flags.writeable = False
     assert pc.feedback.read(out) == Status.BAD_RECORD
+
+
+def test_read_new_says_same_without_touching_the_record(pair):
+    """read_new: OK and a copy for a new write; SAME with ``out`` left as the caller has it
+    (read fills it again on SAME); OK again after the next write."""
+    pc, dsp = pair
+    dyn = np.zeros((), records.DYNAMICS)
+    dyn["tick"], dyn["valid"] = 5, 1
+    out = np.zeros((), records.DYNAMICS)
+    assert dsp.dynamics.read_new(out) == Status.EMPTY
+    pc.dynamics.write(dyn)
+    assert dsp.dynamics.read_new(out) == Status.OK and out.tobytes() == dyn.tobytes()
+    out["tick"] = -1                               # the caller's own change
+    assert dsp.dynamics.read_new(out) == Status.SAME and out["tick"] == -1
+    assert dsp.dynamics.read(out) == Status.SAME and out["tick"] == 5   # read refills
+    dyn["tick"] = 6
+    pc.dynamics.write(dyn)
+    assert dsp.dynamics.read_new(out) == Status.OK and out["tick"] == 6
+
+
+def test_read_new_after_a_read_reports_a_write_under_way_as_torn(pair):
+    """The shortcut holds only for the sequence already read: a writer stopped mid-write
+    (seq odd) is retried and reported TORN, never SAME."""
+    pc, dsp = pair
+    out = np.zeros((), records.DYNAMICS)
+    pc.dynamics.write(out)
+    assert dsp.dynamics.read_new(out) == Status.OK
+    pc.dynamics._ctl[0] += 1
+    assert dsp.dynamics.read_new(out) == Status.TORN
+    assert dsp.dynamics.read_new(np.zeros(1, records.DYNAMICS)) == Status.BAD_RECORD
