@@ -71,6 +71,7 @@ def warm_up(config, board) -> None:
     import numpy as np
 
     from dsp_node._kernels import warm
+    from hal._kernels import warm as board_warm
     from shared.dynamics import warm_up as dyn_warm
     from shared.kinematics import warm_up as kin_warm
     from shared.records import SETPOINT
@@ -78,6 +79,7 @@ def warm_up(config, board) -> None:
     kin_warm()
     dyn_warm()
     warm()
+    board_warm()         # loaded when the board was built; run once here like the others
     scratch = ServoCore(config)
     fb = board.feedback.record.copy()
     sp = np.zeros((), SETPOINT)

@@ -11,18 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hal._port import (
-    ALL_LEGS,
-    AMP_FAULT_SHIFT,
-    N_DAC,
-    N_LEGS,
-    WATCHDOG_BITTEN,
-    RawInputs,
-    RawPort,
-    code_to_volts,
-    codes_to_volts_into,
-)
-from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac
+from hal._port import ALL_LEGS, N_DAC, N_LEGS, RawInputs, RawPort, code_to_volts
+from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac, _kernels
 from hal._types import BoardState, Command, Feedback, Status
 from shared.errors import OperationError, SpmError, StartupError
 from shared.geometry import leg_lengths
@@ -41,8 +31,10 @@ class Board:
 
     ``port_failures``: how many ``read_inputs``/``write_outputs`` calls failed (returned
     False or raised) since the board was created; ``last_port_error``: the exception the
-    last raising call raised (None: none raised), kept so that a driver's author sees their
-    own error behind ``Status.IO_ERROR`` (the conformance suite shows it).
+    last raising call raised (None: none raised), or the device logic raised on the inputs the
+    port handed over (an array of another type, a status beyond 64 bits; an array of another
+    size is IO_ERROR without one), kept so that a driver's author sees their own error behind
+    ``Status.IO_ERROR`` (the conformance suite shows it).
     """
 
     def __init__(self, port: RawPort, config):
@@ -54,27 +46,32 @@ class Board:
         self.dac = ForceDac(config.hal.scaling.force_per_volt_n_per_v, act.force_peak_n, N_LEGS)
         self.aux_dac = VoltsDac(N_DAC - N_LEGS)
         self.adc = CurrentAdc(config.hal.scaling.current_per_volt_a_per_v)
+        self._dac_params = self.dac.params
         self.feedback = fb = Feedback()
         self.faults = 0              # sticky Status bits
         self.dac_codes = np.zeros(N_DAC, dtype=np.int64)   # as last written
         self._zero_codes = np.zeros(N_DAC, dtype=np.int64)
         self._raw = RawInputs()
-        # The feedback's arrays, bound once (a slice or a record field is a new view a call).
-        self._fb_l = fb.leg_length_m
-        self._fb_adc, self._fb_amps, self._fb_dac = fb.adc_v, fb.motor_current_a, fb.dac_v
-        self._fb_adc_legs = fb.adc_v[:N_LEGS]
-        # The scalars by word index and counts + raw_counts (adjacent) as one slice: a field
-        # descriptor or an extra small numpy call a read costs more than the work itself.
+        # The device logic is two compiled calls (hal._kernels) writing the feedback record
+        # through its word views, int64 and float64 over the same bytes.
+        k = _kernels()
+        self._k_read, self._k_write = k.board_read, k.board_write
         self._fb_words = words = record_words(fb.record)
-        self._fb_counts_raw = words[_W_COUNTS:_W_COUNTS + 2 * N_LEGS]
+        self._fb_floats = words.view(np.float64)
+        self._delta = np.zeros(N_LEGS, np.int64)          # the kernel's scratch
+        self._last_read = np.zeros(2, np.int64)           # [a read to check against, its t_ns]
+        # Counts per ns a leg may move between two reads (plus 2 counts of quantisation).
+        self._read_params = np.array([
+            act.metres_per_count,
+            config.hal.encoder.max_speed_mps / act.metres_per_count * 1e-9,
+            self.adc.amps_per_volt])
+        self._cmd: Command | None = None                  # the last command written, and
+        self._cmd_floats = np.zeros(N_DAC)                # its force and spare-volt words
         self.truth_l_m = np.zeros(N_LEGS)
         self.truth_pose_m_rad = np.zeros(N_LEGS)
         self.truth_valid = False
         self.port_failures = 0
         self.last_port_error: BaseException | None = None
-        self._last_read_ns: int | None = None
-        # Counts per ns a leg may move between two reads (plus 2 counts of quantisation).
-        self._max_counts_per_ns = config.hal.encoder.max_speed_mps / act.metres_per_count * 1e-9
 
     # ---- lifecycle (not real time) -------------------------------------------------------
     def configure(self, t_ns: int = 0) -> None:
@@ -100,7 +97,7 @@ class Board:
                                f"{type(exc).__name__}: {exc}") from exc
         # No write here: open() left the outputs at 0 V, and a write would arm the watchdog
         # before the servo loop runs (it would bite while the process is still starting).
-        self._last_read_ns = None
+        self._last_read[0] = 0
         self.state = BoardState.INACTIVE
 
     def _first_reading(self, t_ns: int) -> None:
@@ -174,7 +171,7 @@ class Board:
                                  "preset_counters failed")
         self.unwrap.start(raw.counters)      # a jump that is no motion: not unwrapped
         self.unwrap.set_position(lengths)
-        self._last_read_ns = None
+        self._last_read[0] = 0
 
     def reset_faults(self, t_ns: int) -> None:
         """Clear the sticky faults and re-arm the board (watchdog, amplifier latches).
@@ -207,38 +204,20 @@ class Board:
             fb.status = self.faults
             self.truth_valid = False
             return fb
+        faults = self.faults | _IO_ERROR if self.port.io_error else self.faults
         unwrap = self.unwrap
-        raw_list = raw.counters.tolist()
-        delta = unwrap.step(raw_list)
-        if self._last_read_ns is not None:
-            # The time the legs had to move: the caller's time since the last read, but never
-            # less than one period (in lockstep t_ns may stand still or go back).
-            limit = 2 + self._max_counts_per_ns * max(t_ns - self._last_read_ns, period_ns)
-            if max(delta) > limit or -min(delta) > limit:
-                mask = 0
-                for i, d in enumerate(delta):
-                    if abs(d) > limit:
-                        mask |= 1 << i
-                fb.encoder_fault_mask |= mask
-                self.faults |= _ENCODER
-        self._last_read_ns = t_ns
-        self._fb_l[:] = unwrap.positions()
-        self._fb_counts_raw[:] = unwrap.wide_list + raw_list
-        self.adc.volts_into(raw.adc_codes, self._fb_adc)
-        self.adc.amps_into(self._fb_adc_legs, self._fb_amps)
-        codes_to_volts_into(raw.dac_readback_codes, self._fb_dac)
-        words = self._fb_words
-        words[_W_TIMER] = raw.timer_ticks
-        words[_W_AMP_ENABLED] = raw.amp_enabled
-        amp = (raw.status >> AMP_FAULT_SHIFT) & ALL_LEGS
-        words[_W_AMP_FAULT] = amp
-        if amp:
-            self.faults |= _AMPLIFIER
-        if raw.status & WATCHDOG_BITTEN:
-            self.faults |= _WATCHDOG
-        if self.port.io_error:
-            self.faults |= _IO_ERROR
-        words[_W_STATUS] = self.faults
+        try:
+            self.faults = self._k_read(
+                raw.counters, raw.adc_codes, raw.dac_readback_codes, raw.timer_ticks,
+                raw.status, raw.amp_enabled, faults, t_ns, period_ns, self._last_read,
+                unwrap.counts, unwrap.zero, self._read_params, words, self._fb_floats,
+                self._delta)
+        except Exception as exc:   # inputs of another type or out of range: a driver bug
+            self.last_port_error = exc
+            self.faults = faults | _IO_ERROR
+            words[_W_STATUS] = self.faults
+            self.truth_valid = False
+            return fb
         try:
             self.truth_valid = bool(self.port.truth_into(self.truth_l_m, self.truth_pose_m_rad))
         except Exception:              # optional and for telemetry only: never the servo's end
@@ -256,29 +235,17 @@ class Board:
         state = self.state
         if state is _UNCONFIGURED or state is _CLOSED:
             return int(Status.NOT_READY) | self.faults
-        status = 0
         codes = self.dac_codes
         if state is _ACTIVE:
-            lst, result = self.dac.codes_list(command.force_n.tolist())
-            if result:                  # both bits may be set: each reported on its own
-                if result & _DAC_SATURATED:
-                    status |= _SATURATED
-                if result & _DAC_NOT_FINITE:
-                    status |= _BAD_COMMAND
-            aux = command.aux_v.tolist()
-            if any(aux):                # NaN is true
-                aux, result = self.aux_dac.codes_list(aux)
-                if result:
-                    status |= _BAD_COMMAND
-                lst += aux
-            else:
-                lst += _NO_AUX
-            codes[:] = lst
+            if command is not self._cmd:     # another Command: bind its record's words once
+                self._cmd = command
+                self._cmd_floats = record_words(command.record).view(np.float64)
+            status = self._k_write(self._cmd_floats, codes, self._dac_params)
             enable = ALL_LEGS if command.enable else 0
         else:
             codes[:] = 0
             enable = 0
-            status |= _NOT_ACTIVE
+            status = _NOT_ACTIVE
         try:
             ok = self.port.write_outputs(t_ns, period_ns, codes, enable)
         except Exception as exc:
@@ -304,17 +271,9 @@ class Board:
         self.close()
 
 
-_NO_AUX = [0] * (N_DAC - N_LEGS)
 # Module constants on the hot path (an Enum member looked up on its class costs ~75 ns).
 _UNCONFIGURED, _CLOSED, _ACTIVE = BoardState.UNCONFIGURED, BoardState.CLOSED, BoardState.ACTIVE
 # Plain ints on the hot path (IntFlag arithmetic costs a microsecond a go).
-_IO_ERROR, _WATCHDOG, _AMPLIFIER, _ENCODER = (int(Status.IO_ERROR), int(Status.WATCHDOG),
-                                              int(Status.AMPLIFIER), int(Status.ENCODER))
-_SATURATED, _BAD_COMMAND, _NOT_ACTIVE = (int(Status.SATURATED), int(Status.BAD_COMMAND),
-                                         int(Status.NOT_ACTIVE))
-_DAC_SATURATED, _DAC_NOT_FINITE = ForceDac.SATURATED, ForceDac.NOT_FINITE
-_W_T, _W_PERIOD, _W_COUNTS, _W_TIMER, _W_AMP_ENABLED, _W_AMP_FAULT, _W_STATUS = (
-    field_word(BOARD_FEEDBACK, f) for f in ("t_ns", "period_ns", "counts", "timer_ticks",
-                                            "amp_enabled", "amp_fault_mask", "status"))
-if field_word(BOARD_FEEDBACK, "raw_counts") != _W_COUNTS + N_LEGS:     # one slice for both
-    raise ImportError("shared.records.BOARD_FEEDBACK: raw_counts must follow counts")
+_IO_ERROR, _NOT_ACTIVE = int(Status.IO_ERROR), int(Status.NOT_ACTIVE)
+_W_T, _W_PERIOD, _W_STATUS = (field_word(BOARD_FEEDBACK, f) for f in ("t_ns", "period_ns",
+                                                                       "status"))

@@ -41,6 +41,10 @@ KERNEL_SOURCES = (
     "shared/dynamics/_assemble.py",
     "shared/dynamics/_cycle_kernel.py",
     "dsp_node/_kernels.py",       # the servo tick's (estimator, law, supervision inputs)
+    "hal/_port.py",               # the converters' ranges and status bits, compiled in
+    "hal/_types.py",              # hal.Status bits, compiled in
+    "hal/_scaling.py",            # ForceDac's flags, compiled in
+    "hal/_kernels.py",            # the board's device logic (Board.read / Board.write)
 )
 
 

@@ -157,3 +157,60 @@ def test_the_config_check_uses_the_same_leg_lengths_as_the_kinematics():
     for pose in rng.uniform([-.1, -.1, -.1, -.3, -.3, -.5], [.1, .1, .1, .3, .3, .5], (20, 6)):
         assert np.allclose(geometry.leg_lengths_m(pose),
                            Kinematics(geometry).leg_lengths(pose), atol=1e-12)
+
+
+class BadInputsPort(LoopbackPort):
+    """A driver with a bug in what it hands over: inputs of the wrong size or type."""
+    bug = None
+
+    def read_inputs(self, t_ns, inputs):
+        ok = super().read_inputs(t_ns, inputs)
+        if self.bug == "size":
+            inputs.counters = inputs.counters[:5]
+        elif self.bug == "type":
+            inputs.counters = inputs.counters.astype(float)
+        elif self.bug == "range":
+            inputs.status = 1 << 70
+        return ok
+
+
+@pytest.mark.parametrize("bug", ["size", "type", "range"])
+def test_inputs_the_device_logic_cannot_take_latch_io_error_instead_of_raising(bug):
+    """The compiled device logic given a (6,) array of another size, a float array or a
+    status word beyond 64 bits: read returns IO_ERROR (sticky), the leg lengths untouched."""
+    config = load_config(None, ["hal.board=loopback"])
+    board = Board(BadInputsPort(config), config)
+    board.configure(0)
+    fb = board.read(0, 1_000_000)
+    assert fb.status == 0
+    lengths = fb.leg_length_m.copy()
+    board.port.bug = bug
+    fb = board.read(1_000_000, 1_000_000)
+    assert fb.status & Status.IO_ERROR
+    assert fb.leg_length_m.tolist() == lengths.tolist()
+    assert board.port_failures == 0                   # the port's calls did not fail
+    assert (board.last_port_error is None) == (bug == "size")     # a size is no exception
+    board.port.bug = None
+    assert board.read(2_000_000, 1_000_000).status & Status.IO_ERROR     # sticky
+    board.close()
+
+
+def test_read_and_write_compile_nothing_whatever_they_are_given():
+    """The device logic is compiled when a Board is built (eager signatures): a read, and
+    writes with clipped, non-finite and spare-channel commands, add no specialisation."""
+    from numba.core import event
+
+    from shared.numba_cache import compiled_signatures
+
+    board, cmd = _active_loopback(), Command()
+    before = compiled_signatures()
+    assert any(name.startswith("hal._kernels.") for name in before)
+    with event.install_recorder("numba:compile") as recorder:
+        for k, force in enumerate((1.0, 5000.0, np.nan)):
+            board.read(k * 1_000_000, 1_000_000)
+            cmd.force_n[:] = force
+            cmd.aux_v[:] = [k, np.inf]
+            board.write(k * 1_000_000, 1_000_000, cmd)
+    assert recorder.buffer == []
+    assert compiled_signatures() == before
+    board.close()

@@ -31,11 +31,11 @@ def test_the_list_holds_every_module_with_cached_kernels():
 
 
 def test_every_cached_kernel_is_stamped_by_the_guard():
-    import shared.dynamics  # noqa: F401  (imports every kernel module)
+    import importlib
 
     stamped = 0
-    for rel in numba_cache.KERNEL_SOURCES:
-        module = sys.modules[rel[:-3].replace("/", ".")]
+    for rel in numba_cache.KERNEL_SOURCES:   # each imported here: run alone, none is yet
+        module = importlib.import_module(rel[:-3].replace("/", "."))
         for name, obj in vars(module).items():
             if isinstance(obj, Dispatcher) and obj.__module__ == module.__name__:
                 locator = obj._cache._impl.locator  # numba's own, private: fails loudly
