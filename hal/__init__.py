@@ -13,7 +13,8 @@ written once above it. Backends are chosen by name (``[hal] board``) through the
     board.write(t_ns, period_ns, cmd)  # every cycle
     board.close()
 
-Imports: ``shared`` only.
+Imports: ``shared`` only; numba (the device logic's kernels, hal._kernels) when a ``Board``
+is built, not at ``import hal``.
 """
 
 from hal._board import Board
