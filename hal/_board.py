@@ -60,7 +60,8 @@ class Board:
         self._fb_floats = words.view(np.float64)
         self._delta = np.zeros(N_LEGS, np.int64)          # the kernel's scratch
         self._last_read = np.zeros(2, np.int64)           # [a read to check against, its t_ns]
-        # Counts per ns a leg may move between two reads (plus 2 counts of quantisation).
+        # board_read's parameters in the order of hal._kernels.R_*: metres per count, the
+        # counts per ns a leg may move between two reads (plus 2 of quantisation), A per V.
         self._read_params = np.array([
             act.metres_per_count,
             config.hal.encoder.max_speed_mps / act.metres_per_count * 1e-9,
