@@ -29,7 +29,7 @@ from dsp_node._servo import ServoCore
 from dsp_node._supervisor import FAULT, IDLE
 from dsp_node._timing import LoopTiming
 from hal import Command as BoardCommand
-from shared.clock import WallClock
+from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
 from shared.dpram import Command, Status
 from shared.records import DYNAMICS, SETPOINT
 
@@ -52,7 +52,7 @@ class ServoLoop:
         self.period_ns = config.dsp.period_ns
         self.liveness_ticks = int(liveness_ticks)
         self.timing = LoopTiming()
-        self.orphan_ns = round(config.supervisor.orphan_timeout_s * 1e9)
+        self.orphan_ns = seconds_to_ns(config.supervisor.orphan_timeout_s)
         self._cmd = BoardCommand()
         self._sp = np.zeros((), SETPOINT)
         self._dyn = np.zeros((), DYNAMICS)
@@ -203,7 +203,7 @@ class ServoLoop:
         sup = self.core.supervisor
         sup.command(_STOP)
         limit = timeout_s if timeout_s is not None else self.config.supervisor.stop_timeout_s + 1
-        for _ in range(max(1, round(limit * 1e9 / self.period_ns))):
+        for _ in range(max(1, seconds_to_ticks(limit, self.period_ns))):
             if sup.state == IDLE or sup.state == FAULT:
                 return True
             self.serve(1)

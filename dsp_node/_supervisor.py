@@ -27,6 +27,7 @@ Plain ints on the hot path (IntEnum arithmetic costs about a microsecond a go).
 
 from __future__ import annotations
 
+from shared.clock import seconds_to_ticks
 from shared.dpram import Command, CommandResult
 from shared.servo_states import Fault, ServoState
 
@@ -49,7 +50,7 @@ class SupervisorLimits:
 
     def __init__(self, sup, geometry, period_ns: int):
         def ticks(s: float) -> int:
-            return max(1, round(s * 1e9 / period_ns))
+            return max(1, seconds_to_ticks(s, period_ns))
 
         self.stroke_lo_m = geometry.leg_length_min_m + sup.stroke_margin_m
         self.stroke_hi_m = geometry.leg_length_max_m - sup.stroke_margin_m

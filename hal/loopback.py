@@ -28,6 +28,7 @@ from hal import (
     RawPort,
     SoftwareWatchdog,
 )
+from shared.clock import seconds_to_ns
 
 COUNTS_PER_S_PER_V = 10_000.0
 _COUNTER_MASK = (1 << COUNTER_BITS) - 1
@@ -44,7 +45,7 @@ class LoopbackPort(RawPort):
         # Cheap and hardware-free: read settings, import nothing vendor-specific here.
         super().__init__(config)
         self.address = config.hal.address              # HW: device path, IP address, ...
-        self.timeout_ns = round(config.hal.watchdog.timeout_s * 1e9)
+        self.timeout_ns = seconds_to_ns(config.hal.watchdog.timeout_s)
         # Plain lists: a few values a cycle cost less in Python than in small numpy calls.
         self._dac = [0] * N_DAC
         self._enable = 0

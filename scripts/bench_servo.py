@@ -1,10 +1,11 @@
 """Benchmark of the DSP servo inside its running 1 ms loop, beside the machine's floor.
 
-Three phases in one run, each ``--seconds`` long, paced alike (absolute deadlines, sleep to
+The phases of one run, each ``--seconds`` long, paced alike (absolute deadlines, sleep to
 200 us before each, then spin; SCHED_FIFO, mlockall where permitted):
 
-- ``floor``: a bare loop that only waits for its deadlines: the lateness and the missed
-  deadlines this machine imposes whatever runs;
+- ``floor`` (before the servo phases and again after them: a stall lands in one or the
+  other): a bare loop that only waits for its deadlines (shared.latency.measure_floor): the
+  lateness and the missed deadlines this machine imposes whatever runs;
 - ``loopback``: the servo RUNNING on the ``loopback`` board (device logic, no physics),
   holding a slow sine from the setpoint FIFO, its PC side (beat, push) in the same thread;
 - ``sim``: the same on the simulated board in real time; the plant's share (its register
@@ -27,15 +28,14 @@ import time
 
 import numpy as np
 
-from dsp_node import ServoCore, start_model
-from dsp_node._loop import ServoLoop
+from dsp_node import ServoCore, ServoLoop, start_model
 from dsp_node._process import realtime_setup, warm_up
 from dsp_node._timing import LoopTiming
 from hal import create_board
-from shared.clock import WallClock, now_ns
+from shared.clock import now_ns, seconds_to_ticks
 from shared.config import load_config
 from shared.dpram import Command, Dpram, Side
-from shared.latency import Quantiles
+from shared.latency import Quantiles, measure_floor
 from shared.records import DYNAMICS, SETPOINT
 
 TARGETS = {"compute p50": 30.0, "compute p99": 150.0, "lateness p99": 100.0}
@@ -128,22 +128,6 @@ class _BenchLoop(ServoLoop):
         super().tick(self.clock.now_ns(), lateness_ns)
 
 
-def floor(seconds: float, period_ns: int) -> tuple[LoopTiming, dict]:
-    timing, clock = LoopTiming(), WallClock()
-    deadline = clock.now_ns()
-    gaps = {"1ms": 0, "10ms": 0}
-    for _ in range(round(seconds * 1e9 / period_ns)):
-        deadline += period_ns
-        late = clock.sleep_until_ns(deadline)
-        if late >= period_ns:
-            timing.overruns += late // period_ns
-            deadline += (late // period_ns) * period_ns
-        gaps["1ms"] += late >= 1_000_000
-        gaps["10ms"] += late >= 10_000_000
-        timing.record(late, 1)
-    return timing, gaps
-
-
 def servo(config, board_name: str, seconds: float, instance: str):
     board = create_board(config, board_name, timing="realtime")
     dsp = Dpram.create(config.dpram, Side.DSP)
@@ -153,7 +137,7 @@ def servo(config, board_name: str, seconds: float, instance: str):
         warm_up(config, board)
         timed = _Timed(board.port) if board_name == "sim" else None
         loop = _BenchLoop(config, board, dsp, pc, config.geometry.leg_lengths_m())
-        core_t = _TimedCore(loop.core, round(seconds * 1e9 / config.dsp.period_ns) + 1000)
+        core_t = _TimedCore(loop.core, seconds_to_ticks(seconds, config.dsp.period_ns) + 1000)
         board.activate()
         pc.beat(now_ns())
         loop.serve(200)                      # IDLE, liveness seen
@@ -165,7 +149,7 @@ def servo(config, board_name: str, seconds: float, instance: str):
         if timed:
             timed.hist = LoopTiming()
         core_t.restart()
-        loop.serve(round(seconds * 1e9 / config.dsp.period_ns))
+        loop.serve(seconds_to_ticks(seconds, config.dsp.period_ns))
         timing, plant = loop.timing, timed.hist if timed else None
         timing.core = core_t.hist
         state, faults = loop.core.state, loop.core.faults
@@ -244,30 +228,34 @@ def main() -> None:
     gc.disable()
     rows = []
     try:
-        ft, gaps = floor(args.seconds, period)
-        rows.append(("floor", ft, None, None, None))
+        # The floor before and after the servo phases (a stall lands in one or the other:
+        # the two bracket what the machine did meanwhile).
+        floors = [measure_floor(args.seconds, period)]
         for name in args.boards.split(","):
             t, plant, state, faults = servo(config, name, args.seconds, instance)
             rows.append((name, t, plant, state, faults))
+        floors.append(measure_floor(args.seconds, period))
     finally:
         gc.enable()
-    print(f"floor gaps: {gaps['1ms']} wake-ups >= 1 ms late, {gaps['10ms']} >= 10 ms")
+    for when, fl in zip(("before", "after"), floors):
+        print(f"{when}: {fl.line()}")
     for name, t, plant, state, faults in rows:
         extra = "" if state is None else f"  (state at end {state}, faults 0x{faults:x})"
         print(f"{name:<9} ticks {t.ticks:6d}  overruns {t.overruns:5d}{extra}")
         print(f"  lateness {_fmt(Quantiles.of(t.lateness))}")
-        if name != "floor":
-            print(f"  compute  {_fmt(Quantiles.of(t.compute))}  (read -> write)")
-            print(f"  servo    {_fmt(Quantiles.of(t.core.compute))}  (core.step alone)")
+        print(f"  compute  {_fmt(Quantiles.of(t.compute))}  (read -> write)")
+        print(f"  servo    {_fmt(Quantiles.of(t.core.compute))}  (core.step alone)")
         if plant is not None:
             print(f"  plant    {_fmt(Quantiles.of(plant.compute))}  (sim port read + write)")
-    lb = rows[1][1]
+    if not rows or rows[0][0] != "loopback":
+        return
+    lb = rows[0][1]
     c, lat = Quantiles.of(lb.compute), Quantiles.of(lb.lateness)
-    floor_over = max(rows[0][1].overruns, 1)
+    floor_overruns = sum(f.overruns for f in floors) / len(floors)
     print("targets (loopback): compute p50 {:.1f} <= 30, p99 {:.1f} <= 150, lateness p99 "
-          "{:.1f} <= 100 us, overruns {} <= 1.5 x floor {}".format(
-              c.p50 / 1e3, c.p99 / 1e3, lat.p99 / 1e3, lb.overruns,
-              rows[0][1].overruns) + f" (ratio {lb.overruns / floor_over:.2f})")
+          "{:.1f} <= 100 us, overruns {} <= 1.5 x floor {:g} (the mean of before and "
+          "after)".format(c.p50 / 1e3, c.p99 / 1e3, lat.p99 / 1e3, lb.overruns, floor_overruns)
+          + f" (ratio {lb.overruns / max(floor_overruns, 1):.2f})")
 
 
 if __name__ == "__main__":

@@ -38,6 +38,7 @@ import numpy as np
 from hal._port import AMP_FAULT_SHIFT, N_LEGS, WATCHDOG_BITTEN, RawInputs, RawPort
 from hal._watchdog import BoardTimer, SoftwareWatchdog
 from hal.sim._faults import FaultInjector
+from shared.clock import seconds_to_ns
 from shared.errors import StartupError
 
 
@@ -57,8 +58,8 @@ class SimPort(RawPort):
         super().__init__(config)
         sim = config.hal.sim
         self.timer_hz = int(sim.timer_hz)
-        self.max_catchup_ns = round(sim.max_catchup_s * 1e9)
-        self.watchdog = SoftwareWatchdog(round(config.hal.watchdog.timeout_s * 1e9))
+        self.max_catchup_ns = seconds_to_ns(sim.max_catchup_s)
+        self.watchdog = SoftwareWatchdog(seconds_to_ns(config.hal.watchdog.timeout_s))
         self.timer = BoardTimer(self.timer_hz)
         self.inject = FaultInjector()
         self.inject.from_config(config.plant)

@@ -34,7 +34,7 @@ import time
 from dsp_node import ServoLoop
 from hal import create_board
 from pc_host.host import PcHost, RunReport
-from shared.clock import VirtualClock, now_ns
+from shared.clock import VirtualClock, now_ns, seconds_to_ticks
 from shared.config import lockstep_problems
 from shared.dpram import Dpram, Side
 from shared.errors import ConfigError
@@ -108,8 +108,8 @@ def run_lockstep(config, trajectory, *, step: bool = False, duration_s: float | 
         raise ConfigError(problems, "lock-step")
     config = lockstep_config(config)
     clock = VirtualClock()
-    pump = _Pump(round((config.supervisor.rest_time_s + config.host.settle_s) * 1e9
-                       / config.dsp.period_ns), progress)
+    pump = _Pump(seconds_to_ticks(config.supervisor.rest_time_s + config.host.settle_s,
+                                  config.dsp.period_ns), progress)
     pump.host = host = PcHost(config, trajectory, step=step, duration_s=duration_s,
                               sink=sink, clock=clock, wait=pump.wait)
     host.check()        # before the segment exists: the attach then finds a fresh DSP
