@@ -21,7 +21,17 @@ import zlib
 
 import numpy as np
 
-from shared.dpram._seqlock import _BAD_RECORD, _EMPTY, _FULL, _OK, _TORN, RecordBytes, Status
+from shared.dpram._map import FIFO_CONTROL_BYTES
+from shared.dpram._seqlock import (
+    _BAD_RECORD,
+    _EMPTY,
+    _FULL,
+    _OK,
+    _TORN,
+    RecordBytes,
+    Status,
+    slot_views,
+)
 
 _crc32 = zlib.crc32
 
@@ -38,9 +48,8 @@ class _Ring:
         self._mask = capacity - 1
         self._head = buf[head:head + 8].cast("Q")
         self._tail = buf[tail:tail + 8].cast("Q")
-        n = dtype.itemsize
-        self._slots = [(buf[at:at + 8].cast("Q"), buf[at + 8:at + 8 + n])
-                       for at in range(slots, slots + capacity * slot_bytes, slot_bytes)]
+        self._slots = slot_views(buf, slots, slot_bytes, capacity, dtype.itemsize,
+                                 FIFO_CONTROL_BYTES)
 
     def level(self) -> int:
         """Entries waiting (pushed, not yet popped): 0..capacity."""

@@ -36,6 +36,7 @@ MAGIC = int.from_bytes(b"SPMDPRAM", "little")
 MAP_VERSION = 1
 LINE = 64
 CONTROL_BYTES = 16          # a seqlock block's two words: seq, crc32
+FIFO_CONTROL_BYTES = 8      # a FIFO slot's one word: crc32
 
 # Written once by the creator before the magic; read by every peer before anything else.
 HEADER = np.dtype([
@@ -116,7 +117,7 @@ def segment_map(fifo_capacity: int, telemetry_capacity: int) -> SegmentMap:
     dynamics, at = at, at + _up(CONTROL_BYTES + records.DYNAMICS.itemsize)
     feedback, at = at, at + _up(CONTROL_BYTES + records.SERVO_FEEDBACK.itemsize)
     fifo_head, fifo_tail, at = at, at + LINE, at + 2 * LINE
-    fifo_slot_bytes = _up(8 + records.SETPOINT.itemsize, 8)
+    fifo_slot_bytes = _up(FIFO_CONTROL_BYTES + records.SETPOINT.itemsize, 8)
     fifo_slots, at = at, _up(at + fifo_capacity * fifo_slot_bytes)
     telemetry_count, at = at, at + LINE
     telemetry_slot_bytes = _up(CONTROL_BYTES + records.TELEMETRY.itemsize, 8)

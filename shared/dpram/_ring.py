@@ -15,7 +15,7 @@ import zlib
 
 import numpy as np
 
-from shared.dpram._seqlock import _BAD_RECORD, _EMPTY, _OK, _TORN, RecordBytes, Status
+from shared.dpram._seqlock import _BAD_RECORD, _EMPTY, _OK, _TORN, RecordBytes, Status, slot_views
 
 _crc32 = zlib.crc32
 
@@ -29,9 +29,7 @@ class _Slots:
         self._crc = checksum
         self._mask = capacity - 1
         self._count = buf[count:count + 8].cast("Q")
-        n = dtype.itemsize
-        self._slots = [(buf[at:at + 16].cast("Q"), buf[at + 16:at + 16 + n])
-                       for at in range(slots, slots + capacity * slot_bytes, slot_bytes)]
+        self._slots = slot_views(buf, slots, slot_bytes, capacity, dtype.itemsize)
 
     def written(self) -> int:
         """Records written so far."""

@@ -28,6 +28,8 @@ import zlib
 
 import numpy as np
 
+from shared.dpram._map import CONTROL_BYTES
+
 _crc32 = zlib.crc32
 
 
@@ -74,10 +76,19 @@ class RecordBytes:
         return self.view
 
 
-def block_views(buf: memoryview, offset: int, payload_bytes: int) -> tuple[memoryview, ...]:
-    """The two control words ('Q') and the payload bytes of the block at ``offset``."""
-    ctl = buf[offset:offset + 16].cast("Q")
-    return ctl, buf[offset + 16:offset + 16 + payload_bytes]
+def block_views(buf: memoryview, offset: int, payload_bytes: int,
+                control_bytes: int = CONTROL_BYTES) -> tuple[memoryview, ...]:
+    """The control words ('Q': seq, crc32 of a seqlock block or ring slot; the crc32 alone
+    of a FIFO slot) and the payload bytes of the block at ``offset``."""
+    data = offset + control_bytes
+    return buf[offset:data].cast("Q"), buf[data:data + payload_bytes]
+
+
+def slot_views(buf: memoryview, slots: int, slot_bytes: int, capacity: int,
+               payload_bytes: int, control_bytes: int = CONTROL_BYTES) -> list[tuple]:
+    """``block_views`` of each of the ``capacity`` slots from offset ``slots``, in order."""
+    return [block_views(buf, at, payload_bytes, control_bytes)
+            for at in range(slots, slots + capacity * slot_bytes, slot_bytes)]
 
 
 class MailboxWriter:
