@@ -128,6 +128,11 @@ def segment_map(fifo_capacity: int, telemetry_capacity: int) -> SegmentMap:
                       telemetry_count, telemetry_slots, telemetry_slot_bytes, at)
 
 
+def header_map(h: np.void) -> SegmentMap:
+    """The map of the capacities a header ``h`` (from ``read_header``) records."""
+    return segment_map(int(h["fifo_capacity"]), int(h["telemetry_capacity"]))
+
+
 def read_header(buf) -> np.void:
     """A copy of the header at the start of ``buf`` (no view into the segment survives)."""
     return np.frombuffer(bytes(buf[:HEADER.itemsize]), HEADER, count=1)[0]
@@ -187,11 +192,11 @@ def header_problem(buf, file_bytes: int) -> str | None:
     if int(h["flags"]) & ~FLAG_CRC32:
         return (f"another layout version: flags {int(h['flags']):#x}, expected bits of "
                 f"{FLAG_CRC32:#x}")
-    fifo, tele = int(h["fifo_capacity"]), int(h["telemetry_capacity"])
-    for key, n in (("fifo_capacity", fifo), ("telemetry_capacity", tele)):
+    for key in ("fifo_capacity", "telemetry_capacity"):
+        n = int(h[key])
         if n < 2 or n & (n - 1):
             return f"header corrupted: {key} {n}, expected a power of two >= 2"
-    m = segment_map(fifo, tele)
+    m = header_map(h)
     for key, ours in (("header_bytes", m.header_bytes), ("segment_bytes", m.segment_bytes)):
         if int(h[key]) != ours:
             return f"header corrupted: {key} {int(h[key])}, expected {ours} for its capacities"

@@ -19,6 +19,7 @@ import platform
 import stat
 import time
 
+from shared.clock import now_ns
 from shared.dpram._doorbell import make_bell
 from shared.dpram._map import (
     FLAG_CRC32,
@@ -27,6 +28,7 @@ from shared.dpram._map import (
     PID,
     SIDE,
     Side,
+    header_map,
     header_problem,
     new_header,
     read_header,
@@ -102,13 +104,13 @@ class Segment:
         self._mm = mmap.mmap(fd, size)
         self.buf = memoryview(self._mm)
         h = read_header(self.buf)
-        self.map = segment_map(int(h["fifo_capacity"]), int(h["telemetry_capacity"]))
+        self.map = header_map(h)
         self.checksum = bool(int(h["flags"]) & FLAG_CRC32)
         self.closed = False
 
     def _claim(self) -> None:
         with side_words(self.buf, self.map, self.side) as words:
-            words[HEARTBEAT_NS] = time.perf_counter_ns()
+            words[HEARTBEAT_NS] = now_ns()
             words[PID] = os.getpid()
 
     @classmethod
@@ -133,8 +135,7 @@ class Segment:
             os.fchmod(fd, 0o600)
             os.ftruncate(fd, m.segment_bytes)
             flags = FLAG_CRC32 if resolve_checksum(checksum, platform.machine()) else 0
-            header = new_header(m, instance, os.getpid(), time.perf_counter_ns(),
-                                flags).tobytes()
+            header = new_header(m, instance, os.getpid(), now_ns(), flags).tobytes()
             os.pwrite(fd, header[8:], 8)
             seg = cls(path, fd, m.segment_bytes, side, True, replaced)
         except BaseException:
@@ -175,7 +176,7 @@ class Segment:
         except BaseException:
             os.close(fd)
             raise
-        now = time.perf_counter_ns()
+        now = now_ns()
         live, why = liveness(seg.buf, seg.map, now, timeout_ns)
         holder, _ = side_liveness(seg.buf, seg.map, side, now, timeout_ns)
         if not live or (holder and holder != os.getpid()):
@@ -240,9 +241,8 @@ def _remove_if_stale(path: str, timeout_ns: int, refuse: bool) -> str | None:
             raise StartupError(f"dual-port RAM {path}: exists and {problem}; not replaced "
                                f"(remove it by hand if no emulator uses it)")
         with mmap.mmap(fd, st.st_size, prot=mmap.PROT_READ) as mm, memoryview(mm) as buf:
-            h = read_header(buf)
-            m = segment_map(int(h["fifo_capacity"]), int(h["telemetry_capacity"]))
-            live, why = liveness(buf, m, time.perf_counter_ns(), timeout_ns)
+            m = header_map(read_header(buf))
+            live, why = liveness(buf, m, now_ns(), timeout_ns)
         if live:
             if not refuse:
                 return None
