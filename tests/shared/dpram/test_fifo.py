@@ -28,15 +28,8 @@ def setpoint(tick: int) -> np.ndarray:
 def fifo(cfg):
     """Both ends of a FIFO with the crc32 guard on (it matters for a torn slot only)."""
     cfg = dataclasses.replace(cfg, checksum="on")
-    pc = Dpram.create(cfg)
-    try:
-        dsp = Dpram.attach(cfg)
-        try:
-            yield pc.setpoints, dsp.setpoints
-        finally:
-            dsp.close()
-    finally:
-        pc.close()
+    with Dpram.create(cfg) as pc, Dpram.attach(cfg) as dsp:
+        yield pc.setpoints, dsp.setpoints
 
 
 def test_entries_come_out_in_order_whole_and_the_level_counts_them(fifo):
@@ -104,28 +97,21 @@ def test_a_slot_whose_crc_fails_is_not_popped(fifo):
 @given(ops=st.lists(st.integers(min_value=0, max_value=3), max_size=80))
 def test_the_fifo_behaves_as_a_bounded_queue(cfg, ops):
     """Against a deque of capacity 8: push (op 0-1) or pop (op 2-3), any interleaving."""
-    pc = Dpram.create(cfg)
-    try:
-        dsp = Dpram.attach(cfg)
-        try:
-            model: collections.deque = collections.deque()
-            out = np.zeros((), records.SETPOINT)
-            for i, op in enumerate(ops):
-                if op < 2:
-                    status = pc.setpoints.push(setpoint(i))
-                    assert status == (Status.FULL if len(model) == 8 else Status.OK)
-                    if status == Status.OK:
-                        model.append(i)
-                else:
-                    status = dsp.setpoints.pop(out)
-                    assert status == (Status.OK if model else Status.EMPTY)
-                    if model:
-                        assert out["tick"] == model.popleft()
-                assert dsp.setpoints.level() == len(model)
-        finally:
-            dsp.close()
-    finally:
-        pc.close()
+    with Dpram.create(cfg) as pc, Dpram.attach(cfg) as dsp:
+        model: collections.deque = collections.deque()
+        out = np.zeros((), records.SETPOINT)
+        for i, op in enumerate(ops):
+            if op < 2:
+                status = pc.setpoints.push(setpoint(i))
+                assert status == (Status.FULL if len(model) == 8 else Status.OK)
+                if status == Status.OK:
+                    model.append(i)
+            else:
+                status = dsp.setpoints.pop(out)
+                assert status == (Status.OK if model else Status.EMPTY)
+                if model:
+                    assert out["tick"] == model.popleft()
+            assert dsp.setpoints.level() == len(model)
 
 
 def test_entries_cross_processes_in_order(cfg):

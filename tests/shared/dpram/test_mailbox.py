@@ -15,15 +15,8 @@ from shared.dpram import Dpram, Status
 def pair(cfg, request):
     """Both sides, without and with the crc32 guard."""
     cfg = dataclasses.replace(cfg, checksum=request.param)
-    pc = Dpram.create(cfg)
-    try:
-        dsp = Dpram.attach(cfg)
-        try:
-            yield pc, dsp
-        finally:
-            dsp.close()
-    finally:
-        pc.close()
+    with Dpram.create(cfg) as pc, Dpram.attach(cfg) as dsp:
+        yield pc, dsp
 
 
 def feedback(tick: int) -> np.ndarray:
@@ -98,8 +91,7 @@ def test_a_payload_that_does_not_match_its_crc_is_reported_torn(cfg):
 
 
 def test_a_reattached_writer_continues_the_sequence_after_one_died_mid_write(cfg):
-    pc = Dpram.create(cfg)
-    try:
+    with Dpram.create(cfg) as pc:
         dsp = Dpram.attach(cfg)
         dsp.feedback.write(feedback(1))
         dsp.feedback._ctl[0] = 3  # died mid-write of the second record
@@ -112,8 +104,6 @@ def test_a_reattached_writer_continues_the_sequence_after_one_died_mid_write(cfg
             assert pc.feedback.writes() == 3  # the aborted write is counted
         finally:
             dsp.close()
-    finally:
-        pc.close()
 
 
 def test_a_read_only_record_is_refused_not_written(pair):

@@ -30,23 +30,19 @@ def kill(proc) -> None:
 
 
 def test_segment_and_bell_are_private_and_go_with_their_creator(cfg):
-    dp = Dpram.create(cfg)
-    try:
+    with Dpram.create(cfg) as dp:
         path = segment_path(cfg.instance)
         assert os.path.basename(path) == f"spm-{cfg.instance}"
         assert stat.S_IMODE(os.stat(path).st_mode) == 0o600
         assert stat.S_ISFIFO(os.stat(path + ".bell").st_mode)
         assert stat.S_IMODE(os.stat(path + ".bell").st_mode) == 0o600
-    finally:
-        dp.close()
     assert exists(cfg) == (False, False)
     dp.close()  # twice is fine
 
 
 def test_an_attacher_never_removes_the_segment_even_when_its_process_exits(cfg):
     """The cpython 82300 trap: a process that only attached exits; the segment stays."""
-    dp = Dpram.create(cfg)
-    try:
+    with Dpram.create(cfg) as dp:
         ready, release = CTX.Event(), CTX.Event()
         with child(hold, cfg, Side.DSP, False, ready, release) as proc:
             assert ready.wait(30)
@@ -55,8 +51,6 @@ def test_an_attacher_never_removes_the_segment_even_when_its_process_exits(cfg):
             assert proc.exitcode == 0
         assert exists(cfg) == (True, True)
         assert not dp.peer_alive(time.perf_counter_ns())  # it said goodbye (PID 0)
-    finally:
-        dp.close()
 
 
 def test_close_with_a_view_still_alive_does_not_raise(cfg):
@@ -78,8 +72,7 @@ def test_a_second_live_instance_is_refused_naming_the_pid(cfg):
 
 
 def test_a_second_process_on_the_same_side_is_refused_naming_the_pid(cfg):
-    dp = Dpram.create(cfg)
-    try:
+    with Dpram.create(cfg) as dp:
         ready, release = CTX.Event(), CTX.Event()
         with child(hold, cfg, Side.DSP, False, ready, release) as proc:
             assert ready.wait(30)
@@ -87,8 +80,6 @@ def test_a_second_process_on_the_same_side_is_refused_naming_the_pid(cfg):
             with pytest.raises(StartupError, match=f"dsp side is held by PID {proc.pid}"):
                 Dpram.attach(cfg, Side.DSP)
             release.set()
-    finally:
-        dp.close()
 
 
 def test_after_sigkill_of_the_creator_its_supervisor_removes_the_segment(cfg):
@@ -106,17 +97,13 @@ def test_after_sigkill_of_the_creator_its_supervisor_removes_the_segment(cfg):
 
 
 def test_the_supervisor_leaves_a_live_segment_alone(cfg):
-    dp = Dpram.create(cfg)
-    try:
+    with Dpram.create(cfg):
         assert reap(cfg.instance, int(1e9)) is None
         assert exists(cfg) == (True, True)
-    finally:
-        dp.close()
 
 
 def test_after_sigkill_of_the_attacher_the_creator_sees_it_and_removes_the_segment(cfg):
-    dp = Dpram.create(cfg)
-    try:
+    with Dpram.create(cfg) as dp:
         ready, release = CTX.Event(), CTX.Event()
         with child(hold, cfg, Side.DSP, False, ready, release) as proc:
             assert ready.wait(30)
@@ -126,8 +113,6 @@ def test_after_sigkill_of_the_attacher_the_creator_sees_it_and_removes_the_segme
         # The DSP side can be taken again by a new process (here: this one).
         again = Dpram.attach(cfg, Side.DSP)
         again.close()
-    finally:
-        dp.close()
     assert exists(cfg) == (False, False)
 
 
@@ -139,12 +124,9 @@ def test_a_stale_segment_of_a_dead_creator_is_replaced(cfg):
         kill(proc)
     with pytest.raises(StartupError, match=rf"stale \(pc: PID {pid} gone; dsp: none\)"):
         Dpram.attach(cfg)
-    dp = Dpram.create(cfg)
-    try:
+    with Dpram.create(cfg) as dp:
         assert f"pc: PID {pid} gone" in dp.segment.replaced
         assert dp.segment.buf[:8] == b"SPMDPRAM"
-    finally:
-        dp.close()
     assert exists(cfg) == (False, False)
 
 
@@ -199,16 +181,13 @@ def patch_header(cfg, field: str, value, fix_crc: bool) -> None:
     ("fifo_capacity", 16, True, "header corrupted: segment_bytes"),
 ])
 def test_a_bad_header_is_refused_saying_what_is_wrong(cfg, field, value, fix_crc, message):
-    dp = Dpram.create(cfg)
-    try:
+    with Dpram.create(cfg):
         patch_header(cfg, field, value, fix_crc)
         with pytest.raises(StartupError, match=message) as info:
             Dpram.attach(cfg)
         assert "refused" in str(info.value)
         with pytest.raises(StartupError, match="not replaced"):
             Dpram.create(cfg)
-    finally:
-        dp.close()
 
 
 def test_a_segment_too_short_for_a_header_is_refused(cfg):
@@ -231,11 +210,8 @@ def test_a_segment_left_uninitialised_by_a_dead_creator_is_replaced_once_old(cfg
         Dpram.create(cfg)
     past = time.time() - 2 * cfg.heartbeat_timeout_s
     os.utime(path, (past, past))
-    dp = Dpram.create(cfg)
-    try:
+    with Dpram.create(cfg) as dp:
         assert "not initialised for" in dp.segment.replaced
-    finally:
-        dp.close()
 
 
 def test_a_segment_without_its_doorbell_is_refused_saying_so(cfg):

@@ -22,8 +22,7 @@ def test_no_torn_read_is_ever_accepted_from_a_full_speed_writer(cfg, checksum):
     DSP-side child writes N_WRITES records; every OK read is checked. Without the crc32 the
     sequence counters alone hold (x86-64 here); with it, both guards do."""
     cfg = dataclasses.replace(cfg, checksum=checksum)
-    pc = Dpram.create(cfg)
-    try:
+    with Dpram.create(cfg) as pc:
         ready, go = CTX.Event(), CTX.Event()
         with child(write_feedback, cfg, N_WRITES, ready, go) as proc:
             assert ready.wait(30), "the writer did not attach"
@@ -54,5 +53,3 @@ def test_no_torn_read_is_ever_accepted_from_a_full_speed_writer(cfg, checksum):
         assert bad == 0, f"{bad} of {accepted} accepted reads were torn or went back"
         assert last == N_WRITES, f"the last record read was write {last} of {N_WRITES}"
         assert fb.retries > 0, "no torn attempt was detected: the reader never met the writer"
-    finally:
-        pc.close()

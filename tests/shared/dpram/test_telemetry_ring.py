@@ -22,15 +22,8 @@ def telemetry(n: int, rec: np.ndarray) -> np.ndarray:
 
 @pytest.fixture
 def ring(cfg):
-    pc = Dpram.create(cfg)
-    try:
-        dsp = Dpram.attach(cfg)
-        try:
-            yield dsp.telemetry, pc.telemetry
-        finally:
-            dsp.close()
-    finally:
-        pc.close()
+    with Dpram.create(cfg) as pc, Dpram.attach(cfg) as dsp:
+        yield dsp.telemetry, pc.telemetry
 
 
 def test_records_read_in_order_and_then_empty(ring):
@@ -95,23 +88,16 @@ def test_a_slot_being_rewritten_is_lost_not_read(ring):
 
 
 def test_a_new_reader_starts_at_the_oldest_record_kept(cfg):
-    pc = Dpram.create(cfg)
-    try:
-        dsp = Dpram.attach(cfg)
+    with Dpram.create(cfg) as pc, Dpram.attach(cfg) as dsp:
+        rec, out = np.zeros((), records.TELEMETRY), np.zeros((), records.TELEMETRY)
+        for n in range(100):
+            dsp.telemetry.write(telemetry(n, rec))
+        late = Dpram.attach(cfg, pc.side)  # same process: a second PC-side view
         try:
-            rec, out = np.zeros((), records.TELEMETRY), np.zeros((), records.TELEMETRY)
-            for n in range(100):
-                dsp.telemetry.write(telemetry(n, rec))
-            late = Dpram.attach(cfg, pc.side)  # same process: a second PC-side view
-            try:
-                assert late.telemetry.read(out) == Status.OK
-                assert out["feedback"]["tick"] == 100 - CAP
-            finally:
-                late.close()
+            assert late.telemetry.read(out) == Status.OK
+            assert out["feedback"]["tick"] == 100 - CAP
         finally:
-            dsp.close()
-    finally:
-        pc.close()
+            late.close()
 
 
 # Each example creates and removes its own segment under the fixture's name.
@@ -121,29 +107,22 @@ def test_a_new_reader_starts_at_the_oldest_record_kept(cfg):
 def test_read_plus_lost_plus_waiting_is_every_record_written(cfg, bursts):
     """Any interleaving of write bursts and read bursts: the records read increase by one
     except across a loss, whose size is the gap; nothing is read twice or invented."""
-    pc = Dpram.create(cfg)
-    try:
-        dsp = Dpram.attach(cfg)
-        try:
-            rec, out = np.zeros((), records.TELEMETRY), np.zeros((), records.TELEMETRY)
-            written = read = 0
-            last = -1
-            for n_write, n_read in bursts:
-                for _ in range(n_write):
-                    dsp.telemetry.write(telemetry(written, rec))
-                    written += 1
-                for _ in range(n_read):
-                    lost_before = pc.telemetry.lost
-                    if pc.telemetry.read(out) != Status.OK:
-                        assert pc.telemetry.lag() == 0
-                        break
-                    tick = int(out["feedback"]["tick"])
-                    assert tick == last + 1 + pc.telemetry.lost - lost_before
-                    assert tick >= written - CAP
-                    last = tick
-                    read += 1
-            assert read + pc.telemetry.lost + pc.telemetry.lag() == written
-        finally:
-            dsp.close()
-    finally:
-        pc.close()
+    with Dpram.create(cfg) as pc, Dpram.attach(cfg) as dsp:
+        rec, out = np.zeros((), records.TELEMETRY), np.zeros((), records.TELEMETRY)
+        written = read = 0
+        last = -1
+        for n_write, n_read in bursts:
+            for _ in range(n_write):
+                dsp.telemetry.write(telemetry(written, rec))
+                written += 1
+            for _ in range(n_read):
+                lost_before = pc.telemetry.lost
+                if pc.telemetry.read(out) != Status.OK:
+                    assert pc.telemetry.lag() == 0
+                    break
+                tick = int(out["feedback"]["tick"])
+                assert tick == last + 1 + pc.telemetry.lost - lost_before
+                assert tick >= written - CAP
+                last = tick
+                read += 1
+        assert read + pc.telemetry.lost + pc.telemetry.lag() == written
