@@ -103,21 +103,23 @@ class Dpram:
     def create(cls, cfg, side: Side = Side.PC, shm_dir: str = SHM_DIR) -> Dpram:
         """Create the segment of ``cfg`` (a config.dpram section) as ``side``; raises
         StartupError if a live instance holds the name (naming its PID)."""
+        timeout_ns = seconds_to_ns(cfg.heartbeat_timeout_s)
         seg = Segment.create(cfg.instance, side, cfg.fifo_capacity, cfg.telemetry_capacity,
-                             seconds_to_ns(cfg.heartbeat_timeout_s), cfg.checksum, shm_dir)
-        return cls._open(seg, cfg)
+                             timeout_ns, cfg.checksum, shm_dir)
+        return cls._open(seg, cfg.read_retries, timeout_ns)
 
     @classmethod
     def attach(cls, cfg, side: Side = Side.DSP, shm_dir: str = SHM_DIR) -> Dpram:
         """Attach to the segment of ``cfg`` as ``side`` (never removes it); raises
         StartupError if it is missing, refused (header) or stale, or the side is taken."""
-        return cls._open(Segment.attach(cfg.instance, side, seconds_to_ns(cfg.heartbeat_timeout_s),
-                                        shm_dir), cfg)
+        timeout_ns = seconds_to_ns(cfg.heartbeat_timeout_s)
+        seg = Segment.attach(cfg.instance, side, timeout_ns, shm_dir)
+        return cls._open(seg, cfg.read_retries, timeout_ns)
 
     @classmethod
-    def _open(cls, seg: Segment, cfg) -> Dpram:
+    def _open(cls, seg: Segment, read_retries: int, timeout_ns: int) -> Dpram:
         try:
-            return cls(seg, cfg.read_retries, seconds_to_ns(cfg.heartbeat_timeout_s))
+            return cls(seg, read_retries, timeout_ns)
         except BaseException:
             seg.close()
             raise
