@@ -24,6 +24,7 @@ from shared.dynamics._params import N_PARAMS, pack_parameters
 from shared.kinematics._tuples import (
     KIN_NARROW_ROWS,
     KIN_WIDE_ROWS,
+    frozen,
     kin_work_views,
     split_buffer,
     split_work,
@@ -92,17 +93,10 @@ def dyn_model_from(args):
     return DynModel(kt.LegGeometry(*args[0]), args[1], args[2])
 
 
-def _frozen(a, shape) -> np.ndarray:
-    out = np.array(a, dtype=np.float64, order="C", copy=True)
-    if out.shape != shape:
-        raise ValueError(f"dynamics model: found shape {out.shape}, expected {shape}")
-    out.setflags(write=False)
-    return out
-
-
 def dyn_model(geometry: kt.LegGeometry, frames, prm) -> DynModel:
     """A DynModel of read-only copies of ``frames`` (6,3,3) and ``prm`` (N_PARAMS,)."""
-    return DynModel(geometry, _frozen(frames, (6, 3, 3)), _frozen(prm, (N_PARAMS,)))
+    return DynModel(geometry, frozen(frames, (6, 3, 3), "dynamics model frames"),
+                    frozen(prm, (N_PARAMS,), "dynamics model prm"))
 
 
 def dyn_model_of(machine) -> DynModel:

@@ -134,8 +134,12 @@ def kin_work_from(buf):
     return kin_work_views(narrow, wide)
 
 
-def _frozen(a) -> np.ndarray:
+def frozen(a, shape: tuple[int, ...], item: str) -> np.ndarray:
+    """A read-only C-contiguous float64 copy of ``a``; ValueError naming ``item`` if its shape
+    is not ``shape`` (what the kernels' model tuples hold)."""
     out = np.array(a, dtype=np.float64, order="C", copy=True)
+    if out.shape != shape:
+        raise ValueError(f"{item}: found shape {out.shape}, expected {shape}")
     out.setflags(write=False)
     return out
 
@@ -143,11 +147,9 @@ def _frozen(a) -> np.ndarray:
 def leg_geometry(base_m, platform_m, z0_m: float, length_min_m: float,
                  length_max_m: float) -> LegGeometry:
     """A LegGeometry of read-only copies; ValueError naming the item if a shape is wrong."""
-    base, plat = _frozen(base_m), _frozen(platform_m)
-    for name, a in (("base_m", base), ("platform_m", plat)):
-        if a.shape != (6, 3):
-            raise ValueError(f"leg geometry {name}: found shape {a.shape}, expected (6, 3)")
-    return LegGeometry(base, plat, float(z0_m), float(length_min_m), float(length_max_m))
+    return LegGeometry(frozen(base_m, (6, 3), "leg geometry base_m"),
+                       frozen(platform_m, (6, 3), "leg geometry platform_m"),
+                       float(z0_m), float(length_min_m), float(length_max_m))
 
 
 def leg_geometry_of(geometry) -> LegGeometry:

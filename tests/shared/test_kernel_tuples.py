@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 from numba import njit
 
+from shared.dynamics._params import N_PARAMS
 from shared.dynamics._tuples import (
     DYN_NARROW_ROWS,
     DYN_WORK_SIZE,
+    dyn_model,
     dyn_work_buffer,
     dyn_work_from,
     dyn_work_of,
@@ -85,3 +87,14 @@ def test_leg_geometry_is_read_only_and_checks_shapes():
     assert not geo.base_m.flags.writeable and geo.z0_m == 0.5
     with pytest.raises(ValueError, match=r"platform_m: found shape \(5, 3\)"):
         leg_geometry(np.zeros((6, 3)), np.ones((5, 3)), 0.5, 0.4, 0.7)
+
+
+def test_dyn_model_is_read_only_and_names_the_array_of_a_wrong_shape():
+    geo = leg_geometry(np.zeros((6, 3)), np.ones((6, 3)), 0.5, 0.4, 0.7)
+    model = dyn_model(geo, np.zeros((6, 3, 3)), np.zeros(N_PARAMS))
+    assert not model.frames.flags.writeable and not model.prm.flags.writeable
+    with pytest.raises(ValueError, match=r"dynamics model frames: found shape \(6, 3\), "
+                                         r"expected \(6, 3, 3\)"):
+        dyn_model(geo, np.zeros((6, 3)), np.zeros(N_PARAMS))
+    with pytest.raises(ValueError, match=r"dynamics model prm: found shape"):
+        dyn_model(geo, np.zeros((6, 3, 3)), np.zeros(N_PARAMS + 1))
