@@ -31,11 +31,10 @@ TIMER_TICKS_PER_PERIOD_MAX = 1 << (TIMER_BITS - 1)                     # 2^17 = 
 
 def nominal_rules(config) -> list[Problem]:
     """The rules of the nominal machine, the board's scaling and the servo period."""
-    speed = max(config.actuator.speed_max_mps, config.hal.encoder.max_speed_mps)
     return [*_dac_problems("hal.scaling.force_per_volt_n_per_v", "actuator.force_peak_n",
                            config.hal.scaling.force_per_volt_n_per_v,
                            config.actuator.force_peak_n),
-            *_encoder_problems("", config.actuator, speed, config),
+            *_encoder_problems("", config.actuator, config),
             *(_sim_problems(config) if config.hal.board == "sim" else [])]
 
 
@@ -51,11 +50,9 @@ def plant_rules(config, plant) -> list[Problem]:
                     else "actuator.force_peak_n")
         problems += _dac_problems("plant.amplifier.force_per_volt_n_per_v", peak_key,
                                   true_gain, plant.actuator.force_peak_n)
-    speed = max(config.actuator.speed_max_mps, config.hal.encoder.max_speed_mps)
-    true_speed = max(plant.actuator.speed_max_mps, config.hal.encoder.max_speed_mps)
-    if (plant.actuator.metres_per_count, true_speed) != (config.actuator.metres_per_count,
-                                                         speed):
-        problems += _encoder_problems("plant.", plant.actuator, true_speed, config)
+    if ((plant.actuator.metres_per_count, _highest_speed(plant.actuator, config))
+            != (config.actuator.metres_per_count, _highest_speed(config.actuator, config))):
+        problems += _encoder_problems("plant.", plant.actuator, config)
     return problems
 
 
@@ -70,7 +67,14 @@ def _dac_problems(gain_key: str, peak_key: str, gain: float, peak: float) -> lis
                     f">= {peak:g} N / {FULL_SCALE_V:g} V = {peak / FULL_SCALE_V:g} N/V")]
 
 
-def _encoder_problems(prefix: str, actuator, speed_mps: float, config) -> list[Problem]:
+def _highest_speed(actuator, config) -> float:
+    """The highest leg speed the encoder must follow, m/s: the actuator's or the encoder's
+    configured bound, whichever is higher."""
+    return max(actuator.speed_max_mps, config.hal.encoder.max_speed_mps)
+
+
+def _encoder_problems(prefix: str, actuator, config) -> list[Problem]:
+    speed_mps = _highest_speed(actuator, config)
     period_s = config.dsp.period_ns * 1e-9
     counts = speed_mps * period_s / actuator.metres_per_count
     if counts <= COUNTS_PER_PERIOD_MAX:
