@@ -36,6 +36,7 @@ MAGIC = int.from_bytes(b"SPMDPRAM", "little")
 MAP_VERSION = 1
 LINE = 64
 CONTROL_BYTES = 16          # a seqlock block's two words: seq, crc32
+FIFO_CONTROL_BYTES = 8      # a FIFO slot's one word: crc32
 
 # Written once by the creator before the magic; read by every peer before anything else.
 HEADER = np.dtype([
@@ -116,7 +117,7 @@ def segment_map(fifo_capacity: int, telemetry_capacity: int) -> SegmentMap:
     dynamics, at = at, at + _up(CONTROL_BYTES + records.DYNAMICS.itemsize)
     feedback, at = at, at + _up(CONTROL_BYTES + records.SERVO_FEEDBACK.itemsize)
     fifo_head, fifo_tail, at = at, at + LINE, at + 2 * LINE
-    fifo_slot_bytes = _up(8 + records.SETPOINT.itemsize, 8)
+    fifo_slot_bytes = _up(FIFO_CONTROL_BYTES + records.SETPOINT.itemsize, 8)
     fifo_slots, at = at, _up(at + fifo_capacity * fifo_slot_bytes)
     telemetry_count, at = at, at + LINE
     telemetry_slot_bytes = _up(CONTROL_BYTES + records.TELEMETRY.itemsize, 8)
@@ -125,6 +126,11 @@ def segment_map(fifo_capacity: int, telemetry_capacity: int) -> SegmentMap:
     return SegmentMap(fifo_capacity, telemetry_capacity, sides, header_bytes, dynamics,
                       feedback, fifo_head, fifo_tail, fifo_slots, fifo_slot_bytes,
                       telemetry_count, telemetry_slots, telemetry_slot_bytes, at)
+
+
+def header_map(h: np.void) -> SegmentMap:
+    """The map of the capacities a header ``h`` (from ``read_header``) records."""
+    return segment_map(int(h["fifo_capacity"]), int(h["telemetry_capacity"]))
 
 
 def read_header(buf) -> np.void:
@@ -186,11 +192,11 @@ def header_problem(buf, file_bytes: int) -> str | None:
     if int(h["flags"]) & ~FLAG_CRC32:
         return (f"another layout version: flags {int(h['flags']):#x}, expected bits of "
                 f"{FLAG_CRC32:#x}")
-    fifo, tele = int(h["fifo_capacity"]), int(h["telemetry_capacity"])
-    for key, n in (("fifo_capacity", fifo), ("telemetry_capacity", tele)):
+    for key in ("fifo_capacity", "telemetry_capacity"):
+        n = int(h[key])
         if n < 2 or n & (n - 1):
             return f"header corrupted: {key} {n}, expected a power of two >= 2"
-    m = segment_map(fifo, tele)
+    m = header_map(h)
     for key, ours in (("header_bytes", m.header_bytes), ("segment_bytes", m.segment_bytes)):
         if int(h[key]) != ours:
             return f"header corrupted: {key} {int(h[key])}, expected {ours} for its capacities"
