@@ -128,7 +128,7 @@ class _BenchLoop(ServoLoop):
         super().tick(self.clock.now_ns(), lateness_ns)
 
 
-def servo(config, board_name: str, seconds: float, instance: str):
+def servo(config, board_name: str, seconds: float):
     board = create_board(config, board_name, timing="realtime")
     dsp = Dpram.create(config.dpram, Side.DSP)
     pc = Dpram.attach(config.dpram, Side.PC)
@@ -232,7 +232,7 @@ def main() -> None:
         # the two bracket what the machine did meanwhile).
         floors = [measure_floor(args.seconds, period)]
         for name in args.boards.split(","):
-            t, plant, state, faults = servo(config, name, args.seconds, instance)
+            t, plant, state, faults = servo(config, name, args.seconds)
             rows.append((name, t, plant, state, faults))
         floors.append(measure_floor(args.seconds, period))
     finally:
@@ -240,8 +240,8 @@ def main() -> None:
     for when, fl in zip(("before", "after"), floors):
         print(f"{when}: {fl.line()}")
     for name, t, plant, state, faults in rows:
-        extra = "" if state is None else f"  (state at end {state}, faults 0x{faults:x})"
-        print(f"{name:<9} ticks {t.ticks:6d}  overruns {t.overruns:5d}{extra}")
+        print(f"{name:<9} ticks {t.ticks:6d}  overruns {t.overruns:5d}  (state at end {state}, "
+              f"faults 0x{faults:x})")
         print(f"  lateness {_fmt(Quantiles.of(t.lateness))}")
         print(f"  compute  {_fmt(Quantiles.of(t.compute))}  (read -> write)")
         print(f"  servo    {_fmt(Quantiles.of(t.core.compute))}  (core.step alone)")
