@@ -30,7 +30,9 @@ class TrackingObserver:
     ``r = l - x``: ``x += alpha r``, ``v += beta r / dt``. Both error poles sit at
     ``exp(-omega dt)`` (omega = 2 pi bandwidth_hz): alpha = 1 - p^2, beta = (1 - p)^2.
 
-    ``rate_mps`` (6,) and ``length_m`` (6,) are the estimates, m/s and m.
+    ``rate_mps`` (6,) and ``length_m`` (6,) are the estimates, m/s and m; ``alpha`` and
+    ``beta`` the gains of the last step (set by ``advance``; plain attributes: the servo's
+    fused tick reads them every tick).
     """
 
     def __init__(self, bandwidth_hz: float, period_ns: int):
@@ -45,7 +47,7 @@ class TrackingObserver:
         self._no_acc = np.zeros(N_LEGS)
         self._t_ns: int | None = None
         self._dt_ns = -1
-        self._alpha = self._beta = 0.0
+        self.alpha = self.beta = 0.0
 
     def reset(self, length_m: np.ndarray, t_ns: int) -> None:
         """Start at rest at ``length_m`` (6,) m, time ``t_ns``."""
@@ -57,7 +59,7 @@ class TrackingObserver:
         if dt_ns != self._dt_ns:        # a scalar exp only when the step changes
             self._dt_ns = dt_ns
             p = math.exp(-self.omega * dt_ns * 1e-9)
-            self._alpha, self._beta = 1.0 - p * p, (1.0 - p) ** 2
+            self.alpha, self.beta = 1.0 - p * p, (1.0 - p) ** 2
 
     def advance(self, t_ns: int) -> float:
         """Move the observer's time to ``t_ns``; returns the step dt, s, with ``alpha`` and
@@ -76,14 +78,6 @@ class TrackingObserver:
         self._gains(dt_ns)
         return dt_ns * 1e-9
 
-    @property
-    def alpha(self) -> float:
-        return self._alpha
-
-    @property
-    def beta(self) -> float:
-        return self._beta
-
     def update(self, length_m: np.ndarray, t_ns: int, acc_mps2: np.ndarray | None) -> np.ndarray:
         """One measurement ``length_m`` (6,) at ``t_ns``; ``acc_mps2`` (6,) the acceleration
         fed forward (None: 0). Returns ``rate_mps`` (the estimate, a view kept by this)."""
@@ -93,8 +87,8 @@ class TrackingObserver:
             return self.rate_mps
         has_acc = acc_mps2 is not None
         observer_update(self.length_m, self.rate_mps, length_m,
-                        acc_mps2 if has_acc else self._no_acc, has_acc, dt, self._alpha,
-                        self._beta)
+                        acc_mps2 if has_acc else self._no_acc, has_acc, dt, self.alpha,
+                        self.beta)
         return self.rate_mps
 
 
