@@ -89,6 +89,13 @@ def euler_angles(rotation) -> np.ndarray:
     """[alpha, beta, gamma] (..., 3), rad, of rotation matrices (..., 3, 3): the inverse of
     ``rotation_matrix`` for |beta| < pi/2 and alpha, gamma in (-pi, pi]."""
     rot = np.asarray(rotation, dtype=float)
+    if rot.shape == (3, 3):     # one matrix (the plant's truth, every tick): the same ufuncs
+        r = rot.tolist()        # on floats (the same doubles), a few times cheaper than a stack
+        sb = r[2][0]
+        if abs(sb) > 1.0:       # np.clip's rounding guard; a NaN stays NaN, as in the stack
+            sb = 1.0 if sb > 0 else -1.0
+        return np.array([np.arctan2(r[2][1], r[2][2]), -np.arcsin(sb),
+                         np.arctan2(r[1][0], r[0][0])])
     return np.stack([np.arctan2(rot[..., 2, 1], rot[..., 2, 2]),
                      -np.arcsin(np.clip(rot[..., 2, 0], -1.0, 1.0)),
                      np.arctan2(rot[..., 1, 0], rot[..., 0, 0])], axis=-1)

@@ -100,6 +100,9 @@ class Plant:
     def pose(self) -> np.ndarray:
         return self.pm.pose(self.data)
 
+    def pose_into(self, out: np.ndarray) -> np.ndarray:
+        return self.pm.pose_into(self.data, out)
+
     def pose_rate(self) -> np.ndarray:
         return self.pm.pose_rate(self.data)
 

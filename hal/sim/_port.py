@@ -178,7 +178,7 @@ class SimPort(RawPort):
         if plant is None:
             return False
         leg_length_m[:] = plant.leg_lengths()
-        pose_m_rad[:] = plant.pose()
+        plant.pose_into(pose_m_rad)
         return True
 
     # ---- time ------------------------------------------------------------------------

@@ -132,10 +132,13 @@ class PlatformModel:
 
     def pose(self, data: mujoco.MjData) -> np.ndarray:
         """Platform pose (6,) [x, y, z, alpha, beta, gamma] relative to neutral, m and rad."""
+        return self.pose_into(data, np.empty(6))
+
+    def pose_into(self, data: mujoco.MjData, out: np.ndarray) -> np.ndarray:
+        """``pose`` written into ``out`` (6,) (the board's truth, every tick); returns it."""
         q = data.qpos[self.free_qpos:self.free_qpos + 7]
         rot = np.empty(9)
         mujoco.mju_quat2Mat(rot, q[3:])
-        out = np.empty(6)
         out[:3] = q[:3]
         out[2] -= self.machine.geometry.neutral_height_m
         out[3:] = geometry.euler_angles(rot.reshape(3, 3))

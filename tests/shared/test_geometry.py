@@ -54,6 +54,18 @@ def test_rotation_and_euler_maps_broadcast_over_leading_dims():
     assert np.array_equal(geo.euler_angles(rot)[3, 2], geo.euler_angles(rot[3, 2]))
 
 
+def test_one_matrix_gives_the_doubles_of_a_stack_of_them_nan_and_rounding_included():
+    # One matrix takes a cheaper path (the sim board's truth, every tick): the same answers.
+    a = np.random.default_rng(3).uniform(-1.5, 1.5, (2000, 3))
+    rot = geo.rotation_matrix(*a.T)
+    rot[0, 2, 0] = 1.0 + 1e-15                   # rounding past +-1: clipped, not NaN
+    rot[1, 2, 0] = -1.0 - 1e-15
+    rot[2] = np.nan
+    one = np.array([geo.euler_angles(r) for r in rot])
+    assert np.array_equal(one, geo.euler_angles(rot), equal_nan=True)
+    assert np.isnan(one[2]).all() and np.isfinite(one[:2]).all()
+
+
 @settings(max_examples=50, deadline=None)
 @given(poses, rates)
 def test_platform_twist_omega_is_r_dot_r_transpose(pose, rate):
