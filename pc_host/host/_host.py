@@ -56,6 +56,13 @@ class Infeasible(SpmError, ValueError):
             f.describe() for f in report.violations))
 
 
+def require_feasible(config, trajectory, what: str) -> None:
+    """``spm check`` of ``trajectory`` (or a RunPlan); raises Infeasible naming ``what``."""
+    report = check_trajectory(config, trajectory)
+    if not report.feasible:
+        raise Infeasible(report, what)
+
+
 @dataclass
 class RunReport:
     """What a run did. ``exit_code`` 0: ran to the end; 1: the DSP held, faulted or left."""
@@ -104,9 +111,7 @@ class PcHost:
     # ---- before motion -----------------------------------------------------------------------
     def check(self) -> None:
         """``spm check`` of the trajectory as given; raises Infeasible."""
-        report = check_trajectory(self.config, self.trajectory)
-        if not report.feasible:
-            raise Infeasible(report, f"trajectory {self.trajectory.name}")
+        require_feasible(self.config, self.trajectory, f"trajectory {self.trajectory.name}")
 
     def attach(self) -> Dpram:
         cfg = self.config.dpram
@@ -205,9 +210,7 @@ class PcHost:
                                          clock=self.clock, sink=self.sink)
         self.plan = plan = RunPlan(self.trajectory, pose, self.config, self.kin,
                                    step=self.step, duration_s=self.duration_s)
-        checked = check_trajectory(self.config, plan)
-        if not checked.feasible:
-            raise Infeasible(checked, "the run (approach, trajectory, stop)")
+        require_feasible(self.config, plan, "the run (approach, trajectory, stop)")
         self.command(Command.ARM)
         try:
             # The start model's age counts from tick -1: RUN before a model would hold at once

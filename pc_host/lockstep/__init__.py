@@ -2,7 +2,7 @@
 virtual clock, deterministic and faster than real time (docs/lockstep.md).
 
 - ``run_lockstep(config, trajectory, *, step=False, duration_s=None, sink=None,
-  progress=None) -> LockstepResult`` (PcHost's RunReport);
+  progress=None, checked=False) -> LockstepResult`` (PcHost's RunReport);
 - ``lockstep_config(config)``: the configuration one run uses (its own segment, the model
   delay of ``[lockstep]``).
 

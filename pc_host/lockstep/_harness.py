@@ -90,15 +90,17 @@ class _Pump:
 
 
 def run_lockstep(config, trajectory, *, step: bool = False, duration_s: float | None = None,
-                 sink=None, progress=None) -> LockstepResult:
+                 sink=None, progress=None, checked: bool = False) -> LockstepResult:
     """Run ``trajectory`` (pc_host.trajectory) on the simulated board in lock-step: home,
     IDLE_TICKS in IDLE, ARM, the approach from the homing pose, the trajectory, the stop to
     rest, IDLE.
 
     ``step`` and ``duration_s`` as ``spm pc``'s; ``sink``: the run-log sink (every TELEMETRY
     row from the DSP's first tick, every model the PC wrote); ``progress(done_ticks,
-    total_ticks)`` every PROGRESS_TICKS ticks and once at the end. Raises what PcHost
-    raises before motion (``pc_host.host.Infeasible``: nothing was created), ConfigError
+    total_ticks)`` every PROGRESS_TICKS ticks and once at the end; ``checked``: the caller
+    has refused an infeasible ``trajectory`` already (``pc_host.host.require_feasible``, as
+    ``spm sim`` does before its run folder exists): it is not checked twice. Raises what
+    PcHost raises before motion (``pc_host.host.Infeasible``: nothing was created), ConfigError
     when ``lockstep_problems`` finds one, StartupError for a board that cannot run in
     lock-step. ``exit_code`` 0: ran to the end.
     """
@@ -112,7 +114,8 @@ def run_lockstep(config, trajectory, *, step: bool = False, duration_s: float | 
                                   config.dsp.period_ns), progress)
     pump.host = host = PcHost(config, trajectory, step=step, duration_s=duration_s,
                               sink=sink, clock=clock, wait=pump.wait)
-    host.check()        # before the segment exists: the attach then finds a fresh DSP
+    if not checked:
+        host.check()    # before the segment exists: the attach then finds a fresh DSP
     board = create_board(config, timing="lockstep")
     dsp_side = None
     try:

@@ -10,8 +10,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from pc_host.feasibility import check_trajectory
-from pc_host.host import Infeasible
+from pc_host.host import require_feasible
 from pc_host.run._meta import run_meta
 from pc_host.run._realtime import RunResult
 from pc_host.runlog import RunLog
@@ -36,9 +35,7 @@ class LockstepRun:
     def run(self) -> RunResult:
         from pc_host.lockstep import run_lockstep
 
-        checked = check_trajectory(self.config, self.trajectory)
-        if not checked.feasible:
-            raise Infeasible(checked, f"trajectory {self.trajectory.name}")
+        require_feasible(self.config, self.trajectory, f"trajectory {self.trajectory.name}")
         runlog = RunLog(self.folder, self.config)
         started = time.time()
         result, outcome, code = None, "", 1
@@ -50,7 +47,7 @@ class LockstepRun:
             try:
                 result = run_lockstep(self.config, self.trajectory, step=self.step,
                                       duration_s=self.duration_s, sink=runlog,
-                                      progress=progress)
+                                      progress=progress, checked=True)
                 outcome, code = result.outcome, result.exit_code
             except StopRequested:
                 outcome = "stopped on request"

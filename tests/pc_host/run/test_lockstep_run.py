@@ -1,0 +1,26 @@
+"""``spm sim``'s sequence in this process (pc_host.run.LockstepRun)."""
+
+from __future__ import annotations
+
+import pc_host.host._host as host_module
+import pc_host.run._lockstep as lockstep_run_module
+from pc_host.feasibility import check_trajectory
+from pc_host.run import LockstepRun
+from pc_host.trajectory import load_trajectory
+from shared.config import load_config
+
+
+def test_spm_sim_checks_the_trajectory_once_and_the_run_plan_once(tmp_path, monkeypatch):
+    checked = []
+
+    def counting(config, traj, *args, **kwargs):
+        checked.append(traj.name)
+        return check_trajectory(config, traj, *args, **kwargs)
+
+    for module in (host_module, lockstep_run_module):       # wherever a check may be made
+        monkeypatch.setattr(module, "check_trajectory", counting, raising=False)
+    traj = load_trajectory("ptp:z=5mm,T=0.5")
+    config = load_config(None, ["host.settle_s=0.1"])
+    result = LockstepRun(config, traj, tmp_path / "sim").run()
+    assert result.exit_code == 0, result.outcome
+    assert checked == [traj.name, "run"]
