@@ -1,8 +1,9 @@
-"""What every subcommand shares: --config/--set, CSV output, and error reporting."""
+"""What every subcommand shares: --config/--set, CSV output, signals and error reporting."""
 
 from __future__ import annotations
 
 import argparse
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -86,6 +87,23 @@ def add_run_arguments(parser: argparse.ArgumentParser, default_trajectory: str) 
     parser.add_argument("--step", action="store_true",
                         help="no approach: feed the trajectory as printed from its time 0 "
                              "(paper: the 28 mm step at 0.2 s, a step test)")
+
+
+class Signals:
+    """SIGINT/SIGTERM -> ``stop()`` while inside (a controlled stop of spm pc, run, sim); the
+    previous handlers back afterwards."""
+
+    def __init__(self, stop):
+        self.stop, self.previous = stop, {}
+
+    def __enter__(self):
+        self.previous = {s: signal.signal(s, lambda *_: self.stop())
+                         for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc):
+        for s, h in self.previous.items():
+            signal.signal(s, h)
 
 
 def print_refusal(err, infeasible, command: str) -> int:

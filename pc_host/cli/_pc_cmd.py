@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import signal
 
-from pc_host.cli._common import add_run_arguments, config_from_args, print_refusal
+from pc_host.cli._common import Signals, add_run_arguments, config_from_args, print_refusal
 from pc_host.cli._console import stderr_console, stdout_console
 from pc_host.host import Infeasible, PcHost, Publisher
 from pc_host.trajectory import load_trajectory
@@ -31,25 +30,17 @@ def run(args: argparse.Namespace) -> int:
     out, err = stdout_console(), stderr_console()
     config = config_from_args(args)
     traj = load_trajectory(args.trajectory)
-    tel = config.telemetry
-    opener = None
-    if tel.enabled and not args.no_telemetry:
-        def opener():
-            return Publisher(config.dpram.instance, tel.port, tel.role)
     host = PcHost(config, traj, step=args.step, duration_s=args.duration,
-                  open_publisher=opener, log=lambda m: out.print(m))
-    previous = {s: signal.signal(s, lambda *_: host.request_stop())
-                for s in (signal.SIGINT, signal.SIGTERM)}
+                  open_publisher=Publisher.opener(config, not args.no_telemetry),
+                  log=lambda m: out.print(m))
     try:
-        report = host.run()
+        with Signals(host.request_stop):
+            report = host.run()
     except Infeasible as e:
         return print_refusal(err, e, "spm pc")
     except StartupError as e:
         err.print(f"spm pc: {e}")
         return 2
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
     _render(out, err, report)
     return report.exit_code
 

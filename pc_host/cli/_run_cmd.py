@@ -4,17 +4,14 @@ paper's experiment end to end, into a run folder with its report and figures."""
 from __future__ import annotations
 
 import argparse
-import signal
 
-from pc_host.cli._common import add_run_arguments, config_from_args, print_refusal
+from pc_host.cli._common import Signals, add_run_arguments, config_from_args, print_refusal
 from pc_host.cli._console import stderr_console, stdout_console
 from pc_host.host import Infeasible
 from pc_host.run import render_summary, run_folder
 from pc_host.trajectory import load_trajectory
 from shared.config import nominal_plant
 from shared.errors import StartupError
-
-_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -54,21 +51,6 @@ def _prepare(args):
     return config, traj, run_folder(args.out, traj.name)
 
 
-class _Signals:
-    """SIGINT/SIGTERM -> ``stop()`` while inside; the previous handlers back afterwards."""
-
-    def __init__(self, stop):
-        self.stop, self.previous = stop, {}
-
-    def __enter__(self):
-        self.previous = {s: signal.signal(s, lambda *_: self.stop()) for s in _SIGNALS}
-        return self
-
-    def __exit__(self, *exc):
-        for s, h in self.previous.items():
-            signal.signal(s, h)
-
-
 def run_realtime(args: argparse.Namespace) -> int:
     from pc_host.dashboard import DashboardState, LiveDashboard
     from pc_host.report import write_report
@@ -83,7 +65,7 @@ def run_realtime(args: argparse.Namespace) -> int:
                           sink=DashboardSink(state, live), log=live.event,
                           write_report=write_report)
     try:
-        with _Signals(session.request_stop), live:
+        with Signals(session.request_stop), live:
             result = session.run()
     except Infeasible as e:
         return print_refusal(err, e, "spm run")
@@ -103,7 +85,7 @@ def run_lockstep(args: argparse.Namespace) -> int:
                           duration_s=args.duration, console=err,
                           write_report=write_report)
     try:
-        with _Signals(session.request_stop):
+        with Signals(session.request_stop):
             result = session.run()
     except Infeasible as e:
         return print_refusal(err, e, "spm sim")
