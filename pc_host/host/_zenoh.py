@@ -97,6 +97,15 @@ def open_sessions() -> dict[int, object]:
 class Publisher:
     """The PC's zenoh face: ``telemetry(payload)``, ``status(payload)``; ``close()``."""
 
+    @classmethod
+    def opener(cls, config, wanted: bool = True):
+        """PcHost's ``open_publisher`` for ``config``'s [telemetry] (a call that opens one
+        after the attach), or None when it is off or not ``wanted`` (--no-telemetry)."""
+        tel = config.telemetry
+        if not (wanted and tel.enabled):
+            return None
+        return lambda: cls(config.dpram.instance, tel.port, tel.role)
+
     def __init__(self, instance: str, port: int, role: str = "listen"):
         k = keys(instance)
         self.session = open_session(port, role)

@@ -49,14 +49,9 @@ class RealtimeRun:
         self.sink, self.log = sink, log or (lambda msg: None)
         self.ready_timeout_s = ready_timeout_s
         self.write_report = write_report
-        tel = config.telemetry
-        opener = None
-        if telemetry and tel.enabled:
-            def opener():
-                return Publisher(config.dpram.instance, tel.port, tel.role)
         self.runlog: RunLog | None = None
         self.host = PcHost(config, trajectory, step=step, duration_s=duration_s,
-                           open_publisher=opener, log=self.log)
+                           open_publisher=Publisher.opener(config, telemetry), log=self.log)
         self.dsp: DspProcess | None = None
         self._stop = False
 

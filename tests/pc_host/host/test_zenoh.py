@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 
 import zenoh
 
@@ -14,12 +13,7 @@ from shared.config import load_config
 from shared.servo_states import ServoState
 from shared.telemetry_codec import decode_batch, decode_status
 from tests.pc_host.host.fake_dsp import FakeDsp
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from tests.processes import free_port
 
 
 def _drain(sub) -> list[bytes]:
@@ -44,7 +38,7 @@ def test_loopback_config_names_only_the_loopback_endpoint():
 
 
 def test_telemetry_published_on_zenoh_reaches_a_subscriber():
-    port = _free_port()
+    port = free_port()
     config = load_config(None, [f"dpram.instance='pct-zenoh-{os.getpid()}'",
                                 "host.settle_s=0.05", "telemetry.batch_s=0.02"])
     k = keys(config.dpram.instance)
@@ -78,9 +72,16 @@ def test_a_session_leaves_nothing_in_dev_shm():
     # Zenoh's shared-memory transport would leave /dev/shm/<n>.zenoh behind every process.
     assert json.loads(loopback_config(7447).get_json("transport/shared_memory/enabled")) is False
     before = set(os.listdir("/dev/shm"))
-    session = zenoh.open(loopback_config(_free_port()))
+    session = zenoh.open(loopback_config(free_port()))
     try:
         session.put("spm/test/shm", b"x")
     finally:
         session.close()
     assert {n for n in set(os.listdir("/dev/shm")) - before if n.endswith(".zenoh")} == set()
+
+
+def test_the_publisher_opener_is_none_when_telemetry_is_off_or_not_wanted():
+    on, off = load_config(), load_config(None, ["telemetry.enabled=false"])
+    assert Publisher.opener(off) is None
+    assert Publisher.opener(on, wanted=False) is None
+    assert callable(Publisher.opener(on))          # opens nothing until called
