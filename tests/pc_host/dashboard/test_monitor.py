@@ -6,9 +6,7 @@ import json
 import os
 import select
 import signal
-import socket
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -22,16 +20,10 @@ from pc_host.host._zenoh import loopback_config, router_config
 from shared.errors import StartupError
 from shared.servo_states import Fault, ServoState
 from shared.telemetry_codec import encode_batch, encode_status
-from tests.conftest import REPO
 from tests.pc_host.dashboard.telemetry_rows import rows
+from tests.processes import free_port, spawn_cli
 
 _WAIT_S = 30.0              # bound on any wait for the child (a loaded 2-core machine)
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _status(tick: int) -> bytes:
@@ -42,11 +34,8 @@ def _status(tick: int) -> bytes:
 
 
 def _start(port: int, instance: str, *extra: str) -> subprocess.Popen:
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    return subprocess.Popen(
-        [sys.executable, "-m", "pc_host.cli", "monitor", "--log-s", "0.25",
-         "--set", f"telemetry.port={port}", "--set", f"dpram.instance='{instance}'", *extra],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=REPO, text=True)
+    return spawn_cli("monitor", "--log-s", "0.25", "--set", f"telemetry.port={port}",
+                     "--set", f"dpram.instance='{instance}'", *extra)
 
 
 def _read_until(proc: subprocess.Popen, text: str, lines: list[str]) -> None:
@@ -76,7 +65,7 @@ def _finish(proc: subprocess.Popen, lines: list[str]) -> tuple[int, str]:
 
 
 def test_the_monitor_reports_the_appearance_the_data_and_the_disappearance():
-    port, instance = _free_port(), f"mon-{os.getpid()}"
+    port, instance = free_port(), f"mon-{os.getpid()}"
     # 6 s from the monitor's connection: its retry (at most 1 s), the batches and the
     # disappearance fit on a loaded machine; the monitor ends by --duration.
     proc, lines = _start(port, instance, "--duration", "6"), []
@@ -107,7 +96,7 @@ def test_the_monitor_reports_the_appearance_the_data_and_the_disappearance():
 
 
 def test_an_emulator_already_there_is_present_and_ctrl_c_exits_0():
-    port, instance = _free_port(), f"mon-int-{os.getpid()}"
+    port, instance = free_port(), f"mon-int-{os.getpid()}"
     pub = Publisher(instance, port, "listen")
     try:
         proc, lines = _start(port, instance), []
@@ -123,7 +112,7 @@ def test_an_emulator_already_there_is_present_and_ctrl_c_exits_0():
 
 
 def test_a_batch_of_another_layout_is_refused_and_counted_not_fatal(config):
-    port, instance = _free_port(), f"mon-bad-{os.getpid()}"
+    port, instance = free_port(), f"mon-bad-{os.getpid()}"
     state = DashboardState(config)
     with Monitor(instance, port) as mon:
         pub = Publisher(instance, port, "listen")
@@ -177,7 +166,7 @@ def _poll_until(mon, state, done) -> None:
 
 
 def test_through_a_router_the_monitor_is_a_client_and_sees_a_pc_that_connects_to_it(config):
-    port, instance = _free_port(), f"mon-rt-{os.getpid()}"
+    port, instance = free_port(), f"mon-rt-{os.getpid()}"
     router = _router(port)
     try:
         state = DashboardState(config)
@@ -196,6 +185,6 @@ def test_through_a_router_the_monitor_is_a_client_and_sees_a_pc_that_connects_to
 
 
 def test_no_router_there_is_a_startup_error_naming_it():
-    where = f"tcp/127.0.0.1:{_free_port()}"
+    where = f"tcp/127.0.0.1:{free_port()}"
     with pytest.raises(StartupError, match=f"no zenoh router at {where}"):
         Monitor("nobody", 1, router=where)
