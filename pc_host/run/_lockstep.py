@@ -59,13 +59,7 @@ class LockstepRun:
                     self.config, self.trajectory, mode="lockstep", plant=self.plant,
                     step=self.step, duration_s=self.duration_s, outcome=outcome,
                     exit_code=code, host=result, started=started))
-        res = RunResult(self.folder, code, outcome)
-        if self.write_report is not None:
-            try:
-                res.report = self.write_report(self.folder)
-            except Exception as exc:
-                res.report_error = f"{type(exc).__name__}: {exc}"
-        return res
+        return RunResult(self.folder, code, outcome).add_report(self.write_report)
 
 
 class _ProgressBar:

@@ -35,6 +35,16 @@ class RunResult:
     host: RunReport | None = None
     notes: list[str] = field(default_factory=list)
 
+    def add_report(self, write_report) -> RunResult:
+        """``write_report(folder)`` into ``report``, or why it failed into ``report_error``
+        (the run's data is on disk: say so, do not lose it); nothing if it is None."""
+        if write_report is not None:
+            try:
+                self.report = write_report(self.folder)
+            except Exception as exc:
+                self.report_error = f"{type(exc).__name__}: {exc}"
+        return self
+
 
 class RealtimeRun:
     """One ``spm run``. ``run()`` returns a RunResult; ``request_stop()`` is safe from a
@@ -93,10 +103,4 @@ class RealtimeRun:
                 step=self.step, duration_s=self.duration_s, outcome=outcome, exit_code=code,
                 host=rep if rep is not None else self.host.report, started=started,
                 dsp_log=self.dsp.log_text(), dsp_timing=self.dsp.timing()))
-        result = RunResult(self.folder, code, outcome, host=rep)
-        if self.write_report is not None:
-            try:
-                result.report = self.write_report(self.folder)
-            except Exception as exc:          # the run's data is on disk: say, do not lose
-                result.report_error = f"{type(exc).__name__}: {exc}"
-        return result
+        return RunResult(self.folder, code, outcome, host=rep).add_report(self.write_report)
