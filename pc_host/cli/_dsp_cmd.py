@@ -13,8 +13,7 @@ import os
 import sys
 
 from pc_host.cli._common import config_from_args
-
-MODULE = "dsp_node"
+from pc_host.run._dsp_process import MODULE
 
 
 def add_parser(subparsers, parents) -> None:

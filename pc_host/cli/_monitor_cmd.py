@@ -4,10 +4,9 @@
 from __future__ import annotations
 
 import argparse
-import signal
 import time
 
-from pc_host.cli._common import config_from_args
+from pc_host.cli._common import Signals, config_from_args
 from pc_host.cli._console import stderr_console, stdout_console
 from pc_host.dashboard import DashboardState, LiveDashboard
 from shared.clock import now_ns, seconds_to_ns
@@ -50,9 +49,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(problems, "arguments")
     instance, out = config.dpram.instance, stdout_console()
     stop = []
-    previous = {s: signal.signal(s, lambda *_: stop.append(1))
-                for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with Signals(lambda: stop.append(1)):
         try:
             monitor = Monitor(instance, config.telemetry.port, router=args.connect)
         except ValueError as e:
@@ -80,9 +77,6 @@ def run(args: argparse.Namespace) -> int:
                 for event in monitor.poll(state):
                     say(event)
             c = monitor.counts
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
     out.print(f"spm monitor: {c.rows} telemetry rows in {c.batches} batches, {c.statuses} "
               f"statuses; emulator appeared {c.appeared}, vanished {c.vanished} times; "
               f"{state.missing_ticks} ticks missing", soft_wrap=True)
