@@ -19,23 +19,14 @@ from rich.console import Console
 
 from pc_host.dashboard import DashboardState, LiveDashboard
 from shared.config import load_config
-from shared.records import TELEMETRY
-from shared.servo_states import ServoState
+from tests.pc_host.dashboard.telemetry_rows import rows
 
 
 def batches(n_rows: int, count: int, rng) -> list[tuple[np.ndarray]]:
     """``count`` consecutive batches of ``n_rows`` TELEMETRY rows, RUNNING, with noise."""
-    out, tick = [], 0
-    for _ in range(count):
-        r = np.zeros(n_rows, TELEMETRY)
-        r["feedback"]["tick"] = tick + np.arange(n_rows)
-        r["feedback"]["state"] = ServoState.RUNNING
-        r["feedback"]["e_m"] = rng.normal(0, 1e-5, (n_rows, 6))
-        r["feedback"]["u_n"] = rng.normal(0, 300, (n_rows, 6))
-        r["status"]["lateness_ns"] = rng.integers(0, 50_000, n_rows)
-        out.append((r,))
-        tick += n_rows
-    return out
+    return [(rows(k * n_rows + np.arange(n_rows), e_m=rng.normal(0, 1e-5, (n_rows, 6)),
+                  u_n=rng.normal(0, 300, (n_rows, 6)),
+                  lateness_ns=rng.integers(0, 50_000, n_rows)),) for k in range(count)]
 
 
 def main() -> None:
