@@ -11,10 +11,10 @@ still writes what was recorded; the DSP is stopped and its segment gone whatever
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
-from pc_host.host import PcHost, Publisher, RunReport
+from pc_host.host import PcHost, Publisher
 from pc_host.run._dsp_process import DspProcess
 from pc_host.run._meta import run_meta
 from pc_host.run._tee import Tee
@@ -25,15 +25,13 @@ from pc_host.runlog import CONFIG_FILE, RunLog
 class RunResult:
     """What a run (real time or lock-step) left: its folder, exit code (0: completed without
     a fault), outcome in words, the report (None if it could not be written: ``report_error``
-    says why), and the PC's own RunReport."""
+    says why). The PC's own RunReport is in run.json (``pc``, ``timing``)."""
 
     folder: Path
     exit_code: int
     outcome: str
     report: dict | None = None
     report_error: str = ""
-    host: RunReport | None = None
-    notes: list[str] = field(default_factory=list)
 
     def add_report(self, write_report) -> RunResult:
         """``write_report(folder)`` into ``report``, or why it failed into ``report_error``
@@ -103,4 +101,4 @@ class RealtimeRun:
                 step=self.step, duration_s=self.duration_s, outcome=outcome, exit_code=code,
                 host=rep if rep is not None else self.host.report, started=started,
                 dsp_log=self.dsp.log_text(), dsp_timing=self.dsp.timing()))
-        return RunResult(self.folder, code, outcome, host=rep).add_report(self.write_report)
+        return RunResult(self.folder, code, outcome).add_report(self.write_report)
