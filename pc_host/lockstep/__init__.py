@@ -3,6 +3,7 @@ virtual clock, deterministic and faster than real time (docs/lockstep.md).
 
 - ``run_lockstep(config, trajectory, *, step=False, duration_s=None, sink=None,
   progress=None, checked=False) -> LockstepResult`` (PcHost's RunReport);
+- ``check_lockstep(config, trajectory)``: what it refuses before anything exists;
 - ``lockstep_config(config)``: the configuration one run uses (its own segment, the model
   delay of ``[lockstep]``).
 
@@ -13,8 +14,10 @@ from pc_host.lockstep._harness import (
     IDLE_TICKS,
     PROGRESS_TICKS,
     LockstepResult,
+    check_lockstep,
     lockstep_config,
     run_lockstep,
 )
 
-__all__ = ["IDLE_TICKS", "PROGRESS_TICKS", "LockstepResult", "lockstep_config", "run_lockstep"]
+__all__ = ["IDLE_TICKS", "PROGRESS_TICKS", "LockstepResult", "check_lockstep",
+           "lockstep_config", "run_lockstep"]

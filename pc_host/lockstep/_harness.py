@@ -33,7 +33,7 @@ import time
 
 from dsp_node import ServoLoop
 from hal import create_board
-from pc_host.host import PcHost, RunReport
+from pc_host.host import PcHost, RunReport, require_feasible
 from shared.clock import VirtualClock, now_ns, seconds_to_ticks
 from shared.config import lockstep_problems
 from shared.dpram import Dpram, Side
@@ -89,6 +89,16 @@ class _Pump:
         return max(b for _, b in phases.values()) + self.stop_ticks
 
 
+def check_lockstep(config, trajectory) -> None:
+    """Raise what ``run_lockstep`` refuses before anything exists: ConfigError when
+    ``lockstep_problems`` finds one, ``pc_host.host.Infeasible`` for a trajectory that fails
+    ``spm check``."""
+    problems = lockstep_problems(config)
+    if problems:
+        raise ConfigError(problems, "lock-step")
+    require_feasible(config, trajectory, f"trajectory {trajectory.name}")
+
+
 def run_lockstep(config, trajectory, *, step: bool = False, duration_s: float | None = None,
                  sink=None, progress=None, checked: bool = False) -> LockstepResult:
     """Run ``trajectory`` (pc_host.trajectory) on the simulated board in lock-step: home,
@@ -97,25 +107,20 @@ def run_lockstep(config, trajectory, *, step: bool = False, duration_s: float | 
 
     ``step`` and ``duration_s`` as ``spm pc``'s; ``sink``: the run-log sink (every TELEMETRY
     row from the DSP's first tick, every model the PC wrote); ``progress(done_ticks,
-    total_ticks)`` every PROGRESS_TICKS ticks and once at the end; ``checked``: the caller
-    has refused an infeasible ``trajectory`` already (``pc_host.host.require_feasible``, as
-    ``spm sim`` does before its run folder exists): it is not checked twice. Raises what
-    PcHost raises before motion (``pc_host.host.Infeasible``: nothing was created), ConfigError
-    when ``lockstep_problems`` finds one, StartupError for a board that cannot run in
-    lock-step. ``exit_code`` 0: ran to the end.
+    total_ticks)`` every PROGRESS_TICKS ticks and once at the end. Raises what
+    ``check_lockstep`` raises (nothing was created), unless ``checked``: the caller ran it
+    already (``spm sim``, before its run folder exists), so it is not run twice;
+    StartupError for a board that cannot run in lock-step. ``exit_code`` 0: ran to the end.
     """
     wall0 = time.perf_counter()
-    problems = lockstep_problems(config)
-    if problems:
-        raise ConfigError(problems, "lock-step")
+    if not checked:     # before the segment exists: the attach then finds a fresh DSP
+        check_lockstep(config, trajectory)
     config = lockstep_config(config)
     clock = VirtualClock()
     pump = _Pump(seconds_to_ticks(config.supervisor.rest_time_s + config.host.settle_s,
                                   config.dsp.period_ns), progress)
     pump.host = host = PcHost(config, trajectory, step=step, duration_s=duration_s,
                               sink=sink, clock=clock, wait=pump.wait)
-    if not checked:
-        host.check()    # before the segment exists: the attach then finds a fresh DSP
     board = create_board(config, timing="lockstep")
     dsp_side = None
     try:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from pc_host.host import require_feasible
 from pc_host.run._meta import run_meta
 from pc_host.run._realtime import RunResult
 from pc_host.runlog import RunLog
@@ -33,9 +32,9 @@ class LockstepRun:
         self._stop = True
 
     def run(self) -> RunResult:
-        from pc_host.lockstep import run_lockstep
+        from pc_host.lockstep import check_lockstep, run_lockstep
 
-        require_feasible(self.config, self.trajectory, f"trajectory {self.trajectory.name}")
+        check_lockstep(self.config, self.trajectory)    # refused: no run folder
         runlog = RunLog(self.folder, self.config)
         started = time.time()
         result, outcome, code = None, "", 1

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import pytest
+
 import pc_host.host._host as host_module
 import pc_host.run._lockstep as lockstep_run_module
 from pc_host.feasibility import check_trajectory
 from pc_host.run import LockstepRun
 from pc_host.trajectory import load_trajectory
 from shared.config import load_config
+from shared.errors import ConfigError
 
 
 def test_spm_sim_checks_the_trajectory_once_and_the_run_plan_once(tmp_path, monkeypatch):
@@ -24,3 +27,12 @@ def test_spm_sim_checks_the_trajectory_once_and_the_run_plan_once(tmp_path, monk
     result = LockstepRun(config, traj, tmp_path / "sim").run()
     assert result.exit_code == 0, result.outcome
     assert checked == [traj.name, "run"]
+
+
+def test_a_config_the_harness_refuses_leaves_no_run_folder(tmp_path):
+    folder = tmp_path / "sim"
+    config = load_config(None, ["lockstep.model_delay_ticks=101"])
+    with pytest.raises(ConfigError) as info:
+        LockstepRun(config, load_trajectory("ptp:z=5mm,T=0.5"), folder).run()
+    assert "lockstep.model_delay_ticks: found 101" in str(info.value)
+    assert not folder.exists()
