@@ -59,6 +59,7 @@ class NpyStream:
         self._descr = repr(np.lib.format.dtype_to_descr(self.dtype))
         self._size = len(_header(self._descr, 0))
         self._buffer = np.zeros(chunk_rows, self.dtype)
+        self._bytes = self._buffer.view(np.uint8).reshape(chunk_rows, self.dtype.itemsize)
         self._buffered = 0
         self.rows = 0
         self.rows_on_disk = 0
@@ -74,10 +75,16 @@ class NpyStream:
         """Copy ``rows`` ((n,) or one 0-d record of the stream's dtype) into the stream."""
         rows = rows.reshape(-1) if rows.ndim == 0 else rows
         n, cap = rows.shape[0], self._buffer.shape[0]
+        # Contiguous rows of the stream's dtype (every drain and model) are copied as bytes:
+        # numpy copies a structured row field by field, 7 to 20 x slower (8 us a TELEMETRY row).
+        if rows.dtype == self.dtype and rows.flags.c_contiguous:
+            src, dst = rows.view(np.uint8).reshape(n, self.dtype.itemsize), self._bytes
+        else:
+            src, dst = rows, self._buffer
         done = 0
         while done < n:
             take = min(n - done, cap - self._buffered)
-            self._buffer[self._buffered:self._buffered + take] = rows[done:done + take]
+            dst[self._buffered:self._buffered + take] = src[done:done + take]
             self._buffered += take
             done += take
             if self._buffered == cap:

@@ -54,6 +54,16 @@ def test_round_trip_in_chunks_of_any_size(tmp_path, config):
     assert np.load(tmp_path / "run" / "telemetry.npy").shape == (1000,)   # the one-liner
 
 
+def test_strided_rows_and_contiguous_ones_are_logged_alike(tmp_path, config):
+    tel = telemetry_rows(300)
+    log = RunLog(tmp_path / "run", config, chunk_rows=64)
+    log.telemetry(tel[:100])            # contiguous: copied as bytes
+    log.telemetry(tel[100::2])          # strided: numpy's copy
+    log.close({})
+    np.testing.assert_array_equal(load_run(tmp_path / "run").telemetry,
+                                  np.concatenate([tel[:100], tel[100::2]]))
+
+
 def test_the_config_written_is_the_one_used(tmp_path):
     config = load_config(overrides=["control.lambda_rad_s=45", "platform.mass_kg=90"])
     RunLog(tmp_path / "run", config).close({})
