@@ -5,11 +5,10 @@ from __future__ import annotations
 import argparse
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from pc_host.cli._common import add_trajectory_arguments, config_from_args
-from pc_host.cli._console import stderr_console, stdout_console, styled
+from pc_host.cli._console import ProgressBar, stderr_console, stdout_console, styled
 from pc_host.feasibility import MIN_SAMPLES_PER_PERIOD, check_trajectory, format_time
 from pc_host.trajectory import load_trajectory
 
@@ -36,35 +35,6 @@ def add_parser(subparsers, parents) -> None:
     p.set_defaults(run=run)
 
 
-class _ProgressBar:
-    """A transient bar on ``console`` for long checks, only when it is a terminal."""
-
-    def __init__(self, console: Console) -> None:
-        self._console = console
-        self._progress: Progress | None = None
-        self._task = None
-
-    def __call__(self, done: int, total: int) -> None:
-        if self._progress is None:
-            if total < PROGRESS_MIN_SAMPLES or not self._console.is_terminal:
-                return
-            # No refresh thread: the bar is redrawn when a chunk is done.
-            self._progress = Progress(TextColumn("checking"), BarColumn(),
-                                      MofNCompleteColumn(), TimeRemainingColumn(),
-                                      console=self._console, transient=True,
-                                      auto_refresh=False)
-            self._progress.start()
-            self._task = self._progress.add_task("check", total=total)
-        self._progress.update(self._task, completed=done, refresh=True)
-
-    def __enter__(self) -> _ProgressBar:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._progress is not None:
-            self._progress.stop()
-
-
 def run(args: argparse.Namespace, console: Console | None = None,
         errors: Console | None = None) -> int:
     """The table and notes on ``console`` (stdout), each violation on ``errors`` (stderr)."""
@@ -72,7 +42,7 @@ def run(args: argparse.Namespace, console: Console | None = None,
     errors = errors or stderr_console()
     config = config_from_args(args)
     traj = load_trajectory(args.trajectory)
-    with _ProgressBar(errors) as bar:
+    with ProgressBar(errors, "checking", PROGRESS_MIN_SAMPLES) as bar:
         report = check_trajectory(config, traj, args.rate_hz, progress=bar)
     extra = (f" and {report.feature_samples} feature instants" if report.feature_samples
              else "")

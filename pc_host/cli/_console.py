@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 
 from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.text import Text
 
 
@@ -43,3 +44,34 @@ def stderr_console() -> CliConsole:
 def styled(text: str, style: str) -> Text:
     """``text`` (shown as it is) in ``style``, e.g. styled("VIOLATED", "red")."""
     return Text(text, style=style)
+
+
+class ProgressBar:
+    """``with ProgressBar(console, label) as bar:`` a long job's ``progress(done, total)``
+    callback: a transient bar on ``console``, only when it is a terminal and the job has at
+    least ``min_total`` steps. Redrawn at each call (no refresh thread of rich's, which would
+    take turns with the job)."""
+
+    def __init__(self, console: Console, label: str, min_total: int = 0) -> None:
+        self._console, self._label, self._min_total = console, label, min_total
+        self._progress: Progress | None = None
+        self._task = None
+
+    def __call__(self, done: int, total: int) -> None:
+        if self._progress is None:
+            if total < self._min_total or not self._console.is_terminal:
+                return
+            self._progress = Progress(TextColumn(self._label), BarColumn(),
+                                      MofNCompleteColumn(), TimeRemainingColumn(),
+                                      console=self._console, transient=True,
+                                      auto_refresh=False)
+            self._progress.start()
+            self._task = self._progress.add_task(self._label, total=total)
+        self._progress.update(self._task, completed=done, total=total, refresh=True)
+
+    def __enter__(self) -> ProgressBar:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._progress is not None:
+            self._progress.stop()

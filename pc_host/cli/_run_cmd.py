@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 
 from pc_host.cli._common import Signals, add_run_arguments, config_from_args, print_refusal
-from pc_host.cli._console import stderr_console, stdout_console
+from pc_host.cli._console import ProgressBar, stderr_console, stdout_console
 from pc_host.host import Infeasible
 from pc_host.run import render_summary, run_folder
 from pc_host.trajectory import load_trajectory
@@ -81,12 +81,14 @@ def run_lockstep(args: argparse.Namespace) -> int:
 
     out, err = stdout_console(), stderr_console()
     config, traj, folder = _prepare(args)
+    bar = ProgressBar(err, "lock-step")
     session = LockstepRun(config, traj, folder, plant=args.plant, step=args.step,
-                          duration_s=args.duration, console=err,
-                          write_report=write_report)
+                          duration_s=args.duration, progress=bar)
     try:
         with Signals(session.request_stop):
-            result = session.run()
+            with bar:
+                result = session.run()
+            result.add_report(write_report)     # the bar gone first, as the run is
     except Infeasible as e:
         return print_refusal(err, e, "spm sim")
     return _finish(out, err, result)

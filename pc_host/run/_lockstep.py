@@ -1,8 +1,9 @@
 """``spm sim``'s sequence: the lock-step harness (pc_host.lockstep) into a run folder.
 
 The same check, run folder, run log, run.json and report as ``spm run``; one process on a
-virtual clock, with a progress bar on a terminal. A stop request ends the harness at the next
-progress call; what was recorded is still written.
+virtual clock; ``progress(done_ticks, total_ticks)`` (spm sim's bar on a terminal) as the
+harness calls it. A stop request ends the harness at the next progress call; what was
+recorded is still written.
 """
 
 from __future__ import annotations
@@ -20,12 +21,14 @@ class StopRequested(Exception):
 
 
 class LockstepRun:
+    """One ``spm sim``. ``run()`` returns a RunResult without its report (the caller's
+    ``add_report``); ``request_stop()`` is safe from a signal handler."""
+
     def __init__(self, config, trajectory, folder: Path, *, plant: str = "default",
-                 step: bool = False, duration_s: float | None = None, console=None,
-                 write_report=None):
+                 step: bool = False, duration_s: float | None = None, progress=None):
         self.config, self.trajectory, self.folder = config, trajectory, Path(folder)
         self.plant, self.step, self.duration_s = plant, step, duration_s
-        self.console, self.write_report = console, write_report
+        self.progress = progress
         self._stop = False
 
     def request_stop(self) -> None:
@@ -38,47 +41,25 @@ class LockstepRun:
         runlog = RunLog(self.folder, self.config)
         started = time.time()
         result, outcome, code = None, "", 1
-        with _ProgressBar(self.console) as bar:
-            def progress(done: int, total: int) -> None:
-                bar.update(done, total)
-                if self._stop:
-                    raise StopRequested
-            try:
-                result = run_lockstep(self.config, self.trajectory, step=self.step,
-                                      duration_s=self.duration_s, sink=runlog,
-                                      progress=progress, checked=True)
-                outcome, code = result.outcome, result.exit_code
-            except StopRequested:
-                outcome = "stopped on request"
-            except BaseException as exc:
-                outcome = f"{type(exc).__name__}: {exc}"
-                raise
-            finally:
-                runlog.close(run_meta(
-                    self.config, self.trajectory, mode="lockstep", plant=self.plant,
-                    step=self.step, duration_s=self.duration_s, outcome=outcome,
-                    exit_code=code, host=result, started=started))
-        return RunResult(self.folder, code, outcome).add_report(self.write_report)
 
-
-class _ProgressBar:
-    """A rich progress bar on a terminal console; nothing otherwise."""
-
-    def __init__(self, console):
-        self.console, self.progress, self.task = console, None, None
-
-    def __enter__(self):
-        if self.console is not None and self.console.is_terminal:
-            from rich.progress import Progress
-            self.progress = Progress(console=self.console, transient=True)
-            self.progress.start()
-            self.task = self.progress.add_task("lock-step", total=None)
-        return self
-
-    def update(self, done: int, total: int) -> None:
-        if self.progress is not None:
-            self.progress.update(self.task, completed=done, total=total)
-
-    def __exit__(self, *exc):
-        if self.progress is not None:
-            self.progress.stop()
+        def progress(done: int, total: int) -> None:
+            if self.progress is not None:
+                self.progress(done, total)
+            if self._stop:
+                raise StopRequested
+        try:
+            result = run_lockstep(self.config, self.trajectory, step=self.step,
+                                  duration_s=self.duration_s, sink=runlog,
+                                  progress=progress, checked=True)
+            outcome, code = result.outcome, result.exit_code
+        except StopRequested:
+            outcome = "stopped on request"
+        except BaseException as exc:
+            outcome = f"{type(exc).__name__}: {exc}"
+            raise
+        finally:
+            runlog.close(run_meta(
+                self.config, self.trajectory, mode="lockstep", plant=self.plant,
+                step=self.step, duration_s=self.duration_s, outcome=outcome,
+                exit_code=code, host=result, started=started))
+        return RunResult(self.folder, code, outcome)

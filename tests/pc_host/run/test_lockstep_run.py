@@ -24,9 +24,13 @@ def test_spm_sim_checks_the_trajectory_once_and_the_run_plan_once(tmp_path, monk
         monkeypatch.setattr(module, "check_trajectory", counting, raising=False)
     traj = load_trajectory("ptp:z=5mm,T=0.5")
     config = load_config(None, ["host.settle_s=0.1"])
-    result = LockstepRun(config, traj, tmp_path / "sim").run()
+    calls = []
+    result = LockstepRun(config, traj, tmp_path / "sim",
+                         progress=lambda done, total: calls.append((done, total))).run()
     assert result.exit_code == 0, result.outcome
     assert checked == [traj.name, "run"]
+    assert len(calls) >= 2 and calls[-1][0] == calls[-1][1]     # ends at the whole run
+    assert all(done <= total for done, total in calls)
 
 
 def test_a_config_the_harness_refuses_leaves_no_run_folder(tmp_path):
