@@ -146,7 +146,7 @@ def test_unlinking_a_segment_that_is_gone_is_a_no_op():
 
 def test_a_zenoh_session_left_open_is_closed_and_named():
     from pc_host.host import _zenoh
-    from tests.pc_host.host.test_zenoh import _free_port
+    from tests.processes import free_port as _free_port
 
     before = leaks.zenoh_sessions()
     session = _zenoh.open_session(_free_port())
