@@ -11,10 +11,10 @@ still writes what was recorded; the DSP is stopped and its segment gone whatever
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
-from pc_host.host import PcHost, Publisher, RunReport
+from pc_host.host import PcHost, Publisher
 from pc_host.run._dsp_process import DspProcess
 from pc_host.run._meta import run_meta
 from pc_host.run._tee import Tee
@@ -25,15 +25,23 @@ from pc_host.runlog import CONFIG_FILE, RunLog
 class RunResult:
     """What a run (real time or lock-step) left: its folder, exit code (0: completed without
     a fault), outcome in words, the report (None if it could not be written: ``report_error``
-    says why), and the PC's own RunReport."""
+    says why). The PC's own RunReport is in run.json (``pc``, ``timing``)."""
 
     folder: Path
     exit_code: int
     outcome: str
     report: dict | None = None
     report_error: str = ""
-    host: RunReport | None = None
-    notes: list[str] = field(default_factory=list)
+
+    def add_report(self, write_report) -> RunResult:
+        """``write_report(folder)`` into ``report``, or why it failed into ``report_error``
+        (the run's data is on disk: say so, do not lose it); nothing if it is None."""
+        if write_report is not None:
+            try:
+                self.report = write_report(self.folder)
+            except Exception as exc:
+                self.report_error = f"{type(exc).__name__}: {exc}"
+        return self
 
 
 class RealtimeRun:
@@ -49,14 +57,9 @@ class RealtimeRun:
         self.sink, self.log = sink, log or (lambda msg: None)
         self.ready_timeout_s = ready_timeout_s
         self.write_report = write_report
-        tel = config.telemetry
-        opener = None
-        if telemetry and tel.enabled:
-            def opener():
-                return Publisher(config.dpram.instance, tel.port, tel.role)
         self.runlog: RunLog | None = None
         self.host = PcHost(config, trajectory, step=step, duration_s=duration_s,
-                           open_publisher=opener, log=self.log)
+                           open_publisher=Publisher.opener(config, telemetry), log=self.log)
         self.dsp: DspProcess | None = None
         self._stop = False
 
@@ -98,10 +101,4 @@ class RealtimeRun:
                 step=self.step, duration_s=self.duration_s, outcome=outcome, exit_code=code,
                 host=rep if rep is not None else self.host.report, started=started,
                 dsp_log=self.dsp.log_text(), dsp_timing=self.dsp.timing()))
-        result = RunResult(self.folder, code, outcome, host=rep)
-        if self.write_report is not None:
-            try:
-                result.report = self.write_report(self.folder)
-            except Exception as exc:          # the run's data is on disk: say, do not lose
-                result.report_error = f"{type(exc).__name__}: {exc}"
-        return result
+        return RunResult(self.folder, code, outcome).add_report(self.write_report)
