@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+from shared.dpram import reap
 from tests.conftest import REPO
 
 
@@ -42,6 +43,18 @@ def kill(p: subprocess.Popen | None) -> tuple[str, str]:
     if p.poll() is None:
         p.kill()
     return p.communicate(timeout=10)
+
+
+def kill_dsp(p: subprocess.Popen | None, instance: str) -> None:
+    """``kill`` for a test's own DSP of ``instance``: if it had to be killed (the test failed
+    midway), also remove the segment it could not (never a live one: ``reap``). A DSP that
+    ended by itself is left to the test's own check that it removed its segment."""
+    if p is None:
+        return
+    running = p.poll() is None
+    kill(p)
+    if running:
+        reap(instance, 0)
 
 
 def free_port() -> int:

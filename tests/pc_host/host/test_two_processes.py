@@ -11,7 +11,7 @@ import os
 import signal
 
 from shared.dpram import segment_path
-from tests.processes import kill, spawn_cli, wait_for_line
+from tests.processes import kill, kill_dsp, spawn_cli, wait_for_line
 
 READY_TIMEOUT_S = 90.0       # imports and the DSP's warm-up on a loaded 2-core machine
 RUN_TIMEOUT_S = 90.0
@@ -38,6 +38,6 @@ def test_spm_dsp_and_spm_pc_run_a_trajectory_to_the_end_and_leave_nothing():
         assert "ticks served" in dsp_out
     finally:
         kill(pc)
-        kill(dsp)
+        kill_dsp(dsp, instance)
     assert not os.path.exists(segment_path(instance))            # its creator removed it
     assert not os.path.exists(segment_path(instance) + ".bell")
