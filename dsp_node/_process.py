@@ -12,7 +12,6 @@ the board closed, the segment removed, the timing summary printed, exit 0.
 from __future__ import annotations
 
 import argparse
-import ctypes
 import gc
 import json
 import os
@@ -21,10 +20,9 @@ import sys
 
 from dsp_node._loop import ServoLoop
 from dsp_node._servo import ServoCore
+from shared import realtime
 from shared.errors import SpmError
 from shared.latency import Quantiles, measure_floor
-
-_MCL_CURRENT, _MCL_FUTURE = 1, 2
 
 
 def parser() -> argparse.ArgumentParser:
@@ -32,10 +30,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--config", metavar="FILE", help="TOML laid over the built-in defaults")
     p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
                    dest="overrides", help="override one key (TOML value); repeatable")
-    p.add_argument("--rt-priority", type=int, default=20, metavar="N",
-                   help="SCHED_FIFO priority where permitted (0: leave the scheduler alone)")
-    p.add_argument("--cpu", type=int, default=None, metavar="N", help="pin to CPU N")
-    p.add_argument("--no-mlock", action="store_true", help="do not lock memory")
+    realtime.add_arguments(p)
     p.add_argument("--duration-s", type=float, default=None,
                    help="stop by itself after this long (benchmarks, tests)")
     p.add_argument("--floor-s", type=float, default=1.0, metavar="S",
@@ -44,26 +39,6 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--timing-json", metavar="PATH", default=None,
                    help="write the timing summary (loop and floor) to PATH as JSON at the end")
     return p
-
-
-def realtime_setup(priority: int, cpu: int | None, mlock: bool) -> list[str]:
-    """Apply what is permitted; returns what was not (for one warning)."""
-    refused = []
-    if cpu is not None:
-        try:
-            os.sched_setaffinity(0, {cpu})
-        except OSError as exc:
-            refused.append(f"CPU affinity {cpu} ({exc.strerror})")
-    if priority > 0:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-        except (OSError, AttributeError) as exc:
-            refused.append(f"SCHED_FIFO {priority} ({getattr(exc, 'strerror', exc)})")
-    if mlock:
-        libc = ctypes.CDLL(None, use_errno=True)
-        if libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) != 0:
-            refused.append(f"mlockall ({os.strerror(ctypes.get_errno())})")
-    return refused
 
 
 def warm_up(config, board) -> None:
@@ -135,9 +110,9 @@ def _run(args, stop) -> int:
         board = create_board(config, timing="realtime")
         board.configure(now_ns())
         warm_up(config, board)
-        refused = realtime_setup(args.rt_priority, args.cpu, not args.no_mlock)
-        if refused:
-            print("spm dsp: warning: not permitted here: " + "; ".join(refused),
+        rt = realtime.apply(realtime.options_of(args))     # held until the process ends
+        if rt.refused:
+            print("spm dsp: warning: not permitted here: " + "; ".join(rt.refused),
                   file=sys.stderr)
         # The floor with the loop's own settings (scheduler, affinity, memory lock), just
         # before it (the board still inactive: no watchdog to feed): the machine's share of

@@ -1,22 +1,24 @@
 """Benchmark of the DSP servo inside its running 1 ms loop, beside the machine's floor.
 
-The phases of one run, each ``--seconds`` long, paced alike (absolute deadlines, sleep to
-200 us before each, then spin; SCHED_FIFO, mlockall where permitted):
+Phases, paced alike (absolute deadlines, sleep to 200 us before each, then spin; the
+real-time settings of shared.realtime where permitted: SCHED_FIFO 50, mlockall, the CPU
+wake-up latency request), alternated over ``--rounds`` rounds (a host stall lands in a few
+ms of one phase: alternating spreads what the machine does over all of them alike), each
+``--seconds`` in all:
 
-- ``floor`` (before the servo phases and again after them: a stall lands in one or the
-  other): a bare loop that only waits for its deadlines (shared.latency.measure_floor): the
-  lateness and the missed deadlines this machine imposes whatever runs;
+- ``floor``: a bare loop that only waits for its deadlines (shared.latency.measure_floor):
+  the lateness and the missed deadlines this machine imposes whatever runs;
 - ``loopback``: the servo RUNNING on the ``loopback`` board (device logic, no physics),
   holding a slow sine from the setpoint FIFO, its PC side (beat, push) in the same thread;
 - ``sim``: the same on the simulated board in real time; the plant's share (its register
   read and write, which advance MuJoCo) is timed apart.
 
-Figures are microseconds (p50, p99, p99.9, max). Targets (issue 10): compute with loopback
-median <= 30 us, p99 <= 150 us; lateness p99 <= 100 us; overruns <= 1.5 x the floor's.
-A hot figure (the tick alone, back to back) is printed for reference.
+Figures are microseconds (p50, p99, p99.9, max) over all rounds. Targets (issue 10): compute
+with loopback median <= 30 us, p99 <= 150 us; lateness p99 <= 100 us; overruns <= 1.5 x the
+floor's. A hot figure (the tick alone, back to back) is printed for reference.
 
-    PYTHONPATH=$PWD .venv/bin/python scripts/bench_servo.py [--seconds 10] [--no-rt]
-        [--boards loopback,sim]
+    PYTHONPATH=$PWD .venv/bin/python scripts/bench_servo.py [--seconds 10] [--rounds 5]
+        [--boards loopback,sim] [--rt-priority N] [--no-mlock] [--cpu-latency-us N]
 """
 
 from __future__ import annotations
@@ -29,16 +31,19 @@ import time
 import numpy as np
 
 from dsp_node import ServoCore, ServoLoop, start_model
-from dsp_node._process import realtime_setup, warm_up
+from dsp_node._process import warm_up
 from dsp_node._timing import LoopTiming
 from hal import create_board
+from shared import realtime
 from shared.clock import now_ns, seconds_to_ticks
 from shared.config import load_config
 from shared.dpram import Command, Dpram, Side
-from shared.latency import Quantiles, measure_floor
+from shared.latency import Quantiles, measure_floor, new_histogram
 from shared.records import DYNAMICS, SETPOINT
 
-TARGETS = {"compute p50": 30.0, "compute p99": 150.0, "lateness p99": 100.0}
+# Issue 10's targets with the loopback board: us, and the overruns' ratio to the floor's.
+TARGETS = {"compute p50": 30.0, "compute p99": 150.0, "lateness p99": 100.0,
+           "overruns / floor": 1.5}
 
 
 class _Timed:
@@ -204,58 +209,100 @@ def _fmt(q: Quantiles) -> str:
     return q.line("").lstrip()
 
 
+def _merged(hists):
+    """One HdrHistogram of several (the rounds of one phase)."""
+    total = new_histogram()
+    for h in hists:
+        total.add(h)
+    return total
+
+
+def _at_least(h, value: int) -> int:
+    """Values recorded in ``h`` at ``value`` or above (to its 3 significant digits)."""
+    return sum(it.count_at_value_iterated_to for it in h.get_recorded_iterator()
+               if h.get_highest_equivalent_value(it.value_iterated_to) >= value)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seconds", type=float, default=10.0)
-    ap.add_argument("--no-rt", action="store_true", help="no SCHED_FIFO, no mlockall")
+    ap.add_argument("--seconds", type=float, default=10.0,
+                    help="seconds of each phase in all (split over the rounds; default 10)")
+    ap.add_argument("--rounds", type=int, default=5,
+                    help="floor and servo phases alternate this many times (default 5)")
     ap.add_argument("--boards", default="loopback,sim",
-                    help="the servo phases to run, in order (default loopback,sim)")
+                    help="the servo phases of a round, in order (default loopback,sim)")
+    realtime.add_arguments(ap, priority=50)
     args = ap.parse_args()
+    if args.rounds < 1 or args.seconds <= 0:
+        ap.error(f"found --rounds {args.rounds} --seconds {args.seconds:g}, expected >= 1 "
+                 "and > 0")
     instance = f"bench-servo-{os.getpid()}"
     config = load_config(overrides=[f'dpram.instance="{instance}"'])
-    period = config.dsp.period_ns
-    refused = [] if args.no_rt else realtime_setup(50, None, True)
-    print(f"real-time settings refused: {refused or 'none'}; SCHED_FIFO "
-          f"{'off' if args.no_rt else 'asked'}; {args.seconds:g} s a phase")
-    fifo = "refused" if args.no_rt or any("SCHED_FIFO" in r for r in refused) else "granted"
-    print(f"SCHED_FIFO here: {fifo}")
+    period, block_s = config.dsp.period_ns, args.seconds / args.rounds
+    rt = realtime.apply(realtime.options_of(args))
+    print(f"real-time settings refused: {'; '.join(rt.refused) or 'none'}; "
+          f"{args.rounds} rounds of {block_s:g} s a phase")
+    fifo = ("not asked" if args.rt_priority == 0 else
+            "refused" if any("SCHED_FIFO" in r for r in rt.refused) else "granted")
+    qos = "not held" if rt.cpu_latency_us is None else f"held at {rt.cpu_latency_us} us"
+    print(f"SCHED_FIFO here: {fifo}; CPU wake-up latency request (PM QoS): {qos}")
     print(f"hot tick (core.step alone, loopback feedback): {_fmt(hot(config))}")
     r, w = hot_board(config)
     print(f"hot loopback Board.read: {_fmt(r)}")
     print(f"hot loopback Board.write: {_fmt(w)}")
+    boards = args.boards.split(",")
     gc.collect()
     gc.freeze()
     gc.disable()
-    rows = []
+    floors, runs = [], {name: [] for name in boards}
     try:
-        # The floor before and after the servo phases (a stall lands in one or the other:
-        # the two bracket what the machine did meanwhile).
-        floors = [measure_floor(args.seconds, period)]
-        for name in args.boards.split(","):
-            t, plant, state, faults = servo(config, name, args.seconds)
-            rows.append((name, t, plant, state, faults))
-        floors.append(measure_floor(args.seconds, period))
+        # The floor and the servo phases alternate in short rounds, so that what the
+        # machine does meanwhile (a host stall lands in a few ms of one phase) falls on both
+        # alike, and their sums are compared.
+        for _ in range(args.rounds):
+            floors.append(measure_floor(block_s, period))
+            for name in boards:
+                runs[name].append(servo(config, name, block_s))
     finally:
         gc.enable()
-    for when, fl in zip(("before", "after"), floors):
-        print(f"{when}: {fl.line()}")
-    for name, t, plant, state, faults in rows:
-        print(f"{name:<9} ticks {t.ticks:6d}  overruns {t.overruns:5d}  (state at end {state}, "
-              f"faults 0x{faults:x})")
-        print(f"  lateness {_fmt(Quantiles.of(t.lateness))}")
-        print(f"  compute  {_fmt(Quantiles.of(t.compute))}  (read -> write)")
-        print(f"  servo    {_fmt(Quantiles.of(t.core.compute))}  (core.step alone)")
-        if plant is not None:
-            print(f"  plant    {_fmt(Quantiles.of(plant.compute))}  (sim port read + write)")
-    if not rows or rows[0][0] != "loopback":
+        rt.release()
+    floor_overruns = sum(f.overruns for f in floors)
+    print(f"floor: a bare paced loop, {sum(f.ticks for f in floors)} ticks: "
+          f"{floor_overruns} deadlines missed (rounds: {[f.overruns for f in floors]}), "
+          f"{sum(f.gaps_1ms for f in floors)} wake-ups >= 1 ms late, "
+          f"{sum(f.gaps_10ms for f in floors)} >= 10 ms, worst "
+          f"{max(f.lateness.max for f in floors) / 1e6:.2f} ms; lateness p99 by round "
+          f"{[round(f.lateness.p99 / 1e3, 1) for f in floors]} us")
+    rows = {}
+    for name in boards:
+        rounds = runs[name]
+        overruns = [t.overruns for t, *_ in rounds]
+        lat_h = _merged(t.lateness for t, *_ in rounds)
+        lat, gaps = Quantiles.of(lat_h), _at_least(lat_h, 1_000_000)
+        comp = Quantiles.of(_merged(t.compute for t, *_ in rounds))
+        core = Quantiles.of(_merged(t.core.compute for t, *_ in rounds))
+        ends = sorted({f"{state}/0x{faults:x}" for _, _, state, faults in rounds})
+        print(f"{name:<9} ticks {sum(t.ticks for t, *_ in rounds):6d}  overruns "
+              f"{sum(overruns):5d} (rounds: {overruns}), {gaps} wake-ups >= 1 ms late  "
+              f"(state/faults at the ends: {', '.join(ends)})")
+        print(f"  lateness {_fmt(lat)}")
+        print(f"  compute  {_fmt(comp)}  (read -> write)")
+        print(f"  servo    {_fmt(core)}  (core.step alone)")
+        if rounds[0][1] is not None:
+            plant = Quantiles.of(_merged(p.compute for _, p, *_ in rounds))
+            print(f"  plant    {_fmt(plant)}  (sim port read + write)")
+        rows[name] = (sum(overruns), gaps, lat, comp)
+    if "loopback" not in rows:
         return
-    lb = rows[0][1]
-    c, lat = Quantiles.of(lb.compute), Quantiles.of(lb.lateness)
-    floor_overruns = sum(f.overruns for f in floors) / len(floors)
-    print("targets (loopback): compute p50 {:.1f} <= 30, p99 {:.1f} <= 150, lateness p99 "
-          "{:.1f} <= 100 us, overruns {} <= 1.5 x floor {:g} (the mean of before and "
-          "after)".format(c.p50 / 1e3, c.p99 / 1e3, lat.p99 / 1e3, lb.overruns, floor_overruns)
-          + f" (ratio {lb.overruns / max(floor_overruns, 1):.2f})")
+    over, gaps, lat, c = rows["loopback"]
+    floor_gaps = sum(f.gaps_1ms for f in floors)
+    found = {"compute p50": c.p50 / 1e3, "compute p99": c.p99 / 1e3,
+             "lateness p99": lat.p99 / 1e3, "overruns / floor": over / max(floor_overruns, 1)}
+    print("targets (loopback): " + ", ".join(
+        f"{k} {v:.2f} <= {TARGETS[k]:g} {'met' if v <= TARGETS[k] else 'NOT MET'}"
+        for k, v in found.items())
+        + f" (overruns {over} vs the floor's {floor_overruns}; the wake-ups >= 1 ms late "
+        f"behind them {gaps} vs {floor_gaps})")
 
 
 if __name__ == "__main__":

@@ -14,16 +14,14 @@ import sys
 
 from pc_host.cli._common import config_from_args
 from pc_host.run._dsp_process import MODULE
+from shared import realtime
 
 
 def add_parser(subparsers, parents) -> None:
     p = subparsers.add_parser(
         "dsp", parents=parents,
         help="run the DSP servo process (creates the dual-port RAM; SIGINT stops it)")
-    p.add_argument("--rt-priority", type=int, default=20, metavar="N",
-                   help="SCHED_FIFO priority where permitted (0: do not ask)")
-    p.add_argument("--cpu", type=int, default=None, metavar="N", help="pin the loop to CPU N")
-    p.add_argument("--no-mlock", action="store_true", help="do not lock memory (mlockall)")
+    realtime.add_arguments(p)
     p.add_argument("--duration-s", type=float, default=None, metavar="S",
                    help="stop by itself after S seconds (benchmarks)")
     p.add_argument("--floor-s", type=float, default=1.0, metavar="S",
@@ -34,15 +32,11 @@ def add_parser(subparsers, parents) -> None:
 
 def dsp_argv(args: argparse.Namespace) -> list[str]:
     """The DSP process's command line for these arguments."""
-    argv = [sys.executable, "-m", MODULE, "--rt-priority", str(args.rt_priority)]
+    argv = [sys.executable, "-m", MODULE, *realtime.argv_of(realtime.options_of(args))]
     if args.config is not None:
         argv += ["--config", str(args.config)]
     for item in args.overrides:
         argv += ["--set", item]
-    if args.cpu is not None:
-        argv += ["--cpu", str(args.cpu)]
-    if args.no_mlock:
-        argv.append("--no-mlock")
     if args.duration_s is not None:
         argv += ["--duration-s", repr(args.duration_s)]
     argv += ["--floor-s", repr(args.floor_s)]
