@@ -63,16 +63,18 @@ def warm_up(config, board) -> None:
         scratch.step(fb, sp if i % 2 else None, None, 0, True, i * config.dsp.period_ns)
 
 
-def write_timing_json(path: str, loop: ServoLoop, floor) -> None:
-    """The loop's timing and the floor as JSON (for a launcher's run report); written beside
-    and renamed, so a reader never sees half a file."""
+def write_timing_json(path: str, loop: ServoLoop, floor, rt: realtime.Applied) -> None:
+    """The loop's timing, the floor and the real-time settings refused or held as JSON (for
+    a launcher's run report); written beside and renamed, so a reader never sees half a
+    file."""
     t = loop.timing
     doc = {"ticks": t.ticks, "overruns": t.overruns,
            "lateness_ns": Quantiles.of(t.lateness).as_dict(),
            "compute_ns": Quantiles.of(t.compute).as_dict(),
            "idle_watchdog_rearms": loop.core.supervisor.idle_rearms,
            "internal_errors": loop.internal_errors,
-           "floor": None if floor is None else floor.as_dict()}
+           "floor": None if floor is None else floor.as_dict(),
+           "realtime": {"refused": rt.refused, "cpu_latency_us": rt.cpu_latency_us}}
     tmp = f"{path}.tmp"
     with open(tmp, "w") as f:
         json.dump(doc, f, indent=1)
@@ -145,7 +147,7 @@ def _run(args, stop) -> int:
         if floor is not None:
             print(floor.line(), flush=True)
         if args.timing_json:
-            write_timing_json(args.timing_json, loop, floor)
+            write_timing_json(args.timing_json, loop, floor, rt)
         return 0
     finally:
         if board is not None:

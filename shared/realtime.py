@@ -51,11 +51,14 @@ class RealtimeOptions:
                              "asked) or a latency >= 0 us")
 
 
-def add_arguments(parser: argparse.ArgumentParser, priority: int = 20) -> None:
+def add_arguments(parser: argparse.ArgumentParser, priority: int = 20,
+                  whose: str = "") -> None:
     """The options on a command line: ``--rt-priority N``, ``--cpu N``, ``--no-mlock``,
-    ``--cpu-latency-us N`` (defaults those of RealtimeOptions, ``priority`` for the first)."""
-    g = parser.add_argument_group("real-time settings (applied where permitted; one warning "
-                                  "names what is refused)")
+    ``--cpu-latency-us N`` (defaults those of RealtimeOptions, ``priority`` for the first),
+    in a group titled with ``whose`` they are (e.g. "of the DSP process")."""
+    g = parser.add_argument_group(f"real-time settings{' ' + whose if whose else ''} "
+                                  "(applied where permitted; one warning names what is "
+                                  "refused)")
     g.add_argument("--rt-priority", type=_bounded(0, 99, "0 (do not ask) or 1..99"),
                    default=priority, metavar="N",
                    help=f"SCHED_FIFO priority (default {priority}; 0: do not ask)")

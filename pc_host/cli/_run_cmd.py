@@ -10,6 +10,7 @@ from pc_host.cli._console import ProgressBar, stderr_console, stdout_console
 from pc_host.host import Infeasible
 from pc_host.run import render_summary, run_folder
 from pc_host.trajectory import load_trajectory
+from shared import realtime
 from shared.config import nominal_plant
 from shared.errors import StartupError
 
@@ -33,6 +34,7 @@ def add_parser(subparsers, parents) -> None:
                     "the same clean-up. Exit 0 only for a run completed without a fault.")
     _common(p)
     p.add_argument("--no-telemetry", action="store_true", help="do not open zenoh")
+    realtime.add_arguments(p, whose="of the DSP process")
     p.set_defaults(run=run_realtime)
     s = subparsers.add_parser(
         "sim", parents=parents, help="the same experiment in lock-step (virtual time)",
@@ -63,7 +65,8 @@ def run_realtime(args: argparse.Namespace) -> int:
     session = RealtimeRun(config, traj, folder, plant=args.plant, step=args.step,
                           duration_s=args.duration, telemetry=not args.no_telemetry,
                           sink=DashboardSink(state, live), log=live.event,
-                          write_report=write_report)
+                          write_report=write_report,
+                          realtime=realtime.options_of(args))
     try:
         with Signals(session.request_stop), live:
             result = session.run()

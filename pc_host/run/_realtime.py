@@ -19,6 +19,7 @@ from pc_host.run._dsp_process import DspProcess
 from pc_host.run._meta import run_meta
 from pc_host.run._tee import Tee
 from pc_host.runlog import CONFIG_FILE, RunLog
+from shared.realtime import RealtimeOptions, argv_of
 
 
 @dataclass
@@ -51,12 +52,13 @@ class RealtimeRun:
     def __init__(self, config, trajectory, folder: Path, *, plant: str = "default",
                  step: bool = False, duration_s: float | None = None, telemetry: bool = True,
                  sink=None, log=None, ready_timeout_s: float = 180.0,
-                 write_report=None):
+                 write_report=None, realtime: RealtimeOptions | None = None):
         self.config, self.trajectory, self.folder = config, trajectory, Path(folder)
         self.plant, self.step, self.duration_s = plant, step, duration_s
         self.sink, self.log = sink, log or (lambda msg: None)
         self.ready_timeout_s = ready_timeout_s
         self.write_report = write_report
+        self.realtime = realtime or RealtimeOptions()     # the DSP's real-time settings
         self.runlog: RunLog | None = None
         self.host = PcHost(config, trajectory, step=step, duration_s=duration_s,
                            open_publisher=Publisher.opener(config, telemetry), log=self.log)
@@ -73,7 +75,8 @@ class RealtimeRun:
         self.host.sink = Tee(self.runlog, self.sink)
         config_file = self.folder / CONFIG_FILE        # written by RunLog: the DSP loads it
         self.dsp = DspProcess(config_file, self.folder / "dsp.log", self.config.dpram,
-                              timing_file=self.folder / "dsp_timing.json")
+                              timing_file=self.folder / "dsp_timing.json",
+                              extra_args=tuple(argv_of(self.realtime)))
         started = time.time()
         rep, outcome, code = None, "", 1
         try:

@@ -79,4 +79,8 @@ def render_summary(report: dict, result) -> Group:
             f"{dsp['ticks']} ticks; a bare loop {f['overruns']} in {f['ticks']} ticks just "
             f"before it ({f['gaps_over_1ms']} wake-ups >= 1 ms late, worst "
             f"{_q(f.get('lateness_ns'), 'max', 1e-6, 2)} ms)"))
+    refused = ((dsp or {}).get("realtime") or {}).get("refused")
+    if refused:
+        parts.append(Text("the DSP ran without these real-time settings (not permitted "
+                          "here): " + "; ".join(refused), style="yellow"))
     return Group(*parts)

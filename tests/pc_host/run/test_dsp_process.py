@@ -37,6 +37,9 @@ def test_start_ready_stop_leaves_no_process_and_no_segment(tmp_path):
         timing = dsp.timing()                     # and written as JSON for the run report
         assert timing["ticks"] > 0 and timing["lateness_ns"]["count"] == timing["ticks"]
         assert timing["floor"]["ticks"] == 1000   # 1 s of 1 ms wake-ups before ready
+        rt = timing["realtime"]                   # the defaults asked: held, or said refused
+        held = rt["cpu_latency_us"] == 0
+        assert held != any(r.startswith("CPU latency 0 us") for r in rt["refused"])
     finally:
         dsp.stop(timeout_s=5.0)
 

@@ -35,6 +35,17 @@ def test_the_summary_shows_errors_in_um_and_mdeg_and_the_floor(config, tmp_path)
     assert "leg 1" in text and "leg 6" in text
     assert "the DSP loop missed 7 deadlines in 5000 ticks; a bare loop 3 in 1000" in text
     assert "worst 4.20 ms" in text
+    assert "real-time settings" not in text      # none refused: nothing said
+
+
+def test_the_summary_names_the_real_time_settings_the_dsp_was_refused(config, tmp_path):
+    refused = ["SCHED_FIFO 20 (Operation not permitted)", "mlockall (Cannot allocate memory)"]
+    dsp = {"ticks": 10, "overruns": 0, "floor": None,
+           "realtime": {"refused": refused, "cpu_latency_us": None}}
+    run = synthetic_run(config, meta={"mode": "realtime", "timing": {"dsp": dsp}})
+    text = " ".join(_text(compute_report(run), RunResult(tmp_path, 0, "done")).split())
+    assert ("the DSP ran without these real-time settings (not permitted here): SCHED_FIFO 20 "
+            "(Operation not permitted); mlockall (Cannot allocate memory)") in text
 
 
 def test_a_run_that_did_not_complete_says_why_and_lockstep_shows_no_lateness(config, tmp_path):
