@@ -7,6 +7,7 @@ message never says "leg 0" and an argument is never off by one.
 
 from __future__ import annotations
 
+import math
 import operator
 
 from shared.records import N_LEGS
@@ -15,6 +16,10 @@ from shared.records import N_LEGS
 # position; alpha, beta, gamma rotate about x, y, z (R = Rz(gamma) Ry(beta) Rx(alpha)).
 POSE_AXES = ("x", "y", "z", "alpha", "beta", "gamma")
 POSE_UNITS = ("m", "m", "m", "rad", "rad", "rad")
+# How a pose and a pose error are shown (the paper's Figs. 3 and 4): (factor from the SI
+# value, unit) per axis.
+POSE_DISPLAY = ((1e3, "mm"),) * 3 + ((math.degrees(1.0), "deg"),) * 3
+POSE_ERROR_DISPLAY = ((1e6, "um"),) * 3 + ((1e3 * math.degrees(1.0), "mdeg"),) * 3
 
 
 def leg_label(index: int) -> int:

@@ -56,6 +56,15 @@ class Fault(enum.IntFlag):
         return int(cls.BOARD_IO | cls.BOARD_WATCHDOG | cls.AMPLIFIER | cls.ENCODER)
 
 
+def state_name(value: int) -> str:
+    """The servo state's name, or ``state N`` when ``value`` is none of ours (for messages,
+    the dashboard and reports)."""
+    try:
+        return ServoState(int(value)).name
+    except ValueError:
+        return f"state {int(value)}"
+
+
 def fault_names(word: int) -> list[str]:
     """The names of the faults set in ``word``, lowest bit first (for messages and reports)."""
     return [f.name for f in Fault if word & f]

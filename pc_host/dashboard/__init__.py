@@ -11,8 +11,8 @@
 """
 
 from pc_host.dashboard._live import LiveDashboard
-from pc_host.dashboard._state import NEAR_LIMIT, WINDOW_S, DashboardState, state_name
+from pc_host.dashboard._state import NEAR_LIMIT, WINDOW_S, DashboardState
 from pc_host.dashboard._window import TickWindow, WindowStats
 
 __all__ = ["NEAR_LIMIT", "WINDOW_S", "DashboardState", "LiveDashboard", "TickWindow",
-           "WindowStats", "state_name"]
+           "WindowStats"]

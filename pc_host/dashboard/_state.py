@@ -17,7 +17,7 @@ from pc_host.dashboard._window import TickWindow, WindowStats
 from shared.clock import seconds_to_ticks
 from shared.names import leg_label
 from shared.records import N_LEGS, TELEMETRY
-from shared.servo_states import ServoState, fault_names
+from shared.servo_states import ServoState, fault_names, state_name
 
 WINDOW_S = 1.0          # the span of the windowed figures (lateness, |e|, peak |u|)
 NEAR_LIMIT = 0.9        # a peak force at this share of the limit is flagged "near limit"
@@ -29,14 +29,6 @@ _NO_WRAP = {"no_wrap": True, "overflow": "crop"}
 _STATE_STYLE = {ServoState.RUNNING: "bold green", ServoState.ARMED: "yellow",
                 ServoState.HOLD: "bold yellow", ServoState.STOPPING: "yellow",
                 ServoState.FAULT: "bold red"}
-
-
-def state_name(value: int) -> str:
-    """The servo state's name, or its number when it is none of ours."""
-    try:
-        return ServoState(int(value)).name
-    except ValueError:
-        return f"state {int(value)}"
 
 
 class DashboardState:

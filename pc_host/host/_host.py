@@ -33,7 +33,7 @@ from shared.errors import OperationError, SpmError, SpmTimeoutError, StartupErro
 from shared.kinematics import Kinematics
 from shared.latency import Quantiles, new_histogram
 from shared.records import SERVO_FEEDBACK, TELEMETRY
-from shared.servo_states import ServoState, fault_names
+from shared.servo_states import ServoState, fault_names, state_name
 from shared.telemetry_codec import encode_batch, encode_status
 
 # The first setpoint is for the tick after the latest feedback once ARMED: the tick that takes
@@ -151,10 +151,7 @@ class PcHost:
             cycle.release(self.clock.now_ns())
 
     def _state_name(self) -> str:
-        try:
-            return ServoState(self.dpram.peer_state()).name
-        except ValueError:
-            return str(self.dpram.peer_state())
+        return state_name(self.dpram.peer_state())
 
     def command(self, cmd: Command) -> None:
         """Post ``cmd`` and wait for the DSP's acknowledgement; OperationError if refused."""

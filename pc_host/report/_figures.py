@@ -17,7 +17,7 @@ from pc_host.report._metrics import perturbation
 from pc_host.report._offline import Offline, recompute
 from pc_host.report._report import tracking_mask, trajectory_time_offset
 from pc_host.runlog import Run
-from shared.names import POSE_AXES, leg_label
+from shared.names import POSE_AXES, POSE_DISPLAY, POSE_ERROR_DISPLAY, leg_label
 from shared.servo_states import ServoState
 
 FIGURES = ("fig3_perturbation.png", "fig4_tracking.png", "fig5_sliding.png",
@@ -25,8 +25,6 @@ FIGURES = ("fig3_perturbation.png", "fig4_tracking.png", "fig5_sliding.png",
 _DPI = 110
 _LEGS = [f"leg {leg_label(j)}" for j in range(6)]
 # Commands in mm / deg, errors in um / mdeg: a factor from m or rad, and the label.
-_COMMAND = [(1e3, "mm")] * 3 + [(np.degrees(1.0), "deg")] * 3
-_ERROR = [(1e6, "um")] * 3 + [(1e3 * np.degrees(1.0), "mdeg")] * 3
 # m or rad: a command axis whose values stay below this is zero (FK round-off is ~1e-11).
 _ZERO_COMMAND = 1e-7
 
@@ -84,7 +82,7 @@ def _fig4(run, off, rows, t, xlabel):
     enc_err = off.pose_enc[rows] - cmd
     fig, axes = _figure(6, 2, height=1.5, width=11)
     for i, axis in enumerate(POSE_AXES):
-        (kc, uc), (ke, ue) = _COMMAND[i], _ERROR[i]
+        (kc, uc), (ke, ue) = POSE_DISPLAY[i], POSE_ERROR_DISPLAY[i]
         axes[i, 0].plot(t, kc * cmd[:, i], lw=0.8, color="k")
         if not np.nanmax(np.abs(cmd[:, i]), initial=0.0) > _ZERO_COMMAND:
             axes[i, 0].set_ylim(-1.0, 1.0)     # a zero command, not its FK round-off

@@ -8,10 +8,7 @@ from rich.console import Group
 from rich.table import Table
 from rich.text import Text
 
-from shared.names import POSE_AXES, leg_names
-
-# Display units: um for positions, mdeg for angles (the paper's Fig. 4 scale).
-_POSE_SCALE = [(1e6, "um")] * 3 + [(180e3 / math.pi, "mdeg")] * 3
+from shared.names import POSE_AXES, POSE_ERROR_DISPLAY, leg_names
 
 
 def _num(value, scale: float = 1.0, digits: int = 1) -> str:
@@ -37,7 +34,7 @@ def render_summary(report: dict, result) -> Group:
     for col in ("axis", "RMS true", "max true", "RMS encoders", "max encoders", "unit"):
         pose.add_column(col, justify="left" if col in ("axis", "unit") else "right")
     for i, axis in enumerate(POSE_AXES):
-        scale, unit = _POSE_SCALE[i]
+        scale, unit = POSE_ERROR_DISPLAY[i]
         cells = [_num((d.get(src) or [None] * 6)[i], scale, 2)
                  for src in ("true", "encoder") for d in (rms, mx)]
         pose.add_row(axis, cells[0], cells[1], cells[2], cells[3], unit)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from shared.servo_states import Fault, ServoState, fault_names
+import numpy as np
+
+from shared.servo_states import Fault, ServoState, fault_names, state_name
 
 
 def test_fault_bits_are_distinct_single_bits():
@@ -21,3 +23,9 @@ def test_board_faults_and_names():
 def test_states_fit_the_records_state_field():
     assert [s.value for s in ServoState] == list(range(len(ServoState)))
     assert max(ServoState) < 2**31
+
+
+def test_state_names_and_a_state_of_nobody():
+    assert state_name(ServoState.RUNNING) == "RUNNING"
+    assert state_name(np.int32(ServoState.HOLD)) == "HOLD"      # as read from a record
+    assert state_name(99) == "state 99"
