@@ -22,6 +22,7 @@ from dsp_node._loop import ServoLoop
 from dsp_node._servo import ServoCore
 from shared import realtime
 from shared.errors import SpmError
+from shared.files import write_text_atomically
 from shared.latency import Quantiles, measure_floor
 
 
@@ -75,10 +76,7 @@ def write_timing_json(path: str, loop: ServoLoop, floor, rt: realtime.Applied) -
            "internal_errors": loop.internal_errors,
            "floor": None if floor is None else floor.as_dict(),
            "realtime": {"refused": rt.refused, "cpu_latency_us": rt.cpu_latency_us}}
-    tmp = f"{path}.tmp"
-    with open(tmp, "w") as f:
-        json.dump(doc, f, indent=1)
-    os.replace(tmp, path)
+    write_text_atomically(path, json.dumps(doc, indent=1) + "\n")
 
 
 def main(argv=None) -> int:

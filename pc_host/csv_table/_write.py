@@ -11,7 +11,6 @@ from __future__ import annotations
 import errno
 import os
 import sys
-import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TextIO
@@ -19,6 +18,7 @@ from typing import TextIO
 import numpy as np
 
 from pc_host.csv_table._read import CsvError
+from shared.files import replaced_atomically
 
 _CHUNK_ROWS = 1 << 16
 
@@ -46,24 +46,8 @@ def write_csv_file(path: str | os.PathLike[str], header: Sequence[str],
     check_output_path(target, inputs)
     if target.is_dir():
         raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(target))
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part",
-                                   dir=target.parent)
-    except OSError as exc:   # the message names the file asked for, not the temporary
-        raise OSError(exc.errno, exc.strerror, str(target)) from None
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            _write_rows(f, header, columns, formats, n)
-        os.chmod(tmp, _mode_for(target))
-        os.replace(tmp, target)
-    except BaseException as exc:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        if isinstance(exc, OSError) and exc.filename == tmp:
-            raise OSError(exc.errno, exc.strerror, str(target)) from None
-        raise
+    with replaced_atomically(target, newline="") as f:
+        _write_rows(f, header, columns, formats, n)
 
 
 def check_output_path(path: str | os.PathLike[str],
@@ -82,16 +66,6 @@ def check_output_path(path: str | os.PathLike[str],
         if same:
             raise CsvError(f"-o {target}: found the input file {src} itself, expected another "
                            "file (writing it would destroy the input)")
-
-
-def _mode_for(target: Path) -> int:
-    """The mode a plain open() would give the file: the old file's, else 0666 less umask."""
-    try:
-        return target.stat().st_mode & 0o7777
-    except OSError:
-        umask = os.umask(0)
-        os.umask(umask)
-        return 0o666 & ~umask
 
 
 def _write_rows(f: TextIO, header: Sequence[str], columns: Sequence[np.ndarray],

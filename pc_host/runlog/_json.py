@@ -5,11 +5,12 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
+
+from shared.files import write_text_atomically
 
 
 def json_safe(value, key: str = "value"):
@@ -37,17 +38,4 @@ def json_safe(value, key: str = "value"):
 def write_json(path: Path, value) -> None:
     """``value`` (made ``json_safe``) as indented JSON at ``path``, replaced atomically."""
     text = json.dumps(json_safe(value, path.stem), indent=2, allow_nan=False) + "\n"
-    write_text(path, text)
-
-
-def write_text(path: Path, text: str) -> None:
-    """``text`` at ``path``: written beside it, then renamed over it (never half a file)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)     # mkstemp's 0600 would hide the run from its other users
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_text_atomically(path, text)

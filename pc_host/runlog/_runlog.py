@@ -17,10 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pc_host.runlog._json import json_safe, write_json, write_text
+from pc_host.runlog._json import json_safe, write_json
 from pc_host.runlog._npy_stream import NpyStream
 from shared.config import Config, config_to_toml
 from shared.errors import SpmError
+from shared.files import write_text_atomically
 from shared.records import DYNAMICS, LAYOUT_VERSION, TELEMETRY
 
 # The folder's own layout: which files, what run.json's "log" holds. Changes when they do.
@@ -91,7 +92,7 @@ class RunLog:
 
     def __init__(self, folder: str | Path, config: Config, chunk_rows: int = CHUNK_ROWS):
         self.folder = _prepare(Path(folder))
-        write_text(self.folder / CONFIG_FILE, config_to_toml(config))
+        write_text_atomically(self.folder / CONFIG_FILE, config_to_toml(config))
         self._log = {"folder_version": FOLDER_VERSION, "records_layout_version": LAYOUT_VERSION,
                      "software_version": software_version(), "start": _wall_time(),
                      "end": None, "complete": False, "rows": {"telemetry": 0, "dynamics": 0},
