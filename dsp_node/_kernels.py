@@ -21,6 +21,7 @@ from numba import njit, types
 
 from shared import numba_cache
 from shared.records import (
+    BOARD_COMMAND,
     BOARD_FEEDBACK,
     DYNAMICS,
     SETPOINT,
@@ -119,6 +120,8 @@ SP_WORDS, SP_TICK = _SP.itemsize // 8, field_word(_SP, "tick")
 FB_L, FB_STATUS = field_word(_FB, "leg_length_m"), field_word(_FB, "status")
 D_TICK, D_M, D_V, D_G = (field_word(_DYN, f) for f in ("tick", "m_kg", "v_n", "g_n"))
 D_VALID = field_offset(_DYN, "valid")                        # a byte
+C_FORCE = field_word(BOARD_COMMAND, "force_n")
+C_ENABLE = field_offset(BOARD_COMMAND, "enable")             # a byte
 BOARD_FAULT_BITS = int(Fault.board())
 # Hold modes of the target (ServoCore): follow the legs (amplifiers off), hold where they
 # stand inside the soft limits (just armed), keep it.
@@ -134,7 +137,8 @@ OUTSIDE, LIMITED, QUIET = 1, 2, 4
 _W, _F, _F2, _B, _I = (types.int64[::1], types.float64[::1], types.float64[:, ::1],
                        types.boolean, types.int64)
 _PREPARE = (_W, _W, _W, _B, _W, _B, _F2, _W, _I, _F)
-_TAIL = (_B, _B, _B, _B, _I, _I, _I)          # active, running, pc_alive, has_sp, tick, t_ns, late
+# active, running, pc_alive, has_sp, tick, t_ns, late, the board command's words
+_TAIL = (_B, _B, _B, _B, _I, _I, _I, _W)
 _A = types.float64[:]
 SIG_TICK = _I(*_PREPARE, _F2, types.float64, types.float64, types.float64, _F2, *_TAIL)
 SIG_PREPARE = types.none(*_PREPARE)
@@ -188,10 +192,11 @@ def _prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par):  # pr
 
 @njit(cache=True, nogil=True)
 def _finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limited, active,
-            running, pc_alive, has_sp, tick, t_ns, lateness_ns):    # pragma: no cover
-    """The supervision inputs, the force (``active``: the state before the supervisor's
-    check; the caller corrects it when the check changes that) and the telemetry."""
-    tf, ff = tel.view(np.float64), fb.view(np.float64)
+            running, pc_alive, has_sp, tick, t_ns, lateness_ns, cmd):  # pragma: no cover
+    """The supervision inputs, the force and the enable into the telemetry and the board
+    command ``cmd`` (BOARD_COMMAND words; ``active``: the state before the supervisor's
+    check, the caller corrects both when the check changes that) and the telemetry."""
+    tf, ff, cf = tel.view(np.float64), fb.view(np.float64), cmd.view(np.float64)
     l = ff[FB_L:FB_L + 6]
     outside, rate = outside_or_rate(l, l_dot, tf[T_SPL:T_SPL + 6], tracking, par[P_LO],
                                     par[P_HI], block[9])
@@ -200,10 +205,11 @@ def _finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limi
     for j in range(6):
         tf[T_L + j] = l[j]
         tf[T_LD + j] = l_dot[j]
-        tf[T_U + j] = u[j] if active else 0.0
+        tf[T_U + j] = cf[C_FORCE + j] = u[j] if active else 0.0
         tf[T_S + j] = s[j]
         tf[T_E + j] = e[j]
         tf[T_UREQ + j] = u_req[j]
+    cmd.view(np.uint8)[C_ENABLE] = active
     board_status = fb[FB_STATUS]
     tel[T_TICK] = tick
     tel[T_T] = t_ns
@@ -220,8 +226,8 @@ def _finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limi
 
 @njit(SIG_TICK, cache=True, nogil=True)
 def servo_tick(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par, est, dt, alpha,
-               beta, law, active, running, pc_alive, has_sp, tick, t_ns,
-               lateness_ns):                                        # pragma: no cover
+               beta, law, active, running, pc_alive, has_sp, tick, t_ns, lateness_ns,
+               cmd):                                                # pragma: no cover
     """One tick of ServoCore with the TrackingObserver and the SlidingModeLaw: _prepare,
     the observer (fed the acceleration tracked; ``dt`` 0: its first measurement, a reset),
     eq. (9) and the limit into ``law`` (rows u_request, u, e, e_dot, s, n), _finish.
@@ -241,7 +247,7 @@ def servo_tick(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par, est,
                            par[P_LAM], par[P_INV_SO], par[P_K], par[P_LIMIT], law[2], law[3],
                            law[4], law[5], law[0], law[1])
     return _finish(tel, fb, sp, tracking, block, ints, par, v, law[1], law[4], law[2], law[0],
-                   limited, active, running, pc_alive, has_sp, tick, t_ns, lateness_ns)
+                   limited, active, running, pc_alive, has_sp, tick, t_ns, lateness_ns, cmd)
 
 
 @njit(SIG_PREPARE, cache=True, nogil=True)
@@ -253,11 +259,11 @@ def servo_prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode,
 
 @njit(SIG_FINISH, cache=True, nogil=True)
 def servo_finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limited,
-                 active, running, pc_alive, has_sp, tick, t_ns,
-                 lateness_ns):                                      # pragma: no cover
+                 active, running, pc_alive, has_sp, tick, t_ns, lateness_ns,
+                 cmd):                                              # pragma: no cover
     """_finish alone (see servo_prepare)."""
     return _finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limited,
-                   active, running, pc_alive, has_sp, tick, t_ns, lateness_ns)
+                   active, running, pc_alive, has_sp, tick, t_ns, lateness_ns, cmd)
 
 
 def warm() -> None:
@@ -266,11 +272,12 @@ def warm() -> None:
     observer_update(z.copy(), z.copy(), z, z, True, 1e-3, 0.5, 0.1)
     sliding_mode(z, z, z, z, z, m, z, z, 1.0, 1.0, 1.0, 1.0, *(np.zeros(6) for _ in range(6)))
     outside_or_rate(z, z, z, True, 0.0, 1.0, np.zeros(6))
-    tel, fb = (record_words(np.zeros((), d)) for d in (TELEMETRY, BOARD_FEEDBACK))
+    tel, fb, cmd = (record_words(np.zeros((), d)) for d in (TELEMETRY, BOARD_FEEDBACK,
+                                                             BOARD_COMMAND))
     sp, dyn = (record_words(np.zeros((), d)) for d in (SETPOINT, DYNAMICS))
     block, ints, par, law = np.zeros((11, 6)), np.zeros(1, np.int64), np.ones(P_N), np.zeros((6, 6))
     servo_tick(tel, fb, sp, True, dyn, True, block, ints, KEEP, par, np.zeros((2, 6)), 1e-3, 0.5,
-               0.1, law, True, True, True, True, 1, 1, 0)
+               0.1, law, True, True, True, True, 1, 1, 0, cmd)
     servo_prepare(tel, fb, sp, True, dyn, True, block, ints, KEEP, par)
     servo_finish(tel, fb, sp, True, block, ints, par, z, z, z, z, z, False, True, True, True,
-                 True, 1, 1, 0)
+                 True, 1, 1, 0, cmd)

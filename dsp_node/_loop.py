@@ -53,7 +53,7 @@ class ServoLoop:
         self.liveness_ticks = int(liveness_ticks)
         self.timing = LoopTiming()
         self.orphan_ns = seconds_to_ns(config.supervisor.orphan_timeout_s)
-        self._cmd = BoardCommand()
+        self._cmd = BoardCommand(self.core.command)    # the core writes it every tick
         self._sp = np.zeros((), SETPOINT)
         self._dyn = np.zeros((), DYNAMICS)
         self._parent = os.getppid()
@@ -80,10 +80,7 @@ class ServoLoop:
         dyn = self._dyn if dp.dynamics.read_new(self._dyn) == _OK else None
         core.step(fb.record, sp, dyn, word, self._pc_alive, t_ns, lateness_ns,
                   self.timing.overruns, dp.setpoints.level())
-        cmd = self._cmd
-        cmd.force_n = core.force_n
-        cmd.enable = core.enable
-        status = board.write(self.clock.now_ns(), period, cmd)
+        status = board.write(self.clock.now_ns(), period, self._cmd)
         done_ns = self.clock.now_ns()
         if core.ack_word is not None:
             dp.acknowledge(core.ack_word, core.ack_result)

@@ -41,6 +41,7 @@ from dsp_node._supervisor import (
 )
 from shared.dpram import Command
 from shared.records import (
+    BOARD_COMMAND,
     BOARD_FEEDBACK,
     DYNAMICS,
     N_LEGS,
@@ -72,7 +73,11 @@ class ServoCore:
     ``status`` (SERVO_STATUS), ``true_l_m``, ``true_pose_m_rad``.
 
     ``law`` and ``estimator`` may be replaced; the tick is one compiled call for the
-    SlidingModeLaw it was built with and a TrackingObserver, three calls otherwise."""
+    SlidingModeLaw it was built with and a TrackingObserver, three calls otherwise.
+
+    ``command``: the BOARD_COMMAND record of the tick (its forces ``force_n`` and ``enable``,
+    written by the same call; aux_v left at 0), for the shell to hand to the board as it
+    is: no copy on the 1 ms path."""
 
     def __init__(self, config, model: tuple | None = None, controller: Controller | None = None):
         period_ns = config.dsp.period_ns
@@ -102,6 +107,9 @@ class ServoCore:
         self._tel4 = tel.reshape(1).view(np.int32)
         fb, sp = tel["feedback"], tel["setpoint"]
         self.force_n = fb["u_n"]         # the board command's forces: the telemetry's u_n
+        self.command = new_record(BOARD_COMMAND)
+        self._cmd = record_words(self.command)
+        self._cmd_force, self._cmd_enable = self.command["force_n"], self.command["enable"]
         self._sp_l, self._sp_ld, self._sp_ldd = sp["l_d_m"], sp["l_dot_d_mps"], sp["l_dd_d_mps2"]
         # Views the shell fills (bound once: indexing a record makes a new view each time).
         self.status = tel["status"]
@@ -138,8 +146,7 @@ class ServoCore:
     def fault_internal(self) -> None:
         """A bug of the tick's or the shell's: FAULT with INTERNAL, no force, amplifiers off."""
         self.supervisor.latch(F_INTERNAL, FAULT)
-        self.force_n[:] = 0.0
-        self.enable = False
+        self._drive(False)
 
     def wants_setpoint(self, command_word: int) -> bool:
         """Whether this tick consumes a setpoint: RUNNING, or a new RUN about to be taken
@@ -215,7 +222,7 @@ class ServoCore:
             dt = est.advance(t_ns)
             code = K.servo_tick(self._tel, fbw, spw, tracking, dynw, has_dyn, block, ints, mode,
                                 par, est.state, dt, est.alpha, est.beta, law.out, active,
-                                running, pc_alive, has_sp, tick, t_ns, lateness_ns)
+                                running, pc_alive, has_sp, tick, t_ns, lateness_ns, self._cmd)
         else:                        # another estimator or law: they run in between
             K.servo_prepare(self._tel, fbw, spw, tracking, dynw, has_dyn, block, ints, mode,
                             par)
@@ -225,7 +232,8 @@ class ServoCore:
                                     self.m_kg, self.v_n, self.g_n))
             code = K.servo_finish(self._tel, fbw, spw, tracking, block, ints, par, l_dot,
                                   law.u_n, law.s_mps, law.e_m, law.u_request_n, limited,
-                                  active, running, pc_alive, has_sp, tick, t_ns, lateness_ns)
+                                  active, running, pc_alive, has_sp, tick, t_ns, lateness_ns,
+                                  self._cmd)
         self.enable = active
         if code & _QUIET:            # RUNNING and nothing to act on: the supervisor's counters
             sup.quiet()
@@ -238,11 +246,18 @@ class ServoCore:
             self.hold_l_m[:] = self._clipped   # hold inside the soft limits, not beyond
         on = sup.state in ACTIVE
         if on != active:             # the check switched the amplifiers (the tick assumed not)
-            self.enable = on
-            if on:
-                self.force_n[:] = law.u_n
-            else:
-                self.force_n[:] = 0.0
+            self._drive(on)
+
+    def _drive(self, on: bool) -> None:
+        """The amplifiers switched outside the compiled tick: on with the law's force, or
+        off with none, in the telemetry and the board command alike."""
+        self.enable = on
+        self._cmd_enable[...] = on
+        if on:
+            self.force_n[:] = self.law.u_n
+        else:
+            self.force_n[:] = 0.0
+        self._cmd_force[:] = self.force_n
 
 
 _QUIET, _OUTSIDE, _LIMITED = K.QUIET, K.OUTSIDE, K.LIMITED

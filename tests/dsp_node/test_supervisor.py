@@ -44,8 +44,17 @@ class Rig:
                 self.sp["tick"] = self.tick_no
                 use = self.sp
             self.core.step(self.fb, use, dyn, self.word, alive, self.t_ns, lateness_ns)
+            self.check_command()
             self.t_ns += PERIOD_NS
             self.tick_no += 1
+
+    def check_command(self):
+        """The board command the core hands the shell is the tick's: its forces and enable,
+        on every path (the compiled tick, the supervisor switching the amplifiers, a fault)."""
+        core = self.core
+        assert np.array_equal(core.command["force_n"], core.force_n, equal_nan=True)
+        assert bool(core.command["enable"]) == core.enable
+        assert not core.command["aux_v"].any()
 
     @property
     def state(self):
@@ -229,6 +238,8 @@ def test_internal_error_latches_and_faults(rig):
     rig.core.step(None, None, None, rig.word, True, rig.t_ns)      # a bug's input
     assert rig.state is S.FAULT and rig.core.faults & Fault.INTERNAL
     assert not rig.core.enable
+    rig.check_command()                   # off in the board command too, no force
+    assert not rig.core.command["force_n"].any()
 
 
 def test_overrun_beyond_the_allowance_is_latched(rig):

@@ -39,8 +39,9 @@ class Recorder:
 
 
 def _bits(rows: np.ndarray) -> bytes:
-    """The fields' bytes, without the padding (which copies need not keep)."""
-    return repack_fields(rows).tobytes()
+    """The fields' bytes, without the padding of the nested records too (a copy need not
+    keep padding; comparing only the top level's made this test fail now and then)."""
+    return repack_fields(rows, recurse=True).tobytes()
 
 
 def _run(*overrides, spec=SPEC, config=None, **kw):
