@@ -27,6 +27,7 @@ import argparse
 import gc
 import os
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -40,62 +41,46 @@ from shared.config import load_config
 from shared.dpram import Command, Dpram, Side
 from shared.latency import Quantiles, measure_floor, new_histogram
 from shared.records import DYNAMICS, SETPOINT
+from shared.servo_states import fault_names, state_name
 
 # Issue 10's targets with the loopback board: us, and the overruns' ratio to the floor's.
 TARGETS = {"compute p50": 30.0, "compute p99": 150.0, "lateness p99": 100.0,
            "overruns / floor": 1.5}
 
 
-class _Timed:
-    """Wraps a port's read_inputs/write_outputs: the plant's share of the tick, ns."""
+class _Stopwatch:
+    """Times every call of ``owner.name`` (replaced by a timed wrapper) into a preallocated
+    array, ns: a histogram's record inside the tick would count its own microseconds into
+    the figures around it. ``restart`` forgets; ``ns`` the calls timed since."""
 
-    def __init__(self, port):
-        self.port, self.hist = port, LoopTiming()
-        self._read, self._write = port.read_inputs, port.write_outputs
-        self._acc = 0
-        port.read_inputs, port.write_outputs = self.read, self.write
-
-    def read(self, t_ns, raw):
-        t0 = time.perf_counter_ns()
-        ok = self._read(t_ns, raw)
-        self._acc = time.perf_counter_ns() - t0
-        return ok
-
-    def write(self, t_ns, period_ns, codes, enable):
-        t0 = time.perf_counter_ns()
-        ok = self._write(t_ns, period_ns, codes, enable)
-        self.hist.record(0, self._acc + time.perf_counter_ns() - t0)
-        return ok
-
-
-class _TimedCore:
-    """Wraps core.step: the servo's own share of the tick (estimator, law, supervisor), ns.
-    Kept in a preallocated array (a histogram's record inside the tick would count its own
-    microseconds in the compute figure); ``hist`` builds the histogram afterwards."""
-
-    def __init__(self, core, capacity: int):
-        self._step = core.step
+    def __init__(self, owner, name: str, capacity: int):
+        self._call = getattr(owner, name)
         self._ns = np.zeros(capacity, np.int64)
         self.n = 0
-        core.step = self.step
+        setattr(owner, name, self)
 
-    def step(self, *args):
+    def __call__(self, *args):
         t0 = time.perf_counter_ns()
-        self._step(*args)
+        out = self._call(*args)
         n = self.n
         if n < self._ns.size:
             self._ns[n] = time.perf_counter_ns() - t0
             self.n = n + 1
+        return out
 
     @property
-    def hist(self) -> LoopTiming:
-        t = LoopTiming()
-        for v in self._ns[:self.n].tolist():
-            t.record(0, v)
-        return t
+    def ns(self) -> np.ndarray:
+        return self._ns[:self.n]
 
     def restart(self) -> None:
         self.n = 0
+
+
+def _histogram(ns: np.ndarray):
+    h = new_histogram()
+    for v in ns.tolist():
+        h.record_value(max(v, 1))
+    return h
 
 
 class _BenchLoop(ServoLoop):
@@ -133,16 +118,36 @@ class _BenchLoop(ServoLoop):
         super().tick(self.clock.now_ns(), lateness_ns)
 
 
-def servo(config, board_name: str, seconds: float):
+@dataclass
+class Phase:
+    """One servo phase: the loop's timing, the stages timed inside it (name -> ns a tick:
+    ``core.step`` always; the sim port's read + write as ``plant``; with ``stages`` the
+    board's and the port's calls too), and the servo's state and faults at its end."""
+
+    timing: LoopTiming
+    stages: dict[str, np.ndarray]
+    state: int
+    faults: int
+
+
+def servo(config, board_name: str, seconds: float, stages: bool = False) -> Phase:
+    """The servo RUNNING for ``seconds`` on ``board_name`` in real time."""
     board = create_board(config, board_name, timing="realtime")
     dsp = Dpram.create(config.dpram, Side.DSP)
     pc = Dpram.attach(config.dpram, Side.PC)
     try:
         board.configure(now_ns())
         warm_up(config, board)
-        timed = _Timed(board.port) if board_name == "sim" else None
         loop = _BenchLoop(config, board, dsp, pc, config.geometry.leg_lengths_m())
-        core_t = _TimedCore(loop.core, seconds_to_ticks(seconds, config.dsp.period_ns) + 1000)
+        n = seconds_to_ticks(seconds, config.dsp.period_ns) + 1000
+        port = board.port
+        watches = {"core.step": _Stopwatch(loop.core, "step", n)}
+        if stages:
+            watches["Board.read"] = _Stopwatch(board, "read", n)
+            watches["Board.write"] = _Stopwatch(board, "write", n)
+        if stages or board_name == "sim":
+            watches["port read"] = _Stopwatch(port, "read_inputs", n)
+            watches["port write"] = _Stopwatch(port, "write_outputs", n)
         board.activate()
         pc.beat(now_ns())
         loop.serve(200)                      # IDLE, liveness seen
@@ -151,16 +156,19 @@ def servo(config, board_name: str, seconds: float):
         pc.post_command(Command.RUN)
         loop.serve(50)
         loop.timing = LoopTiming()
-        if timed:
-            timed.hist = LoopTiming()
-        core_t.restart()
+        for w in watches.values():
+            w.restart()
         loop.serve(seconds_to_ticks(seconds, config.dsp.period_ns))
-        timing, plant = loop.timing, timed.hist if timed else None
-        timing.core = core_t.hist
-        state, faults = loop.core.state, loop.core.faults
+        timing, state, faults = loop.timing, loop.core.state, loop.core.faults
+        ticks = min(w.n for w in watches.values())     # each is called once a tick
+        split = {name: w.ns[:ticks].copy() for name, w in watches.items()}
+        if board_name == "sim":
+            split["plant"] = split["port read"] + split["port write"]
+            if not stages:
+                del split["port read"], split["port write"]
         loop.timing = LoopTiming()
         loop.stop()
-        return timing, plant, state, faults
+        return Phase(timing, split, state, faults)
     finally:
         board.close()
         pc.close()
@@ -230,7 +238,11 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=5,
                     help="floor and servo phases alternate this many times (default 5)")
     ap.add_argument("--boards", default="loopback,sim",
-                    help="the servo phases of a round, in order (default loopback,sim)")
+                    help="the servo phases of a round, in order (default loopback,sim; any "
+                         "board of hal.create_board, a plugin's too)")
+    ap.add_argument("--stages", action="store_true",
+                    help="time Board.read, Board.write and the port's calls inside the tick "
+                         "too (the timers add to the compute figure: not for the targets)")
     realtime.add_arguments(ap, priority=50)
     args = ap.parse_args()
     if args.rounds < 1 or args.seconds <= 0:
@@ -262,7 +274,7 @@ def main() -> None:
         for _ in range(args.rounds):
             floors.append(measure_floor(block_s, period))
             for name in boards:
-                runs[name].append(servo(config, name, block_s))
+                runs[name].append(servo(config, name, block_s, args.stages))
     finally:
         gc.enable()
         rt.release()
@@ -275,22 +287,20 @@ def main() -> None:
           f"{[round(f.lateness.p99 / 1e3, 1) for f in floors]} us")
     rows = {}
     for name in boards:
-        rounds = runs[name]
-        overruns = [t.overruns for t, *_ in rounds]
-        lat_h = _merged(t.lateness for t, *_ in rounds)
+        phases = runs[name]
+        overruns = [p.timing.overruns for p in phases]
+        lat_h = _merged(p.timing.lateness for p in phases)
         lat, gaps = Quantiles.of(lat_h), _at_least(lat_h, 1_000_000)
-        comp = Quantiles.of(_merged(t.compute for t, *_ in rounds))
-        core = Quantiles.of(_merged(t.core.compute for t, *_ in rounds))
-        ends = sorted({f"{state}/0x{faults:x}" for _, _, state, faults in rounds})
-        print(f"{name:<9} ticks {sum(t.ticks for t, *_ in rounds):6d}  overruns "
+        comp = Quantiles.of(_merged(p.timing.compute for p in phases))
+        ends = sorted({" ".join([state_name(p.state), *fault_names(p.faults)]) for p in phases})
+        print(f"{name:<9} ticks {sum(p.timing.ticks for p in phases):6d}  overruns "
               f"{sum(overruns):5d} (rounds: {overruns}), {gaps} wake-ups >= 1 ms late  "
-              f"(state/faults at the ends: {', '.join(ends)})")
-        print(f"  lateness {_fmt(lat)}")
-        print(f"  compute  {_fmt(comp)}  (read -> write)")
-        print(f"  servo    {_fmt(core)}  (core.step alone)")
-        if rounds[0][1] is not None:
-            plant = Quantiles.of(_merged(p.compute for _, p, *_ in rounds))
-            print(f"  plant    {_fmt(plant)}  (sim port read + write)")
+              f"(at the ends: {', '.join(ends)})")
+        print(f"  lateness    {_fmt(lat)}")
+        print(f"  compute     {_fmt(comp)}  (read -> write)")
+        for stage in phases[0].stages:
+            q = Quantiles.of(_histogram(np.concatenate([p.stages[stage] for p in phases])))
+            print(f"  {stage:<11} {_fmt(q)}")
         rows[name] = (sum(overruns), gaps, lat, comp)
     if "loopback" not in rows:
         return
