@@ -1,27 +1,128 @@
-"""Latency histograms for both processes: HdrHistogram (the ``hdrhistogram`` package) and the
-quantiles every report prints.
+"""Latency histograms for both processes: HdrHistogram (the ``hdrhistogram`` package), a
+compiled recorder of the same layout for the 1 ms loops, and the quantiles every report
+prints.
 
-HdrHistogram records a value in under a microsecond with a fixed footprint and 3 significant
-digits from 1 ns to 60 s: quantiles (p50, p99, p99.9) and the max of millions of ticks
-without keeping them, nothing allocated after construction. Values are non-negative
-integers (ns, or ticks).
+HdrHistogram keeps a fixed footprint and 3 significant digits from 1 ns to 60 s: quantiles
+(p50, p99, p99.9) and the max of millions of ticks without keeping them. Values are
+non-negative integers (ns, or ticks). Its ``record_value`` is pure Python (about 1 us hot,
+2-4x that in a paced loop); :class:`Recorder` records into an int64 array laid out exactly as
+``new_histogram()``'s counts, one compiled call a record (two values in one call for the
+servo tick), and builds the HdrHistogram when it is read, with identical counts, total, min
+and max, so every quantile is the one hdrh gives for the same values.
 """
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
+from functools import partial
 
+import numpy as np
 from hdrh.histogram import HdrHistogram
+from numba import njit, types
 
+from shared import numba_cache
 from shared.clock import WallClock, seconds_to_ticks
+
+numba_cache.install()  # before the first @njit (see shared.numba_cache)
 
 HIGHEST = 60_000_000_000
 QUANTILES = (50.0, 99.0, 99.9)
+
+# HdrHistogram(1, HIGHEST, 3)'s layout (hdrh/histogram.py; a test checks it against hdrh):
+# unit magnitude 0, 2048 sub-buckets of which each bucket above the first uses the upper
+# half, 26 buckets; a value v >= 1 sits in bucket b = bit_length(v | 2047) - 11, sub-bucket
+# v >> b, counts index ((b + 1) << 10) + (v >> b) - 1024.
+SUB_BUCKET_BITS = 11
+HALF_BITS = SUB_BUCKET_BITS - 1
+COUNTS_LEN = 27 << HALF_BITS                     # (bucket_count + 1) * sub_bucket_half_count
+# A recorder's row: total, min, max (the raw values, as hdrh keeps them), then the counts.
+TOTAL, MIN, MAX, COUNTS = 0, 1, 2, 3
+ROW = COUNTS + COUNTS_LEN
+_EMPTY_MIN = sys.maxsize                         # hdrh's min of an empty histogram
 
 
 def new_histogram(highest: int = HIGHEST) -> HdrHistogram:
     """A histogram of 0 .. ``highest`` (default 60 s in ns) at 3 significant digits."""
     return HdrHistogram(1, highest, 3)
+
+
+@njit(types.none(types.int64[::1], types.int64), cache=True, nogil=True)
+def record_into(row, value):   # pragma: no cover (compiled)
+    """Record ``value`` into ``row`` (int64 (ROW,)): below 1 as 1, above HIGHEST as HIGHEST
+    (never raises: the 1 ms path)."""
+    v = min(max(value, 1), HIGHEST)
+    bits = SUB_BUCKET_BITS                        # bit_length(v | 2047)
+    while (v >> bits) != 0:
+        bits += 1
+    bucket = bits - SUB_BUCKET_BITS
+    row[COUNTS + ((bucket + 1) << HALF_BITS) + (v >> bucket) - (1 << HALF_BITS)] += 1
+    row[TOTAL] += 1
+    row[MIN] = min(row[MIN], v)
+    row[MAX] = max(row[MAX], v)
+
+
+@njit(types.none(types.int64[:, ::1], types.int64, types.int64), cache=True, nogil=True)
+def record_pair_into(rows, a, b):   # pragma: no cover (compiled)
+    """Record ``a`` into ``rows[0]`` and ``b`` into ``rows[1]`` (int64 (2, ROW)), as two
+    :func:`record_into` calls would: one call a servo tick (lateness and compute)."""
+    record_into(rows[0], a)
+    record_into(rows[1], b)
+
+
+def new_rows(n: int = 1) -> np.ndarray:
+    """``n`` empty recorder rows, int64 (n, ROW)."""
+    rows = np.zeros((n, ROW), np.int64)
+    rows[:, MIN] = _EMPTY_MIN
+    return rows
+
+
+def record_counts(h: HdrHistogram, values, counts) -> None:
+    """Record each of ``values`` ``counts`` times into ``h`` (int arrays of one shape); values
+    are clamped to 0 .. ``h``'s highest trackable value (hdrh would drop them)."""
+    v = np.clip(np.asarray(values, dtype=np.int64), 0, h.highest_trackable_value)
+    for value, count in zip(v.tolist(), np.asarray(counts, dtype=np.int64).tolist()):
+        h.record_value(value, count)
+
+
+def record_all(h: HdrHistogram, values) -> None:
+    """Record every one of ``values`` (an int array) into ``h``: one hdrh call per distinct
+    value; clamped as :func:`record_counts` does."""
+    distinct, counts = np.unique(np.asarray(values, dtype=np.int64), return_counts=True)
+    record_counts(h, distinct, counts)
+
+
+def histogram_of(row: np.ndarray) -> HdrHistogram:
+    """The HdrHistogram of a recorder row: the same counts, total, min and max as hdrh
+    recording the same (clamped) values, so the same quantiles."""
+    h = new_histogram()
+    index = np.flatnonzero(row[COUNTS:])
+    # hdrh's get_value_from_index: the lowest value of each bin (records back into it)
+    bucket = np.maximum((index >> HALF_BITS) - 1, 0)
+    sub = np.where(index < (1 << HALF_BITS), index, (index & ((1 << HALF_BITS) - 1))
+                   + (1 << HALF_BITS))
+    record_counts(h, sub << bucket, row[COUNTS + index])
+    if row[TOTAL]:
+        h.record_value(int(row[MIN]), 0)           # the raw extremes, as hdrh keeps them
+        h.record_value(int(row[MAX]), 0)
+    return h
+
+
+class Recorder:
+    """One latency histogram recorded by a compiled call: ``record(value)`` (ns; below 1 as
+    1, above 60 s as 60 s; allocates nothing, never raises), ``histogram()`` the hdrh
+    HdrHistogram of what was recorded (built on each call: for reports, not a loop)."""
+
+    def __init__(self) -> None:
+        self.row = new_rows(1)[0]
+        self.record = partial(record_into, self.row)   # no Python frame between: hot path
+
+    @property
+    def count(self) -> int:
+        return int(self.row[TOTAL])
+
+    def histogram(self) -> HdrHistogram:
+        return histogram_of(self.row)
 
 
 @dataclass(frozen=True)
@@ -35,7 +136,9 @@ class Quantiles:
     count: int
 
     @classmethod
-    def of(cls, h: HdrHistogram) -> Quantiles:
+    def of(cls, h: HdrHistogram | Recorder) -> Quantiles:
+        if isinstance(h, Recorder):
+            h = h.histogram()
         if h.get_total_count() == 0:
             return cls(0, 0, 0, 0, 0)
         p50, p99, p999 = (h.get_value_at_percentile(q) for q in QUANTILES)
@@ -83,7 +186,8 @@ def measure_floor(seconds: float, period_ns: int, clock=None) -> Floor:
     absolute deadline (then spin its last part, as the servo does), record the lateness,
     skip missed deadlines. Bounded: ``seconds / period`` wake-ups at most."""
     clock = clock or WallClock()
-    hist, overruns, gaps_1ms, gaps_10ms = new_histogram(), 0, 0, 0
+    hist, overruns, gaps_1ms, gaps_10ms = Recorder(), 0, 0, 0
+    record = hist.record
     n = max(0, seconds_to_ticks(seconds, period_ns))
     deadline = clock.now_ns()
     for _ in range(n):
@@ -95,5 +199,5 @@ def measure_floor(seconds: float, period_ns: int, clock=None) -> Floor:
             deadline += missed * period_ns
         gaps_1ms += late >= 1_000_000
         gaps_10ms += late >= 10_000_000
-        hist.record_value(max(late, 1))
+        record(late)
     return Floor(seconds, n, Quantiles.of(hist), overruns, gaps_1ms, gaps_10ms)
