@@ -101,9 +101,12 @@ def histogram_of(row: np.ndarray) -> HdrHistogram:
     bucket = np.maximum((index >> HALF_BITS) - 1, 0)
     sub = np.where(index < (1 << HALF_BITS), index, (index & ((1 << HALF_BITS) - 1))
                    + (1 << HALF_BITS))
-    record_counts(h, sub << bucket, row[COUNTS + index])
-    if row[TOTAL]:
-        h.record_value(int(row[MIN]), 0)           # the raw extremes, as hdrh keeps them
+    values = sub << bucket
+    if values.size:
+        # hdrh keeps the raw extremes: the first bin recorded at the raw min (it is in that
+        # bin: same index), then the raw max with a count of 0 (moves only the max)
+        values[0] = row[MIN]
+        record_counts(h, values, row[COUNTS + index])
         h.record_value(int(row[MAX]), 0)
     return h
 
