@@ -94,20 +94,18 @@ def record_all(h: HdrHistogram, values) -> None:
 
 def histogram_of(row: np.ndarray) -> HdrHistogram:
     """The HdrHistogram of a recorder row: the same counts, total, min and max as hdrh
-    recording the same (clamped) values, so the same quantiles."""
+    recording the same (clamped) values, so the same quantiles.
+
+    The row's counts are copied into hdrh's counts array (its own ctypes buffer, the same
+    layout) and its totals set: about 0.1 ms, where one ``record_value`` a bin took 4 ms
+    for the 4000 bins of a servo run's compute times."""
     h = new_histogram()
-    index = np.flatnonzero(row[COUNTS:])
-    # hdrh's get_value_from_index: the lowest value of each bin (records back into it)
-    bucket = np.maximum((index >> HALF_BITS) - 1, 0)
-    sub = np.where(index < (1 << HALF_BITS), index, (index & ((1 << HALF_BITS) - 1))
-                   + (1 << HALF_BITS))
-    values = sub << bucket
-    if values.size:
-        # hdrh keeps the raw extremes: the first bin recorded at the raw min (it is in that
-        # bin: same index), then the raw max with a count of 0 (moves only the max)
-        values[0] = row[MIN]
-        record_counts(h, values, row[COUNTS + index])
-        h.record_value(int(row[MAX]), 0)
+    counts = np.ctypeslib.as_array(h.counts)
+    if counts.shape != (COUNTS_LEN,) or counts.dtype.itemsize != 8:
+        raise RuntimeError(f"hdrh's counts array is {counts.dtype}{counts.shape}: expected "
+                           f"{COUNTS_LEN} 64-bit counters (another hdrh version?)")
+    counts[:] = row[COUNTS:]
+    h.total_count, h.min_value, h.max_value = (int(x) for x in row[[TOTAL, MIN, MAX]])
     return h
 
 

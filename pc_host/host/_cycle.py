@@ -18,7 +18,7 @@ import numpy as np
 
 from shared.clock import WallClock
 from shared.dpram import Status
-from shared.latency import new_histogram
+from shared.latency import Recorder
 from shared.records import DYNAMICS, SERVO_FEEDBACK
 
 _OK = Status.OK
@@ -50,7 +50,7 @@ class ModelCycle:
         self._queue_bytes = self._queue.view(np.uint8).reshape(slots, DYNAMICS.itemsize)
         self._out_bytes = self._out.reshape(1).view(np.uint8)
         self._head = self._tail = 0
-        self.cycle_ns = new_histogram()
+        self.cycle_ns = Recorder()
         self.latest_tick = -1
         self.models = 0          # results computed
         self.written = 0         # results written to the mailbox
@@ -67,7 +67,7 @@ class ModelCycle:
         if self.delay_ns <= 0:
             self.pc.step_into(self._l, self._ld, self._out, tick)
             self.dpram.dynamics.write(self._out)
-            self.cycle_ns.record_value(time.perf_counter_ns() - t0)
+            self.cycle_ns.record(time.perf_counter_ns() - t0)
             self._count(self._out)
             self.written += 1
             if self.sink is not None:
@@ -82,7 +82,7 @@ class ModelCycle:
         self.pc.step_into(self._l, self._ld, rec, tick)
         self._due[slot] = due
         self._head += 1
-        self.cycle_ns.record_value(time.perf_counter_ns() - t0)
+        self.cycle_ns.record(time.perf_counter_ns() - t0)
         self._count(rec)
         return True
 

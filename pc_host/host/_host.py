@@ -31,7 +31,7 @@ from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_com
 from shared.dynamics import PcCycle
 from shared.errors import OperationError, SpmError, SpmTimeoutError, StartupError
 from shared.kinematics import Kinematics
-from shared.latency import Quantiles, new_histogram
+from shared.latency import Quantiles, new_histogram, record_all
 from shared.records import SERVO_FEEDBACK, TELEMETRY
 from shared.servo_states import ServoState, fault_names
 from shared.telemetry_codec import encode_batch, encode_status
@@ -317,10 +317,7 @@ class PcHost:
             running = rows["feedback"]["state"] == ServoState.RUNNING
             st = rows["status"]
             # A handful of distinct ages per batch: one call per value, not per row.
-            ages, counts = np.unique(st["model_age_ticks"][running & (st["model_tick"] >= 0)],
-                                     return_counts=True)
-            for a, c in zip(ages.tolist(), counts.tolist()):
-                age.record_value(a, c)
+            record_all(age, st["model_age_ticks"][running & (st["model_tick"] >= 0)])
             ticks = rows["setpoint"]["tick"]
             e = np.abs(rows["feedback"]["e_m"]).max(axis=1)
             for name, a, b in spans:

@@ -10,16 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from shared.latency import Quantiles, new_histogram
+from shared.latency import Quantiles, new_histogram, record_all
 from shared.servo_states import ServoState
 
 
 def quantiles(values: np.ndarray) -> dict:
     """count, p50, p99, max of non-negative integer ``values`` (negative ones count as 0)."""
     h = new_histogram()
-    v, n = np.unique(np.clip(np.asarray(values, dtype=np.int64), 0, None), return_counts=True)
-    for value, count in zip(v.tolist(), n.tolist()):
-        h.record_value(max(value, 0), count)
+    record_all(h, values)
     return Quantiles.of(h).as_dict()
 
 

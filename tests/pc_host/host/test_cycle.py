@@ -68,7 +68,7 @@ def test_without_delay_each_new_feedback_is_written_at_once(kin):
     cycle = ModelCycle(dp, PcCycle(config.machine, config.kinematics))
     dp.feedback.publish(7)
     assert cycle.on_wake() and int(dp.dynamics.written[-1]["tick"]) == 7
-    assert cycle.cycle_ns.get_total_count() == 1
+    assert cycle.cycle_ns.count == 1
 
 
 class _Sink:
