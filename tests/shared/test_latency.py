@@ -8,6 +8,8 @@ import tracemalloc
 import numpy as np
 import pytest
 from hdrh.histogram import HdrHistogram
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dsp_node._timing import LoopTiming
 from shared.clock import VirtualClock
@@ -85,8 +87,8 @@ def _values(seed: int, n: int) -> np.ndarray:
     the bucket edges mixed in."""
     rng = np.random.default_rng(seed)
     v = np.exp(rng.uniform(0.0, np.log(1e11), n)).astype(np.int64)
-    edges = np.array([-5, -1, 0, 1, 2, 1023, 1024, 2047, 2048, 2049, 4095, 4096,
-                      HIGHEST - 1, HIGHEST, HIGHEST + 1, 2**36, 2**40], np.int64)
+    edges = np.array([-2**63, -5, -1, 0, 1, 2, 1023, 1024, 2047, 2048, 2049, 4095, 4096,
+                      HIGHEST - 1, HIGHEST, HIGHEST + 1, 2**36, 2**40, 2**63 - 1], np.int64)
     return np.concatenate([v, edges, rng.integers(-1000, 3000, n // 10)])
 
 
@@ -128,6 +130,29 @@ def test_the_recorder_counts_exactly_as_hdrh(seed):
     assert r.count == values.size
     _same(r.histogram(), want)
     assert Quantiles.of(r) == Quantiles.of(want)
+
+
+# Any int64, the bins' edges (powers of two and their neighbours) weighted in.
+_INT64 = st.one_of(st.integers(-2**63, 2**63 - 1), st.integers(-3, 2 * HIGHEST),
+                   st.builds(lambda k, d: (1 << k) + d, st.integers(0, 36), st.integers(-2, 2)))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(_INT64, min_size=1, max_size=50))
+def test_any_values_count_as_in_hdrh(values):
+    r = Recorder()
+    for v in values:
+        r.record(v)
+    _same(r.histogram(), _reference(np.array(values, np.int64)))
+
+
+def test_a_histogram_of_another_layout_is_refused(monkeypatch):
+    import shared.latency as latency
+
+    monkeypatch.setattr(latency, "new_histogram", lambda: HdrHistogram(1, 10**6, 3))
+    with pytest.raises(RuntimeError, match=r"hdrh's counts array is uint64\(11264,\): "
+                                           r"expected 27648 64-bit counters"):
+        Recorder().histogram()
 
 
 def test_an_empty_recorder_reads_as_an_empty_histogram():
