@@ -19,55 +19,29 @@ from functools import partial
 
 import numpy as np
 from hdrh.histogram import HdrHistogram
-from numba import njit, types
 
-from shared import numba_cache
+from shared._hdr_kernels import (  # noqa: F401  (re-exported: the recorder's layout)
+    COUNTS,
+    COUNTS_LEN,
+    HALF_BITS,
+    HIGHEST,
+    MAX,
+    MIN,
+    ROW,
+    SUB_BUCKET_BITS,
+    TOTAL,
+    record_into,
+    record_pair_into,
+)
 from shared.clock import WallClock, seconds_to_ticks
 
-numba_cache.install()  # before the first @njit (see shared.numba_cache)
-
-HIGHEST = 60_000_000_000
 QUANTILES = (50.0, 99.0, 99.9)
-
-# HdrHistogram(1, HIGHEST, 3)'s layout (hdrh/histogram.py; a test checks it against hdrh):
-# unit magnitude 0, 2048 sub-buckets of which each bucket above the first uses the upper
-# half, 26 buckets; a value v >= 1 sits in bucket b = bit_length(v | 2047) - 11, sub-bucket
-# v >> b, counts index ((b + 1) << 10) + (v >> b) - 1024.
-SUB_BUCKET_BITS = 11
-HALF_BITS = SUB_BUCKET_BITS - 1
-COUNTS_LEN = 27 << HALF_BITS                     # (bucket_count + 1) * sub_bucket_half_count
-# A recorder's row: total, min, max (the raw values, as hdrh keeps them), then the counts.
-TOTAL, MIN, MAX, COUNTS = 0, 1, 2, 3
-ROW = COUNTS + COUNTS_LEN
 _EMPTY_MIN = sys.maxsize                         # hdrh's min of an empty histogram
 
 
 def new_histogram(highest: int = HIGHEST) -> HdrHistogram:
     """A histogram of 0 .. ``highest`` (default 60 s in ns) at 3 significant digits."""
     return HdrHistogram(1, highest, 3)
-
-
-@njit(types.none(types.int64[::1], types.int64), cache=True, nogil=True)
-def record_into(row, value):   # pragma: no cover (compiled)
-    """Record ``value`` into ``row`` (int64 (ROW,)): below 1 as 1, above HIGHEST as HIGHEST
-    (never raises: the 1 ms path)."""
-    v = min(max(value, 1), HIGHEST)
-    bits = SUB_BUCKET_BITS                        # bit_length(v | 2047)
-    while (v >> bits) != 0:
-        bits += 1
-    bucket = bits - SUB_BUCKET_BITS
-    row[COUNTS + ((bucket + 1) << HALF_BITS) + (v >> bucket) - (1 << HALF_BITS)] += 1
-    row[TOTAL] += 1
-    row[MIN] = min(row[MIN], v)
-    row[MAX] = max(row[MAX], v)
-
-
-@njit(types.none(types.int64[:, ::1], types.int64, types.int64), cache=True, nogil=True)
-def record_pair_into(rows, a, b):   # pragma: no cover (compiled)
-    """Record ``a`` into ``rows[0]`` and ``b`` into ``rows[1]`` (int64 (2, ROW)), as two
-    :func:`record_into` calls would: one call a servo tick (lateness and compute)."""
-    record_into(rows[0], a)
-    record_into(rows[1], b)
 
 
 def new_rows(n: int = 1) -> np.ndarray:
