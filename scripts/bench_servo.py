@@ -39,7 +39,7 @@ from shared import realtime
 from shared.clock import now_ns, seconds_to_ticks
 from shared.config import load_config
 from shared.dpram import Command, Dpram, Side
-from shared.latency import Quantiles, measure_floor, new_histogram
+from shared.latency import Quantiles, measure_floor, new_histogram, record_all
 from shared.records import DYNAMICS, SETPOINT
 from shared.servo_states import fault_names, state_name
 
@@ -78,8 +78,7 @@ class _Stopwatch:
 
 def _histogram(ns: np.ndarray):
     h = new_histogram()
-    for v in ns.tolist():
-        h.record_value(max(v, 1))
+    record_all(h, np.maximum(ns, 1))
     return h
 
 
