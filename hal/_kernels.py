@@ -15,6 +15,10 @@ not check bounds): a non-finite force or voltage is sent as code 0 and flagged,
 an implausible counter step is flagged in the mask. Imported when a Board (or a scaling
 object) is built, never by ``import hal`` (tests/hal/test_no_numba.py): numba is 0.15 s and
 65 MB that the DSP process pays before it needs them.
+
+The ``loopback_*`` kernels are not device logic: they are the loopback board's simulated
+hardware (hal.loopback_hardware, whose register layout they compile in), here because a
+kernel module loads only when a board is built.
 """
 
 from __future__ import annotations
@@ -33,8 +37,19 @@ from hal._port import (
 )
 from hal._scaling import ForceDac
 from hal._types import Status
+from hal._watchdog import timer_ticks
+from hal.loopback_hardware import (
+    N_REGS,
+    REG_COUNTS,
+    REG_DAC,
+    REG_ENABLE,
+    REG_GAIN,
+    REG_T,
+    REG_TIMER_HZ,
+    TIMER_MASK,
+)
 from shared import numba_cache
-from shared.records import BOARD_FEEDBACK, N_ADC, N_DAC, N_LEGS, field_word
+from shared.records import BOARD_FEEDBACK, N_ADC, N_COUNTERS, N_DAC, N_LEGS, field_word
 
 numba_cache.install()  # before the first @njit (see shared.numba_cache)
 
@@ -191,6 +206,55 @@ def board_write(command, codes, p):                                   # pragma: 
     return status
 
 
+# ---- the loopback board's simulated hardware (hal.loopback_hardware) -------------------------
+# BoardTimer's rule, the one definition (hal._watchdog), compiled.
+_ticks = njit(_I(_I, _I, _I), cache=True, nogil=True)(timer_ticks)
+_COUNTER_MASK = (1 << COUNTER_BITS) - 1
+
+
+@njit(types.void(_W, _I), cache=True, nogil=True)
+def loopback_run(regs, t_ns):                                         # pragma: no cover
+    """The drives from the model's time ``regs[REG_T]`` to ``t_ns`` under the outputs on the
+    pins: each enabled leg's count += code * gain * dt (float64, in this order); the time
+    only moves forward."""
+    floats = regs.view(np.float64)
+    dt = max(t_ns - regs[REG_T], 0) * 1e-9
+    regs[REG_T] = max(t_ns, regs[REG_T])
+    enable = regs[REG_ENABLE]
+    if enable and dt:
+        gain = floats[REG_GAIN] * dt
+        for i in range(N_LEGS):
+            if enable >> i & 1:
+                floats[REG_COUNTS + i] += regs[REG_DAC + i] * gain
+
+
+@njit(types.UniTuple(_I, 3)(_W, _I, types.boolean, _W, _W, _W), cache=True, nogil=True)
+def loopback_read(regs, t_ns, bitten, counters, adc, dac_readback):   # pragma: no cover
+    """Run to ``t_ns``, then latch: ``counters`` (6,) floor(count) mod 2^24, ``adc[:8]`` and
+    ``dac_readback`` (8,) the DAC codes on the pins (ADC 8..15 untouched). Returns
+    (timer ticks, status word: WATCHDOG_BITTEN if ``bitten``, the enables)."""
+    loopback_run(regs, t_ns)
+    floats = regs.view(np.float64)
+    for i in range(min(N_COUNTERS, counters.size)):
+        counters[i] = np.int64(np.floor(floats[REG_COUNTS + i])) & _COUNTER_MASK
+    for i in range(min(N_DAC, adc.size, dac_readback.size)):
+        adc[i] = regs[REG_DAC + i]
+        dac_readback[i] = regs[REG_DAC + i]
+    status = WATCHDOG_BITTEN if bitten else 0
+    return _ticks(t_ns, regs[REG_TIMER_HZ], TIMER_MASK), status, regs[REG_ENABLE]
+
+
+@njit(types.void(_W, _I, _W, _I, types.boolean), cache=True, nogil=True)
+def loopback_write(regs, t_ns, dac_codes, amp_enable, drive):         # pragma: no cover
+    """Run to ``t_ns`` under the outputs on the pins; then, if ``drive``, put ``dac_codes``
+    (8,) and ``amp_enable`` on them."""
+    loopback_run(regs, t_ns)
+    if drive:
+        for i in range(min(N_DAC, dac_codes.size)):
+            regs[REG_DAC + i] = dac_codes[i]
+        regs[REG_ENABLE] = amp_enable
+
+
 def warm() -> None:
     """Run each kernel once (loaded or compiled at import: eager signatures; the first call
     of each then costs nothing inside a tick)."""
@@ -201,3 +265,6 @@ def warm() -> None:
                np.ones(2, np.int64), counts, zero, np.ones(3), words, words.view(np.float64),
                raw.copy())
     board_write(np.zeros(N_DAC), np.zeros(N_DAC, np.int64), np.ones(5))
+    regs = np.zeros(N_REGS, np.int64)
+    loopback_write(regs, 1, np.ones(N_DAC, np.int64), ALL_LEGS, True)
+    loopback_read(regs, 2, False, raw, np.zeros(N_ADC, np.int64), np.zeros(N_DAC, np.int64))

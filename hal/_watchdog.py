@@ -4,11 +4,16 @@ For drivers whose board lacks either (and for the built-in ``sim`` and ``loopbac
 the port refreshes the watchdog on every write and asks it, on every call, whether it has
 expired; when it has, the port forces its outputs to 0 V, drops the enables and bites it,
 which latches until ``reset``. No clock is read: time comes with each call.
+
+``timer_ticks`` is the timer's rule as a plain function of integers: BoardTimer runs it in
+Python and the loopback board's compiled model (hal._kernels) compiles this same function.
 """
 
 from __future__ import annotations
 
 from hal._port import TIMER_BITS
+
+NEVER_NS = (1 << 63) - 1    # SoftwareWatchdog.expires_ns while it cannot expire
 
 
 class SoftwareWatchdog:
@@ -17,9 +22,14 @@ class SoftwareWatchdog:
     Disarmed until the first ``refresh`` (a board that has never been written keeps its
     outputs at 0 V anyway). The deadline is exclusive: a call landing exactly on it finds the
     watchdog expired, so a write exactly one timeout after the last one comes too late.
+
+    ``expires_ns``: the first ``t_ns`` at which ``expired`` is True - the deadline while
+    armed and not bitten, else NEVER_NS; kept by ``refresh``, ``bite`` and ``reset``, so that
+    a port's every-cycle check is the one comparison ``t_ns >= dog.expires_ns`` (the same as
+    ``dog.expired(t_ns)``, without the call).
     """
 
-    __slots__ = ("timeout_ns", "deadline_ns", "armed", "bitten")
+    __slots__ = ("timeout_ns", "deadline_ns", "armed", "bitten", "expires_ns")
 
     def __init__(self, timeout_ns: int):
         if timeout_ns <= 0:
@@ -28,6 +38,7 @@ class SoftwareWatchdog:
         self.deadline_ns = 0        # caller's time at which it expires, once armed
         self.armed = False
         self.bitten = False
+        self.expires_ns = NEVER_NS
 
     def refresh(self, t_ns: int) -> bool:
         """A write at ``t_ns``: the deadline moves to ``t_ns + timeout_ns``. False (and no
@@ -35,21 +46,23 @@ class SoftwareWatchdog:
         if self.bitten:
             return False
         self.armed = True
-        self.deadline_ns = t_ns + self.timeout_ns
+        self.deadline_ns = self.expires_ns = t_ns + self.timeout_ns
         return True
 
     def expired(self, t_ns: int) -> bool:
         """True if armed, not yet bitten, and ``t_ns`` has reached the deadline."""
-        return self.armed and not self.bitten and t_ns >= self.deadline_ns
+        return t_ns >= self.expires_ns
 
     def bite(self) -> None:
         """Latch the bite (the port zeroes its outputs): refreshes are ignored until reset."""
         self.bitten = True
+        self.expires_ns = NEVER_NS
 
     def reset(self) -> None:
         """Clear a bite and disarm: the next refresh arms it again."""
         self.bitten = False
         self.armed = False
+        self.expires_ns = NEVER_NS
 
     def run_until(self, t_ns: int, advance, on_bite) -> None:
         """Bring a board's model to ``t_ns`` under this watchdog: when it expires on the
@@ -57,9 +70,9 @@ class SoftwareWatchdog:
         bite, ``on_bite()`` (the port zeroes its outputs) - then ``advance(t_ns)``.
         ``advance(t_ns)`` moves the model to the caller's time (a no-op for a port whose model
         does not follow time). The one definition for hal.loopback and hal.sim."""
-        if self.armed and not self.bitten and t_ns >= self.deadline_ns:
+        if t_ns >= self.expires_ns:
             advance(self.deadline_ns)
-            self.bitten = True
+            self.bite()
             on_bite()
         advance(t_ns)
 
@@ -77,4 +90,13 @@ class BoardTimer:
 
     def ticks(self, t_ns: int) -> int:
         """The counter at ``t_ns``: whole ticks since t = 0, modulo 2^bits."""
-        return (t_ns * self.hz // 1_000_000_000) & self.mask
+        return timer_ticks(t_ns, self.hz, self.mask)
+
+
+def timer_ticks(t_ns: int, hz: int, mask: int) -> int:
+    """Whole ticks of a ``hz`` counter since t = 0 at ``t_ns``, ``& mask``: floor(t_ns * hz /
+    1e9) exactly, the product split at whole seconds so that int64 holds it (compiled, with
+    hz <= 9e9 and |t_ns| < 2^63: any time and any board clock)."""
+    seconds = t_ns // 1_000_000_000
+    rest = t_ns - seconds * 1_000_000_000          # 0 <= rest < 1e9 (floor division)
+    return (seconds * hz + rest * hz // 1_000_000_000) & mask

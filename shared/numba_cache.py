@@ -44,6 +44,8 @@ KERNEL_SOURCES = (
     "hal/_port.py",               # the converters' ranges and status bits, compiled in
     "hal/_types.py",              # hal.Status bits, compiled in
     "hal/_scaling.py",            # ForceDac's flags, compiled in
+    "hal/_watchdog.py",           # the board timer's rule, compiled into the loopback's model
+    "hal/loopback_hardware.py",   # the loopback's register layout, compiled in
     "hal/_kernels.py",            # the board's device logic (Board.read / Board.write)
 )
 
