@@ -56,16 +56,17 @@ class Board:
         # through its word views, int64 and float64 over the same bytes.
         k = _kernels()
         self._k_read, self._k_write = k.board_read, k.board_write
-        self._fb_words = words = record_words(fb.record)
-        self._fb_floats = words.view(np.float64)
-        self._delta = np.zeros(N_LEGS, np.int64)          # the kernel's scratch
-        self._last_read = np.zeros(2, np.int64)           # [a read to check against, its t_ns]
-        # board_read's parameters in the order of hal._kernels.R_*: metres per count, the
-        # counts per ns a leg may move between two reads (plus 2 of quantisation), A per V.
-        self._read_params = np.array([
+        self._fb_words = record_words(fb.record)
+        # board_read's state (hal._kernels.S_*): the last read to check against, the unwrap's
+        # scratch, and its parameters (R_*): metres per count, the counts per ns a leg may
+        # move between two reads (plus 2 of quantisation), A per V.
+        self._read_state = np.zeros(k.N_READ_STATE, np.int64)
+        self._read_state.view(np.float64)[k.S_PARAMS:] = [
             act.metres_per_count,
             config.hal.encoder.max_speed_mps / act.metres_per_count * 1e-9,
-            self.adc.amps_per_volt])
+            self.adc.amps_per_volt]
+        # A port without truth_into of its own (real hardware) is not asked every read.
+        self._truth = type(port).truth_into is not RawPort.truth_into
         self._cmd: Command | None = None                  # the last command written, and
         self._cmd_floats = np.zeros(N_DAC)                # its force and spare-volt words
         self.truth_l_m = np.zeros(N_LEGS)
@@ -98,7 +99,7 @@ class Board:
                                f"{type(exc).__name__}: {exc}") from exc
         # No write here: open() left the outputs at 0 V, and a write would arm the watchdog
         # before the servo loop runs (it would bite while the process is still starting).
-        self._last_read[0] = 0
+        self._read_state[_kernels().S_CHECKED] = 0
         self.state = BoardState.INACTIVE
 
     def _first_reading(self, t_ns: int) -> None:
@@ -172,7 +173,7 @@ class Board:
                                  "preset_counters failed")
         self.unwrap.start(raw.counters)      # a jump that is no motion: not unwrapped
         self.unwrap.set_position(lengths)
-        self._last_read[0] = 0
+        self._read_state[_kernels().S_CHECKED] = 0
 
     def reset_faults(self, t_ns: int) -> None:
         """Clear the sticky faults and re-arm the board (watchdog, amplifier latches).
@@ -186,12 +187,10 @@ class Board:
     def read(self, t_ns: int, period_ns: int) -> Feedback:
         """Latch the inputs: leg lengths, currents, DAC readback, status. Returns the
         board's one Feedback object, overwritten by the next read."""
-        fb, words = self.feedback, self._fb_words
-        words[_W_T] = t_ns
-        words[_W_PERIOD] = period_ns
+        fb = self.feedback
         state = self.state
         if state is _UNCONFIGURED or state is _CLOSED:
-            fb.status = int(Status.NOT_READY) | self.faults
+            self._stamp(t_ns, period_ns, int(Status.NOT_READY) | self.faults)
             return fb
         raw = self._raw
         try:
@@ -202,7 +201,7 @@ class Board:
         if not ok:
             self.port_failures += 1
             self.faults |= _IO_ERROR
-            fb.status = self.faults
+            self._stamp(t_ns, period_ns, self.faults)
             self.truth_valid = False
             return fb
         faults = self.faults | _IO_ERROR if self.port.io_error else self.faults
@@ -210,19 +209,20 @@ class Board:
         try:
             self.faults = self._k_read(
                 raw.counters, raw.adc_codes, raw.dac_readback_codes, raw.timer_ticks,
-                raw.status, raw.amp_enabled, faults, t_ns, period_ns, self._last_read,
-                unwrap.counts, unwrap.zero, self._read_params, words, self._fb_floats,
-                self._delta)
+                raw.status, raw.amp_enabled, faults, t_ns, period_ns, self._read_state,
+                unwrap.counts, unwrap.zero, self._fb_words)
         except Exception as exc:   # inputs of another type or out of range: a driver bug
             self.last_port_error = exc
             self.faults = faults | _IO_ERROR
-            words[_W_STATUS] = self.faults
+            self._stamp(t_ns, period_ns, self.faults)
             self.truth_valid = False
             return fb
-        try:
-            self.truth_valid = bool(self.port.truth_into(self.truth_l_m, self.truth_pose_m_rad))
-        except Exception:              # optional and for telemetry only: never the servo's end
-            self.truth_valid = False
+        if self._truth:
+            try:
+                self.truth_valid = bool(self.port.truth_into(self.truth_l_m,
+                                                             self.truth_pose_m_rad))
+            except Exception:          # optional and for telemetry only: never the servo's end
+                self.truth_valid = False
         return fb
 
     def write(self, t_ns: int, period_ns: int, command: Command) -> int:
@@ -259,6 +259,14 @@ class Board:
         return status | self.faults
 
     # ---- helpers -----------------------------------------------------------------------
+    def _stamp(self, t_ns: int, period_ns: int, status: int) -> None:
+        """A read that did not reach the device logic: its time, period and status words
+        (the kernel writes them itself on the common path)."""
+        words = self._fb_words
+        words[_W_T] = t_ns
+        words[_W_PERIOD] = period_ns
+        words[_W_STATUS] = status
+
     def _require(self, state: BoardState, action: str) -> None:
         if self.state is not state:
             exc = StartupError if action == "configure" else OperationError

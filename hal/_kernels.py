@@ -60,16 +60,22 @@ _IO_ERROR, _WATCHDOG, _AMPLIFIER, _ENCODER = (int(Status.IO_ERROR), int(Status.W
 _SAT_BIT, _BAD_COMMAND = int(Status.SATURATED), int(Status.BAD_COMMAND)
 _LOW_F, _HIGH_F = float(CODE_MIN), float(CODE_MAX)
 # Feedback words (the record layout is compiled in: shared/records.py is a kernel source).
-(_W_L, _W_COUNTS, _W_RAW, _W_ADC, _W_AMPS, _W_DAC, _W_TIMER, _W_AMP_ENABLED, _W_AMP_FAULT,
- _W_ENC_FAULT, _W_STATUS) = (field_word(BOARD_FEEDBACK, f) for f in (
-    "leg_length_m", "counts", "raw_counts", "adc_v", "motor_current_a", "dac_v", "timer_ticks",
-    "amp_enabled", "amp_fault_mask", "encoder_fault_mask", "status"))
+(_W_T, _W_PERIOD, _W_L, _W_COUNTS, _W_RAW, _W_ADC, _W_AMPS, _W_DAC, _W_TIMER, _W_AMP_ENABLED,
+ _W_AMP_FAULT, _W_ENC_FAULT, _W_STATUS) = (field_word(BOARD_FEEDBACK, f) for f in (
+    "t_ns", "period_ns", "leg_length_m", "counts", "raw_counts", "adc_v", "motor_current_a",
+    "dac_v", "timer_ticks", "amp_enabled", "amp_fault_mask", "encoder_fault_mask", "status"))
 # ForceDac parameters, float64 (5,): codes per newton, the fast limit (N), the peak force
 # (N), the lowest and highest code.
 P_CPN, P_FAST, P_PEAK, P_LOW, P_HIGH = range(5)
-# Board read parameters, float64 (3,): metres per count, counts per ns a leg may move,
-# amperes per volt.
-R_MPC, R_MAX_CPNS, R_APV = range(3)
+# Board read parameters, float64 (N_READ_PARAMS,): metres per count, counts per ns a leg may
+# move, amperes per volt.
+R_MPC, R_MAX_CPNS, R_APV = range(N_READ_PARAMS := 3)
+# board_read's state, int64 (N_READ_STATE,): whether a read is there to check the next one
+# against, its t_ns, the unwrap's steps (N_LEGS, scratch), then from S_PARAMS the R_*
+# parameters as float64 words (one array: each kernel argument costs ~35 ns a call).
+S_CHECKED, S_T, S_DELTA = range(3)
+S_PARAMS = S_DELTA + N_LEGS
+N_READ_STATE = S_PARAMS + N_READ_PARAMS
 
 _I = types.int64
 _W, _F, _W2 = types.int64[::1], types.float64[::1], types.int64[:, ::1]
@@ -141,35 +147,41 @@ def volts_amps(volts, out, amps_per_volt):                            # pragma: 
         out[i] = volts[i] * amps_per_volt
 
 
-SIG_READ = _I(_W, _W, _W, _I, _I, _I, _I, _I, _I, _W, _W2, _F, _F, _W, _F, _W)
+SIG_READ = _I(_W, _W, _W, _I, _I, _I, _I, _I, _I, _W, _W2, _F, _W)
 
 
 @njit(SIG_READ, cache=True, nogil=True)
 def board_read(counters, adc, dac_readback, timer, status, amp_enabled, faults, t_ns, period_ns,
-               last_read, counts, zero, p, words, fwords, delta):    # pragma: no cover
-    """Board.read's device logic on one reading (RawInputs' arrays and scalars): the unwrap
-    (``counts`` (2, 6), ``zero`` (6,): EncoderUnwrap's; ``delta`` (6,) scratch), leg
-    lengths, the plausibility check against the time since the last read (``last_read``
-    int64 (2,): [a read was checked in, its t_ns]), ADC volts and motor amperes, DAC
-    readback volts and the scalar fields, into the feedback record's ``words`` (int64) and
-    ``fwords`` (float64, the same bytes); ``p``: R_* parameters. ``faults``: the sticky bits
-    so far; returns them with what this reading adds (also written to the status word):
-    IO_ERROR alone, nothing else touched, for arrays of the wrong size (a driver's bug)."""
+               state, counts, zero, words):                           # pragma: no cover
+    """Board.read's device logic on one reading (RawInputs' arrays and scalars) at ``t_ns``
+    for ``period_ns``: the unwrap (``counts`` (2, 6), ``zero`` (6,): EncoderUnwrap's), leg
+    lengths, the plausibility check against the time since the last read, ADC volts and
+    motor amperes, DAC readback volts and the scalar fields, into the feedback record's
+    ``words`` (int64; the float fields through a float64 view of them). ``state`` int64
+    (N_READ_STATE,): the S_* words (the last read checked against, the unwrap's steps,
+    the R_* parameters). ``faults``: the sticky bits so far; returns them with what this
+    reading adds (also written to the status word): IO_ERROR alone, nothing else touched
+    but the time words, for arrays of the wrong size (a driver's bug)."""
+    words[_W_T] = t_ns
+    words[_W_PERIOD] = period_ns
     if counters.size != N_LEGS or adc.size != N_ADC or dac_readback.size != N_DAC:
         faults |= _IO_ERROR
         words[_W_STATUS] = faults
         return faults
+    fwords = words.view(np.float64)
+    p = state.view(np.float64)[S_PARAMS:S_PARAMS + N_READ_PARAMS]
+    delta = state[S_DELTA:S_DELTA + N_LEGS]
     unwrap_into(counters, counts, COUNTER_BITS, delta)
     mpc = p[R_MPC]
     for i in range(N_LEGS):
         fwords[_W_L + i] = (counts[1, i] - zero[i]) * mpc
         words[_W_COUNTS + i] = counts[1, i]
         words[_W_RAW + i] = counters[i]
-    if last_read[0]:
+    if state[S_CHECKED]:
         # The time the legs had to move: the caller's time since the last read, but never
         # less than one period (in lockstep t_ns may stand still or go back); plus 2 counts
         # of quantisation.
-        limit = 2 + p[R_MAX_CPNS] * max(t_ns - last_read[1], period_ns)
+        limit = 2 + p[R_MAX_CPNS] * max(t_ns - state[S_T], period_ns)
         mask = 0
         for i in range(N_LEGS):
             if abs(delta[i]) > limit:
@@ -177,7 +189,7 @@ def board_read(counters, adc, dac_readback, timer, status, amp_enabled, faults, 
         if mask:
             words[_W_ENC_FAULT] |= mask
             faults |= _ENCODER
-    last_read[0], last_read[1] = 1, t_ns
+    state[S_CHECKED], state[S_T] = 1, t_ns
     codes_volts(adc, fwords[_W_ADC:_W_ADC + N_ADC])
     volts_amps(fwords[_W_ADC:_W_ADC + N_LEGS], fwords[_W_AMPS:_W_AMPS + N_LEGS], p[R_APV])
     codes_volts(dac_readback, fwords[_W_DAC:_W_DAC + N_DAC])
@@ -261,9 +273,11 @@ def warm() -> None:
     counts, zero = np.zeros((2, N_LEGS), np.int64), np.zeros(N_LEGS)
     words = np.zeros(BOARD_FEEDBACK.itemsize // 8, np.int64)
     raw = np.zeros(N_LEGS, np.int64)
+    state = np.zeros(N_READ_STATE, np.int64)
+    state[S_CHECKED] = 1
+    state.view(np.float64)[S_PARAMS:] = 1.0
     board_read(raw, np.zeros(N_ADC, np.int64), np.zeros(N_DAC, np.int64), 0, 0, 0, 0, 0, 1,
-               np.ones(2, np.int64), counts, zero, np.ones(3), words, words.view(np.float64),
-               raw.copy())
+               state, counts, zero, words)
     board_write(np.zeros(N_DAC), np.zeros(N_DAC, np.int64), np.ones(5))
     regs = np.zeros(N_REGS, np.int64)
     loopback_write(regs, 1, np.ones(N_DAC, np.int64), ALL_LEGS, True)
