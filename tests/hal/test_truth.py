@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hal import Command, create_board
+from hal import Command, RawPort, create_board
 
 
 def test_sim_board_gives_the_truth_of_the_read(config):
@@ -33,5 +33,25 @@ def test_loopback_board_has_no_truth(config):
         board.configure(0)
         board.read(0, 1_000_000)
         assert not board.truth_valid
+    finally:
+        board.close()
+
+
+def test_a_port_without_truth_is_not_asked_every_read(config, monkeypatch):
+    """Board decides once, when built, that a port which does not override
+    RawPort.truth_into has no truth: the default is then not called on every read."""
+    calls = []
+
+    def default(self, leg_length_m, pose_m_rad):
+        calls.append(1)
+        return False
+
+    monkeypatch.setattr(RawPort, "truth_into", default)
+    board = create_board(config, "loopback")
+    try:
+        board.configure(0)
+        for k in range(3):
+            board.read(k * 1_000_000, 1_000_000)
+        assert calls == [] and not board.truth_valid
     finally:
         board.close()
