@@ -14,7 +14,7 @@ written once above it. Backends are chosen by name (``[hal] board``) through the
     board.close()
 
 Imports: ``shared`` only; numba (the device logic's kernels, hal._kernels) when a ``Board``
-is built, not at ``import hal``.
+is built (or the loopback board's simulated hardware opened), not at ``import hal``.
 """
 
 from hal._board import Board
