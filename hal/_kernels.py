@@ -69,7 +69,8 @@ _LOW_F, _HIGH_F = float(CODE_MIN), float(CODE_MAX)
 P_CPN, P_FAST, P_PEAK, P_LOW, P_HIGH = range(5)
 # Board read parameters, float64 (N_READ_PARAMS,): metres per count, counts per ns a leg may
 # move, amperes per volt.
-R_MPC, R_MAX_CPNS, R_APV = range(N_READ_PARAMS := 3)
+N_READ_PARAMS = 3
+R_MPC, R_MAX_CPNS, R_APV = range(N_READ_PARAMS)
 # board_read's state, int64 (N_READ_STATE,): whether a read is there to check the next one
 # against, its t_ns, the unwrap's steps (N_LEGS, scratch), then from S_PARAMS the R_*
 # parameters as float64 words (one array: each kernel argument costs ~35 ns a call).
@@ -227,8 +228,8 @@ _COUNTER_MASK = (1 << COUNTER_BITS) - 1
 @njit(types.void(_W, _I), cache=True, nogil=True)
 def loopback_run(regs, t_ns):                                         # pragma: no cover
     """The drives from the model's time ``regs[REG_T]`` to ``t_ns`` under the outputs on the
-    pins: each enabled leg's count += code * gain * dt (float64, in this order); the time
-    only moves forward."""
+    pins: each enabled leg's count += code * (gain * dt), dt in s (float64, the order of the
+    Python model it replaced: tests/hal/test_loopback_hardware.py); time only moves forward."""
     floats = regs.view(np.float64)
     dt = max(t_ns - regs[REG_T], 0) * 1e-9
     regs[REG_T] = max(t_ns, regs[REG_T])

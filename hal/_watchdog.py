@@ -94,9 +94,10 @@ class BoardTimer:
 
 
 def timer_ticks(t_ns: int, hz: int, mask: int) -> int:
-    """Whole ticks of a ``hz`` counter since t = 0 at ``t_ns``, ``& mask``: floor(t_ns * hz /
-    1e9) exactly, the product split at whole seconds so that int64 holds it (compiled, with
-    hz <= 9e9 and |t_ns| < 2^63: any time and any board clock)."""
+    """Whole ticks of a ``hz`` counter since t = 0 at ``t_ns``, ``& mask`` (2^bits - 1):
+    floor(t_ns * hz / 1e9) split at whole seconds, so that compiled in int64 it stays exact
+    for any t_ns and hz <= 9.2e9: ``rest * hz`` < 2^63, and ``seconds * hz`` may wrap but
+    only its low bits reach the mask."""
     seconds = t_ns // 1_000_000_000
     rest = t_ns - seconds * 1_000_000_000          # 0 <= rest < 1e9 (floor division)
     return (seconds * hz + rest * hz // 1_000_000_000) & mask

@@ -129,11 +129,14 @@ def test_timer_ticks_is_the_exact_product_rule(t_ns, hz, bits):
     assert timer_ticks(t_ns, hz, mask) == (t_ns * hz // 1_000_000_000) & mask
 
 
-@given(t_ns=st.integers(-(1 << 62), (1 << 62)), hz=st.integers(1, 9 * 10**9))
-def test_the_compiled_timer_is_the_same_function(t_ns, hz):
+@given(t_ns=st.integers(-(1 << 63), (1 << 63) - 1), hz=st.integers(1, 9 * 10**9),
+       bits=st.sampled_from([TIMER_BITS, 1, 40, 62]))
+def test_the_compiled_timer_is_the_same_function(t_ns, hz, bits):
+    """int64 wraps in ``seconds * hz`` (t_ns up to 2^63): the low bits, all that is kept,
+    stay exact."""
     from hal import _kernels
 
-    mask = (1 << TIMER_BITS) - 1
+    mask = (1 << bits) - 1
     assert _kernels._ticks(t_ns, hz, mask) == timer_ticks(t_ns, hz, mask)
 
 
