@@ -4,12 +4,12 @@ the options (``spm dsp``, ``python -m dsp_node``, the benchmarks) and of how the
 - SCHED_FIFO at a priority (the loop is not preempted by ordinary tasks);
 - CPU affinity (the loop stays on one core, its caches with it);
 - mlockall (no page fault on the 1 ms path);
-- a CPU wake-up latency request, PM QoS (``/dev/cpu_dma_latency``, as cyclictest makes):
-  while it is held, an idle CPU waits in a state it leaves within that many microseconds
-  instead of a deep one. At 0 it polls: a sleeping loop wakes on time and finds its code and
-  data still in the caches (on these VMs, with the haltpoll idle driver, the tick's compute
-  inside the paced loop drops by about a quarter and its p99 by two thirds). The price is
-  power: idle CPUs stay busy while the request is held. It is released when the process
+- a CPU wake-up latency request, PM QoS (``/dev/cpu_dma_latency``, as cyclictest makes;
+  not asked by default): while it is held, every idle CPU waits in a state it leaves within
+  that many microseconds. At 0 idle CPUs poll: the loop wakes on time and finds its code and
+  data in the caches. On a dedicated machine that is what a real-time host does; on a shared
+  VM the host sees every vCPU busy and preempts them, and the multi-millisecond stalls
+  multiply (docs/servo.md, "Real-time settings", has the figures). Released when the process
   closes it or ends (the kernel drops it with the file).
 
 Each is asked only where the options ask for it; what the machine refuses is returned as one
@@ -38,7 +38,7 @@ class RealtimeOptions:
     priority: int = 20
     cpu: int | None = None
     mlock: bool = True
-    cpu_latency_us: int = 0
+    cpu_latency_us: int = -1
 
     def __post_init__(self) -> None:
         if not 0 <= self.priority <= 99:
@@ -66,10 +66,11 @@ def add_arguments(parser: argparse.ArgumentParser, priority: int = 20,
                    metavar="N", help="pin to CPU N")
     g.add_argument("--no-mlock", action="store_true", help="do not lock memory (mlockall)")
     g.add_argument("--cpu-latency-us", type=_bounded(-1, None, "-1 (do not ask) or >= 0"),
-                   default=0, metavar="N",
-                   help=f"hold the CPUs' wake-up latency at N us while running ({PM_QOS_PATH}; "
-                        "default 0: idle CPUs poll, wake-ups are punctual and warm, at the "
-                        "cost of power; -1: do not ask)")
+                   default=-1, metavar="N",
+                   help=f"hold every CPU's wake-up latency at N us while running "
+                        f"({PM_QOS_PATH}; 0: idle CPUs poll, wake-ups are punctual and warm; "
+                        "for a dedicated machine: on a shared VM the host then preempts the "
+                        "busy vCPUs, see docs/servo.md; default -1: do not ask)")
 
 
 def _bounded(lo: int, hi: int | None, expected: str):

@@ -14,16 +14,17 @@ from shared.errors import StartupError
 READY_TIMEOUT_S = 90.0        # imports and warm-up on a loaded 2-core machine
 
 
-def _dsp(tmp_path, instance: str, log: str = "dsp.log") -> DspProcess:
+def _dsp(tmp_path, instance: str, log: str = "dsp.log", extra_args=()) -> DspProcess:
     config = load_config(None, [f'dpram.instance="{instance}"'])
     path = tmp_path / "config.toml"
     path.write_text(config_to_toml(config))
-    return DspProcess(path, tmp_path / log, config.dpram, timing_file=tmp_path / f"{log}.json")
+    return DspProcess(path, tmp_path / log, config.dpram, timing_file=tmp_path / f"{log}.json",
+                      extra_args=extra_args)
 
 
 def test_start_ready_stop_leaves_no_process_and_no_segment(tmp_path):
     instance = f"t-launch-{os.getpid()}"
-    dsp = _dsp(tmp_path, instance)
+    dsp = _dsp(tmp_path, instance, extra_args=("--cpu-latency-us", "0"))
     try:
         dsp.start(READY_TIMEOUT_S)
         assert dsp.running()
@@ -37,7 +38,7 @@ def test_start_ready_stop_leaves_no_process_and_no_segment(tmp_path):
         timing = dsp.timing()                     # and written as JSON for the run report
         assert timing["ticks"] > 0 and timing["lateness_ns"]["count"] == timing["ticks"]
         assert timing["floor"]["ticks"] == 1000   # 1 s of 1 ms wake-ups before ready
-        rt = timing["realtime"]                   # the defaults asked: held, or said refused
+        rt = timing["realtime"]        # the latency request passed on: held, or said refused
         held = rt["cpu_latency_us"] == 0
         assert held != any(r.startswith("CPU latency 0 us") for r in rt["refused"])
     finally:
