@@ -306,12 +306,36 @@ def main() -> None:
     over, gaps, lat, c = rows["loopback"]
     floor_gaps = sum(f.gaps_1ms for f in floors)
     found = {"compute p50": c.p50 / 1e3, "compute p99": c.p99 / 1e3,
-             "lateness p99": lat.p99 / 1e3, "overruns / floor": over / max(floor_overruns, 1)}
+             "lateness p99": lat.p99 / 1e3}
     print("targets (loopback): " + ", ".join(
-        f"{k} {v:.2f} <= {TARGETS[k]:g} {'met' if v <= TARGETS[k] else 'NOT MET'}"
-        for k, v in found.items())
-        + f" (overruns {over} vs the floor's {floor_overruns}; the wake-ups >= 1 ms late "
-        f"behind them {gaps} vs {floor_gaps})")
+        f"{k} {v:.1f} <= {TARGETS[k]:g} us {'met' if v <= TARGETS[k] else 'NOT MET'}"
+        for k, v in found.items()))
+    # Missed deadlines come in a few host stalls of random length (one 30 ms stall is 30 of
+    # them), so their ratio over seconds is mostly chance; the stalls themselves (wake-ups
+    # >= 1 ms late) are roughly Poisson events, and their rate ratio has an exact interval.
+    ratio, lo, hi = rate_ratio(gaps, floor_gaps)
+    limit = TARGETS["overruns / floor"]
+    verdict = ("met" if hi <= limit else "NOT MET" if lo > limit else
+               "not decided: too few stalls in this run to tell (longer --seconds)")
+    print(f"overruns (loopback): {over} deadlines missed vs the floor's {floor_overruns} in "
+          f"as many ticks; the stalls behind them (wake-ups >= 1 ms late) {gaps} vs "
+          f"{floor_gaps}: rate ratio {ratio:.2f}, 95 % interval {lo:.2f} .. {hi:.2f}; "
+          f"target <= {limit:g} x the floor: {verdict}")
+
+
+def rate_ratio(k_a: int, k_b: int, confidence: float = 0.95) -> tuple[float, float, float]:
+    """The ratio of two Poisson rates seen over equal times (``k_a`` and ``k_b`` events),
+    with its exact interval: given k_a + k_b events, k_a is binomial with p = r / (1 + r)
+    (Clopper-Pearson on p, mapped to r). (ratio, low, high); inf where unbounded."""
+    from scipy.stats import beta
+
+    n, alpha = k_a + k_b, 1.0 - confidence
+    if n == 0:
+        return float("nan"), 0.0, float("inf")
+    p_lo = beta.ppf(alpha / 2, k_a, n - k_a + 1) if k_a > 0 else 0.0
+    p_hi = beta.ppf(1 - alpha / 2, k_a + 1, n - k_a) if k_a < n else 1.0
+    lo, hi = (p / (1.0 - p) if p < 1.0 else float("inf") for p in (p_lo, p_hi))
+    return (k_a / k_b if k_b else float("inf")), lo, hi
 
 
 if __name__ == "__main__":
