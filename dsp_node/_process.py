@@ -3,7 +3,8 @@
 Start: the configuration; the dual-port RAM created as the DSP side (a stale segment is
 recovered; a live one refused); the board opened in real time, configured (homed at the
 reference pose) and activated; every kernel warmed up; the real-time settings that are
-permitted (SCHED_FIFO, CPU affinity, mlockall: one warning naming those that are not); the
+permitted (shared.realtime: SCHED_FIFO, CPU affinity, mlockall, a CPU wake-up latency
+request if asked; one warning naming those that are not); the
 garbage collector frozen and disabled; then "ready" on stderr and ticks in IDLE until a PC
 arms it. End: on SIGINT/SIGTERM, or when orphaned (ServoLoop.orphaned), a controlled stop,
 the board closed, the segment removed, the timing summary printed, exit 0.
