@@ -26,6 +26,7 @@ import struct
 from dataclasses import dataclass, field
 
 PM_QOS_PATH = "/dev/cpu_dma_latency"
+MAX_CPU_LATENCY_US = 2**31 - 1        # the request is a native int32
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 
 
@@ -46,9 +47,9 @@ class RealtimeOptions:
                              "asked) or a SCHED_FIFO priority 1..99")
         if self.cpu is not None and self.cpu < 0:
             raise ValueError(f"CPU: found {self.cpu}, expected a CPU number >= 0")
-        if self.cpu_latency_us < -1:
+        if not -1 <= self.cpu_latency_us <= MAX_CPU_LATENCY_US:
             raise ValueError(f"CPU latency: found {self.cpu_latency_us} us, expected -1 (not "
-                             "asked) or a latency >= 0 us")
+                             f"asked) or a latency 0..{MAX_CPU_LATENCY_US} us")
 
 
 def add_arguments(parser: argparse.ArgumentParser, priority: int = 20,
@@ -65,7 +66,9 @@ def add_arguments(parser: argparse.ArgumentParser, priority: int = 20,
     g.add_argument("--cpu", type=_bounded(0, None, "a CPU number >= 0"), default=None,
                    metavar="N", help="pin to CPU N")
     g.add_argument("--no-mlock", action="store_true", help="do not lock memory (mlockall)")
-    g.add_argument("--cpu-latency-us", type=_bounded(-1, None, "-1 (do not ask) or >= 0"),
+    g.add_argument("--cpu-latency-us", type=_bounded(-1, MAX_CPU_LATENCY_US,
+                                                        "-1 (do not ask) or "
+                                                        f"0..{MAX_CPU_LATENCY_US}"),
                    default=-1, metavar="N",
                    help=f"hold every CPU's wake-up latency at N us while running "
                         f"({PM_QOS_PATH}; 0: idle CPUs poll, wake-ups are punctual and warm; "
@@ -134,8 +137,8 @@ def apply(options: RealtimeOptions, pm_qos_path: str = PM_QOS_PATH) -> Applied:
     if options.cpu is not None:
         try:
             os.sched_setaffinity(0, {options.cpu})
-        except OSError as exc:
-            refused.append(f"CPU affinity {options.cpu} ({exc.strerror})")
+        except (OSError, OverflowError) as exc:    # Overflow: beyond a C long, no such CPU
+            refused.append(f"CPU affinity {options.cpu} ({getattr(exc, 'strerror', exc)})")
     if options.priority > 0:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(options.priority))

@@ -100,3 +100,22 @@ def test_a_refused_affinity_is_reported_and_changes_nothing():
                                              cpu_latency_us=-1))
     assert applied.refused == ["CPU affinity 4096 (Invalid argument)"]
     assert os.sched_getaffinity(0) == before
+
+
+@pytest.mark.parametrize("cpu", [2**31, 2**70])
+def test_a_cpu_number_beyond_any_machine_is_a_refusal_not_an_error(cpu):
+    # os.sched_setaffinity raises OverflowError, not OSError, past a C int / long.
+    before = os.sched_getaffinity(0)
+    applied = realtime.apply(RealtimeOptions(priority=0, cpu=cpu, mlock=False))
+    assert len(applied.refused) == 1 and applied.refused[0].startswith(f"CPU affinity {cpu} (")
+    assert os.sched_getaffinity(0) == before
+
+
+def test_a_latency_beyond_the_kernels_int32_is_refused_as_bad_input(capsys):
+    # The request is a native int32: a larger one cannot be written, so it is not accepted.
+    assert parse(["--cpu-latency-us", str(2**31 - 1)]).cpu_latency_us == 2**31 - 1
+    with pytest.raises(SystemExit):
+        parse(["--cpu-latency-us", str(2**31)])
+    assert f"found '{2**31}', expected -1 (do not ask) or 0..2147483647" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="CPU latency: found 2147483648 us"):
+        RealtimeOptions(cpu_latency_us=2**31)
