@@ -27,6 +27,8 @@ def add_parser(subparsers, parents) -> None:
     p.add_argument("--floor-s", type=float, default=1.0, metavar="S",
                    help="measure the machine's floor (a bare paced loop) for S s before ready "
                         "and print it beside the timing summary (default 1; 0: not measured)")
+    p.add_argument("--timing-json", metavar="PATH", default=None,
+                   help="write the timing summary (loop and floor) to PATH as JSON at the end")
     p.set_defaults(run=run)
 
 
@@ -40,6 +42,8 @@ def dsp_argv(args: argparse.Namespace) -> list[str]:
     if args.duration_s is not None:
         argv += ["--duration-s", repr(args.duration_s)]
     argv += ["--floor-s", repr(args.floor_s)]
+    if args.timing_json is not None:
+        argv += ["--timing-json", args.timing_json]
     return argv
 
 

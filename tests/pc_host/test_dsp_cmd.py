@@ -16,13 +16,16 @@ from pc_host.run._dsp_process import MODULE
     [],
     ["--rt-priority", "0", "--no-mlock", "--cpu-latency-us", "-1"],
     ["--rt-priority", "80", "--cpu", "1", "--cpu-latency-us", "10", "--duration-s", "2.5",
-     "--floor-s", "0", "--set", "dsp.period_ns=2000000"],
+     "--floor-s", "0", "--set", "dsp.period_ns=2000000", "--timing-json", "t.json"],
 ])
 def test_dsp_argv_passes_every_option_through(argv):
     ours = build_parser().parse_args(["dsp", *argv])
     child = dsp_argv(ours)
     assert child[:3] == [sys.executable, "-m", MODULE]
     theirs = dsp_parser().parse_args(child[3:])
-    for key in ("rt_priority", "cpu", "no_mlock", "cpu_latency_us", "duration_s", "floor_s",
-                "overrides", "config"):
+    # Every option python -m dsp_node has (the docs give them as spm dsp's).
+    keys = [a.dest for a in dsp_parser()._actions if a.dest != "help"]
+    assert "timing_json" in keys and "cpu_latency_us" in keys
+    for key in keys:
+        assert hasattr(ours, key), f"spm dsp has no --{key.replace('_', '-')}"
         assert getattr(theirs, key) == getattr(ours, key), key
