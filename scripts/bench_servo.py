@@ -2,9 +2,9 @@
 
 Phases, paced alike (absolute deadlines, sleep to 200 us before each, then spin; the
 real-time settings of shared.realtime where permitted: SCHED_FIFO 50, mlockall, the CPU
-wake-up latency request), alternated over ``--rounds`` rounds (a host stall lands in a few
-ms of one phase: alternating spreads what the machine does over all of them alike), each
-``--seconds`` in all:
+wake-up latency request only if asked), alternated over ``--rounds`` rounds (a host stall
+lands in a few ms of one phase: alternating spreads what the machine does over all of them
+alike), each ``--seconds`` in all:
 
 - ``floor``: a bare loop that only waits for its deadlines (shared.latency.measure_floor):
   the lateness and the missed deadlines this machine imposes whatever runs;
@@ -18,7 +18,8 @@ with loopback median <= 30 us, p99 <= 150 us; lateness p99 <= 100 us; overruns <
 floor's. A hot figure (the tick alone, back to back) is printed for reference.
 
     PYTHONPATH=$PWD .venv/bin/python scripts/bench_servo.py [--seconds 10] [--rounds 5]
-        [--boards loopback,sim] [--rt-priority N] [--no-mlock] [--cpu-latency-us N]
+        [--boards loopback,sim] [--stages] [--rt-priority N] [--cpu N] [--no-mlock]
+        [--cpu-latency-us N]
 """
 
 from __future__ import annotations

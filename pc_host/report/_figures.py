@@ -24,7 +24,6 @@ FIGURES = ("fig3_perturbation.png", "fig4_tracking.png", "fig5_sliding.png",
            "fig6_force.png", "timing.png")
 _DPI = 110
 _LEGS = [f"leg {leg_label(j)}" for j in range(6)]
-# Commands in mm / deg, errors in um / mdeg: a factor from m or rad, and the label.
 # m or rad: a command axis whose values stay below this is zero (FK round-off is ~1e-11).
 _ZERO_COMMAND = 1e-7
 
