@@ -214,3 +214,32 @@ def test_read_and_write_compile_nothing_whatever_they_are_given():
     assert recorder.buffer == []
     assert compiled_signatures() == before
     board.close()
+
+
+def test_every_read_carries_its_time_and_period():
+    """Feedback.t_ns and period_ns are the read's on every path: not ready, the device
+    logic's, a port that fails or raises, inputs the device logic refuses, closed."""
+    config = load_config(None, ["hal.board=loopback"])
+    board = Board(BadInputsPort(config), config)
+    seen = []
+
+    def read(t_ns, period_ns):
+        fb = board.read(t_ns, period_ns)
+        seen.append((fb.t_ns, fb.period_ns) == (t_ns, period_ns))
+
+    read(5, 7)                                          # not configured
+    board.configure(0)
+    read(1_000_000, 1_000_000)                          # the compiled device logic
+    read(2_000_000, 500_000)
+    for bug in ("size", "type"):                        # refused by the device logic
+        board.port.bug = bug
+        read(3_000_000 + len(seen), 250_000 + len(seen))     # distinct times
+    board.close()
+    read(9_000_000, 123)                                # closed
+    flaky = Board(FlakyPort(config), config)
+    flaky.configure(0)
+    flaky.port.fail = True                              # the port raises
+    fb = flaky.read(4_000_000, 333)
+    seen.append((fb.t_ns, fb.period_ns) == (4_000_000, 333))
+    flaky.close()
+    assert seen == [True] * 7, seen
