@@ -193,9 +193,10 @@ def _prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par):  # pr
 @njit(cache=True, nogil=True)
 def _finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limited, active,
             running, pc_alive, has_sp, tick, t_ns, lateness_ns, cmd):  # pragma: no cover
-    """The supervision inputs, the force and the enable into the telemetry and the board
+    """The supervision inputs; the force and the enable into the telemetry and the board
     command ``cmd`` (BOARD_COMMAND words; ``active``: the state before the supervisor's
-    check, the caller corrects both when the check changes that) and the telemetry."""
+    check, the caller corrects both when the check changes that); the tick's other
+    telemetry fields."""
     tf, ff, cf = tel.view(np.float64), fb.view(np.float64), cmd.view(np.float64)
     l = ff[FB_L:FB_L + 6]
     outside, rate = outside_or_rate(l, l_dot, tf[T_SPL:T_SPL + 6], tracking, par[P_LO],

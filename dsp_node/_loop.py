@@ -106,12 +106,9 @@ class ServoLoop:
         """The tick raised (the core catches its own; this is the shell's): FAULT with
         INTERNAL, and the amplifiers off by a write that needs nothing else to work."""
         self.internal_errors += 1
-        self.core.fault_internal()
-        cmd = self._cmd
-        cmd.force_n = 0.0
-        cmd.enable = False
+        self.core.fault_internal()       # no force, amplifiers off: in the board command too
         try:
-            self.board.write(self.clock.now_ns(), self.period_ns, cmd)
+            self.board.write(self.clock.now_ns(), self.period_ns, self._cmd)
             self.dpram.set_state(FAULT)
             self.dpram.set_faults(self.core.faults)
         except Exception:

@@ -67,8 +67,9 @@ def start_model(config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 class ServoCore:
     """The servo's state and its one tick. Outputs (records of ``shared.records``, owned
     here, overwritten each tick): ``telemetry`` (TELEMETRY), ``feedback`` (its
-    SERVO_FEEDBACK part, a view), ``force_n`` (6,) and ``enable`` for the board command
-    (``force_n`` is the feedback's ``u_n``, a view); ``ack_word`` / ``ack_result`` (the
+    SERVO_FEEDBACK part, a view), ``force_n`` (6,) and ``enable``: the tick's forces and
+    amplifier enable (``force_n`` is the feedback's ``u_n``, a view; ``command`` below holds
+    the same for the board); ``ack_word`` / ``ack_result`` (the
     command answered this tick; None: none). Views into ``telemetry`` for the shell:
     ``status`` (SERVO_STATUS), ``true_l_m``, ``true_pose_m_rad``.
 

@@ -26,7 +26,8 @@ ROW = COUNTS + COUNTS_LEN
 @njit(types.none(types.int64[::1], types.int64), cache=True, nogil=True)
 def record_into(row, value):   # pragma: no cover (compiled)
     """Record ``value`` into ``row`` (int64 (ROW,)): below 1 as 1, above HIGHEST as HIGHEST
-    (never raises: the 1 ms path)."""
+    (no value of int64 raises: the 1 ms path; the dispatcher refuses a Python int beyond
+    int64 with OverflowError, and truncates a float)."""
     v = min(max(value, 1), HIGHEST)
     bits = SUB_BUCKET_BITS                        # bit_length(v | 2047)
     while (v >> bits) != 0:

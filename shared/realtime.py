@@ -52,7 +52,7 @@ class RealtimeOptions:
                              f"asked) or a latency 0..{MAX_CPU_LATENCY_US} us")
 
 
-def add_arguments(parser: argparse.ArgumentParser, priority: int = 20,
+def add_arguments(parser: argparse.ArgumentParser, priority: int = RealtimeOptions.priority,
                   whose: str = "") -> None:
     """The options on a command line: ``--rt-priority N``, ``--cpu N``, ``--no-mlock``,
     ``--cpu-latency-us N`` (defaults those of RealtimeOptions, ``priority`` for the first),
@@ -60,16 +60,17 @@ def add_arguments(parser: argparse.ArgumentParser, priority: int = 20,
     g = parser.add_argument_group(f"real-time settings{' ' + whose if whose else ''} "
                                   "(applied where permitted; one warning names what is "
                                   "refused)")
+    default = RealtimeOptions(priority=priority)
     g.add_argument("--rt-priority", type=_bounded(0, 99, "0 (do not ask) or 1..99"),
-                   default=priority, metavar="N",
+                   default=default.priority, metavar="N",
                    help=f"SCHED_FIFO priority (default {priority}; 0: do not ask)")
-    g.add_argument("--cpu", type=_bounded(0, None, "a CPU number >= 0"), default=None,
+    g.add_argument("--cpu", type=_bounded(0, None, "a CPU number >= 0"), default=default.cpu,
                    metavar="N", help="pin to CPU N")
     g.add_argument("--no-mlock", action="store_true", help="do not lock memory (mlockall)")
     g.add_argument("--cpu-latency-us", type=_bounded(-1, MAX_CPU_LATENCY_US,
                                                         "-1 (do not ask) or "
                                                         f"0..{MAX_CPU_LATENCY_US}"),
-                   default=-1, metavar="N",
+                   default=default.cpu_latency_us, metavar="N",
                    help=f"hold every CPU's wake-up latency at N us while running "
                         f"({PM_QOS_PATH}; 0: idle CPUs poll, wake-ups are punctual and warm; "
                         "for a dedicated machine: on a shared VM the host then preempts the "

@@ -29,3 +29,13 @@ def test_dsp_argv_passes_every_option_through(argv):
     for key in keys:
         assert hasattr(ours, key), f"spm dsp has no --{key.replace('_', '-')}"
         assert getattr(theirs, key) == getattr(ours, key), key
+
+
+def test_spm_run_takes_the_dsps_real_time_options():
+    from shared.realtime import RealtimeOptions, options_of
+
+    args = build_parser().parse_args(["run", "--rt-priority", "0", "--no-mlock",
+                                      "--cpu-latency-us", "5", "--cpu", "1"])
+    assert options_of(args) == RealtimeOptions(priority=0, cpu=1, mlock=False,
+                                               cpu_latency_us=5)
+    assert options_of(build_parser().parse_args(["run"])) == RealtimeOptions()

@@ -40,3 +40,14 @@ def test_an_error_names_the_file_asked_for(tmp_path):
     with pytest.raises(FileNotFoundError) as exc:
         write_text_atomically(path, "{}")
     assert exc.value.filename == str(path)
+
+
+def test_the_umask_is_read_as_the_process_has_it():
+    from shared.files import _umask
+
+    old = os.umask(0o037)
+    try:
+        assert _umask() == 0o037
+        assert os.umask(0o037) == 0o037       # and left as it was
+    finally:
+        os.umask(old)
