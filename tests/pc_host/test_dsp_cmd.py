@@ -1,4 +1,5 @@
-"""``spm dsp`` hands every option to ``python -m dsp_node`` unchanged."""
+"""``spm dsp`` hands every option to ``python -m dsp_node`` unchanged; ``spm run`` takes the
+DSP process's real-time options."""
 
 from __future__ import annotations
 
