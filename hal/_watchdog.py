@@ -13,7 +13,8 @@ from __future__ import annotations
 
 from hal._port import TIMER_BITS
 
-NEVER_NS = (1 << 63) - 1    # SoftwareWatchdog.expires_ns while it cannot expire
+NEVER_NS = (1 << 63) - 1    # SoftwareWatchdog.expires_ns while it cannot expire (callers' t_ns
+# stay below it: 292 years of nanoseconds)
 
 
 class SoftwareWatchdog:
