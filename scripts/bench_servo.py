@@ -40,7 +40,7 @@ from shared import realtime
 from shared.clock import now_ns, seconds_to_ticks
 from shared.config import load_config
 from shared.dpram import Command, Dpram, Side
-from shared.latency import Quantiles, measure_floor, new_histogram, record_all
+from shared.latency import Quantiles, Recorder, measure_floor, new_histogram, record_all
 from shared.records import DYNAMICS, SETPOINT
 from shared.servo_states import fault_names, state_name
 
@@ -184,17 +184,17 @@ def hot_board(config, n: int = 5000) -> tuple[Quantiles, Quantiles]:
     board.activate()
     cmd = BoardCommand()
     cmd.force_n, cmd.enable = np.linspace(-100.0, 100.0, 6), True
-    r, w = LoopTiming(), LoopTiming()
+    r, w = Recorder(), Recorder()
     for k in range(1, n):
         t0 = time.perf_counter_ns()
         board.read(k * 1_000_000, 1_000_000)
         t1 = time.perf_counter_ns()
         board.write(k * 1_000_000, 1_000_000, cmd)
         t2 = time.perf_counter_ns()
-        r.record(0, t1 - t0)
-        w.record(0, t2 - t1)
+        r.record(t1 - t0)
+        w.record(t2 - t1)
     board.close()
-    return Quantiles.of(r.compute), Quantiles.of(w.compute)
+    return Quantiles.of(r), Quantiles.of(w)
 
 
 def hot(config, n: int = 5000) -> Quantiles:
@@ -204,13 +204,13 @@ def hot(config, n: int = 5000) -> Quantiles:
     fb = board.read(0, 1_000_000).record
     sp = np.zeros((), SETPOINT)
     sp["l_d_m"] = fb["leg_length_m"]
-    t = LoopTiming()
+    t = Recorder()
     for k in range(n):
         t0 = time.perf_counter_ns()
         core.step(fb, sp, None, 0, True, k * 1_000_000)
-        t.record(0, time.perf_counter_ns() - t0)
+        t.record(time.perf_counter_ns() - t0)
     board.close()
-    return Quantiles.of(t.compute)
+    return Quantiles.of(t)
 
 
 def _fmt(q: Quantiles) -> str:
