@@ -76,25 +76,24 @@ INTEGRATORS = {
 @dataclass(frozen=True)
 class Variant:
     """One run: ``name``, the plant it starts from (``default`` / ``nominal``), the --set
-    items, the cause it isolates (None: a base or an integrator choice)."""
+    items."""
 
     name: str
     base: str
     overrides: tuple[str, ...]
-    cause: str | None = None
 
 
 def variants() -> list[Variant]:
     out = [Variant("default", "default", ()), Variant("nominal", "nominal", ())]
     for cause, (items, _) in CAUSES.items():
-        out.append(Variant(f"default -{cause}", "default", tuple(items), cause))
+        out.append(Variant(f"default -{cause}", "default", tuple(items)))
     plant_causes = [c for c, (_, departs) in CAUSES.items() if departs]
     for cause, (items, departs) in CAUSES.items():
         if departs:     # the default plant with every other departure off
             others = [i for c in plant_causes if c != cause for i in CAUSES[c][0]]
-            out.append(Variant(f"nominal +{cause}", "default", tuple(others), cause))
+            out.append(Variant(f"nominal +{cause}", "default", tuple(others)))
         else:
-            out.append(Variant(f"nominal -{cause}", "nominal", tuple(items), cause))
+            out.append(Variant(f"nominal -{cause}", "nominal", tuple(items)))
     for base in ("default", "nominal"):
         for name, items in INTEGRATORS.items():
             out.append(Variant(f"{base} {name}", base, tuple(items)))
