@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import select
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -29,59 +29,59 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from pc_host.host import PcHost  # noqa: E402
+from pc_host.run import DspProcess  # noqa: E402
 from pc_host.trajectory import load_trajectory  # noqa: E402
-from shared.config import load_config  # noqa: E402
+from shared.config import config_to_toml, load_config  # noqa: E402
 from shared.dpram import segment_path  # noqa: E402
 
 _READY_S = 90.0
 
 
-def _start_dsp(kind: str, overrides: list[str], seconds: float) -> subprocess.Popen:
+def _start_fake(overrides: list[str], seconds: float, instance: str) -> subprocess.Popen:
+    """The fake DSP (tests/pc_host/host/fake_dsp.py), ready once its segment exists."""
     sets = [x for o in overrides for x in ("--set", o)]
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    if kind == "fake":
-        argv = ["-m", "tests.pc_host.host.fake_dsp", *sets, "--seconds", str(seconds + 10)]
-    else:
-        argv = ["-m", "pc_host.cli", "dsp", "--no-mlock", *sets]
-    return subprocess.Popen([sys.executable, *argv], cwd=REPO, env=env,
-                            stderr=subprocess.PIPE, text=True)
-
-
-def _wait_ready(dsp: subprocess.Popen, kind: str, instance: str) -> None:
+    fake = subprocess.Popen([sys.executable, "-m", "tests.pc_host.host.fake_dsp", *sets,
+                             "--seconds", str(seconds + 10)], cwd=REPO, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     end = time.monotonic() + _READY_S
-    if kind == "fake":
-        while not os.path.exists(segment_path(instance)) and time.monotonic() < end:
-            time.sleep(0.01)
-        time.sleep(0.3)
-        return
-    while time.monotonic() < end:
-        ready, _, _ = select.select([dsp.stderr], [], [], max(0.0, end - time.monotonic()))
-        line = dsp.stderr.readline() if ready else ""
-        if not line:
-            break
-        if "ready" in line:
-            return
-        print(line, end="", file=sys.stderr)
-    raise SystemExit("the DSP did not start")
+    while not os.path.exists(segment_path(instance)) and time.monotonic() < end:
+        time.sleep(0.01)
+    time.sleep(0.3)
+    return fake
+
+
+def _stop_fake(fake: subprocess.Popen) -> None:
+    if fake.poll() is None:
+        fake.send_signal(signal.SIGINT)
+    try:
+        fake.wait(20)
+    except subprocess.TimeoutExpired:
+        fake.kill()
+        fake.wait(10)
 
 
 def realtime(args) -> int:
     overrides = [f"dpram.instance='bench-pc-{os.getpid()}'", "host.settle_s=0.1",
                  f"host.model_delay_s={args.delay_ms / 1e3}", *args.overrides]
     config = load_config(None, overrides)
-    dsp = _start_dsp(args.dsp, overrides, args.seconds)
-    try:
-        _wait_ready(dsp, args.dsp, config.dpram.instance)
-        host = PcHost(config, load_trajectory("paper-smooth"), duration_s=args.seconds)
-        r = host.run()
-    finally:
-        if dsp.poll() is None:
-            dsp.send_signal(signal.SIGINT)
+    with tempfile.TemporaryDirectory(prefix="bench-pc-") as tmp:
+        if args.dsp == "fake":
+            dsp = _start_fake(overrides, args.seconds, config.dpram.instance)
+        else:       # the real DSP as spm run starts it: its output to a log, never a pipe
+            path = Path(tmp) / "config.toml"
+            path.write_text(config_to_toml(config))
+            dsp = DspProcess(path, Path(tmp) / "dsp.log", config.dpram,
+                             extra_args=("--no-mlock",))
+            dsp.start(_READY_S)
         try:
-            dsp.wait(20)
-        except subprocess.TimeoutExpired:
-            dsp.kill()
-            dsp.wait(10)
+            host = PcHost(config, load_trajectory("paper-smooth"), duration_s=args.seconds)
+            r = host.run()
+        finally:
+            if args.dsp == "fake":
+                _stop_fake(dsp)
+            else:
+                dsp.stop()
     c, a = r.cycle_ns, r.model_age_ticks
     print(f"DSP: {args.dsp}; outcome: {r.outcome} (DSP {r.state}"
           + (f", faults {', '.join(r.faults)})" if r.faults else ")")
