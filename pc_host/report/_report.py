@@ -84,8 +84,8 @@ def _selections(run: Run, track: np.ndarray) -> tuple[np.ndarray, dict, list]:
     offset = trajectory_time_offset(run.meta)
     if offset is not None and track.any():
         first = int(sp_tick[track][0])
-        per_s = 1e9 / run.config.dsp.period_ns
-        a, b = (first + round((t - offset) * per_s) for t in PAPER_WINDOW_S)
+        period_ns = run.config.dsp.period_ns
+        a, b = (first + seconds_to_ticks(t - offset, period_ns) for t in PAPER_WINDOW_S)
         out["track_1_12s"] = track & ~stepping & (sp_tick >= a) & (sp_tick <= b)
     return track & ~stepping, out, steps
 
