@@ -16,9 +16,9 @@ import numpy as np
 from pc_host.report._metrics import perturbation
 from pc_host.report._offline import Offline, recompute
 from pc_host.report._report import tracking_mask, trajectory_time_offset
+from pc_host.report._timing import pc_model_rows
 from pc_host.runlog import Run
 from shared.names import POSE_AXES, POSE_DISPLAY, POSE_ERROR_DISPLAY, leg_label
-from shared.servo_states import ServoState
 
 FIGURES = ("fig3_perturbation.png", "fig4_tracking.png", "fig5_sliding.png",
            "fig6_force.png", "timing.png")
@@ -139,7 +139,7 @@ def _fig6(run, off, report, rows, t, xlabel):
 def _timing(run):
     from matplotlib.ticker import MaxNLocator
 
-    st, fb = run.telemetry["status"], run.telemetry["feedback"]
+    st = run.telemetry["status"]
     fig, axes = _figure(1, 3, height=3.0, width=12, sharex=False)
     for ax, key, what in ((axes[0, 0], "lateness_ns", "tick lateness"),
                           (axes[0, 1], "exec_ns", "DSP compute (read -> write)")):
@@ -147,8 +147,8 @@ def _timing(run):
         ax.hist(us, bins=100, log=True)
         ax.set_xlabel(f"{what} (us)")
         ax.set_ylabel("ticks")
-    running = (fb["state"] == ServoState.RUNNING) & (st["model_tick"] >= 0)
-    ages, counts = np.unique(st["model_age_ticks"][running], return_counts=True)
+    ages, counts = np.unique(st["model_age_ticks"][pc_model_rows(run.telemetry)],
+                             return_counts=True)
     axes[0, 2].bar(ages, counts)
     axes[0, 2].set_xlabel("model age at the DSP (ticks)")
     axes[0, 2].set_ylabel("ticks (RUNNING)")

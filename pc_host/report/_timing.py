@@ -21,21 +21,27 @@ def quantiles(values: np.ndarray) -> dict:
     return Quantiles.of(h).as_dict()
 
 
+def pc_model_rows(telemetry: np.ndarray) -> np.ndarray:
+    """The rows (mask, (n,)) whose model age counts: RUNNING with a PC model (not the
+    start model, ``model_tick`` -1)."""
+    running = telemetry["feedback"]["state"] == ServoState.RUNNING
+    return running & (telemetry["status"]["model_tick"] >= 0)
+
+
 def timing_block(telemetry: np.ndarray, dynamics: np.ndarray, meta: dict) -> dict:
     """The timing figures of a run (ns unless named otherwise), with ``meta["timing"]``."""
     fb, st = telemetry["feedback"], telemetry["status"]
     ticks = np.asarray(fb["tick"])
-    running = (fb["state"] == ServoState.RUNNING) & (st["model_tick"] >= 0)
-    gaps = np.diff(ticks) - 1 if len(ticks) > 1 else np.zeros(0, int)
+    running = fb["state"] == ServoState.RUNNING
+    gaps = np.diff(ticks) - 1
     out = {
         "ticks": int(len(ticks)),
         "ticks_missing": int(gaps[gaps > 0].sum()),
         "lateness_ns": quantiles(st["lateness_ns"]),
         "exec_ns": quantiles(st["exec_ns"]),
         "overruns": int(st["overruns"][-1] - st["overruns"][0]) if len(ticks) else 0,
-        "model_age_ticks": quantiles(st["model_age_ticks"][running]),
-        "fifo_level_min": int(st["fifo_level"][fb["state"] == ServoState.RUNNING].min())
-        if (fb["state"] == ServoState.RUNNING).any() else None,
+        "model_age_ticks": quantiles(st["model_age_ticks"][pc_model_rows(telemetry)]),
+        "fifo_level_min": int(st["fifo_level"][running].min()) if running.any() else None,
         "pc_models": int(len(dynamics)),
         "pc_models_invalid": int((dynamics["valid"] == 0).sum()),
         "pc_compute_ns": quantiles(dynamics["compute_ns"]),
