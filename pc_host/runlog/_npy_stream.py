@@ -67,10 +67,6 @@ class NpyStream:
         self._file.write(_header(self._descr, 0, self._size))
         self._file.flush()
 
-    @property
-    def closed(self) -> bool:
-        return self._file.closed
-
     def append(self, rows: np.ndarray) -> None:
         """Copy ``rows`` ((n,) or one 0-d record of the stream's dtype) into the stream."""
         rows = rows.reshape(-1) if rows.ndim == 0 else rows
