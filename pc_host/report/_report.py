@@ -47,8 +47,6 @@ def _steps(run: Run, track: np.ndarray) -> list[list[int]]:
     """[first, last] setpoint ticks of each step's settling window within ``track``."""
     sp = run.telemetry["setpoint"]
     ticks, l_d = sp["tick"], sp["l_d_m"]
-    if len(ticks) < 2:
-        return []
     period_ns = run.config.dsp.period_ns
     limit = run.config.actuator.speed_max_mps * period_ns * 1e-9
     pair = track[1:] & track[:-1] & (np.diff(ticks) == 1)
