@@ -18,12 +18,12 @@ from pc_host.report._offline import Offline, recompute
 from pc_host.report._report import tracking_mask, trajectory_time_offset
 from pc_host.report._timing import pc_model_rows
 from pc_host.runlog import Run
-from shared.names import POSE_AXES, POSE_DISPLAY, POSE_ERROR_DISPLAY, leg_label
+from shared.names import POSE_AXES, POSE_DISPLAY, POSE_ERROR_DISPLAY, leg_names
 
 FIGURES = ("fig3_perturbation.png", "fig4_tracking.png", "fig5_sliding.png",
            "fig6_force.png", "timing.png")
 _DPI = 110
-_LEGS = [f"leg {leg_label(j)}" for j in range(6)]
+_LEGS = leg_names("leg ")
 # m or rad: a command axis whose values stay below this is zero (FK round-off is ~1e-11).
 _ZERO_COMMAND = 1e-7
 
