@@ -11,10 +11,10 @@ import importlib
 import os
 import sys
 from collections.abc import Sequence
-from importlib import metadata
 
 from pc_host.cli._common import config_parent
 from shared.errors import SpmError
+from shared.version import software_version
 
 # Each module has add_parser(subparsers, parents) and sets ``run`` on its parser(s).
 _COMMANDS = (
@@ -32,19 +32,13 @@ _COMMANDS = (
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spm", description="Stewart-platform PC/DSP controller emulator")
-    parser.add_argument("--version", action="version", version=f"spm {_version()}")
+    parser.add_argument("--version", action="version",
+                        version=f"spm {software_version('(not installed)')}")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     parents = [config_parent()]
     for name in _COMMANDS:
         importlib.import_module(name).add_parser(subparsers, parents)
     return parser
-
-
-def _version() -> str:
-    try:
-        return metadata.version("stewart-emulator")
-    except metadata.PackageNotFoundError:   # run from a checkout that was never installed
-        return "(not installed)"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

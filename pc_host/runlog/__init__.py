@@ -20,10 +20,9 @@ from pc_host.runlog._runlog import (
     TELEMETRY_FILE,
     RunFolderExists,
     RunLog,
-    software_version,
 )
 
 __all__ = ["CHUNK_ROWS", "CONFIG_FILE", "DYNAMICS_FILE", "FOLDER_VERSION", "MMAP_BYTES",
            "RUN_FILE", "TELEMETRY_FILE", "NpyStream", "Run", "RunFolderError",
            "RunFolderExists", "RunLog", "flat_columns", "json_safe", "load_run",
-           "software_version", "write_json"]
+           "write_json"]

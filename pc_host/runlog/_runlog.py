@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import datetime
 import time
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +22,7 @@ from shared.config import Config, config_to_toml
 from shared.errors import SpmError
 from shared.files import write_text_atomically
 from shared.records import DYNAMICS, LAYOUT_VERSION, TELEMETRY
+from shared.version import software_version
 
 # The folder's own layout: which files, what run.json's "log" holds. Changes when they do.
 FOLDER_VERSION = 1
@@ -33,19 +33,10 @@ CONFIG_FILE = "config.toml"
 # Rows per write: about a second of ticks (640 kB of telemetry), so a write costs the caller
 # well under a millisecond and a crash loses at most that second.
 CHUNK_ROWS = 1024
-_PACKAGE = "stewart-emulator"
 
 
 class RunFolderExists(SpmError, FileExistsError):
     """The folder asked for already holds files: a run never writes over another."""
-
-
-def software_version() -> str:
-    """The installed package's version, or "unknown" (a checkout that is not installed)."""
-    try:
-        return metadata.version(_PACKAGE)
-    except metadata.PackageNotFoundError:
-        return "unknown"
 
 
 def _wall_time() -> dict:
