@@ -13,7 +13,7 @@ lost connection) is a disappearance.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from pc_host.host._zenoh import close_session, keys, open_session
 from shared.errors import StartupError
@@ -38,7 +38,6 @@ class MonitorCounts:
     refused_why: str = ""
     appeared: int = 0
     vanished: int = 0
-    events: list[str] = field(default_factory=list)
 
 
 class Monitor:
@@ -127,7 +126,6 @@ class Monitor:
             if isinstance(status, dict):
                 c.statuses += 1
                 state.pc_status(status, self.lost)
-        c.events.extend(events)
         return events
 
     def close(self) -> None:
