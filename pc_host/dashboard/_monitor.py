@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pc_host.host._zenoh import close_session, keys, open_session
+from pc_host.host._zenoh import close_session, keys, loopback_endpoint, open_session
 from shared.errors import StartupError
 from shared.records import TELEMETRY
 from shared.telemetry_codec import decode_batch, decode_status
@@ -52,7 +52,7 @@ class Monitor:
     def __init__(self, instance: str, port: int, router: str | None = None):
         import zenoh
         self.keys = keys(instance)
-        self.where = router or f"tcp/127.0.0.1:{int(port)}"
+        self.where = router or loopback_endpoint(port)
         self.counts = MonitorCounts()
         self.alive: set[str] = set()
         self.lost = 0

@@ -31,10 +31,15 @@ def keys(instance: str) -> dict[str, str]:
             "alive": f"{root}/pc/alive"}
 
 
+def loopback_endpoint(port: int) -> str:
+    """``tcp/127.0.0.1:<port>``: the one endpoint of a loopback session."""
+    return f"tcp/{LOOPBACK}:{int(port)}"
+
+
 def loopback_config(port: int, role: str = "listen"):
     """A zenoh.Config of a peer that listens on (role "listen") or connects to (role
-    "connect") ``tcp/127.0.0.1:<port>`` and nothing else."""
-    endpoint = f"tcp/{LOOPBACK}:{int(port)}"
+    "connect") ``loopback_endpoint(port)`` and nothing else."""
+    endpoint = loopback_endpoint(port)
     return _peer_config([endpoint] if role == "listen" else [],
                         [endpoint] if role == "connect" else [])
 
