@@ -12,7 +12,6 @@ from pc_host.run import render_summary, run_folder
 from pc_host.trajectory import load_trajectory
 from shared import realtime
 from shared.config import nominal_plant
-from shared.errors import StartupError
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -72,9 +71,6 @@ def run_realtime(args: argparse.Namespace) -> int:
             result = session.run()
     except Infeasible as e:
         return print_refusal(err, e, "spm run")
-    except StartupError as e:
-        err.print(f"spm run: {e}")
-        return 1
     return _finish(out, err, result)
 
 
