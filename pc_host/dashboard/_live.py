@@ -12,6 +12,8 @@ from __future__ import annotations
 from rich.console import Console
 from rich.live import Live
 
+from shared.clock import seconds_to_ns
+
 LOG_S = 5.0             # a plain log line this often when the console is not a terminal
 
 
@@ -28,7 +30,7 @@ class LiveDashboard:
                              f"{log_s!r}, expected both > 0")
         self.state, self.console = state, console
         self.terminal = console.is_terminal
-        self.period_ns = round((1e9 / refresh_hz) if self.terminal else log_s * 1e9)
+        self.period_ns = seconds_to_ns(1 / refresh_hz if self.terminal else log_s)
         self._live: Live | None = None
         self._due_ns: int | None = None
         self.draws = 0
