@@ -50,7 +50,6 @@ class DashboardState:
         self.status: dict = {}
         self.models = 0
         self.models_invalid = 0
-        self.model_compute_ns = 0
         self.presence: bool | None = None   # the emulator's liveliness (None: not watched)
 
     # ---- feeding ------------------------------------------------------------------------------
@@ -82,7 +81,6 @@ class DashboardState:
             return
         self.models += rows.size
         self.models_invalid += int((rows["valid"] == 0).sum())
-        self.model_compute_ns = int(rows["compute_ns"][-1])
 
     def pc_status(self, status: dict, lost: int) -> None:
         """status: the PC's status dict (state, dsp_tick, last_tick, phases, cycle_ns, ...);

@@ -125,10 +125,9 @@ def test_dynamics_rows_are_counted(config):
     s = DashboardState(config)
     d = np.zeros(3, DYNAMICS)
     d["valid"] = [1, 0, 1]
-    d["compute_ns"] = [10, 20, 30_000]
     s.dynamics(d)
     s.dynamics(d[0])                                # one 0-d record
-    assert (s.models, s.models_invalid, s.model_compute_ns) == (4, 1, 10)
+    assert (s.models, s.models_invalid) == (4, 1)
     assert "; models 4 (1 not valid)" in _text(s.render())
 
 
