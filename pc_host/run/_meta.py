@@ -10,10 +10,11 @@ def run_meta(config, trajectory, *, mode: str, plant: str, step: bool,
              duration_s: float | None, outcome: str, exit_code: int, host, started: float,
              dsp_log: str = "", dsp_timing: dict | None = None) -> dict:
     """JSON-safe metadata of one run. ``host``: the PC's RunReport (lock-step: the
-    harness's); ``started``: wall time (time.time()) the run began; ``dsp_log``: what the DSP
-    process printed (real time), its timing summary included; ``dsp_timing``: its timing
-    summary as it wrote it (the whole loop's lateness, compute, overruns, and the floor)."""
-    rep = dataclasses.asdict(host) if dataclasses.is_dataclass(host) else dict(host or {})
+    harness's; None if the run ended before it had one); ``started``: wall time
+    (time.time()) the run began; ``dsp_log``: what the DSP process printed (real time), its
+    timing summary included; ``dsp_timing``: its timing summary as it wrote it (the whole
+    loop's lateness, compute, overruns, and the floor)."""
+    rep = {} if host is None else dataclasses.asdict(host)
     meta = {
         "mode": mode,
         "plant": plant,
