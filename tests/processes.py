@@ -20,9 +20,12 @@ def spawn_cli(*args: str, cwd=REPO) -> subprocess.Popen:
                             text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
-def wait_for_line(stream, word: str, timeout_s: float) -> str:
-    """The first line of ``stream`` holding ``word``; AssertionError with what came instead."""
-    end, seen = time.monotonic() + timeout_s, []
+def wait_for_line(stream, word: str, timeout_s: float, seen: list[str] | None = None) -> str:
+    """The first line of ``stream`` holding ``word``; AssertionError with what came instead.
+    ``seen``: a list that every line read is appended to (without its newline)."""
+    end = time.monotonic() + timeout_s
+    seen = [] if seen is None else seen
+    start = len(seen)
     while time.monotonic() < end:
         ready, _, _ = select.select([stream], [], [], max(0.0, end - time.monotonic()))
         if not ready:
@@ -30,10 +33,21 @@ def wait_for_line(stream, word: str, timeout_s: float) -> str:
         line = stream.readline()
         if not line:
             break
-        seen.append(line)
+        seen.append(line.rstrip("\n"))
         if word in line:
             return line
-    raise AssertionError(f"no {word!r} within {timeout_s} s; got: {''.join(seen)!r}")
+    raise AssertionError(f"no {word!r} within {timeout_s} s; got: {seen[start:]!r}")
+
+
+def finished(p: subprocess.Popen, timeout_s: float) -> tuple[int, str, str]:
+    """(exit code, stdout, stderr) of ``p`` once it ends within ``timeout_s``; killed if not
+    (or if the wait is interrupted), the error raised again."""
+    try:
+        out, err = p.communicate(timeout=timeout_s)
+    except BaseException:
+        kill(p)
+        raise
+    return p.returncode, out, err
 
 
 def kill(p: subprocess.Popen | None) -> tuple[str, str]:

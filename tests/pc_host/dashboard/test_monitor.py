@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import select
 import signal
 import subprocess
 import time
@@ -21,7 +20,7 @@ from shared.errors import StartupError
 from shared.servo_states import Fault, ServoState
 from shared.telemetry_codec import encode_batch, encode_status
 from tests.pc_host.dashboard.telemetry_rows import rows
-from tests.processes import free_port, spawn_cli
+from tests.processes import finished, free_port, spawn_cli, wait_for_line
 
 _WAIT_S = 30.0              # bound on any wait for the child (a loaded 2-core machine)
 
@@ -40,28 +39,13 @@ def _start(port: int, instance: str, *extra: str) -> subprocess.Popen:
 
 def _read_until(proc: subprocess.Popen, text: str, lines: list[str]) -> None:
     """Read the child's stdout lines into ``lines`` until one holds ``text`` (bounded)."""
-    deadline = time.monotonic() + _WAIT_S
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([proc.stdout], [], [], 0.5)
-        if ready:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            lines.append(line.rstrip("\n"))
-            if text in line:
-                return
-    raise AssertionError(f"{text!r} not in the monitor's output: {lines}")
+    wait_for_line(proc.stdout, text, _WAIT_S, lines)
 
 
 def _finish(proc: subprocess.Popen, lines: list[str]) -> tuple[int, str]:
-    try:
-        out, err = proc.communicate(timeout=_WAIT_S)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    code, out, err = finished(proc, _WAIT_S)
     lines.extend(out.splitlines())
-    return proc.returncode, err
+    return code, err
 
 
 def test_the_monitor_reports_the_appearance_the_data_and_the_disappearance():

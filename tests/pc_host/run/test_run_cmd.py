@@ -14,7 +14,7 @@ import pytest
 
 from pc_host.runlog import load_run
 from shared.dpram import pid_alive, segment_path
-from tests.processes import free_port, kill, spawn_cli, wait_for_line
+from tests.processes import finished, free_port, kill, spawn_cli, wait_for_line
 
 RUN_TIMEOUT_S = 180.0          # DSP start-up (imports, warm-up) and the run, loaded machine
 SHORT = "ptp:z=5mm,T=0.5"
@@ -25,15 +25,6 @@ FIGURES = ("fig3_perturbation.png", "fig4_tracking.png", "fig5_sliding.png",
 def _sets(instance: str) -> list[str]:
     return ["--set", f"dpram.instance='{instance}'", "--set", "host.settle_s=0.1",
             "--set", f"telemetry.port={free_port()}"]
-
-
-def _finished(p, timeout_s: float = RUN_TIMEOUT_S) -> tuple[int, str, str]:
-    try:
-        out, err = p.communicate(timeout=timeout_s)
-    except BaseException:
-        kill(p)
-        raise
-    return p.returncode, out, err
 
 
 def _assert_sane_report(folder, mode: str) -> dict:
@@ -60,7 +51,7 @@ def _assert_sane_report(folder, mode: str) -> dict:
 def test_spm_sim_runs_a_trajectory_into_a_run_folder_with_its_report(tmp_path):
     folder = tmp_path / "sim"
     p = spawn_cli("sim", "--trajectory", SHORT, "--out", str(folder), *_sets("sim-e2e"))
-    code, out, err = _finished(p)
+    code, out, err = finished(p, RUN_TIMEOUT_S)
     assert code == 0, out + err
     assert f"run folder: {folder}" in out and "completed" in out
     _assert_sane_report(folder, "lockstep")
@@ -70,7 +61,7 @@ def test_spm_sim_runs_a_trajectory_into_a_run_folder_with_its_report(tmp_path):
 def test_spm_run_both_processes_to_the_end_and_nothing_left(tmp_path):
     instance, folder = f"run-e2e-{os.getpid()}", tmp_path / "rt"
     p = spawn_cli("run", "--trajectory", SHORT, "--out", str(folder), *_sets(instance))
-    code, out, err = _finished(p)
+    code, out, err = finished(p, RUN_TIMEOUT_S)
     assert code == 0, out + err
     report = _assert_sane_report(folder, "realtime")
     assert report["timing"]["lateness_ns"]["count"] > 1000
@@ -86,7 +77,7 @@ def test_ctrl_c_in_the_middle_of_a_run_stops_at_rest_and_leaves_nothing(tmp_path
     try:
         wait_for_line(p.stdout, "running ptp", RUN_TIMEOUT_S)
         p.send_signal(signal.SIGINT)
-        code, out, err = _finished(p, 60.0)
+        code, out, err = finished(p, 60.0)
     finally:
         kill(p)
     assert code == 1, out + err                   # stopped early: not a completed run
@@ -102,7 +93,7 @@ def test_an_infeasible_trajectory_starts_nothing_and_writes_no_folder(tmp_path):
     folder = tmp_path / "never"
     p = spawn_cli("run", "--trajectory", "ptp:z=500mm,T=1", "--out", str(folder),
                   *_sets(f"run-bad-{os.getpid()}"))
-    code, out, err = _finished(p, 60.0)
+    code, out, err = finished(p, 60.0)
     assert code == 1 and "violation" in err and "nothing was moved" in err
     assert not folder.exists()
 
@@ -110,7 +101,7 @@ def test_an_infeasible_trajectory_starts_nothing_and_writes_no_folder(tmp_path):
 def test_an_out_folder_that_holds_a_run_is_refused(tmp_path):
     (tmp_path / "old.txt").write_text("an earlier run")
     p = spawn_cli("sim", "--trajectory", SHORT, "--out", str(tmp_path))
-    code, out, err = _finished(p, 60.0)
+    code, out, err = finished(p, 60.0)
     assert code == 2 and "--out" in err and "not empty" in err
     assert sorted(x.name for x in tmp_path.iterdir()) == ["old.txt"]
 
