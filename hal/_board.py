@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from hal._port import ALL_LEGS, N_DAC, N_LEGS, RawInputs, RawPort, code_to_volts
-from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac, _kernels
+from hal._scaling import CurrentAdc, EncoderUnwrap, ForceDac, _kernels
 from hal._types import BoardState, Command, Feedback, Status
 from shared.errors import OperationError, SpmError, StartupError
 from shared.geometry import leg_lengths
@@ -43,8 +43,7 @@ class Board:
         self.state = BoardState.UNCONFIGURED
         act = config.machine.actuator
         self.unwrap = EncoderUnwrap(N_LEGS, act.metres_per_count)
-        self.dac = ForceDac(config.hal.scaling.force_per_volt_n_per_v, act.force_peak_n, N_LEGS)
-        self.aux_dac = VoltsDac(N_DAC - N_LEGS)
+        self.dac = ForceDac(config.hal.scaling.force_per_volt_n_per_v, act.force_peak_n)
         self.adc = CurrentAdc(config.hal.scaling.current_per_volt_a_per_v)
         self._dac_params = self.dac.params
         self.feedback = fb = Feedback()

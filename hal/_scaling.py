@@ -38,8 +38,6 @@ class EncoderUnwrap:
     def __init__(self, n: int, metres_per_count: float, bits: int = COUNTER_BITS):
         self._k = _kernels()
         self.bits = int(bits)
-        self.modulus = 1 << bits
-        self.half = 1 << (bits - 1)
         self.metres_per_count = float(metres_per_count)
         self.counts = np.zeros((2, n), np.int64)
         self.zero = np.zeros(n)
@@ -87,7 +85,7 @@ class ForceDac:
 
     OK, SATURATED, NOT_FINITE = 0, 1, 2
 
-    def __init__(self, force_per_volt_n_per_v: float, force_peak_n: float, n: int = 8):
+    def __init__(self, force_per_volt_n_per_v: float, force_peak_n: float):
         self.force_per_volt = float(force_per_volt_n_per_v)
         self.force_peak_n = float(force_peak_n)
         self.codes_per_newton = 1.0 / (self.force_per_volt * VOLTS_PER_CODE)
@@ -121,8 +119,7 @@ class VoltsDac:
 
     OK, NOT_FINITE = 0, ForceDac.NOT_FINITE
 
-    def __init__(self, n: int):
-        self.n = n
+    def __init__(self) -> None:
         self._k = _kernels()
 
     def codes_into(self, volts: np.ndarray, out: np.ndarray) -> int:

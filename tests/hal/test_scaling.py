@@ -98,7 +98,7 @@ def test_dac_reports_saturation_and_non_finite_independently(dac):
 
 
 def test_spare_dac_volts_non_finite_are_zero_and_reported():
-    aux = VoltsDac(2)
+    aux = VoltsDac()
     codes = np.full(2, 7, dtype=np.int64)
     assert aux.codes_into(np.array([np.inf, -np.inf]), codes) == VoltsDac.NOT_FINITE
     assert codes.tolist() == [0, 0]                  # not full scale
