@@ -31,10 +31,13 @@ from dsp_node._timing import LoopTiming
 from hal import Command as BoardCommand
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
 from shared.dpram import Command, Status
-from shared.records import DYNAMICS, SETPOINT
+from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_word, record_words
 
 _OK = Status.OK
 _STOP = int(Command.STOP)
+# The status words the shell writes into the core's telemetry (by index: a field read and
+# write of the record costs ~0.7 us a tick).
+_T_BSTAT, _T_EXEC = (field_word(TELEMETRY, "status", f) for f in ("board_status", "exec_ns"))
 
 
 class ServoLoop:
@@ -54,6 +57,7 @@ class ServoLoop:
         self.timing = LoopTiming()
         self.orphan_ns = seconds_to_ns(config.supervisor.orphan_timeout_s)
         self._cmd = BoardCommand(self.core.command)    # the core writes it every tick
+        self._tel_words = record_words(self.core.telemetry)
         self._sp = np.zeros((), SETPOINT)
         self._dyn = np.zeros((), DYNAMICS)
         self._parent = os.getppid()
@@ -84,9 +88,9 @@ class ServoLoop:
         done_ns = self.clock.now_ns()
         if core.ack_word is not None:
             dp.acknowledge(core.ack_word, core.ack_result)
-        tel, st = core.telemetry, core.status
-        st["board_status"] = st["board_status"] | status
-        st["exec_ns"] = done_ns - t_ns
+        tel, words = core.telemetry, self._tel_words
+        words[_T_BSTAT] |= status
+        words[_T_EXEC] = done_ns - t_ns
         if board.truth_valid:
             core.true_l_m[:] = board.truth_l_m
             core.true_pose_m_rad[:] = board.truth_pose_m_rad

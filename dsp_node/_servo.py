@@ -71,7 +71,7 @@ class ServoCore:
     amplifier enable (``force_n`` is the feedback's ``u_n``, a view; ``command`` below holds
     the same for the board); ``ack_word`` / ``ack_result`` (the
     command answered this tick; None: none). Views into ``telemetry`` for the shell:
-    ``status`` (SERVO_STATUS), ``true_l_m``, ``true_pose_m_rad``.
+    ``true_l_m``, ``true_pose_m_rad``.
 
     ``law`` and ``estimator`` may be replaced; the tick is one compiled call for the
     SlidingModeLaw it was built with and a TrackingObserver, three calls otherwise.
@@ -113,7 +113,6 @@ class ServoCore:
         self._cmd_force, self._cmd_enable = self.command["force_n"], self.command["enable"]
         self._sp_l, self._sp_ld, self._sp_ldd = sp["l_d_m"], sp["l_dot_d_mps"], sp["l_dd_d_mps2"]
         # Views the shell fills (bound once: indexing a record makes a new view each time).
-        self.status = tel["status"]
         self.true_l_m, self.true_pose_m_rad = tel["true_l_m"], tel["true_pose_m_rad"]
         lim, law = sup.limits, self.law
         par = np.zeros(K.P_N)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from dsp_node._loop import ServoLoop
+from hal import Status as BoardStatus
 from hal import create_board
 from shared.clock import VirtualClock
 from shared.config import load_config
@@ -88,6 +89,21 @@ def test_commands_setpoints_feedback_and_stop(rig):
     assert loop.stop()
     assert loop.core.state == ServoState.IDLE and not loop.core.enable
     assert pc.peer_state() == ServoState.IDLE
+
+
+def test_the_tick_adds_the_write_status_and_its_time_to_the_telemetry(rig):
+    """The board write's status bits go into the telemetry's board_status with the read's;
+    exec_ns is the tick's time from its start to after the write."""
+    config, board, dsp, pc = rig
+    clock = VirtualClock()
+    loop = ServoLoop(config, board, dsp, clock=clock)
+    board.deactivate(0)                # the read as before, the write refused: NOT_ACTIVE
+    clock.advance(1234)
+    loop.tick(0, 0)
+    batch = np.zeros(4, TELEMETRY)
+    assert pc.telemetry.drain(batch) == 1
+    assert batch[0]["status"]["board_status"] == BoardStatus.NOT_ACTIVE
+    assert batch[0]["status"]["exec_ns"] == 1234
 
 
 def test_missed_deadlines_are_skipped_and_counted(rig):
