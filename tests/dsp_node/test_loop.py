@@ -17,23 +17,9 @@ from shared.config import load_config
 from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
 from shared.records import SERVO_FEEDBACK, SETPOINT, TELEMETRY
 from shared.servo_states import Fault, ServoState, fault_names
-from tests.dsp_node.gaps import ride
+from tests.dsp_node.gaps import GapClock, ride
 
 PERIOD_NS = 1_000_000
-
-
-class LateClock(VirtualClock):
-    """Virtual time that wakes up ``late_ns`` late once, at wake-up number ``at``."""
-
-    def __init__(self, at: int, late_ns: int):
-        super().__init__()
-        self.at, self.late_ns, self.n = at, late_ns, 0
-
-    def sleep_until_ns(self, deadline_ns):
-        self.n += 1
-        if self.n == self.at:
-            self.advance(max(0, deadline_ns - self.t_ns) + self.late_ns)
-        return super().sleep_until_ns(deadline_ns)
 
 
 @pytest.fixture()
@@ -109,7 +95,7 @@ def test_the_tick_adds_the_write_status_and_its_time_to_the_telemetry(rig):
 def test_missed_deadlines_are_skipped_and_counted(rig):
     config, board, dsp, pc = rig
     missed = config.supervisor.overrun_allowance + 1
-    clock = LateClock(at=5, late_ns=missed * PERIOD_NS + 10)
+    clock = GapClock(at=5, gap_ns=missed * PERIOD_NS + 10)
     loop = ServoLoop(config, board, dsp, clock=clock)
     loop.serve(10)
     assert loop.timing.overruns == missed
@@ -131,11 +117,11 @@ def _armed(config, board, dsp, pc, clock) -> ServoLoop:
 def test_an_overrun_with_the_amplifiers_on_is_latched_as_a_warning(rig):
     config, board, dsp, pc = rig
     allowance = config.supervisor.overrun_allowance
-    clock = LateClock(at=8, late_ns=allowance * PERIOD_NS + 10)      # within the allowance
+    clock = GapClock(at=8, gap_ns=allowance * PERIOD_NS + 10)      # within the allowance
     loop = _armed(config, board, dsp, pc, clock)
     loop.serve(5)
     assert loop.timing.overruns == allowance and loop.core.faults == 0
-    clock.at, clock.late_ns = clock.n + 2, (allowance + 1) * PERIOD_NS
+    clock.at, clock.gap_ns = clock.n + 2, (allowance + 1) * PERIOD_NS
     pc.beat(clock.now_ns() + (allowance + 5) * PERIOD_NS)          # fresh after the gap
     loop.serve(5)
     assert loop.core.faults == Fault.OVERRUN and loop.core.state == ServoState.ARMED
@@ -144,7 +130,7 @@ def test_an_overrun_with_the_amplifiers_on_is_latched_as_a_warning(rig):
 def test_a_watchdog_bite_in_idle_is_counted_and_the_board_rearmed(rig):
     config, board, dsp, pc = rig
     timeout_ns = round(config.hal.watchdog.timeout_s * 1e9)
-    loop = ServoLoop(config, board, dsp, clock=LateClock(at=5, late_ns=2 * timeout_ns))
+    loop = ServoLoop(config, board, dsp, clock=GapClock(at=5, gap_ns=2 * timeout_ns))
     loop.serve(10)
     assert loop.core.supervisor.idle_rearms == 1
     assert loop.core.state == ServoState.IDLE and loop.core.faults == 0
@@ -160,7 +146,7 @@ def test_a_watchdog_bite_in_idle_is_counted_and_the_board_rearmed(rig):
 def test_a_watchdog_bite_with_the_amplifiers_on_is_a_fault(rig):
     config, board, dsp, pc = rig
     timeout_ns = round(config.hal.watchdog.timeout_s * 1e9)
-    clock = LateClock(at=8, late_ns=timeout_ns + PERIOD_NS)
+    clock = GapClock(at=8, gap_ns=timeout_ns + PERIOD_NS)
     loop = _armed(config, board, dsp, pc, clock)
     pc.beat(timeout_ns + 10 * PERIOD_NS)                               # the PC is not the cause
     loop.serve(3)
