@@ -33,6 +33,7 @@ _ROOT = Path(__file__).resolve().parents[1]
 KERNEL_SOURCES = (
     "shared/numba_cache.py",
     "shared/records.py",          # the dynamics record's layout is compiled into the cycle
+    "shared/servo_states.py",     # the board fault bits, compiled into the servo tick
     "shared/_hdr_kernels.py",     # the loops' latency recorder (HdrHistogram's layout)
     "shared/kinematics/kernels.py",
     "shared/kinematics/_tuples.py",
