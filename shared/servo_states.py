@@ -65,6 +65,13 @@ def state_name(value: int) -> str:
         return f"state {int(value)}"
 
 
+def pc_model_rows(telemetry):
+    """The TELEMETRY rows (a mask, (n,)) whose model age counts: RUNNING with a model of the
+    PC's (not the start model, ``model_tick`` -1). For the PC's and the report's figures."""
+    running = telemetry["feedback"]["state"] == ServoState.RUNNING
+    return running & (telemetry["status"]["model_tick"] >= 0)
+
+
 def fault_names(word: int) -> list[str]:
     """The names of the faults set in ``word``, lowest bit first (for messages and reports)."""
     return [f.name for f in Fault if word & f]

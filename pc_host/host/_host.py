@@ -33,7 +33,7 @@ from shared.errors import OperationError, SpmError, SpmTimeoutError, StartupErro
 from shared.kinematics import Kinematics
 from shared.latency import Quantiles, new_histogram, record_all
 from shared.records import SERVO_FEEDBACK, TELEMETRY
-from shared.servo_states import ServoState, fault_names, state_name
+from shared.servo_states import ServoState, fault_names, pc_model_rows, state_name
 from shared.telemetry_codec import encode_batch, encode_status
 
 # The first setpoint is for the tick after the latest feedback once ARMED: the tick that takes
@@ -312,9 +312,8 @@ class PcHost:
             if self.sink is not None:
                 self.sink.telemetry(rows)
             running = rows["feedback"]["state"] == ServoState.RUNNING
-            st = rows["status"]
             # A handful of distinct ages per batch: one call per value, not per row.
-            record_all(age, st["model_age_ticks"][running & (st["model_tick"] >= 0)])
+            record_all(age, rows["status"]["model_age_ticks"][pc_model_rows(rows)])
             ticks = rows["setpoint"]["tick"]
             e = np.abs(rows["feedback"]["e_m"]).max(axis=1)
             for name, a, b in spans:

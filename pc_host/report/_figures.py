@@ -16,9 +16,9 @@ import numpy as np
 from pc_host.report._metrics import perturbation
 from pc_host.report._offline import Offline, recompute
 from pc_host.report._report import tracking_mask, trajectory_time_offset
-from pc_host.report._timing import pc_model_rows
 from pc_host.runlog import Run
 from shared.names import POSE_AXES, POSE_DISPLAY, POSE_ERROR_DISPLAY, leg_names
+from shared.servo_states import pc_model_rows
 
 FIGURES = ("fig3_perturbation.png", "fig4_tracking.png", "fig5_sliding.png",
            "fig6_force.png", "timing.png")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from shared.latency import Quantiles, new_histogram, record_all
-from shared.servo_states import ServoState
+from shared.servo_states import ServoState, pc_model_rows
 
 
 def quantiles(values: np.ndarray) -> dict:
@@ -19,13 +19,6 @@ def quantiles(values: np.ndarray) -> dict:
     h = new_histogram()
     record_all(h, values)
     return Quantiles.of(h).as_dict()
-
-
-def pc_model_rows(telemetry: np.ndarray) -> np.ndarray:
-    """The rows (mask, (n,)) whose model age counts: RUNNING with a PC model (not the
-    start model, ``model_tick`` -1)."""
-    running = telemetry["feedback"]["state"] == ServoState.RUNNING
-    return running & (telemetry["status"]["model_tick"] >= 0)
 
 
 def timing_block(telemetry: np.ndarray, dynamics: np.ndarray, meta: dict) -> dict:

@@ -29,3 +29,14 @@ def test_state_names_and_a_state_of_nobody():
     assert state_name(ServoState.RUNNING) == "RUNNING"
     assert state_name(np.int32(ServoState.HOLD)) == "HOLD"      # as read from a record
     assert state_name(99) == "state 99"
+
+
+def test_the_model_age_counts_only_while_running_on_a_pc_model():
+    from shared.records import TELEMETRY
+    from shared.servo_states import pc_model_rows
+
+    tel = np.zeros(4, TELEMETRY)
+    tel["feedback"]["state"] = [ServoState.RUNNING, ServoState.RUNNING, ServoState.HOLD,
+                                ServoState.RUNNING]
+    tel["status"]["model_tick"] = [5, -1, 5, 0]          # -1: the start model
+    assert pc_model_rows(tel).tolist() == [True, False, False, True]
