@@ -21,7 +21,7 @@ import sys
 
 from dsp_node._loop import ServoLoop
 from dsp_node._servo import ServoCore
-from shared import realtime
+from shared import dsp_command, realtime
 from shared.errors import SpmError
 from shared.files import write_text_atomically
 from shared.latency import Quantiles, measure_floor
@@ -32,14 +32,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--config", metavar="FILE", help="TOML laid over the built-in defaults")
     p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
                    dest="overrides", help="override one key (TOML value); repeatable")
-    realtime.add_arguments(p)
-    p.add_argument("--duration-s", type=float, default=None,
-                   help="stop by itself after this long (benchmarks, tests)")
-    p.add_argument("--floor-s", type=float, default=1.0, metavar="S",
-                   help="measure the machine's floor (a bare paced loop) for S seconds before "
-                        "ready, to report beside the loop's timing (0: not measured)")
-    p.add_argument("--timing-json", metavar="PATH", default=None,
-                   help="write the timing summary (loop and floor) to PATH as JSON at the end")
+    dsp_command.add_arguments(p)
     return p
 
 

@@ -33,6 +33,7 @@ from pc_host.run import DspProcess  # noqa: E402
 from pc_host.trajectory import load_trajectory  # noqa: E402
 from shared.config import config_to_toml, load_config  # noqa: E402
 from shared.dpram import segment_path  # noqa: E402
+from shared.realtime import RealtimeOptions  # noqa: E402
 
 _READY_S = 90.0
 
@@ -72,7 +73,7 @@ def realtime(args) -> int:
             path = Path(tmp) / "config.toml"
             path.write_text(config_to_toml(config))
             dsp = DspProcess(path, Path(tmp) / "dsp.log", config.dpram,
-                             extra_args=("--no-mlock",))
+                             realtime=RealtimeOptions(mlock=False))
             dsp.start(_READY_S)
         try:
             host = PcHost(config, load_trajectory("paper-smooth"), duration_s=args.seconds)

@@ -15,15 +15,15 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 from shared.clock import seconds_to_ns
 from shared.dpram import reap
+from shared.dsp_command import command
 from shared.errors import StartupError
+from shared.realtime import RealtimeOptions
 
-MODULE = "dsp_node"
 READY = "spm dsp: ready"
 _POLL_S = 0.05
 
@@ -34,18 +34,17 @@ class DspProcess:
     ends it (idempotent); ``log_text()`` is what it printed so far."""
 
     def __init__(self, config_file: Path, log_file: Path, dpram, timing_file: Path | None = None,
-                 extra_args: tuple[str, ...] = ()):
+                 realtime: RealtimeOptions | None = None):
         """``config_file``: the TOML the DSP loads (the launcher's resolved config);
         ``dpram``: that config's ``[dpram]`` section (the instance to reap after it, and the
         heartbeat timeout that tells a dead side from a live one); ``timing_file``: where the
-        DSP writes its timing summary and floor as JSON when it stops (``timing()``)."""
+        DSP writes its timing summary and floor as JSON when it stops (``timing()``);
+        ``realtime``: its real-time settings (None: the defaults)."""
         self.config_file, self.log_file = Path(config_file), Path(log_file)
         self.timing_file = None if timing_file is None else Path(timing_file)
         self.instance = dpram.instance
         self._stale_ns = seconds_to_ns(dpram.heartbeat_timeout_s)
-        self.argv = [sys.executable, "-m", MODULE, "--config", str(config_file), *extra_args]
-        if self.timing_file is not None:
-            self.argv += ["--timing-json", str(self.timing_file)]
+        self.argv = command(config_file, options=realtime, timing_json=self.timing_file)
         self.proc: subprocess.Popen | None = None
         self.returncode: int | None = None
         self.reaped: str | None = None     # what reap() removed after the child ended

@@ -19,7 +19,7 @@ from pc_host.run._dsp_process import DspProcess
 from pc_host.run._meta import run_meta
 from pc_host.run._tee import Tee
 from pc_host.runlog import CONFIG_FILE, RunLog
-from shared.realtime import RealtimeOptions, argv_of
+from shared.realtime import RealtimeOptions
 
 
 @dataclass
@@ -76,7 +76,7 @@ class RealtimeRun:
         config_file = self.folder / CONFIG_FILE        # written by RunLog: the DSP loads it
         self.dsp = DspProcess(config_file, self.folder / "dsp.log", self.config.dpram,
                               timing_file=self.folder / "dsp_timing.json",
-                              extra_args=tuple(argv_of(self.realtime)))
+                              realtime=self.realtime)
         started = time.time()
         rep, outcome, code = None, "", 1
         try:

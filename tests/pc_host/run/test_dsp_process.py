@@ -10,21 +10,22 @@ from pc_host.run import DspProcess
 from shared.config import config_to_toml, load_config
 from shared.dpram import segment_path
 from shared.errors import StartupError
+from shared.realtime import RealtimeOptions
 
 READY_TIMEOUT_S = 90.0        # imports and warm-up on a loaded 2-core machine
 
 
-def _dsp(tmp_path, instance: str, log: str = "dsp.log", extra_args=()) -> DspProcess:
+def _dsp(tmp_path, instance: str, log: str = "dsp.log", realtime=None) -> DspProcess:
     config = load_config(None, [f'dpram.instance="{instance}"'])
     path = tmp_path / "config.toml"
     path.write_text(config_to_toml(config))
     return DspProcess(path, tmp_path / log, config.dpram, timing_file=tmp_path / f"{log}.json",
-                      extra_args=extra_args)
+                      realtime=realtime)
 
 
 def test_start_ready_stop_leaves_no_process_and_no_segment(tmp_path):
     instance = f"t-launch-{os.getpid()}"
-    dsp = _dsp(tmp_path, instance, extra_args=("--cpu-latency-us", "0"))
+    dsp = _dsp(tmp_path, instance, realtime=RealtimeOptions(cpu_latency_us=0))
     try:
         dsp.start(READY_TIMEOUT_S)
         assert dsp.running()

@@ -1,0 +1,56 @@
+"""The DSP process's command line (``python -m dsp_node``): its options and the argv that
+starts it, written once for dsp_node's own parser, ``spm dsp`` and the launchers (``spm run``,
+the benchmarks), which may not import dsp_node.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from shared import realtime
+from shared.realtime import RealtimeOptions
+
+MODULE = "dsp_node"
+FLOOR_S = 1.0          # the floor measured before "ready" by default, s
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The DSP's options but ``--config`` / ``--set``: the real-time settings
+    (shared.realtime), ``--duration-s``, ``--floor-s``, ``--timing-json``."""
+    realtime.add_arguments(parser)
+    parser.add_argument("--duration-s", type=float, default=None, metavar="S",
+                        help="stop by itself after S seconds (benchmarks, tests)")
+    parser.add_argument("--floor-s", type=float, default=FLOOR_S, metavar="S",
+                        help="measure the machine's floor (a bare paced loop) for S s before "
+                             f"ready and print it beside the timing summary (default "
+                             f"{FLOOR_S:g}; 0: not measured)")
+    parser.add_argument("--timing-json", metavar="PATH", default=None,
+                        help="write the timing summary (loop and floor) to PATH as JSON at "
+                             "the end")
+
+
+def command(config_file=None, overrides=(), options: RealtimeOptions | None = None,
+            duration_s: float | None = None, floor_s: float | None = None,
+            timing_json=None) -> list[str]:
+    """The argv that starts the DSP process with these options (None: its default)."""
+    argv = [sys.executable, "-m", MODULE,
+            *realtime.argv_of(options if options is not None else RealtimeOptions())]
+    if config_file is not None:
+        argv += ["--config", str(config_file)]
+    for item in overrides:
+        argv += ["--set", item]
+    if duration_s is not None:
+        argv += ["--duration-s", repr(duration_s)]
+    if floor_s is not None:
+        argv += ["--floor-s", repr(floor_s)]
+    if timing_json is not None:
+        argv += ["--timing-json", str(timing_json)]
+    return argv
+
+
+def command_of(args: argparse.Namespace) -> list[str]:
+    """The argv for options parsed by a parser with ``--config``, ``--set`` (dest
+    ``overrides``) and :func:`add_arguments`: hands every one on."""
+    return command(args.config, args.overrides, realtime.options_of(args), args.duration_s,
+                   args.floor_s, args.timing_json)
