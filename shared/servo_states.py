@@ -49,11 +49,23 @@ class Fault(enum.IntFlag):
     EMERGENCY_STOP = 1 << 10    # commanded: amplifiers off now
     OVERRUN = 1 << 11           # ticks missed beyond the overrun policy's allowance
     INTERNAL = 1 << 12          # the tick caught an error of its own (a bug): FAULT
+    # Motion supervision (what only shows in the motion, not in the board's status):
+    FOLLOWING_ERROR = 1 << 13   # a leg's |e| beyond its speed-scaled following-error limit
+    DAC_READBACK = 1 << 14      # the board's DAC readback differs from the command
+    FORCE_NO_MOTION = 1 << 15   # a leg's force at the limit while its error grows
+    ENCODER_FROZEN = 1 << 16    # a counter stands still while its setpoint moves
+    PEER_CORRUPT = 1 << 17      # a word of the PC's side of the segment is out of range
 
     @classmethod
     def board(cls) -> int:
         """The faults that come from the board's status word: FAULT, amplifiers off."""
         return int(cls.BOARD_IO | cls.BOARD_WATCHDOG | cls.AMPLIFIER | cls.ENCODER)
+
+    @classmethod
+    def warnings(cls) -> int:
+        """The bits that are warnings, not faults: latched and reported, but they neither
+        stop nor hold the servo (summaries list them apart from the faults)."""
+        return int(cls.MODEL_STALE | cls.OVERRUN)
 
 
 def state_name(value: int) -> str:
@@ -75,3 +87,10 @@ def pc_model_rows(telemetry):
 def fault_names(word: int) -> list[str]:
     """The names of the faults set in ``word``, lowest bit first (for messages and reports)."""
     return [f.name for f in Fault if word & f]
+
+
+def split_names(word: int) -> tuple[list[str], list[str]]:
+    """(the faults, the warnings) set in ``word`` by name (Fault.warnings() tells them
+    apart), for summaries that keep warnings apart from faults."""
+    warn = Fault.warnings()
+    return fault_names(word & ~warn), fault_names(word & warn)
