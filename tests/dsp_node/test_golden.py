@@ -1,5 +1,7 @@
 """The servo against the simulated board in lock-step, compared with its stored trace to
-1e-12 (regenerate: ``python -m tests.dsp_node.golden_trace``, see that module)."""
+1e-12 relative to each field's largest magnitude (at least 1): a force near zero is the sum
+of terms of hundreds of newtons, whose last bits differ between numba/LLVM or MuJoCo releases;
+a change of the logic moves it by far more (regenerate: ``python -m tests.dsp_node.golden_trace``, see that module)."""
 
 from __future__ import annotations
 
@@ -29,9 +31,9 @@ def test_trace_matches_the_golden_one(config):
     bad = []
     for (name, got), (_, want) in zip(_leaves(trace), _leaves(golden), strict=True):
         if got.dtype.kind == "f":
-            diff = np.abs(got - want)
+            diff = np.abs(got - want) / max(1.0, float(np.abs(want).max(initial=0.0)))
             if not diff.max() <= 1e-12:
-                bad.append(f"{name}: max diff {diff.max():.3g} at tick "
+                bad.append(f"{name}: max relative diff {diff.max():.3g} at tick "
                            f"{int(np.unravel_index(diff.argmax(), diff.shape)[0])}")
         elif not np.array_equal(got, want):
             first = int(np.flatnonzero((got != want).reshape(len(got), -1).any(1))[0])
