@@ -96,6 +96,75 @@ def outside_or_rate(l, l_dot, l_d, check_target, lo, hi, clip_out):    # pragma:
     return outside, rate
 
 
+# ---- the controlled stop: a jerk-limited ramp to rest -------------------------------------
+# A leg barely moving at the stop still settles its acceleration promptly: its share of the
+# limits is at least this (the legs that stop sooner still stop within the common time).
+RAMP_MIN_SHARE = 0.1
+
+
+@njit(cache=True, nogil=True)
+def ramp_start(v, a, decel, jerk, d_out, j_out):                      # pragma: no cover
+    """The limits of a synchronised stop from the leg rates ``v`` (6,) m/s and accelerations
+    ``a`` (6,) m/s^2: each leg's deceleration and jerk limits ``decel`` (m/s^2) and ``jerk``
+    (m/s^3) scaled by its share of the fastest leg's speed, so that the legs stop together
+    (from a = 0 exactly: every v_j(t) = v_j(0) r(t) with one r, and the platform stops along
+    its path). ``d_out`` gets the signed deceleration (the sign: the direction the leg moves
+    once its acceleration is ramped out), ``j_out`` the jerk limit."""
+    fastest = 0.0
+    for j in range(6):
+        w = abs(v[j] + a[j] * abs(a[j]) / (2.0 * jerk))
+        d_out[j] = w
+        if w > fastest:
+            fastest = w
+    for j in range(6):
+        share = d_out[j] / fastest if fastest > 0.0 else 1.0
+        share = max(share, RAMP_MIN_SHARE)
+        sign = 1.0 if v[j] + a[j] * abs(a[j]) / (2.0 * jerk) >= 0.0 else -1.0
+        d_out[j] = sign * decel * share
+        j_out[j] = jerk * share
+
+
+@njit(cache=True, nogil=True)
+def ramp_step(p, v, a, d_lim, j_lim, dt):                             # pragma: no cover
+    """One step ``dt`` s of the stop of ``ramp_start``: positions ``p``, rates ``v`` and
+    accelerations ``a`` (6,) advanced in place, the acceleration changing at most
+    ``j_lim`` dt a step, at most |``d_lim``| against the motion, the rate brought to 0
+    without reversing. Per leg the most deceleration from which the fastest ramp of the
+    acceleration back to 0 (steps of j_lim dt) still ends at rate 0: it rises, holds and
+    falls to 0 as the rate reaches 0. The acceleration is linear within a step: rate and
+    position integrate it exactly. Returns True while a leg still moves (False: every v and
+    a are 0)."""
+    moving = False
+    for j in range(6):
+        if v[j] == 0.0 and a[j] == 0.0:
+            continue
+        sign = 1.0 if d_lim[j] >= 0.0 else -1.0
+        u, b = sign * v[j], sign * a[j]            # in the leg's own direction: u >= 0
+        jd = j_lim[j] * dt                         # the largest change of a in a step
+        x = max(b - jd, min(-abs(d_lim[j]), b + jd))   # harder, up to the deceleration
+        c = u + 0.5 * b * dt
+        if c > 0.0:
+            # The rate the fastest ramp-out from x loses (x = -y, y in ((n-1) jd, n jd]):
+            # dt (y n - jd n (n - 1) / 2); the y that loses exactly u + (b + x) dt / 2.
+            n = max(1.0, np.ceil(0.5 * (np.sqrt(1.0 + 8.0 * c / (jd * dt)) - 1.0) - 1e-9))
+            x = max(x, -(c / (n * dt) + 0.5 * jd * (n - 1.0)))
+        elif u >= 0.0:                             # the last step: a back to 0
+            x = min(b + jd, 0.0)
+        x = min(x, b + jd)
+        un = u + 0.5 * (b + x) * dt
+        if u >= 0.0 and un <= 1e-9 * jd:           # at rest (reached or overrun: held at 0)
+            p[j] += sign * 0.5 * u * dt
+            v[j] = 0.0
+            a[j] = 0.0 if x >= -jd * 1e-9 else sign * x
+            moving = moving or a[j] != 0.0
+            continue
+        p[j] += sign * (u * dt + (2.0 * b + x) * dt * dt / 6.0)
+        v[j] = sign * un
+        a[j] = sign * x
+        moving = True
+    return moving
+
+
 # ---- the whole tick in one call ---------------------------------------------------------
 # The records are passed as int64 views of their bytes (shared.records.record_words) and
 # read and written at fixed word offsets (below; shared.records is in KERNEL_SOURCES: a
@@ -128,7 +197,15 @@ BOARD_FAULT_BITS = int(Fault.board())
 FOLLOW, RETARGET, KEEP = 0, 1, 2
 # Parameter vector ``par`` (float64): the law's gains and limit, the soft stroke limits, the
 # supervisor's quiet-tick thresholds.
-P_LAM, P_INV_SO, P_K, P_LIMIT, P_LO, P_HI, P_STALE, P_MAX_AGE, P_ALLOW, P_PERIOD, P_N = range(11)
+(P_LAM, P_INV_SO, P_K, P_LIMIT, P_LO, P_HI, P_STALE, P_MAX_AGE, P_ALLOW, P_PERIOD, P_DECEL,
+ P_JERK, P_N) = range(13)
+# Rows of the tick's block (ServoCore): M (6 rows), V, G, the target (the hold position, the
+# ramp's), the legs clipped inside the soft limits, a scratch row (the largest rate), the
+# ramp's rate and acceleration, its signed deceleration and jerk limits.
+B_V, B_G, B_HOLD, B_CLIP, B_SCRATCH, B_RV, B_RA, B_RD, B_RJ, B_ROWS = range(6, 16)
+# The tick's integers ``ints``: the model's tick; 1 when the last tick tracked a setpoint
+# (the next that does not starts a ramp from it); 1 while the ramp moves.
+I_MTICK, I_TRACKED, I_RAMPING, I_N = range(4)
 # The tick's answer: bits of what the supervisor has to look at.
 OUTSIDE, LIMITED, QUIET = 1, 2, 4
 
@@ -166,28 +243,40 @@ def _prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par):  # pr
         for i in range(36):
             block[i // 6, i % 6] = df[D_M + i]
         for j in range(6):
-            block[6, j] = df[D_V + j]
-            block[7, j] = df[D_G + j]
-        ints[0] = dyn[D_TICK]
-    hold = block[8]
+            block[B_V, j] = df[D_V + j]
+            block[B_G, j] = df[D_G + j]
+        ints[I_MTICK] = dyn[D_TICK]
+    hold, rv, ra = block[B_HOLD], block[B_RV], block[B_RA]
     lo, hi = par[P_LO], par[P_HI]
-    for j in range(6):
-        lj = ff[FB_L + j]
-        if mode == FOLLOW:
-            hold[j] = lj
-        elif mode == RETARGET:
-            hold[j] = min(max(lj, lo), hi)
+    if mode != KEEP:
+        ints[I_TRACKED] = 0
+        for j in range(6):
+            lj = ff[FB_L + j]
+            hold[j] = lj if mode == FOLLOW else min(max(lj, lo), hi)
+            rv[j] = 0.0
+            ra[j] = 0.0
     if tracking:
         for i in range(SP_WORDS):
             tel[T_SP + i] = sp[i]
-        for j in range(6):
+        for j in range(6):           # where a stop would start from
             hold[j] = tf[T_SPL + j]
+            rv[j] = tf[T_SPLD + j]
+            ra[j] = tf[T_SPLDD + j]
+        ints[I_TRACKED] = 1
+        ints[I_RAMPING] = 0
     else:
+        # Not tracking with the amplifiers on: the last target decelerates to rest along the
+        # jerk-limited ramp (started on the first such tick), then holds.
+        if ints[I_TRACKED]:
+            ints[I_TRACKED] = 0
+            ramp_start(rv, ra, par[P_DECEL], par[P_JERK], block[B_RD], block[B_RJ])
+        ints[I_RAMPING] = ramp_step(hold, rv, ra, block[B_RD], block[B_RJ],
+                                    par[P_PERIOD] * 1e-9)
         tel[T_SP + SP_TICK] = -1
         for j in range(6):
             tf[T_SPL + j] = hold[j]
-            tf[T_SPLD + j] = 0.0
-            tf[T_SPLDD + j] = 0.0
+            tf[T_SPLD + j] = rv[j]
+            tf[T_SPLDD + j] = ra[j]
 
 
 @njit(cache=True, nogil=True)
@@ -200,9 +289,9 @@ def _finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limi
     tf, ff, cf = tel.view(np.float64), fb.view(np.float64), cmd.view(np.float64)
     l = ff[FB_L:FB_L + 6]
     outside, rate = outside_or_rate(l, l_dot, tf[T_SPL:T_SPL + 6], tracking, par[P_LO],
-                                    par[P_HI], block[9])
-    block[10, 0] = rate
-    model_age = tick - ints[0]
+                                    par[P_HI], block[B_CLIP])
+    block[B_SCRATCH, 0] = rate
+    model_age = tick - ints[I_MTICK]
     for j in range(6):
         tf[T_L + j] = l[j]
         tf[T_LD + j] = l_dot[j]
@@ -215,7 +304,7 @@ def _finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limi
     tel[T_TICK] = tick
     tel[T_T] = t_ns
     tel[T_BSTAT] = board_status
-    tel[T_MTICK] = ints[0]
+    tel[T_MTICK] = ints[I_MTICK]
     tel[T_MAGE] = model_age
     tel[T_SPTICK] = sp[SP_TICK] if tracking else -1
     code = (OUTSIDE if outside else 0) | (LIMITED if limited else 0)
@@ -244,7 +333,7 @@ def servo_tick(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par, est,
     else:
         observer_update(x, v, l, tf[T_SPLDD:T_SPLDD + 6], True, dt, alpha, beta)
     limited = sliding_mode(l, v, tf[T_SPL:T_SPL + 6], tf[T_SPLD:T_SPLD + 6],
-                           tf[T_SPLDD:T_SPLDD + 6], block[0:6], block[6], block[7],
+                           tf[T_SPLDD:T_SPLDD + 6], block[0:6], block[B_V], block[B_G],
                            par[P_LAM], par[P_INV_SO], par[P_K], par[P_LIMIT], law[2], law[3],
                            law[4], law[5], law[0], law[1])
     return _finish(tel, fb, sp, tracking, block, ints, par, v, law[1], law[4], law[2], law[0],
@@ -273,10 +362,13 @@ def warm() -> None:
     observer_update(z.copy(), z.copy(), z, z, True, 1e-3, 0.5, 0.1)
     sliding_mode(z, z, z, z, z, m, z, z, 1.0, 1.0, 1.0, 1.0, *(np.zeros(6) for _ in range(6)))
     outside_or_rate(z, z, z, True, 0.0, 1.0, np.zeros(6))
+    ramp_start(z, z, 1.0, 1.0, np.zeros(6), np.ones(6))
+    ramp_step(z.copy(), z + 1.0, z.copy(), z + 1.0, z + 1.0, 1e-3)
     tel, fb, cmd = (record_words(np.zeros((), d)) for d in (TELEMETRY, BOARD_FEEDBACK,
                                                              BOARD_COMMAND))
     sp, dyn = (record_words(np.zeros((), d)) for d in (SETPOINT, DYNAMICS))
-    block, ints, par, law = np.zeros((11, 6)), np.zeros(1, np.int64), np.ones(P_N), np.zeros((6, 6))
+    block, ints = np.zeros((B_ROWS, 6)), np.zeros(I_N, np.int64)
+    par, law = np.ones(P_N), np.zeros((6, 6))
     servo_tick(tel, fb, sp, True, dyn, True, block, ints, KEEP, par, np.zeros((2, 6)), 1e-3, 0.5,
                0.1, law, True, True, True, True, 1, 1, 0, cmd)
     servo_prepare(tel, fb, sp, True, dyn, True, block, ints, KEEP, par)

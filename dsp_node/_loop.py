@@ -1,14 +1,16 @@
 """The 1 ms loop shell around ServoCore: pacing, board I/O, the dual-port RAM, timing.
 
 One tick: sleep to the absolute deadline (then spin its last part) -> board.read -> FIFO pop
-(only when the servo consumes a setpoint) -> dynamics mailbox read -> ``core.step`` ->
-board.write -> acknowledgement, feedback mailbox, telemetry ring, doorbell, heartbeat,
-state and fault words. Nothing here allocates, imports, logs or raises per tick.
+(only when the servo consumes a setpoint; after a gap, those of the deadlines missed too) ->
+dynamics mailbox read -> ``core.step`` -> board.write -> acknowledgement, feedback mailbox,
+telemetry ring, doorbell, heartbeat, state and fault words. Nothing here allocates, imports,
+logs or raises per tick.
 
 Overrun policy: a wake-up later than a whole period skips the deadlines it missed (they are
 counted in ``timing.overruns``, never caught up with a burst of ticks); the next deadline is
-the first one still ahead. The tick counter counts ticks served, one setpoint each, so a gap
-delays the trajectory instead of jumping along it; the plant moves on during the gap (the old
+the first one still ahead. The tick counter counts ticks served; RUNNING, the setpoints of
+the missed deadlines are dropped (``ServoCore.setpoints_due``: the trajectory goes on where
+time is, as the plant did); the plant moves on during the gap (the old
 command acting, as on the machine) and the board's watchdog switches the amplifiers off when
 a gap outlasts it. With the amplifiers on (ARMED, RUNNING, HOLD, STOPPING) that bite is a
 FAULT, and a wake-up that missed more than ``[supervisor] overrun_allowance`` deadlines
@@ -79,7 +81,10 @@ class ServoLoop:
             self._last_word = word
             self._check_peer(t_ns)
         sp = None
-        if core.wants_setpoint(word) and dp.setpoints.pop(self._sp) == _OK:
+        for _ in range(core.setpoints_due(word, lateness_ns)):   # a gap's missed: dropped
+            if dp.setpoints.pop(self._sp) != _OK:
+                sp = None
+                break
             sp = self._sp
         dyn = self._dyn if dp.dynamics.read_new(self._dyn) == _OK else None
         core.step(fb.record, sp, dyn, word, self._pc_alive, t_ns, lateness_ns,

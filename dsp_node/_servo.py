@@ -8,8 +8,8 @@ One tick (``ServoCore.step``):
 2. a new valid dynamics record -> the model (M, V, G) the law uses, and its tick; until the
    first, the start model at the homing pose (``model_tick`` -1 says so);
 3. the leg rates from the tracking observer (fed the acceleration planned);
-4. the target: RUNNING with a setpoint tracks it; every other active state holds the last
-   commanded position with zero desired velocity (never a jump);
+4. the target: RUNNING with a setpoint tracks it; every other active state decelerates the
+   last target to rest along the jerk-limited stop ramp (``_kernels.ramp_step``) and holds;
 5. the law of eq. (9), the force limit; amplifiers on only in ARMED, RUNNING, HOLD, STOPPING;
 6. the supervisor's checks (board faults, stroke, saturation, model age, PC, rest);
 7. the servo feedback and telemetry records.
@@ -83,21 +83,24 @@ class ServoCore:
     def __init__(self, config, model: tuple | None = None, controller: Controller | None = None):
         period_ns = config.dsp.period_ns
         self.period_ns = period_ns
-        self.supervisor = sup = Supervisor(SupervisorLimits(config.supervisor, config.geometry,
+        self.supervisor = sup = Supervisor(SupervisorLimits(config.supervisor, config.machine,
                                                             period_ns))
         self.law = controller or SlidingModeLaw(SlidingModeGains.of(config.control),
                                                 config.actuator.force_peak_n)
         self.estimator = TrackingObserver(
             min(config.control.estimator_bandwidth_hz, 1e9 / period_ns / 5), period_ns)
-        # The tick's own state in one block (rows: M (6), V, G, the hold target, the legs
-        # clipped inside the soft limits, a scratch row: the largest rate), for one call.
-        self._block = np.zeros((11, N_LEGS))
-        self.m_kg, self.v_n, self.g_n = self._block[:6], self._block[6], self._block[7]
-        self.hold_l_m, self._clipped = self._block[8], self._block[9]
+        # The tick's own state in one block (rows: _kernels.B_*: M (6), V, G, the target, the
+        # legs clipped inside the soft limits, a scratch row, the stop ramp's), for one call.
+        self._block = block = np.zeros((K.B_ROWS, N_LEGS))
+        self.m_kg, self.v_n, self.g_n = block[:6], block[K.B_V], block[K.B_G]
+        self.hold_l_m, self._clipped = block[K.B_HOLD], block[K.B_CLIP]
+        self.ramp_rate_mps, self.ramp_acc_mps2 = block[K.B_RV], block[K.B_RA]
         m, v, g = model if model is not None else start_model(config)
         self.m_kg[...], self.v_n[:], self.g_n[:] = m, v, g
-        self._ints = np.array([-1], np.int64)          # the model's tick (-1: the start model)
+        self._ints = np.zeros(K.I_N, np.int64)        # _kernels.I_*
+        self._ints[K.I_MTICK] = -1                    # the model's tick (-1: the start model)
         self.tick = 0
+        self.setpoints_skipped = 0    # setpoints of the deadlines a gap missed, dropped
         self._last_word = 0
         self.ack_word: int | None = None
         self.ack_result = 0
@@ -119,6 +122,7 @@ class ServoCore:
         par[K.P_LO], par[K.P_HI] = lim.stroke_lo_m, lim.stroke_hi_m
         par[K.P_STALE], par[K.P_MAX_AGE] = lim.stale_ticks, lim.max_age_ticks
         par[K.P_ALLOW], par[K.P_PERIOD] = lim.overrun_allowance, period_ns
+        par[K.P_DECEL], par[K.P_JERK] = lim.stop_decel_mps2, lim.stop_jerk_mps3
         if isinstance(law, SlidingModeLaw):       # the fused tick's law: its gains in ``par``
             gains = law.gains
             par[K.P_LAM], par[K.P_INV_SO] = gains.lambda_rad_s, 1.0 / gains.s_o_mps
@@ -133,7 +137,12 @@ class ServoCore:
     @property
     def model_tick(self) -> int:
         """Tick of the dynamics model in use (-1: the start model)."""
-        return int(self._ints[0])
+        return int(self._ints[K.I_MTICK])
+
+    @property
+    def ramping(self) -> bool:
+        """The target is decelerating along the stop ramp (HOLD, STOPPING: not yet at rest)."""
+        return bool(self._ints[K.I_RAMPING])
 
     @property
     def state(self) -> int:
@@ -153,6 +162,22 @@ class ServoCore:
         (the shell pops the FIFO only then, so that the PC may fill it ahead of RUN)."""
         return self.supervisor.state == RUNNING or (
             command_word != self._last_word and command_word & 0xFF == _RUN)
+
+    def setpoints_due(self, command_word: int, lateness_ns: int) -> int:
+        """How many setpoints the shell pops this tick, the last one tracked: 0 when the
+        servo consumes none (``wants_setpoint``); 1; RUNNING after a gap, one more for each
+        deadline it missed. The setpoints are for consecutive periods and the plant moved on
+        through the gap (with the old command): tracking the next in the FIFO would put the
+        target the gap's worth of motion behind the platform (a 20 ms gap at 0.18 m/s: 3.3 mm,
+        156 N in one tick); the missed ones are dropped (``setpoints_skipped``) and the
+        trajectory goes on where time is."""
+        if self.supervisor.state == RUNNING:
+            missed = lateness_ns // self.period_ns
+            if missed > 0:
+                self.setpoints_skipped += missed
+                return 1 + missed
+            return 1
+        return 1 if self.wants_setpoint(command_word) else 0
 
     def step(self, fb, setpoint, dynamics, command_word: int, pc_alive: bool, t_ns: int,
              lateness_ns: int = 0, overruns: int = 0, fifo_level: int = 0) -> None:
@@ -240,10 +265,13 @@ class ServoCore:
             return
         tel = self._tel
         sup.check(int(tel[_T_BSTAT]), pc_alive, has_sp, int(tel[_T_MAGE]),
-                  bool(code & _OUTSIDE), bool(code & _LIMITED), float(block[10, 0]),
-                  lateness_ns // self.period_ns)
+                  bool(code & _OUTSIDE), bool(code & _LIMITED), float(block[K.B_SCRATCH, 0]),
+                  lateness_ns // self.period_ns, bool(ints[K.I_RAMPING]))
         if sup.entered and sup.state == STOPPING and sup.faults & F_STROKE:
-            self.hold_l_m[:] = self._clipped   # hold inside the soft limits, not beyond
+            # Hold inside the soft limits, not beyond: no ramp further out.
+            self.hold_l_m[:] = self._clipped
+            self.ramp_rate_mps[:] = self.ramp_acc_mps2[:] = 0.0
+            ints[K.I_TRACKED] = ints[K.I_RAMPING] = 0
         on = sup.state in ACTIVE
         if on != active:             # the check switched the amplifiers (the tick assumed not)
             self._drive(on)

@@ -41,6 +41,8 @@ F_STROKE, F_SAT, F_STALE, F_OLD, F_FIFO, F_PC, F_ESTOP, F_OVERRUN, F_INTERNAL, F
                      Fault.MODEL_TOO_OLD, Fault.FIFO_UNDERFLOW, Fault.PC_LOST,
                      Fault.EMERGENCY_STOP, Fault.OVERRUN, Fault.INTERNAL,
                      Fault.BOARD_WATCHDOG))
+# [supervisor] stop_jerk_mps3 = 0: the stop's deceleration is reached in this time.
+STOP_JERK_RISE_S = 0.02
 # hal.Status's sticky bits are the fault word's first four, bit for bit (a test holds it).
 BOARD_FAULTS = Fault.board()
 
@@ -48,10 +50,13 @@ BOARD_FAULTS = Fault.board()
 class SupervisorLimits:
     """``[supervisor]`` turned into ticks of the servo period (and metres)."""
 
-    def __init__(self, sup, geometry, period_ns: int):
+    def __init__(self, sup, machine, period_ns: int):
         def ticks(s: float) -> int:
             return max(1, seconds_to_ticks(s, period_ns))
 
+        geometry, actuator = machine.geometry, machine.actuator
+        self.stop_decel_mps2 = sup.stop_decel_mps2 or actuator.acceleration_max_mps2
+        self.stop_jerk_mps3 = sup.stop_jerk_mps3 or self.stop_decel_mps2 / STOP_JERK_RISE_S
         self.stroke_lo_m = geometry.leg_length_min_m + sup.stroke_margin_m
         self.stroke_hi_m = geometry.leg_length_max_m - sup.stroke_margin_m
         self.saturation_ticks = ticks(sup.saturation_time_s)
@@ -132,8 +137,10 @@ class Supervisor:
         self._pc_lost_ticks = 0
 
     def check(self, board_status: int, pc_alive: bool, has_setpoint: bool, model_age: int,
-              outside_stroke: bool, limited: bool, max_rate_mps: float, missed: int) -> None:
-        """One tick's supervision (after the law ran on what the tick had)."""
+              outside_stroke: bool, limited: bool, max_rate_mps: float, missed: int,
+              ramping: bool = False) -> None:
+        """One tick's supervision (after the law ran on what the tick had); ``ramping``:
+        the target still decelerates along the stop ramp (not at rest however slow)."""
         lim = self.limits
         if self.state == BOOT:
             self._go(IDLE)
@@ -174,6 +181,7 @@ class Supervisor:
             self._pc_lost_ticks = 0
         if self.state == STOPPING:
             self._stop_ticks += 1
-            self._rest_ticks = self._rest_ticks + 1 if max_rate_mps < lim.rest_speed_mps else 0
+            at_rest = max_rate_mps < lim.rest_speed_mps and not ramping
+            self._rest_ticks = self._rest_ticks + 1 if at_rest else 0
             if self._rest_ticks >= lim.rest_ticks or self._stop_ticks >= lim.stop_timeout_ticks:
                 self._go(IDLE)

@@ -58,13 +58,42 @@ class SupervisorConfig:
                                    "missed more deadlines than this latches OVERRUN (a "
                                    "warning; the board's watchdog acts on longer gaps)",
                                    ge=0, le=1_000_000)
+    # 0: from the machine's actuator (its acceleration_max_mps2, reached in 20 ms): a
+    # controlled stop within what the drives were planned for.
+    stop_decel_mps2: float = param(0.0, "m/s^2", "HOLD and STOPPING decelerate each leg from "
+                                   "its setpoint velocity at most this much (0: "
+                                   "actuator.acceleration_max_mps2)", ge=0, le=1e4)
+    stop_jerk_mps3: float = param(0.0, "m/s^3", "... with the deceleration changing at most "
+                                  "this fast (0: the deceleration reached in 20 ms)", ge=0,
+                                  le=1e7)
+    # LinuxCNC's FERROR and MIN_FERROR: the limit is min_ferror_m at rest and grows linearly
+    # with the setpoint speed to ferror_m at the actuator's speed_max_mps.
+    ferror_m: float = param(0.01, "m", "following error limit of a leg at the actuator's "
+                            "full speed (|l - l_d| beyond it: FOLLOWING_ERROR)", gt=0, le=1.0)
+    min_ferror_m: float = param(0.002, "m", "... at rest (linear in |l_dot_d| between)",
+                                gt=0, le=1.0)
+    dac_tolerance_v: float = param(0.05, "V", "the DAC readback further than this from the "
+                                   "volts last written: DAC_READBACK (one LSB of the 12-bit "
+                                   "+-10 V DAC is 4.9 mV)", gt=0, le=20)
+    frozen_ticks: int = param(20, "ticks", "a counter that reads the same for this many "
+                              "ticks while its setpoint moves faster than frozen_speed_mps: "
+                              "ENCODER_FROZEN", ge=2, le=1_000_000)
+    frozen_speed_mps: float = param(0.005, "m/s", "... (2.4 counts a tick at 1 kHz: a moving "
+                                    "counter changes every tick)", gt=0, le=100)
+    no_motion_ticks: int = param(20, "ticks", "the force at the peak for this many ticks "
+                                 "while the leg's error grows: FORCE_NO_MOTION", ge=1,
+                                 le=1_000_000)
     orphan_timeout_s: float = param(5.0, "s", "spm dsp stops itself when its PC has been "
                                     "gone, or its launcher gone with no PC, this long", gt=0,
                                     le=8.0)
 
     def _check(self) -> list[Problem]:
+        problems = []
         if self.model_max_age_s <= self.model_stale_s:
-            return [Problem("model_max_age_s", f"{self.model_max_age_s:g} s",
-                            f"more than model_stale_s = {self.model_stale_s:g} s")]
-        return []
+            problems.append(Problem("model_max_age_s", f"{self.model_max_age_s:g} s",
+                                    f"more than model_stale_s = {self.model_stale_s:g} s"))
+        if self.ferror_m < self.min_ferror_m:
+            problems.append(Problem("ferror_m", f"{self.ferror_m:g} m",
+                                    f"at least min_ferror_m = {self.min_ferror_m:g} m"))
+        return problems
 

@@ -42,11 +42,14 @@ class GapClock(VirtualClock):
 
 class FedLoop(ServoLoop):
     """The loop with its PC in the same thread: a beat every tick, the FIFO topped up from
-    ``sps`` (SETPOINT records), the model of the last feedback every tick."""
+    ``sps`` (SETPOINT records) to the host's lookahead, the model of the last feedback every
+    tick."""
 
     def __init__(self, config, board, dsp, pc, sps, clock):
         super().__init__(config, board, dsp, clock=clock, liveness_ticks=10)
         self.pc, self.sps, self.next_sp = pc, sps, 0
+        # As the PC's: [host] lookahead_s of setpoints ahead (a gap's missed ones are dropped).
+        self.lookahead = round(config.host.lookahead_s * 1e9 / config.dsp.period_ns)
         self.cycle = PcCycle(config.machine, config.kinematics)
         self.model = PcCycle.new_record()
         self.entry = np.zeros((), sps.dtype)
@@ -54,7 +57,7 @@ class FedLoop(ServoLoop):
     def tick(self, t_ns: int, lateness_ns: int) -> None:
         pc = self.pc
         pc.beat(t_ns)
-        while self.next_sp < len(self.sps) and pc.setpoints.level() < 16:
+        while self.next_sp < len(self.sps) and pc.setpoints.level() < self.lookahead:
             self.entry[...] = self.sps[self.next_sp]
             pc.setpoints.push(self.entry)
             self.next_sp += 1
@@ -71,7 +74,8 @@ def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = Non
 
     Returns: ``state``, ``faults`` at the end; ``drift_m``, how far the true pose moved
     (translation) during the gap; ``error_m``, the largest |l - l_d| of a leg from the gap to
-    ``after_s`` past it; ``idle_rearms``; ``board_faults`` (the board's sticky bits)."""
+    ``after_s`` past it; ``du_n``, the largest force change a tick over the same ticks, and
+    ``track_du_n`` that of the 100 ticks before the gap; ``idle_rearms``; ``board_faults`` (the board's sticky bits)."""
     over = [f'dpram.instance="t-gap-{os.getpid()}"']
     if watchdog_s is not None:
         over.append(f"hal.watchdog.timeout_s={watchdog_s}")
@@ -100,18 +104,27 @@ def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = Non
         pc.post_command(Command.RUN)
         before = board.truth_pose_m_rad.copy()
         served = idle_ticks + arm_ticks
-        while served < at - 1:
+        while served < at - 101:
             loop.serve(1)
             served += 1
             before[:] = board.truth_pose_m_rad
+        u_before = loop.core.force_n.copy()
+        track_du = 0.0                          # the tracking's own, the last 100 ticks
+        for _ in range(100):
+            loop.serve(1)
+            track_du = max(track_du, float(np.abs(loop.core.force_n - u_before).max()))
+            u_before[:] = loop.core.force_n
+            before[:] = board.truth_pose_m_rad
         loop.serve(1)                           # the tick that wakes after the gap
         drift = float(np.linalg.norm(board.truth_pose_m_rad[:3] - before[:3]))
-        error = 0.0
+        error = du = 0.0
         for _ in range(round(after_s * 1e9 / PERIOD_NS)):
             error = max(error, float(np.abs(loop.core.feedback["e_m"]).max()))
+            du = max(du, float(np.abs(loop.core.force_n - u_before).max()))
+            u_before[:] = loop.core.force_n
             loop.serve(1)
         return {"state": loop.core.state, "faults": loop.core.faults, "drift_m": drift,
-                "error_m": error, "idle_rearms": loop.core.supervisor.idle_rearms,
+                "error_m": error, "du_n": du, "track_du_n": track_du, "idle_rearms": loop.core.supervisor.idle_rearms,
                 "board_faults": board.faults}
     finally:
         board.close()

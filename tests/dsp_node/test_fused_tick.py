@@ -33,7 +33,7 @@ def _params(limits: SupervisorLimits) -> np.ndarray:
        sat=st.integers(0, 3), lost=st.integers(0, 3))
 def test_a_quiet_tick_is_exactly_what_check_does_when_nothing_happens(
         config, status, pc_alive, has_sp, model_age, outside, limited, lateness, sat, lost):
-    limits = SupervisorLimits(config.supervisor, config.geometry, PERIOD_NS)
+    limits = SupervisorLimits(config.supervisor, config.machine, PERIOD_NS)
     assume(sat < limits.saturation_ticks - 1 and lost < limits.pc_lost_stop_ticks)
     sup = Supervisor(limits)
     sup.state, sup._sat_ticks, sup._pc_lost_ticks = RUNNING, sat, lost

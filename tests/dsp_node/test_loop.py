@@ -220,12 +220,25 @@ def test_a_controlled_stop_keeps_the_loops_schedule(rig):
 # ---- host gaps on the simulated board in real time (tests/dsp_node/gaps.py) ----------------
 def test_a_gap_while_running_shorter_than_the_watchdog_is_ridden_through():
     """40 ms at 18.75 mm/s with the last force held: the platform moves on by about v x gap
-    (0.75 mm), the servo wakes up RUNNING and pulls it back; OVERRUN says it happened."""
+    (0.75 mm), the servo wakes up RUNNING on the setpoint for now (the missed ones dropped);
+    OVERRUN says it happened."""
     r = ride(40, watchdog_s=0.05)
     assert r["state"] == ServoState.RUNNING, fault_names(r["faults"])
     assert r["faults"] == Fault.OVERRUN
     assert r["drift_m"] == pytest.approx(0.79e-3, abs=0.05e-3)     # measured 0.789 mm
-    assert r["error_m"] < 0.75e-3                                  # measured 0.666 mm
+    assert r["error_m"] < 0.4e-3                                   # measured 0.237 mm
+
+
+def test_a_20_ms_stall_at_speed_is_caught_up_smoothly_and_warned():
+    """The issue's case: a 20 ms stall at 0.18 m/s of the fastest leg (a 50 mm min-jerk move
+    in 0.5 s, at its fastest point). The plant moved on through it: the setpoints of the
+    missed deadlines are dropped, so the target is where the platform is in time, not 3.3 mm
+    behind it (before: 156 N in one tick). Measured: 14 N, error 0.22 mm, RUNNING, OVERRUN."""
+    r = ride(20, at_s=0.25, watchdog_s=1.0, move_s=0.5, z_m=0.05)
+    assert r["state"] == ServoState.RUNNING, fault_names(r["faults"])
+    assert r["faults"] == Fault.OVERRUN                      # a warning, not a fault
+    assert r["du_n"] <= 150.0
+    assert r["error_m"] < 0.5e-3
 
 
 def test_a_gap_while_running_longer_than_the_watchdog_faults():
