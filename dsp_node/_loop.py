@@ -17,24 +17,47 @@ overruns here, the bites in ``Supervisor.idle_rearms`` - and the board is re-arm
 
 Liveness: ``Dpram.peer_alive`` (a system call) is asked every ``liveness_ticks`` ticks, and
 at once on a tick that brings a new command (a PC that arms right after attaching is alive).
+
+Trust no word of the PC (``_peer``): every tick the PC's PID, heartbeat stamp, session and
+FIFO level are range-checked, and the segment's magic; a new command word, every setpoint
+popped and every new dynamics record before use; the PC's other words at each liveness
+check. A bad one latches PEER_CORRUPT (a controlled stop where the amplifiers are on), the
+PC is not read again, and ``serve`` returns "peer_corrupt". An exception of the shell's own
+latches INTERNAL (a controlled stop; the traceback printed once, to stderr) and ``serve``
+returns "internal"; one more (the stop's ticks fail too) switches the amplifiers off at once.
+
+The hand-over between runs: a PC bumps its session word at attach; the tick that sees a new
+session takes it over (``Dpram.take_session``: the FIFO emptied, the acknowledgement reset,
+the mailbox's last read forgotten), and does the same when the PC is seen gone. A setpoint
+stamped for a tick already served is refused and counted (``stale_setpoints``, and the DSP
+side's ``stale`` word for the PC); a RUN whose first setpoint is farther than
+``[supervisor] start_tolerance_m`` from a leg's measured length is REFUSED
+(``Refusal.START_DISTANCE``) and the FIFO emptied.
 """
 
 from __future__ import annotations
 
 import os
+import sys
+import traceback
 
 import numpy as np
 
+from dsp_node._peer import PeerLimits
 from dsp_node._servo import ServoCore
-from dsp_node._supervisor import FAULT, IDLE
+from dsp_node._supervisor import ACTIVE, FAULT, IDLE, STOPPING
 from dsp_node._timing import LoopTiming
 from hal import Command as BoardCommand
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
-from shared.dpram import Command, Status
+from shared.dpram import MAGIC, PID_MAX, Command, Refusal, Status, command_word_problem
+from shared.dpram._map import COMMAND, HEARTBEAT_NS, PID, SESSION
 from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_word, record_words
+from shared.servo_states import Fault, ServoState
 
-_OK = Status.OK
-_STOP = int(Command.STOP)
+_OK, _CORRUPT = Status.OK, Status.CORRUPT
+_STOP, _RUN, _NONE = int(Command.STOP), int(Command.RUN), int(Command.NONE)
+_F_PEER, _F_INTERNAL = int(Fault.PEER_CORRUPT), int(Fault.INTERNAL)
+_PC_STATE_MAX = 255             # the PC's state word: its own, not a servo state
 # The status words the shell writes into the core's telemetry (by index: a field read and
 # write of the record costs ~0.7 us a tick).
 _T_BSTAT, _T_EXEC = (field_word(TELEMETRY, "status", f) for f in ("board_status", "exec_ns"))
@@ -43,8 +66,11 @@ _T_BSTAT, _T_EXEC = (field_word(TELEMETRY, "status", f) for f in ("board_status"
 class ServoLoop:
     """The real-time shell. ``board``: ACTIVE; ``dpram``: the DSP side; ``clock``: a
     WallClock (or any clock of shared.clock). ``run(should_stop)`` serves ticks until
-    ``should_stop()`` (asked every ``liveness_ticks``) or ``orphaned``, then brings the servo
-    to a controlled stop and returns why it ended."""
+    ``should_stop()`` (asked every ``liveness_ticks``) or ``orphaned``, or the first tick
+    that latched PEER_CORRUPT or an INTERNAL error of the shell's, and returns why it ended;
+    ``stop`` brings the servo to a controlled stop. ``corrupt``: what was found corrupt
+    (None: nothing); ``stale_setpoints``: setpoints refused as stamped for a past tick, every
+    session; ``refused_runs``: RUNs refused for their first setpoint's distance."""
 
     def __init__(self, config, board, dpram, core: ServoCore | None = None, clock=None,
                  liveness_ticks: int = 100):
@@ -60,11 +86,25 @@ class ServoLoop:
         self._tel_words = record_words(self.core.telemetry)
         self._sp = np.zeros((), SETPOINT)
         self._dyn = np.zeros((), DYNAMICS)
+        self._sp_tick = record_words(self._sp)          # word 0: the setpoint's tick
+        self.limits = PeerLimits(config, self.core.m_kg, self._sp, self._dyn)
+        self._peer = dpram.peer
+        self._magic = dpram.segment.buf[0:8].cast("Q")
+        self._trusted = True
+        self._session = 0               # the PC session taken over
+        self._serial = 0                # the serial of the last command word seen
+        self._word = 0                  # the command word the core was given last
+        self.corrupt: str | None = None
+        self.end: str | None = None     # "peer_corrupt" or "internal" once latched
+        self.stale_setpoints = 0
+        self._session_stale = 0
+        self.refused_runs = 0
         self._parent = os.getppid()
         self.pc_seen = False
         self.pc_lost_active = False     # the last PC vanished with the servo not in IDLE
         self.internal_errors = 0
         self._last_word = 0
+        self._word_in = 0               # the newest command word to hand to the core
         self._pc_alive = False
         self._alone_since_ns: int | None = None
         self._deadline_ns: int | None = None     # the last tick's deadline, kept across serve()
@@ -74,16 +114,37 @@ class ServoLoop:
     def tick(self, t_ns: int, lateness_ns: int) -> None:
         core, board, dp, period = self.core, self.board, self.dpram, self.period_ns
         fb = board.read(t_ns, period)
-        word = dp.peer_command()
-        if word != self._last_word:        # a command: ask now whether its PC is alive
-            self._last_word = word
-            self._check_peer(t_ns)
-        sp = None
-        if core.wants_setpoint(word) and dp.setpoints.pop(self._sp) == _OK:
-            sp = self._sp
-        dyn = self._dyn if dp.dynamics.read_new(self._dyn) == _OK else None
-        core.step(fb.record, sp, dyn, word, self._pc_alive, t_ns, lateness_ns,
-                  self.timing.overruns, dp.setpoints.level())
+        sp = dyn = None
+        level = 0
+        if self._trusted:
+            w = self._peer
+            pid, stamp = w[PID], w[HEARTBEAT_NS]
+            if not (0 <= pid <= PID_MAX and stamp >= 0 and self._magic[0] == MAGIC):
+                self._corrupted(self._words_problem())
+            else:
+                if w[SESSION] != self._session:
+                    self._take_session(w[SESSION])
+                word = w[COMMAND]
+                if word != self._last_word:        # a command: ask now whether its PC is alive
+                    self._new_word(word, t_ns)
+                level = dp.setpoints.level()
+                if level < 0:
+                    self._corrupted(f"FIFO head {level}: level out of 0..{dp.setpoints.capacity}")
+                    level = 0
+                elif core.wants_setpoint(self._word_in):
+                    sp = self._take_setpoint(core.tick)
+                if self._word_in != self._word and self._trusted:
+                    self._hand_over(sp, fb.record)
+                if self._trusted and dp.dynamics.read_new(self._dyn) == _OK:
+                    problem = self.limits.dynamics_problem(core.tick)
+                    if problem:
+                        self._corrupted(problem)
+                    else:
+                        dyn = self._dyn
+            if not self._trusted:
+                sp = dyn = None
+        core.step(fb.record, sp, dyn, self._word, self._pc_alive, t_ns, lateness_ns,
+                  self.timing.overruns, level)
         status = board.write(self.clock.now_ns(), period, self._cmd)
         done_ns = self.clock.now_ns()
         if core.ack_word is not None:
@@ -106,10 +167,104 @@ class ServoLoop:
             self._reset_board(done_ns)
         self.timing.record(lateness_ns, done_ns - t_ns)
 
+    # ---- the PC's words ---------------------------------------------------------------
+    def _words_problem(self) -> str:
+        if self._magic[0] != MAGIC:
+            return f"header magic {self._magic[0]:#018x}, expected {MAGIC:#018x}"
+        return self.dpram.peer_problem(_PC_STATE_MAX) or "pc side: a word out of range"
+
+    def _take_session(self, session: int) -> None:
+        """A new PC (or a wild session word): take it over, nothing of the last one kept."""
+        if not 0 <= session < 1 << 47 or session < self._session:
+            self._corrupted(f"pc side: session {session}, expected {self._session}.."
+                            f"{(1 << 47) - 1} (sessions only grow)")
+            return
+        self._session = session
+        self._session_stale = 0
+        self.dpram.take_session(session)
+        # The new PC's word (NONE at attach) is seen, not acted on; its next is a command.
+        word = self._peer[COMMAND]
+        if command_word_problem(word) is None and word >> 16 >= self._serial:
+            self._last_word, self._serial = word, word >> 16
+
+    def _new_word(self, word: int, t_ns: int) -> None:
+        self._last_word = word
+        problem = command_word_problem(word)
+        if problem is None and word >> 16 < self._serial:
+            problem = f"command serial {word >> 16}, expected >= {self._serial} (serials grow)"
+        if problem is None and (word >> 8) & 0xFF:
+            problem = f"command word {word:#x} with a result, expected none (the PC's)"
+        if problem:
+            self._corrupted("pc side: " + problem)
+            return
+        self._serial = word >> 16
+        self._check_peer(t_ns)
+        if word & 0xFF != _NONE:          # NONE: a PC's reset at attach or detach
+            self._word_in = word
+
+    def _take_setpoint(self, tick: int):
+        """The first setpoint of the FIFO stamped for ``tick`` or later (those before are
+        refused and counted); None: none (EMPTY, TORN) or a corrupt one (latched)."""
+        fifo, sp, stamp = self.dpram.setpoints, self._sp, self._sp_tick
+        for _ in range(fifo.capacity):
+            status = fifo.pop(sp)
+            if status is not _OK:
+                if status is _CORRUPT:
+                    self._corrupted(f"FIFO head out of 0..{fifo.capacity} ahead of its tail")
+                return None
+            if stamp[0] >= tick:
+                problem = self.limits.setpoint_problem(tick)
+                if problem:
+                    self._corrupted(problem)
+                    return None
+                return sp
+            self.stale_setpoints += 1
+            self._session_stale += 1
+            self.dpram.set_stale(self._session_stale)
+        return None
+
+    def _hand_over(self, sp, fb) -> None:
+        """A new command this tick (``_word_in``) for the core; a RUN only if its state
+        refuses it anyway or its first setpoint ``sp`` is within start_tolerance_m of the
+        legs of ``fb`` (else REFUSED here, START_DISTANCE, and the FIFO emptied)."""
+        word = self._word_in
+        if (word & 0xFF == _RUN and sp is not None
+                and self.core.state in (int(ServoState.ARMED), int(ServoState.HOLD))):
+            d = self.limits.start_distance_m(fb["leg_length_m"])
+            if d > self.limits.start_tolerance_m:
+                self.refused_runs += 1
+                self.dpram.refuse(word, Refusal.START_DISTANCE, round(d * 1e6))
+                self.dpram.setpoints.discard()
+                self._word_in = self._word
+                return
+        self._word = word
+
+    def _corrupted(self, what: str) -> None:
+        """PEER_CORRUPT: latched (a controlled stop if the amplifiers are on), the PC not
+        read again, ``serve`` ends; ``what`` is kept for the summary."""
+        if self.corrupt is None:
+            self.corrupt = what
+        self._trusted = False
+        self._pc_alive = False
+        sup = self.core.supervisor
+        sup.latch(_F_PEER, STOPPING if sup.state in ACTIVE else None)
+        if self.end is None:
+            self.end = "peer_corrupt"
+
     def _internal_error(self) -> None:
-        """The tick raised (the core catches its own; this is the shell's): FAULT with
-        INTERNAL, and the amplifiers off by a write that needs nothing else to work."""
+        """The tick raised (the core catches its own; this is the shell's). The first time:
+        INTERNAL latched, its traceback printed once, a controlled stop where the amplifiers
+        are on, ``serve`` ends. Again (the stop's ticks fail as well): FAULT, the amplifiers
+        off by a write that needs nothing else to work."""
         self.internal_errors += 1
+        sup = self.core.supervisor
+        if self.internal_errors == 1:
+            print("spm dsp: INTERNAL: the loop's tick raised (a bug); a controlled stop:\n"
+                  + traceback.format_exc().rstrip(), file=sys.stderr, flush=True)
+            sup.latch(_F_INTERNAL, STOPPING if sup.state in ACTIVE else None)
+            if self.end is None:
+                self.end = "internal"
+            return
         self.core.fault_internal()       # no force, amplifiers off: in the board command too
         try:
             self.board.write(self.clock.now_ns(), self.period_ns, self._cmd)
@@ -129,7 +284,8 @@ class ServoLoop:
     # ---- the loop -----------------------------------------------------------------------
     def serve(self, n_ticks: int | None, should_stop=None) -> str:
         """Serve ticks (``n_ticks`` at most; None: no limit) until ``should_stop()`` or
-        ``orphaned``; returns "stopped", "orphaned" or "ticks"."""
+        ``orphaned``; returns "stopped", "orphaned", "ticks", or "peer_corrupt" /
+        "internal" (from the tick that latched it on; ``stop`` then: see the class)."""
         period, now = self.period_ns, self.clock.now_ns()
         # Calls in a row (stop() serves one tick at a time) keep one schedule; a call after
         # a pause starts a new one instead of counting the pause as overruns.
@@ -154,9 +310,11 @@ class ServoLoop:
             self._next_deadline = deadline
             try:
                 self.tick(clock.now_ns(), lateness)
-            except Exception:              # a bug of the shell's: latch it, amplifiers off
+            except Exception:              # a bug of the shell's: latch it, stop in control
                 self._internal_error()
             served += 1
+            if self.end is not None:
+                return self.end
             if served % self.liveness_ticks == 0:
                 now = clock.now_ns()
                 self._check_peer(now)
@@ -167,10 +325,17 @@ class ServoLoop:
         return "ticks"
 
     def _check_peer(self, now_ns: int) -> None:
+        if not self._trusted:
+            return
+        problem = self.dpram.peer_problem(_PC_STATE_MAX)
+        if problem:
+            self._corrupted(problem)
+            return
         alive = self.dpram.peer_alive(now_ns)
         if self._pc_alive and not alive:
             # A PC that ends its run leaves the servo IDLE; one that dies mid-run does not.
             self.pc_lost_active = self.core.state != IDLE
+            self.dpram.take_session(self._session)    # its FIFO, command and model: gone
         self._pc_alive = alive
         self.pc_seen |= alive
         if alive:
@@ -189,10 +354,17 @@ class ServoLoop:
         return self.pc_lost_active or os.getppid() != self._parent
 
     def summary(self) -> str:
-        """The lines ``spm dsp`` prints when it stops: the timing, and the watchdog bites
-        in IDLE that were re-armed."""
-        return (self.timing.summary() + f"\nboard watchdog: {self.core.supervisor.idle_rearms} "
-                "bites in IDLE (re-armed, amplifiers were off)")
+        """The lines ``spm dsp`` prints when it stops: the timing, the watchdog bites in IDLE
+        that were re-armed, the setpoints and RUNs refused, what was found corrupt."""
+        lines = [self.timing.summary(),
+                 f"board watchdog: {self.core.supervisor.idle_rearms} bites in IDLE "
+                 "(re-armed, amplifiers were off)",
+                 f"setpoints: {self.stale_setpoints} refused as stamped for a past tick; "
+                 f"{self.refused_runs} RUNs refused (first setpoint beyond "
+                 f"start_tolerance_m = {self.limits.start_tolerance_m:g} m)"]
+        if self.corrupt is not None:
+            lines.append(f"PEER_CORRUPT: {self.corrupt}")
+        return "\n".join(lines)
 
     def stop(self, timeout_s: float | None = None) -> bool:
         """A controlled stop: STOP to the supervisor, ticks served until the servo is IDLE

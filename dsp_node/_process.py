@@ -7,7 +7,9 @@ permitted (shared.realtime: SCHED_FIFO, CPU affinity, mlockall, a CPU wake-up la
 request if asked; one warning naming those that are not); the
 garbage collector frozen and disabled; then "ready" on stderr and ticks in IDLE until a PC
 arms it. End: on SIGINT/SIGTERM, or when orphaned (ServoLoop.orphaned), a controlled stop,
-the board closed, the segment removed, the timing summary printed, exit 0.
+the board closed, the segment removed, the timing summary printed, exit 0; after a
+PEER_CORRUPT segment or an INTERNAL error of the loop's (ServoLoop.serve's "peer_corrupt",
+"internal"): the same controlled stop and clean-up, exit 1.
 """
 
 from __future__ import annotations
@@ -133,6 +135,9 @@ def _run(args, stop) -> int:
             gc.unfreeze()
         if why == "orphaned":
             print("spm dsp: no PC and no launcher left: stopping by itself", file=sys.stderr)
+        elif why == "peer_corrupt":
+            print(f"spm dsp: PEER_CORRUPT: {loop.corrupt}; stopped in control, the segment "
+                  "is not trusted again", file=sys.stderr)
         if not at_rest:
             print("spm dsp: the controlled stop timed out; amplifiers off", file=sys.stderr)
         print(loop.summary(), flush=True)
@@ -140,7 +145,7 @@ def _run(args, stop) -> int:
             print(floor.line(), flush=True)
         if args.timing_json:
             write_timing_json(args.timing_json, loop, floor, rt)
-        return 0
+        return 1 if why in ("peer_corrupt", "internal") else 0
     finally:
         if board is not None:
             board.close()

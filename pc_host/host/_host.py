@@ -120,10 +120,22 @@ class PcHost:
         except StartupError as e:
             raise StartupError(f"no DSP is running for instance {cfg.instance!r} (start it "
                                f"with spm dsp): {e}") from None
-        self.dpram.beat(self.clock.now_ns())
+        dp = self.dpram
+        dp.beat(self.clock.now_ns())
         if self._bell_wait is None:
-            self._bell_wait = self.dpram.bell.wait
-        return self.dpram
+            self._bell_wait = dp.bell.wait
+        try:
+            # A clean hand-over: nothing of an earlier PC's run (FIFO, command, model) is used.
+            problem = dp.peer_problem(max(ServoState))
+            if problem:
+                raise StartupError(f"dual-port RAM {dp.segment.path}: {problem} (a corrupt "
+                                   "segment); refused")
+            session = dp.open_session()
+            self._wait(f"take over session {session}", dp.session_taken)
+        except BaseException:
+            dp.close()
+            raise
+        return dp
 
     def _wait(self, what: str, done, timeout_s: float | None = None):
         """Beat and wait on the bell until ``done()`` is true (returns its value)."""
@@ -162,7 +174,8 @@ class PcHost:
             return result if s == serial and result != CommandResult.PENDING else None
         result = self._wait(f"acknowledge {cmd.name}", answered)
         if result != CommandResult.ACCEPTED:
-            raise OperationError(f"DSP refused {cmd.name} in state {self._state_name()}")
+            raise OperationError(f"DSP refused {cmd.name} in state {self._state_name()}: "
+                                 f"{self.dpram.peer_refusal()}")
 
     def present_pose(self, pc: PcCycle) -> tuple[np.ndarray, int]:
         """FK of a fresh feedback: (pose (6,) m and rad, its tick)."""
@@ -190,6 +203,7 @@ class PcHost:
             return self._run()
         finally:
             self.report.wall_s = time.perf_counter() - wall0
+            self.dpram.close_session()
             self.dpram.close()
             if self.publisher is not None:
                 self.publisher.close()

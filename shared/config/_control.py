@@ -61,6 +61,9 @@ class SupervisorConfig:
     orphan_timeout_s: float = param(5.0, "s", "spm dsp stops itself when its PC has been "
                                     "gone, or its launcher gone with no PC, this long", gt=0,
                                     le=8.0)
+    start_tolerance_m: float = param(0.002, "m", "RUN is refused (REFUSED, START_DISTANCE) "
+                                     "when its first setpoint is farther than this from a "
+                                     "leg's measured length", gt=0, le=1.0)
 
     def _check(self) -> list[Problem]:
         if self.model_max_age_s <= self.model_stale_s:

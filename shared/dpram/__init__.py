@@ -12,16 +12,43 @@ Imports nothing of the project but ``shared.records``, ``shared.clock`` and ``sh
 """
 
 from shared.dpram._doorbell import Doorbell
-from shared.dpram._dpram import Command, CommandResult, Dpram, pack_command, unpack_command
+from shared.dpram._dpram import (
+    Command,
+    CommandResult,
+    Dpram,
+    Refusal,
+    command_word_problem,
+    pack_command,
+    unpack_command,
+)
 from shared.dpram._fifo import FifoConsumer, FifoProducer
-from shared.dpram._map import HEADER, MAGIC, MAP_VERSION, SIDE, SegmentMap, Side, segment_map
+from shared.dpram._map import (
+    HEADER,
+    MAGIC,
+    MAP_VERSION,
+    PID_MAX,
+    SIDE,
+    SIDE_FIELDS,
+    SegmentMap,
+    Side,
+    segment_map,
+)
 from shared.dpram._ring import RingReader, RingWriter
-from shared.dpram._segment import PREFIX, SHM_DIR, Segment, pid_alive, reap, segment_path
+from shared.dpram._segment import (
+    PREFIX,
+    SHM_DIR,
+    Segment,
+    owner_problem,
+    pid_alive,
+    reap,
+    segment_path,
+)
 from shared.dpram._seqlock import MailboxReader, MailboxWriter, Status
 
 __all__ = [
-    "HEADER", "MAGIC", "MAP_VERSION", "PREFIX", "SHM_DIR", "SIDE", "Command", "CommandResult",
-    "Doorbell", "Dpram", "FifoConsumer", "FifoProducer", "MailboxReader", "MailboxWriter",
-    "RingReader", "RingWriter", "Segment", "SegmentMap", "Side", "Status", "pack_command",
+    "HEADER", "MAGIC", "MAP_VERSION", "PID_MAX", "PREFIX", "SHM_DIR", "SIDE", "SIDE_FIELDS",
+    "Command", "CommandResult", "Doorbell", "Dpram", "FifoConsumer", "FifoProducer",
+    "MailboxReader", "MailboxWriter", "Refusal", "RingReader", "RingWriter", "Segment",
+    "SegmentMap", "Side", "Status", "command_word_problem", "owner_problem", "pack_command",
     "pid_alive", "reap", "segment_map", "segment_path", "unpack_command",
 ]

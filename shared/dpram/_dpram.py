@@ -15,6 +15,17 @@ construction::
 The command word is a single 8-byte word (no seqlock needed): ``serial << 16 | result << 8 |
 command``. The PC posts ``(serial + 1, 0, command)``; the DSP, seeing a serial it has not
 answered, acts and writes the same word with its result into its own command word.
+
+The hand-over between runs: a PC at attach resets what it owns (FIFO, command word, model
+mailbox) and bumps its ``session`` word; the DSP, seeing a session it has not taken, empties
+the FIFO from its end, resets its acknowledgement, forgets the model mailbox's last read and
+writes the session into its own ``session`` word; the PC uses the segment only after that
+(``open_session``, ``take_session``). Nothing of an earlier run is then tracked. A PC at
+detach resets the same again (``close_session``); the DSP does too when it sees the PC gone.
+
+Every word read from the other side can be checked first (``peer_problem``): a process that
+trusts a word of a corrupt segment (a PID beyond a C int, a level beyond the FIFO) raises or
+misbehaves; one that checks can stop in control and say which word was wrong.
 """
 
 from __future__ import annotations
@@ -25,11 +36,24 @@ from shared import records
 from shared.clock import seconds_to_ns
 from shared.dpram._doorbell import Doorbell
 from shared.dpram._fifo import FifoConsumer, FifoProducer
-from shared.dpram._map import COMMAND, FAULTS, HEARTBEAT, HEARTBEAT_NS, PID, STATE, Side
+from shared.dpram._map import (
+    COMMAND,
+    FAULTS,
+    HEARTBEAT,
+    HEARTBEAT_NS,
+    PID,
+    PID_MAX,
+    REFUSAL,
+    SESSION,
+    SIDE_FIELDS,
+    STALE,
+    STATE,
+    Side,
+)
 from shared.dpram._ring import RingReader, RingWriter
 from shared.dpram._segment import SHM_DIR, Segment, pid_alive, side_words
 from shared.dpram._seqlock import MailboxReader, MailboxWriter
-from shared.errors import StartupError
+from shared.errors import OperationError, StartupError
 
 
 class Command(enum.IntEnum):
@@ -48,7 +72,35 @@ class CommandResult(enum.IntEnum):
 
     PENDING = 0
     ACCEPTED = 1
-    REFUSED = 2         # not allowed in the supervisor's present state
+    REFUSED = 2         # not allowed in the supervisor's present state (Refusal says why)
+
+
+class Refusal(enum.IntEnum):
+    """Why the DSP refused a command: the low byte of its ``refusal`` word, whose upper bits
+    carry a value in micrometres where there is one (``value_um << 8 | reason``)."""
+
+    NONE = 0
+    STATE = 1           # not allowed in the supervisor's present state
+    START_DISTANCE = 2  # RUN: the first setpoint is farther from the legs than
+                        # [supervisor] start_tolerance_m (value: the largest leg's distance)
+    PEER_CORRUPT = 3    # the DSP no longer trusts the segment
+
+
+_REFUSED = int(CommandResult.REFUSED)
+_COMMANDS = frozenset(int(c) for c in Command)
+_RESULTS = frozenset(int(r) for r in CommandResult)
+_SESSION_MAX = 1 << 47
+
+
+def command_word_problem(word: int) -> str | None:
+    """What is wrong with a command word read from the segment (None: a word of ours)."""
+    if word < 0:
+        return f"command word {word}, expected >= 0"
+    if word & 0xFF not in _COMMANDS:
+        return f"command code {word & 0xFF}, expected one of {sorted(_COMMANDS)}"
+    if (word >> 8) & 0xFF not in _RESULTS:
+        return f"command result {(word >> 8) & 0xFF}, expected one of {sorted(_RESULTS)}"
+    return None
 
 
 def pack_command(serial: int, command: int, result: int = 0) -> int:
@@ -57,7 +109,11 @@ def pack_command(serial: int, command: int, result: int = 0) -> int:
 
 
 def unpack_command(word: int) -> tuple[int, Command, CommandResult]:
-    """(serial, command, result) of a command word (not for the 1 ms path: compare words)."""
+    """(serial, command, result) of a command word (not for the 1 ms path: compare words);
+    OperationError naming what is wrong for a word that is none of ours (a corrupt peer)."""
+    problem = command_word_problem(word)
+    if problem:
+        raise OperationError(f"dual-port RAM: the peer's {problem} (a corrupt segment)")
     return word >> 16, Command(word & 0xFF), CommandResult((word >> 8) & 0xFF)
 
 
@@ -97,7 +153,10 @@ class Dpram:
             raise StartupError(f"dual-port RAM {seg.path}: its doorbell {seg.bell_path}: "
                                f"{e.strerror}") from None
         self._own = side_words(buf, m, side)
-        self._peer = side_words(buf, m, Side(1 - side))
+        self.peer = side_words(buf, m, Side(1 - side))   # int64 words; shared.dpram._map index
+        self._peer = self.peer
+        self._beats = self._own[HEARTBEAT]
+        self._session = self._own[SESSION]
 
     @classmethod
     def create(cls, cfg, side: Side = Side.PC, shm_dir: str = SHM_DIR) -> Dpram:
@@ -129,7 +188,8 @@ class Dpram:
         """The heartbeat: count one and stamp ``now_ns`` (CLOCK_MONOTONIC, ns)."""
         own = self._own
         own[HEARTBEAT_NS] = now_ns
-        own[HEARTBEAT] = own[HEARTBEAT] + 1
+        self._beats = beats = (self._beats + 1) & 0x7FFF_FFFF_FFFF_FFFF   # never overflows
+        own[HEARTBEAT] = beats
 
     def set_state(self, state: int) -> None:
         """Publish this side's state word (e.g. the supervisor state)."""
@@ -141,13 +201,101 @@ class Dpram:
 
     def post_command(self, command: Command) -> int:
         """PC: post ``command`` for the DSP; returns its serial (the acknowledgement's)."""
-        serial = (self._own[COMMAND] >> 16) + 1
+        serial = ((self._own[COMMAND] >> 16) + 1) % _SESSION_MAX
         self._own[COMMAND] = pack_command(serial, command)
         return serial
 
     def acknowledge(self, word: int, result: CommandResult) -> None:
-        """DSP: answer the command word ``word`` (as read from ``peer_command``)."""
+        """DSP: answer the command word ``word`` (as read from ``peer_command``); a REFUSED
+        one as not allowed in the present state (``refuse`` says another reason)."""
+        if result == _REFUSED:
+            self._own[REFUSAL] = int(Refusal.STATE)
         self._own[COMMAND] = (word & ~0xFF00) | ((result & 0xFF) << 8)
+
+    def refuse(self, word: int, reason: Refusal, value_um: int = 0) -> None:
+        """DSP: answer ``word`` REFUSED, saying why in the ``refusal`` word (written first,
+        so that the PC reads the reason of this refusal once it sees the answer)."""
+        self._own[REFUSAL] = (max(0, min(int(value_um), 1 << 40)) << 8) | int(reason)
+        self._own[COMMAND] = (word & ~0xFF00) | (_REFUSED << 8)
+
+    def set_stale(self, count: int) -> None:
+        """DSP: setpoints of this session refused as stamped for a past tick."""
+        self._own[STALE] = count
+
+    # ---- the hand-over between runs ------------------------------------------------------------
+    def open_session(self) -> int:
+        """PC, at attach: reset the command word (NONE, its serial kept: the next command's
+        serial is above every one the DSP has answered) and the model mailbox (nothing of an
+        earlier PC's stays readable), then bump the session; returns the new session number.
+        The DSP empties the FIFO when it takes the session: use the segment only once
+        ``session_taken()``."""
+        self._reset_pc_words()
+        own = self._own
+        self._session = session = (max(own[SESSION], self._peer[SESSION], 0) + 1) \
+            % _SESSION_MAX or 1
+        own[SESSION] = session
+        return session
+
+    def session_taken(self) -> bool:
+        """PC: the DSP has taken this PC's session over (FIFO emptied at its end, its
+        acknowledgement reset)."""
+        return self._session > 0 and self._peer[SESSION] == self._session
+
+    def close_session(self) -> None:
+        """PC, at detach: reset the command word and the model mailbox again (the DSP empties
+        the FIFO when it sees this side gone)."""
+        self._reset_pc_words()
+
+    def _reset_pc_words(self) -> None:
+        own = self._own
+        serial = max(own[COMMAND] >> 16, self._peer[COMMAND] >> 16, 0) % _SESSION_MAX
+        own[COMMAND] = pack_command(serial, Command.NONE)
+        self.dynamics.reset()
+
+    def peer_refusal(self) -> str:
+        """PC: why the DSP refused the last command it refused, in words."""
+        word = self._peer[REFUSAL]
+        reason, value_um = word & 0xFF, word >> 8
+        if reason == Refusal.START_DISTANCE:
+            return (f"its first setpoint is {value_um / 1000:.3f} mm from a leg's measured "
+                    f"length, beyond [supervisor] start_tolerance_m")
+        if reason == Refusal.PEER_CORRUPT:
+            return "the DSP no longer trusts the segment (PEER_CORRUPT)"
+        return "not allowed in its present state"
+
+    def peer_session(self) -> int:
+        """The peer's session word (DSP: compare with the one taken; a new one: take it)."""
+        return self._peer[SESSION]
+
+    def take_session(self, session: int) -> int:
+        """DSP: take session ``session`` over (or, with the PC's own, clean up after it):
+        the FIFO emptied from this end, the acknowledgement, refusal and stale words reset,
+        the model mailbox's last read forgotten. Returns the setpoints dropped."""
+        dropped = self.setpoints.discard()
+        self.dynamics.reset()
+        own = self._own
+        own[COMMAND] = own[REFUSAL] = own[STALE] = 0
+        own[SESSION] = session
+        return max(0, dropped)
+
+    def peer_problem(self, max_state: int) -> str | None:
+        """What makes a word of the peer's side out of range, or None: the PID (0 or
+        1..PID_MAX), counters, stamps and words that cannot be negative, the state
+        (0..max_state), the command word (a known code and result). (A stamp from the
+        future is not checked: the lock-step harness and the tests stamp virtual time
+        beside the attach's real one; a dead peer's PID keeps it dead whatever its stamp.)"""
+        w = self._peer
+        name = Side(1 - self.side).name.lower()
+        values = dict(zip(SIDE_FIELDS, w.tolist()))
+        if not 0 <= values["pid"] <= PID_MAX:
+            return f"{name} side: pid {values['pid']}, expected 0..{PID_MAX}"
+        for key in ("heartbeat", "heartbeat_ns", "faults", "session", "refusal", "stale"):
+            if values[key] < 0:
+                return f"{name} side: {key} {values[key]}, expected >= 0"
+        if not 0 <= values["state"] <= max_state:
+            return f"{name} side: state {values['state']}, expected 0..{max_state}"
+        problem = command_word_problem(values["command"])
+        return f"{name} side: {problem}" if problem else None
 
     # ---- the peer's words --------------------------------------------------------------------
     def peer_command(self) -> int:

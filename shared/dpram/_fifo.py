@@ -10,6 +10,9 @@ nothing is overwritten, the DSP's next entries are intact); else it writes the s
 then crc) and only then advances ``head``. Consumer: if ``tail == head`` the FIFO has run dry
 (EMPTY: an underflow, the DSP's supervisor decides to hold); else it copies the slot, checks
 its crc, and only then advances ``tail``, which hands the slot back. Neither side ever waits.
+Each end keeps its own counter locally and only stores it (a word overwritten in the segment
+is never read back as its own); the other's counter is range-checked before use: a level
+below 0 or above the capacity is CORRUPT, never an index.
 On x86-64 the stores are seen in order, so the slot is whole once ``head`` says so (the crc
 is off there by default); on a weaker memory order the crc refuses a slot seen before its
 bytes (TORN, ``tail`` not advanced: the next pop retries).
@@ -24,6 +27,7 @@ import numpy as np
 from shared.dpram._map import FIFO_CONTROL_BYTES
 from shared.dpram._seqlock import (
     _BAD_RECORD,
+    _CORRUPT,
     _EMPTY,
     _FULL,
     _OK,
@@ -59,28 +63,35 @@ class _Ring:
 class FifoProducer(_Ring):
     """The PC's end: ``push``. ``full``: pushes refused because the FIFO was full."""
 
-    __slots__ = ("_src", "full")
+    __slots__ = ("_src", "full", "head")
 
     def __init__(self, *args):
         super().__init__(*args)
         self._src = RecordBytes(args[-2])
         self.full = 0
+        self.head = self._head[0]
 
     def push(self, entry) -> Status:
-        """Append ``entry`` (one records.SETPOINT): OK, or FULL (not pushed). Never waits."""
+        """Append ``entry`` (one records.SETPOINT): OK, FULL (not pushed) or CORRUPT (the
+        consumer's counter is out of range: not pushed). Never waits."""
         b = self._src
         src = b.view if entry is b.rec else b.get(entry)
         if src is None:
             return _BAD_RECORD
-        head = self._head[0]
-        if head - self._tail[0] >= self.capacity:
+        head = self.head
+        level = head - self._tail[0]
+        if level >= self.capacity:
+            if level > self.capacity:
+                return _CORRUPT
             self.full += 1
             return _FULL
+        if level < 0:
+            return _CORRUPT
         crc, data = self._slots[head & self._mask]
         data[:] = src
         if self._crc:
             crc[0] = _crc32(src)
-        self._head[0] = head + 1
+        self._head[0] = self.head = head + 1
         return _OK
 
 
@@ -88,23 +99,43 @@ class FifoConsumer(_Ring):
     """The DSP's end: ``pop``. ``underflows``: pops that found it empty; ``torn``: pops that
     found a slot whose crc did not match its bytes (not popped)."""
 
-    __slots__ = ("_dst", "underflows", "torn")
+    __slots__ = ("_dst", "underflows", "torn", "tail")
 
     def __init__(self, *args):
         super().__init__(*args)
         self._dst = RecordBytes(args[-2], writable=True)
         self.underflows = 0
         self.torn = 0
+        self.tail = self._tail[0]
+
+    def level(self) -> int:
+        """Entries waiting, 0..capacity; -1 when the producer's ``head`` is out of range (a
+        corrupt word: behind ``tail``, or more than the capacity ahead of it)."""
+        level = self._head[0] - self.tail
+        return level if 0 <= level <= self.capacity else -1
+
+    def discard(self) -> int:
+        """Empty the FIFO from the consumer's end (``tail`` up to ``head``); returns the
+        entries dropped (-1, nothing dropped, when ``head`` is out of range)."""
+        level = self.level()
+        if level > 0:
+            self.tail += level
+            self._tail[0] = self.tail
+        return level
 
     def pop(self, out) -> Status:
-        """Take the oldest entry into ``out``: OK, EMPTY (underflow; ``out`` untouched) or
-        TORN (not taken; ``out`` unspecified). Never waits."""
+        """Take the oldest entry into ``out``: OK, EMPTY (underflow; ``out`` untouched),
+        TORN (not taken; ``out`` unspecified) or CORRUPT (``head`` out of range; not taken,
+        ``out`` untouched). Never waits."""
         b = self._dst
         dst = b.view if out is b.rec else b.get(out)
         if dst is None:
             return _BAD_RECORD
-        tail = self._tail[0]
-        if self._head[0] == tail:
+        tail = self.tail
+        level = self._head[0] - tail
+        if level <= 0 or level > self.capacity:
+            if level:
+                return _CORRUPT
             self.underflows += 1
             return _EMPTY
         crc, data = self._slots[tail & self._mask]
@@ -112,5 +143,5 @@ class FifoConsumer(_Ring):
         if self._crc and _crc32(dst) != crc[0]:
             self.torn += 1
             return _TORN
-        self._tail[0] = tail + 1
+        self._tail[0] = self.tail = tail + 1
         return _OK

@@ -7,9 +7,10 @@ peer to check before it reads anything else::
 
     offset  block           writer  layout
     0       header          creator HEADER (static; header_crc32 over everything before it)
-    192     pc side         PC      SIDE words: pid, heartbeat, heartbeat_ns, state, faults, command
-    256     dsp side        DSP     SIDE words (command = the acknowledgement)
-    320     dynamics        PC      seqlock block: seq, crc32, records.DYNAMICS
+    192     pc side         PC      SIDE words: pid, heartbeat, heartbeat_ns, state, faults,
+                                    command, session, refusal, stale
+    320     dsp side        DSP     SIDE words (command = the acknowledgement)
+    448     dynamics        PC      seqlock block: seq, crc32, records.DYNAMICS
     ...     feedback        DSP     seqlock block: seq, crc32, records.SERVO_FEEDBACK
     ...     fifo head       PC      u64: entries pushed so far
     ...     fifo tail       DSP     u64: entries popped so far
@@ -33,7 +34,7 @@ from shared import records
 
 MAGIC = int.from_bytes(b"SPMDPRAM", "little")
 # Changes whenever the map below changes; records.LAYOUT_VERSION covers the records.
-MAP_VERSION = 1
+MAP_VERSION = 2
 LINE = 64
 CONTROL_BYTES = 16          # a seqlock block's two words: seq, crc32
 FIFO_CONTROL_BYTES = 8      # a FIFO slot's one word: crc32
@@ -72,10 +73,26 @@ def resolve_checksum(choice: str, machine: str) -> bool:
     return choice == "on"
 
 
-# Each side's words, written only by that side (single aligned 8-byte stores: no seqlock).
-SIDE_FIELDS = ("pid", "heartbeat", "heartbeat_ns", "state", "faults", "command")
+# Each side's words, written only by that side (single aligned 8-byte stores: no seqlock):
+#   pid             the process holding the side (0: none; 1..PID_MAX)
+#   heartbeat       beats counted (>= 0)
+#   heartbeat_ns    CLOCK_MONOTONIC of the last beat (ns)
+#   state           the side's state word (the DSP's: shared.servo_states.ServoState)
+#   faults          the side's fault word (a bit mask >= 0)
+#   command         PC: the command posted; DSP: its acknowledgement (shared.dpram.Command)
+#   session         PC: the number of its attach, bumped by each PC at attach (>= 1; 0: none
+#                   yet); DSP: the session it has taken over (FIFO emptied, command word and
+#                   model mailbox reset for it): the PC uses the segment only once they match
+#   refusal         DSP: why its last REFUSED was refused, ``value_um << 8 | Refusal`` (0: PC)
+#   stale           DSP: setpoints of this session refused as stamped for a past tick (0: PC)
+SIDE_FIELDS = ("pid", "heartbeat", "heartbeat_ns", "state", "faults", "command", "session",
+               "refusal", "stale")
 SIDE = np.dtype([(name, np.int64) for name in SIDE_FIELDS], align=True)
-PID, HEARTBEAT, HEARTBEAT_NS, STATE, FAULTS, COMMAND = range(len(SIDE_FIELDS))
+PID, HEARTBEAT, HEARTBEAT_NS, STATE, FAULTS, COMMAND, SESSION, REFUSAL, STALE = range(
+    len(SIDE_FIELDS))
+# The largest PID a word may hold: Linux's PID_MAX_LIMIT (2^22; /proc/sys/kernel/pid_max is
+# at most this). A larger one is not a process: a corrupt word.
+PID_MAX = 1 << 22
 
 
 class Side(enum.IntEnum):

@@ -7,6 +7,13 @@ position is its own. Record ``n`` lives in slot ``n & (capacity - 1)``, a seqloc
 ``seq`` is ``2n + 1`` while record ``n`` is written and ``2n + 2`` once it is whole, so a
 reader knows not only that a slot is whole but which record it holds: a slot already holding
 a later record (lapped) is lost, counted, and skipped, never read as the record expected.
+
+A new reader starts with the oldest record the ring still holds, and ``lost`` counts only
+records written after it attached that it missed: the history before its attach (records
+the ring had already let go, or lets go before the first read) was never its to read.
+So ``read + lost + lag() + before_attach == written``, ``before_attach`` being those.
+The writer keeps its count locally (a count word overwritten in the segment is not read
+back: the next write stores the true one).
 """
 
 from __future__ import annotations
@@ -38,13 +45,14 @@ class _Slots:
 
 class RingWriter(_Slots):
     """The DSP's end: ``write`` one record a tick; it never waits and never fails for a
-    slow reader (continues the ring's count when re-attached)."""
+    slow reader (continues the ring's count when re-attached). ``count``: records written."""
 
-    __slots__ = ("_src",)
+    __slots__ = ("_src", "count")
 
     def __init__(self, *args):
         super().__init__(*args)
         self._src = RecordBytes(args[-2])
+        self.count = self._count[0]
 
     def write(self, rec) -> Status:
         """Append ``rec`` (one records.TELEMETRY), overwriting the oldest slot if need be."""
@@ -52,22 +60,25 @@ class RingWriter(_Slots):
         src = b.view if rec is b.rec else b.get(rec)
         if src is None:
             return _BAD_RECORD
-        n = self._count[0]
+        n = self.count
         ctl, data = self._slots[n & self._mask]
         ctl[0] = 2 * n + 1
         data[:] = src
         if self._crc:
             ctl[1] = _crc32(src)
         ctl[0] = 2 * n + 2
-        self._count[0] = n + 1
+        self._count[0] = self.count = n + 1
         return _OK
 
 
 class RingReader(_Slots):
     """The PC's end. ``next``: the number of the record it reads next; ``lost``: records
-    overwritten before it read them; ``retries``/``torn`` as for a mailbox reader."""
+    written since it attached, overwritten before it read them; ``before_attach``: records
+    of before its attach it never got (not lost: never its to read); ``retries``/``torn``
+    as for a mailbox reader."""
 
-    __slots__ = ("_dst", "_rows", "_attempts", "next", "lost", "retries", "torn")
+    __slots__ = ("_dst", "_rows", "_attempts", "next", "lost", "retries", "torn", "attached",
+                 "before_attach")
 
     def __init__(self, buf: memoryview, count: int, slots: int, slot_bytes: int,
                  capacity: int, dtype: np.dtype, checksum: bool, attempts: int):
@@ -75,9 +86,10 @@ class RingReader(_Slots):
         self._dst = RecordBytes(dtype, writable=True)
         self._rows = (None, [])
         self._attempts = range(attempts)
-        # A new reader starts with what the ring still holds.
-        self.next = max(0, self._count[0] - capacity)
-        self.lost = 0
+        # A new reader starts with what the ring still holds; what it misses of that is not lost.
+        self.attached = self._count[0]
+        self.next = max(0, self.attached - capacity)
+        self.lost = self.before_attach = 0
         self.retries = 0
         self.torn = 0
 
@@ -101,14 +113,14 @@ class RingReader(_Slots):
                 return _EMPTY
             if written - n > cap:
                 # Overwritten: the writer is already past them.
-                self.lost += written - cap - n
+                self._skip(n, written - cap)
                 self.next = n = written - cap
             ctl, data = self._slots[n & self._mask]
             want = 2 * n + 2
             seq = ctl[0]
             if seq > want:
                 # The writer is already (re)writing this slot with a later record.
-                self.lost += 1
+                self._skip(n, n + 1)
                 self.next = n + 1
                 continue
             if seq == want:
@@ -120,6 +132,12 @@ class RingReader(_Slots):
             self.retries += 1
         self.torn += 1
         return _TORN
+
+    def _skip(self, n: int, to: int) -> None:
+        """Records n..to-1 are gone: lost from the attach on, before it not."""
+        after = max(0, to - max(n, self.attached))
+        self.lost += after
+        self.before_attach += to - n - after
 
     def drain(self, out: np.ndarray) -> int:
         """Read up to ``len(out)`` records into the rows of ``out`` (a caller-owned 1-d array of

@@ -16,6 +16,7 @@ from __future__ import annotations
 import mmap
 import os
 import platform
+import pwd
 import stat
 import time
 
@@ -26,6 +27,7 @@ from shared.dpram._map import (
     HEADER,
     HEARTBEAT_NS,
     PID,
+    PID_MAX,
     SIDE,
     Side,
     header_map,
@@ -47,16 +49,52 @@ def segment_path(instance: str, shm_dir: str = SHM_DIR) -> str:
 
 
 def pid_alive(pid: int) -> bool:
-    """Whether a process with this PID exists (one we may not signal counts as existing)."""
-    if pid <= 0:
+    """Whether a process with this PID exists (one we may not signal counts as existing).
+    Any int is answered, never raised on: a PID outside 1..PID_MAX (a word of a corrupt
+    segment: os.kill would raise OverflowError beyond a C int) is no process."""
+    if not 0 < pid <= PID_MAX:
         return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except PermissionError:
+    except PermissionError:       # EPERM: it exists, owned by another user
         return True
     return True
+
+
+def owner_problem(path: str, st: os.stat_result) -> str | None:
+    """Why a segment file with stat ``st`` is not ours to use or remove (another uid owns
+    it, or it is not a regular file), or None. Both sides check it before mapping: root's
+    PC must not drive a DSP of user nobody's, nor a user remove root's stale segment."""
+    if not stat.S_ISREG(st.st_mode):
+        return f"not a regular file (mode {stat.filemode(st.st_mode)})"
+    uid = os.geteuid()
+    if st.st_uid != uid:
+        return (f"owned by {_user(st.st_uid)}, expected {_user(uid)} (this process's user); "
+                f"a segment of another user is neither used nor removed")
+    return None
+
+
+def _user(uid: int) -> str:
+    try:
+        return f"uid {uid} ({pwd.getpwuid(uid).pw_name})"
+    except KeyError:
+        return f"uid {uid}"
+
+
+def _open_segment(path: str, flags: int) -> int:
+    """os.open of a segment that exists; a PermissionError becomes a StartupError naming the
+    path and its owner (FileNotFoundError is the caller's)."""
+    try:
+        return os.open(path, flags | os.O_CLOEXEC | os.O_NONBLOCK)   # a FIFO never blocks it
+    except PermissionError:
+        try:
+            owner = _user(os.stat(path).st_uid)
+        except OSError:
+            owner = "a user this process cannot see"
+        raise StartupError(f"dual-port RAM {path}: permission denied (owned by {owner}, "
+                           f"this process is {_user(os.geteuid())}); refused") from None
 
 
 def side_words(buf: memoryview, m, side: Side) -> memoryview:
@@ -163,13 +201,14 @@ class Segment:
         if ``side`` is held by another live process (naming its PID)."""
         path = segment_path(instance, shm_dir)
         try:
-            fd = os.open(path, os.O_RDWR | os.O_CLOEXEC)
+            fd = _open_segment(path, os.O_RDWR)
         except FileNotFoundError:
             raise StartupError(f"dual-port RAM {path}: not found (start the side that "
                                f"creates it first)") from None
         try:
-            size = os.fstat(fd).st_size
-            problem = _problem_of(fd, size)
+            st = os.fstat(fd)
+            size = st.st_size
+            problem = owner_problem(path, st) or _problem_of(fd, size)
             if problem:
                 raise StartupError(f"dual-port RAM {path}: {problem}; refused")
             seg = cls(path, fd, size, side, False, None)
@@ -227,11 +266,14 @@ def _remove_if_stale(path: str, timeout_ns: int, refuse: bool) -> str | None:
     """Remove the segment at ``path`` (and its bell) if stale; return what was removed.
     A live one raises StartupError naming its PID (``refuse``) or returns None."""
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+        fd = _open_segment(path, os.O_RDONLY)
     except FileNotFoundError:
         return None
     try:
         st = os.fstat(fd)
+        owner = owner_problem(path, st)
+        if owner:
+            raise StartupError(f"dual-port RAM {path}: exists and is {owner}; not replaced")
         problem = _problem_of(fd, st.st_size)
         age_s = time.time() - st.st_mtime
         if problem and problem.startswith("not initialised") and age_s > timeout_ns * 1e-9:

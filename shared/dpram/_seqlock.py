@@ -42,10 +42,11 @@ class Status(enum.IntEnum):
     FULL = 3            # FIFO full: the entry was not pushed
     TORN = 4            # every attempt found a write under way (or a bad checksum): no data
     BAD_RECORD = 5      # the record passed is not one record of the block's dtype
+    CORRUPT = 6         # a counter of the peer's out of its range (FIFO level < 0 or > capacity)
 
 
 # Module constants: an enum member looked up on its class costs ~0.1 us a time in 3.11.
-_OK, _SAME, _EMPTY, _FULL, _TORN, _BAD_RECORD = Status
+_OK, _SAME, _EMPTY, _FULL, _TORN, _BAD_RECORD, _CORRUPT = Status
 
 
 class RecordBytes:
@@ -92,7 +93,9 @@ def slot_views(buf: memoryview, slots: int, slot_bytes: int, capacity: int,
 
 
 class MailboxWriter:
-    """The one writer of a seqlock block (continues the block's sequence when re-attached)."""
+    """The one writer of a seqlock block (continues the block's sequence when re-attached;
+    its sequence is its own from then on: a word overwritten in the segment is not read
+    back). ``reset`` empties the block (seq 0: EMPTY for every reader)."""
 
     __slots__ = ("_ctl", "_data", "_src", "_crc", "seq")
 
@@ -118,6 +121,11 @@ class MailboxWriter:
         ctl[0] = self.seq = seq + 2
         return _OK
 
+    def reset(self) -> None:
+        """Empty the block: ``seq`` 0, so that no reader takes what an earlier writer left
+        (a PC's model, when the next PC attaches or this one detaches)."""
+        self._ctl[0] = self.seq = 0
+
 
 class MailboxReader:
     """A reader of a seqlock block. ``seq``: the sequence of its last whole read (0: none);
@@ -134,6 +142,10 @@ class MailboxReader:
         self.seq = 0
         self.retries = 0
         self.torn = 0
+
+    def reset(self) -> None:
+        """Forget the last read (a new writer, e.g. a new PC, starts its own sequence)."""
+        self.seq = 0
 
     def writes(self) -> int:
         """Writes completed so far (``seq // 2`` of the block, as it is now)."""

@@ -79,8 +79,9 @@ def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = Non
     n = round(move_s * 1e9 / PERIOD_NS) + 1
     pose, rate, acc = min_jerk(n, PERIOD_NS * 1e-9, np.array([0, 0, z_m, 0, 0, 0]))
     pose += config.hal.homing.reference_pose
-    sps = setpoints(config, pose, rate, acc, 0)
     idle_ticks, arm_ticks = 20, 30
+    # Stamped for the ticks that track them: the RUN is taken at tick idle + arm.
+    sps = setpoints(config, pose, rate, acc, idle_ticks + arm_ticks)
     if at_s is None:
         at = idle_ticks // 2
     else:

@@ -98,7 +98,7 @@ def test_missed_deadlines_are_skipped_and_counted(rig):
     clock = GapClock(at=5, gap_ns=missed * PERIOD_NS + 10)
     loop = ServoLoop(config, board, dsp, clock=clock)
     loop.serve(10)
-    assert loop.timing.overruns == missed
+    assert loop.timing.overruns == missed, loop.corrupt
     assert loop.timing.ticks == 10                     # no burst of catch-up ticks
     assert clock.now_ns() == (10 + missed) * PERIOD_NS  # ten deadlines served, the rest skipped
     assert loop.core.faults == 0                       # IDLE: counted, not latched
@@ -166,20 +166,25 @@ def test_a_watchdog_bite_with_the_amplifiers_on_is_a_fault(rig):
     assert loop.core.state == ServoState.ARMED
 
 
-def test_a_shell_error_latches_internal_and_the_loop_goes_on(rig, monkeypatch):
+def test_a_shell_error_latches_internal_once_and_ends_the_loop(rig, monkeypatch, capsys):
+    """The shell's own exception: INTERNAL, its traceback once on stderr, a controlled stop
+    (ARMED -> STOPPING), serve ends "internal"; the stop's ticks failing too switch the
+    amplifiers off at once (FAULT), not an endless loop of errors."""
     config, board, dsp, pc = rig
-    loop = ServoLoop(config, board, dsp, clock=VirtualClock())
-    loop.serve(2)
+    loop = _armed(config, board, dsp, pc, VirtualClock())
 
     class Broken:
         def write(self, rec):
             raise RuntimeError("a bug in the shell")
 
     monkeypatch.setattr(dsp, "feedback", Broken())
-    loop.serve(3)
-    assert loop.internal_errors == 3
-    assert loop.core.state == ServoState.FAULT and loop.core.faults & Fault.INTERNAL
-    assert not loop.core.enable
+    assert loop.serve(50) == "internal"
+    assert loop.internal_errors == 1 and loop.timing.ticks == 5
+    assert loop.core.state == ServoState.STOPPING and loop.core.faults & Fault.INTERNAL
+    assert loop.stop(timeout_s=0.01)
+    assert loop.core.state == ServoState.FAULT and not loop.core.enable
+    err = capsys.readouterr().err
+    assert err.count("Traceback") == 1 and "a bug in the shell" in err
 
 
 def test_a_pc_that_arms_at_once_is_seen_alive(rig):

@@ -65,6 +65,7 @@ class FakeDsp:
         fb, tel = np.zeros((), SERVO_FEEDBACK), np.zeros((), TELEMETRY)
         sp, dyn = np.zeros((), SETPOINT), np.zeros((), DYNAMICS)
         last_cmd, model_tick, run_ticks, hold_l = 0, -1, 0, self.l.copy()
+        session = 0
         l_dot = np.zeros(6)
         deadline = now_ns()
         for tick in range(self.max_ticks):
@@ -72,7 +73,13 @@ class FakeDsp:
                 return
             deadline += self.period_ns
             sleep_until_ns(deadline)
+            if dp.peer_session() != session:      # a new PC: take its session over, as the DSP
+                session = dp.peer_session()
+                dp.take_session(session)
+                last_cmd = dp.peer_command()
             word = dp.peer_command()
+            if word != last_cmd and word & 0xFF == Command.NONE:   # a PC's reset: not a command
+                last_cmd = word
             if word != last_cmd:
                 last_cmd = word
                 _, cmd, _ = unpack_command(word)

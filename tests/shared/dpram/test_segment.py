@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from shared import records
-from shared.dpram import Dpram, Side, reap, segment_path
+from shared.dpram import MAP_VERSION, Dpram, Side, reap, segment_path
 from shared.dpram._map import HEADER, header_crc
 from shared.errors import StartupError
 from tests.shared.dpram.procs import CTX, child, hold
@@ -175,7 +175,7 @@ def patch_header(cfg, field: str, value, fix_crc: bool) -> None:
     ("records_version", records.LAYOUT_VERSION + 1, True,
      f"another layout version: records_version {records.LAYOUT_VERSION + 1}, expected "
      f"{records.LAYOUT_VERSION}"),
-    ("map_version", 99, True, "another layout version: map_version 99, expected 1"),
+    ("map_version", 99, True, f"another layout version: map_version 99, expected {MAP_VERSION}"),
     ("telemetry_bytes", 648, True, "another layout version: telemetry_bytes 648, expected 640"),
     ("fifo_capacity", 12, True, "header corrupted: fifo_capacity 12, expected a power of two"),
     ("fifo_capacity", 16, True, "header corrupted: segment_bytes"),
