@@ -17,7 +17,8 @@ FLOOR_S = 1.0          # the floor measured before "ready" by default, s
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The DSP's options but ``--config`` / ``--set``: the real-time settings
-    (shared.realtime), ``--duration-s``, ``--floor-s``, ``--timing-json``."""
+    (shared.realtime), ``--duration-s``, ``--floor-s``, ``--timing-json``,
+    ``--launcher-pid``."""
     realtime.add_arguments(parser)
     parser.add_argument("--duration-s", type=float, default=None, metavar="S",
                         help="stop by itself after S seconds (benchmarks, tests)")
@@ -28,11 +29,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timing-json", metavar="PATH", default=None,
                         help="write the timing summary (loop and floor) to PATH as JSON at "
                              "the end")
+    parser.add_argument("--launcher-pid", type=_pid, default=None, metavar="PID",
+                        help="the launcher's PID (spm run): the DSP stops by itself, exit 1, "
+                             "as soon as that process is no longer its parent (shared.lifeline)")
+
+
+def _pid(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"found {text!r}, expected a process ID > 0")
+    return value
 
 
 def command(config_file=None, overrides=(), options: RealtimeOptions | None = None,
             duration_s: float | None = None, floor_s: float | None = None,
-            timing_json=None) -> list[str]:
+            timing_json=None, launcher_pid: int | None = None) -> list[str]:
     """The argv that starts the DSP process with these options (None: its default)."""
     argv = [sys.executable, "-m", MODULE,
             *realtime.argv_of(options if options is not None else RealtimeOptions())]
@@ -46,6 +60,8 @@ def command(config_file=None, overrides=(), options: RealtimeOptions | None = No
         argv += ["--floor-s", repr(floor_s)]
     if timing_json is not None:
         argv += ["--timing-json", str(timing_json)]
+    if launcher_pid is not None:
+        argv += ["--launcher-pid", str(int(launcher_pid))]
     return argv
 
 
@@ -53,4 +69,4 @@ def command_of(args: argparse.Namespace) -> list[str]:
     """The argv for options parsed by a parser with ``--config``, ``--set`` (dest
     ``overrides``) and :func:`add_arguments`: hands every one on."""
     return command(args.config, args.overrides, realtime.options_of(args), args.duration_s,
-                   args.floor_s, args.timing_json)
+                   args.floor_s, args.timing_json, args.launcher_pid)
