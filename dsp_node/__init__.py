@@ -10,11 +10,25 @@
 Imports ``shared`` and ``hal`` only; the PC reaches it through the DPRAM. docs/servo.md.
 """
 
-from dsp_node._estimator import Differencer, TrackingObserver
-from dsp_node._law import Controller, SlidingModeGains, SlidingModeLaw
-from dsp_node._loop import ServoLoop
-from dsp_node._servo import ServoCore, start_model
-from dsp_node._supervisor import Supervisor, SupervisorLimits
+import importlib
 
-__all__ = ["Controller", "Differencer", "ServoCore", "ServoLoop", "SlidingModeGains",
-           "SlidingModeLaw", "Supervisor", "SupervisorLimits", "TrackingObserver", "start_model"]
+# Loaded on first use (PEP 562), not at import: ``python -m dsp_node`` imports this package
+# first, and the kernels compile when their modules load (a minute on a new checkout). The
+# process must hold its instance and answer signals before that (dsp_node._process).
+_EXPORTS = {
+    "Differencer": "dsp_node._estimator", "TrackingObserver": "dsp_node._estimator",
+    "Controller": "dsp_node._law", "SlidingModeGains": "dsp_node._law",
+    "SlidingModeLaw": "dsp_node._law", "ServoLoop": "dsp_node._loop",
+    "ServoCore": "dsp_node._servo", "start_model": "dsp_node._servo",
+    "Supervisor": "dsp_node._supervisor", "SupervisorLimits": "dsp_node._supervisor",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'dsp_node' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    globals()[name] = value
+    return value

@@ -31,6 +31,7 @@ from dsp_node._timing import LoopTiming
 from hal import Command as BoardCommand
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
 from shared.dpram import Command, Status
+from shared.lifeline import launcher_gone
 from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_word, record_words
 
 _OK = Status.OK
@@ -47,7 +48,7 @@ class ServoLoop:
     to a controlled stop and returns why it ended."""
 
     def __init__(self, config, board, dpram, core: ServoCore | None = None, clock=None,
-                 liveness_ticks: int = 100):
+                 liveness_ticks: int = 100, launcher_pid: int | None = None):
         self.config = config
         self.board, self.dpram = board, dpram
         self.core = core or ServoCore(config)
@@ -60,7 +61,9 @@ class ServoLoop:
         self._tel_words = record_words(self.core.telemetry)
         self._sp = np.zeros((), SETPOINT)
         self._dyn = np.zeros((), DYNAMICS)
-        self._parent = os.getppid()
+        # The launcher as it told its PID (dsp_command's --launcher-pid), read before any
+        # reparenting; without one, the parent at construction (a shell's spm dsp).
+        self._launcher = launcher_pid if launcher_pid is not None else os.getppid()
         self.pc_seen = False
         self.pc_lost_active = False     # the last PC vanished with the servo not in IDLE
         self.internal_errors = 0
@@ -181,12 +184,12 @@ class ServoLoop:
 
     def orphaned(self, now_ns: int) -> bool:
         """No PC for ``[supervisor] orphan_timeout_s``, and either the launcher has gone
-        (the parent PID changed) or the last PC died mid-run (it vanished with the servo
+        (it is no longer the parent) or the last PC died mid-run (it vanished with the servo
         not in IDLE): nobody will come. A PC that finished its run (the servo back in IDLE)
         leaves the DSP waiting for the next one while its launcher lives."""
         if self._alone_since_ns is None or now_ns - self._alone_since_ns < self.orphan_ns:
             return False
-        return self.pc_lost_active or os.getppid() != self._parent
+        return self.pc_lost_active or launcher_gone(self._launcher)
 
     def summary(self) -> str:
         """The lines ``spm dsp`` prints when it stops: the timing, and the watchdog bites

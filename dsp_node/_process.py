@@ -1,13 +1,29 @@
 """The DSP process (``python -m dsp_node``, launched by ``spm dsp``): set-up, the loop, the end.
 
-Start: the configuration; the dual-port RAM created as the DSP side (a stale segment is
-recovered; a live one refused); the board opened in real time, configured (homed at the
-reference pose) and activated; every kernel warmed up; the real-time settings that are
-permitted (shared.realtime: SCHED_FIFO, CPU affinity, mlockall, a CPU wake-up latency
-request if asked; one warning naming those that are not); the
-garbage collector frozen and disabled; then "ready" on stderr and ticks in IDLE until a PC
-arms it. End: on SIGINT/SIGTERM, or when orphaned (ServoLoop.orphaned), a controlled stop,
-the board closed, the segment removed, the timing summary printed, exit 0.
+Start, in this order, so that nothing slow comes before the instance is held and every
+signal is answered: the signal handlers and the tie to the launcher (shared.lifeline: the
+kernel's death signal, and ``--launcher-pid`` checked); the configuration; the instance
+lock (shared.instance_lock: a second DSP is refused at once, also while this one compiles);
+the dual-port RAM created as the DSP side (a stale segment is recovered; a live one
+refused); then the slow part: the kernels loaded ("compiling kernels (once per checkout)"
+on stderr when numba has to compile them), the board opened in real time, configured
+(homed at the reference pose) and activated, every kernel run once; the real-time settings
+that are permitted (shared.realtime: SCHED_FIFO, CPU affinity, mlockall, a CPU wake-up
+latency request if asked; one warning naming those that are not); the garbage collector
+frozen and disabled; then "ready" on stderr and ticks in IDLE until a PC arms it.
+
+Signals (SIGINT, SIGTERM, SIGHUP): during the start-up the handler raises ``Interrupted``
+out of whatever runs (an import that compiles included: numba returns to Python between
+its passes), the finally clauses remove the board, the segment and the lock, exit 130;
+once serving, it asks the loop for a controlled stop. Each is acknowledged on stderr at
+once ("stopping: ...").
+
+End and exit code: 0 after a requested stop (a signal, or ``--duration-s``); 1 after a
+self-stop (orphaned: no PC and no launcher, ServoLoop.orphaned; the launcher gone: its
+death signal; any other end reason of ``ServoLoop.serve``), or a servo left in FAULT;
+130 for a start-up interrupted by a signal; 2 for bad input (the configuration). A
+controlled stop, the board closed, the segment and the lock removed, the timing summary
+printed.
 """
 
 from __future__ import annotations
@@ -19,12 +35,44 @@ import os
 import signal
 import sys
 
-from dsp_node._loop import ServoLoop
-from dsp_node._servo import ServoCore
-from shared import dsp_command, realtime
+from shared import dsp_command, lifeline, realtime
 from shared.errors import SpmError
 from shared.files import write_text_atomically
-from shared.latency import Quantiles, measure_floor
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+EXIT_INTERRUPTED = 130
+
+
+class Interrupted(BaseException):
+    """A stop signal during the start-up (a BaseException: no ``except Exception`` of the
+    code it interrupts may swallow it)."""
+
+
+class _Stop:
+    """The process's stop request, set by the signal handler. ``raising``: the start-up's
+    slow phases are under way; a signal then raises Interrupted at once."""
+
+    def __init__(self, launcher_pid: int | None):
+        self.launcher_pid = launcher_pid
+        self.signal: int | None = None
+        self.orphaned = False
+        self.raising = True
+
+    def handle(self, signum, _frame) -> None:
+        first = self.signal is None
+        self.signal = signum
+        self.orphaned |= lifeline.launcher_gone(self.launcher_pid)
+        if first:
+            why = ("the launcher is gone" if self.orphaned else
+                   f"{signal.Signals(signum).name} received")
+            os.write(2, f"spm dsp: stopping: {why}\n".encode())
+        if self.raising:
+            raise Interrupted(signum)
+
+    def check(self) -> None:
+        """Between two phases: raise Interrupted if a stop was asked meanwhile."""
+        if self.signal is not None:
+            raise Interrupted(self.signal)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -41,6 +89,7 @@ def warm_up(config, board) -> None:
     import numpy as np
 
     from dsp_node._kernels import warm
+    from dsp_node._servo import ServoCore
     from hal._kernels import warm as board_warm
     from shared.dynamics import warm_up as dyn_warm
     from shared.kinematics import warm_up as kin_warm
@@ -58,10 +107,12 @@ def warm_up(config, board) -> None:
         scratch.step(fb, sp if i % 2 else None, None, 0, True, i * config.dsp.period_ns)
 
 
-def write_timing_json(path: str, loop: ServoLoop, floor, rt: realtime.Applied) -> None:
+def write_timing_json(path: str, loop, floor, rt: realtime.Applied) -> None:
     """The loop's timing, the floor and the real-time settings refused or held as JSON (for
     a launcher's run report); written beside and renamed, so a reader never sees half a
     file."""
+    from shared.latency import Quantiles
+
     t = loop.timing
     doc = {"ticks": t.ticks, "overruns": t.overruns,
            "lateness_ns": Quantiles.of(t.lateness).as_dict(),
@@ -75,32 +126,63 @@ def write_timing_json(path: str, loop: ServoLoop, floor, rt: realtime.Applied) -
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
-    stop = {"signal": None}
-
-    def on_signal(signum, _frame):
-        stop["signal"] = signum
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = _Stop(args.launcher_pid)
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, stop.handle)
     try:
+        if lifeline.bind_to_launcher(args.launcher_pid):
+            print(f"spm dsp: the launcher (PID {args.launcher_pid}) is gone already: not "
+                  "starting", file=sys.stderr)
+            return 1
         return _run(args, stop)
+    except Interrupted:
+        stop.raising = False
+        print("spm dsp: stopped during the start-up (nothing left behind)", file=sys.stderr)
+        return 1 if stop.orphaned else EXIT_INTERRUPTED
     except SpmError as exc:
+        stop.raising = False
         print(f"spm dsp: {exc}", file=sys.stderr)
         return 2 if isinstance(exc, ValueError) else 1
 
 
-def _run(args, stop) -> int:
-    from hal import create_board
-    from shared.clock import now_ns, seconds_to_ns
+def _announce_compile() -> None:
+    print("spm dsp: compiling kernels (once per checkout; about a minute on a new one)",
+          file=sys.stderr, flush=True)
+
+
+def _run(args, stop: _Stop) -> int:
     from shared.config import load_config
     from shared.dpram import Dpram, Side
+    from shared.instance_lock import InstanceLock
 
     config = load_config(args.config, args.overrides)
-    dpram = Dpram.create(config.dpram, Side.DSP)
+    lock = InstanceLock.take(config.dpram.instance)
+    try:
+        stop.check()
+        dpram = Dpram.create(config.dpram, Side.DSP)
+        try:
+            return _serve(args, stop, config, dpram)
+        finally:
+            dpram.close()
+    finally:
+        lock.release()
+
+
+def _serve(args, stop: _Stop, config, dpram) -> int:
+    from shared.numba_cache import on_first_compile
+
+    if dpram.segment.replaced:
+        print(f"spm dsp: {dpram.segment.replaced}", file=sys.stderr)
+    on_first_compile(_announce_compile)
+    # The kernels load (or compile) with these modules.
+    from dsp_node._loop import ServoLoop
+    from dsp_node._supervisor import FAULT
+    from hal import create_board
+    from shared.clock import now_ns, seconds_to_ns
+    from shared.latency import measure_floor
+
     board = None
     try:
-        if dpram.segment.replaced:
-            print(f"spm dsp: {dpram.segment.replaced}", file=sys.stderr)
         board = create_board(config, timing="realtime")
         board.configure(now_ns())
         warm_up(config, board)
@@ -112,12 +194,14 @@ def _run(args, stop) -> int:
         # before it (the board still inactive: no watchdog to feed): the machine's share of
         # every timing figure the loop will report.
         floor = measure_floor(args.floor_s, config.dsp.period_ns) if args.floor_s > 0 else None
-        loop = ServoLoop(config, board, dpram)
+        loop = ServoLoop(config, board, dpram, launcher_pid=args.launcher_pid)
+        stop.raising = False                 # from here a signal asks the loop to stop
+        stop.check()
         board.activate()
         end_ns = None if args.duration_s is None else now_ns() + seconds_to_ns(args.duration_s)
 
         def should_stop() -> bool:
-            return stop["signal"] is not None or (end_ns is not None and now_ns() >= end_ns)
+            return stop.signal is not None or (end_ns is not None and now_ns() >= end_ns)
 
         gc.collect()
         gc.freeze()
@@ -131,8 +215,10 @@ def _run(args, stop) -> int:
         finally:
             gc.enable()
             gc.unfreeze()
-        if why == "orphaned":
+        if why == "orphaned" or stop.orphaned:
             print("spm dsp: no PC and no launcher left: stopping by itself", file=sys.stderr)
+        elif why != "stopped":
+            print(f"spm dsp: stopped by itself ({why})", file=sys.stderr)
         if not at_rest:
             print("spm dsp: the controlled stop timed out; amplifiers off", file=sys.stderr)
         print(loop.summary(), flush=True)
@@ -140,8 +226,8 @@ def _run(args, stop) -> int:
             print(floor.line(), flush=True)
         if args.timing_json:
             write_timing_json(args.timing_json, loop, floor, rt)
-        return 0
+        requested = why == "stopped" and not stop.orphaned
+        return 0 if requested and loop.core.state != FAULT and at_rest else 1
     finally:
         if board is not None:
             board.close()
-        dpram.close()

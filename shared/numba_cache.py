@@ -23,7 +23,7 @@ import hashlib
 import os
 from pathlib import Path
 
-from numba.core import caching
+from numba.core import caching, event
 
 _ROOT = Path(__file__).resolve().parents[1]
 
@@ -152,3 +152,27 @@ def compiled_signatures() -> dict[str, int]:
             if isinstance(obj, Dispatcher) and obj.__module__ == name:
                 counts[f"{name}.{attr}"] = len(obj.signatures)
     return counts
+
+
+class _FirstCompile(event.Listener):
+    """Calls ``announce()`` once, at the first compilation it sees."""
+
+    def __init__(self, announce):
+        self.announce, self.fired = announce, False
+
+    def on_start(self, ev) -> None:
+        if not self.fired:
+            self.fired = True
+            self.announce()
+
+    def on_end(self, ev) -> None:
+        pass
+
+
+def on_first_compile(announce) -> None:
+    """Call ``announce()`` (no arguments) once, when numba first compiles a function in this
+    process. numba emits its "numba:compile" event only on a cache miss (a kernel loaded
+    from the on-disk cache emits none), so it fires exactly when a start-up will be slow (a
+    new checkout, an edited kernel source) and never on a warm one. Install it before the
+    first kernel module is imported (their eager signatures compile at import)."""
+    event.register("numba:compile", _FirstCompile(announce))
