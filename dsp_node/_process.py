@@ -145,6 +145,27 @@ def main(argv=None) -> int:
         return 2 if isinstance(exc, ValueError) else 1
 
 
+def warm_kernels(argv) -> int:
+    """Load the DSP's own kernels (the servo tick's, the board's, the latency recorder's:
+    none calls a kernel of the PC's) and exit: 0 loaded, 130 interrupted, 1 launcher gone.
+    ``argv``: ``[--launcher-pid PID]``."""
+    p = argparse.ArgumentParser(prog="python -m dsp_node --warm-up")
+    p.add_argument("--launcher-pid", type=int, default=None)
+    args = p.parse_args(argv)
+    stop = _Stop(args.launcher_pid)
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, stop.handle)
+    try:
+        if lifeline.bind_to_launcher(args.launcher_pid):
+            return 1
+        import dsp_node._kernels  # noqa: F401
+        import hal._kernels  # noqa: F401
+        import shared._hdr_kernels  # noqa: F401
+    except Interrupted:
+        return 1 if stop.orphaned else EXIT_INTERRUPTED
+    return 0
+
+
 def _announce_compile() -> None:
     print("spm dsp: compiling kernels (once per checkout; about a minute on a new one)",
           file=sys.stderr, flush=True)

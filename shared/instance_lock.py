@@ -55,7 +55,7 @@ class InstanceLock:
             except BlockingIOError:
                 who = _holder(fd)
                 os.close(fd)
-                raise StartupError(f"instance {instance!r}: held by {who} (a DSP starting "
+                raise StartupError(f"instance {instance!r}: in use by {who} (a DSP starting "
                                    f"or running; {path}); a second one is refused") from None
             except BaseException:
                 os.close(fd)

@@ -176,3 +176,52 @@ def on_first_compile(announce) -> None:
     new checkout, an edited kernel source) and never on a warm one. Install it before the
     first kernel module is imported (their eager signatures compile at import)."""
     event.register("numba:compile", _FirstCompile(announce))
+
+
+def _placeholder() -> None:     # a function for the locators, which read its code object
+    pass
+
+
+def _cache_dir(path: Path) -> Path | None:
+    """Where numba keeps the cache of the kernels in ``path`` (its own locators' choice)."""
+    for other in caching.CacheImpl._locator_classes:
+        if other is KernelSetLocator:
+            continue
+        locator = other.from_function(_placeholder, str(path))   # reads its line number
+        if locator is not None:
+            return Path(locator.get_cache_path())
+    return None
+
+
+def is_cached(rel: str) -> bool:
+    """Whether the kernels of the kernel source ``rel`` (a path of KERNEL_SOURCES) are in
+    numba's on-disk cache for the present sources, read from the cache's index files as
+    numba reads them (numba's version, then the source stamp this module's locator gives):
+    for every function of the module the newest index must be fresh. Imports no kernel. A
+    module whose function was removed or moved keeps an old index and reads as not cached
+    (a needless warm-up, never a missed one)."""
+    import pickle
+
+    import numba
+
+    path = _ROOT / rel
+    where = _cache_dir(path)
+    if where is None:
+        return False
+    newest: dict[str, Path] = {}
+    for index in where.glob(f"{path.stem}.*.nbi"):
+        function = index.name.rsplit("-", 1)[0]
+        if function not in newest or index.stat().st_mtime > newest[function].stat().st_mtime:
+            newest[function] = index
+    stamp = ("kernel-set-sha256", sources_digest())
+    for index in newest.values():
+        try:
+            with open(index, "rb") as f:
+                if pickle.load(f) != numba.__version__:
+                    return False
+                fresh, overloads = pickle.loads(f.read())
+        except (OSError, pickle.UnpicklingError, EOFError, ValueError):
+            return False
+        if fresh != stamp or not overloads:
+            return False
+    return bool(newest)

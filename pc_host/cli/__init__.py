@@ -1,7 +1,9 @@
 """The ``spm`` command line: one subcommand module each, wired here.
 
 Exit codes: 0 done; 1 the job ran and found a violation or failure (named on stderr);
-2 bad input (configuration, trajectory file, arguments), one message per problem.
+2 bad input (configuration, trajectory file, arguments), one message per problem; 130
+stopped by SIGINT, SIGTERM or SIGHUP (pc_host.cli._signals, installed here before the
+commands' modules load: they compile kernels on a new checkout).
 """
 
 from __future__ import annotations
@@ -12,9 +14,8 @@ import os
 import sys
 from collections.abc import Sequence
 
-from pc_host.cli._common import config_parent
-from shared.errors import SpmError
-from shared.version import software_version
+from pc_host.cli import _signals
+from pc_host.run import _warm
 
 # Each module has add_parser(subparsers, parents) and sets ``run`` on its parser(s).
 _COMMANDS = (
@@ -30,6 +31,9 @@ _COMMANDS = (
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from pc_host.cli._common import config_parent
+    from shared.version import software_version
+
     parser = argparse.ArgumentParser(
         prog="spm", description="Stewart-platform PC/DSP controller emulator")
     parser.add_argument("--version", action="version",
@@ -41,9 +45,46 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _command_word(argv: Sequence[str]) -> str | None:
+    """The subcommand as typed, before the arguments are parsed (the first word)."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def _announce_compile(command: str | None):
+    def announce() -> None:
+        print(f"spm{' ' + command if command else ''}: compiling kernels (once per "
+              "checkout, about a minute; spm warm-up does it ahead)", file=sys.stderr,
+              flush=True)
+    return announce
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    word = _command_word(argv)
+    previous = _signals.install(f"spm {word}" if word else "spm")
+    try:
+        try:
+            from shared.numba_cache import on_first_compile
+
+            on_first_compile(_announce_compile(word))
+            _warm.start(word)              # the DSP's kernels compile beside the PC's
+            code = _main(argv)
+        except KeyboardInterrupt:    # a stop signal (or Ctrl-C) outside a controlled stop
+            code = _signals.EXIT_INTERRUPTED
+        except SystemExit as exc:    # argparse: --help (0), bad arguments (2)
+            code = exc.code if isinstance(exc.code, int) else 2
+        return _signals.EXIT_INTERRUPTED if _signals.received() is not None else code
+    finally:
+        _warm.end()
+        _signals.restore(previous)
+
+
+def _main(argv: list[str]) -> int:
+    from shared.errors import SpmError
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    _signals.name_command(f"spm {args.command}")
     try:
         return int(args.run(args))
     except SpmError as exc:
@@ -57,8 +98,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         print(f"spm {args.command}: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        return 130
 
 
 if __name__ == "__main__":

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import signal
 from pathlib import Path
 
 import numpy as np
 
+from pc_host.cli._signals import Signals  # noqa: F401  (re-exported for the commands)
 from pc_host.trajectory import (
     CsvTrajectory,
     TrajectorySample,
@@ -87,23 +87,6 @@ def add_run_arguments(parser: argparse.ArgumentParser, default_trajectory: str) 
     parser.add_argument("--step", action="store_true",
                         help="no approach: feed the trajectory as printed from its time 0 "
                              "(paper: the 28 mm step at 0.2 s, a step test)")
-
-
-class Signals:
-    """SIGINT/SIGTERM -> ``stop()`` while inside (a controlled stop of spm pc, run, sim); the
-    previous handlers back afterwards."""
-
-    def __init__(self, stop):
-        self.stop, self.previous = stop, {}
-
-    def __enter__(self):
-        self.previous = {s: signal.signal(s, lambda *_: self.stop())
-                         for s in (signal.SIGINT, signal.SIGTERM)}
-        return self
-
-    def __exit__(self, *exc):
-        for s, h in self.previous.items():
-            signal.signal(s, h)
 
 
 def print_refusal(err, infeasible, command: str) -> int:

@@ -13,6 +13,7 @@ import os
 import sys
 
 from pc_host.cli._common import config_from_args
+from pc_host.run import _warm
 from shared import dsp_command
 
 
@@ -26,6 +27,7 @@ def add_parser(subparsers, parents) -> None:
 
 def run(args: argparse.Namespace) -> int:
     config_from_args(args)                 # ConfigError here: exit 2 with the problems
+    _warm.wait()                           # the DSP's kernels, compiling beside the PC's
     sys.stdout.flush()
     sys.stderr.flush()
     argv = dsp_command.command_of(args)

@@ -94,6 +94,9 @@ def run_lockstep(args: argparse.Namespace) -> int:
 
 
 def _finish(out, err, result) -> int:
+    if result.folder is None:          # it never moved: nothing to report, no folder kept
+        err.print(f"run not completed: {result.outcome}")
+        return result.exit_code
     if result.report is not None:
         out.print(render_summary(result.report, result))
     else:

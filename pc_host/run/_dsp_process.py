@@ -4,9 +4,11 @@ The child runs in a session of its own, so that Ctrl-C at the terminal reaches t
 only: the launcher brings the platform to rest through the PC first and then stops the DSP
 itself (SIGINT, then SIGKILL after a timeout). Its standard output and error go to a log file
 in the run folder (never a pipe: a full pipe would block the 1 ms loop on a write), which the
-launcher reads for the DSP's "ready" line and, at the end, for its timing summary. If the
-launcher dies, the DSP sees its parent change and its PC gone, and stops by itself
-(``[supervisor] orphan_timeout_s``); a segment left by a killed DSP is reaped.
+launcher reads for the DSP's "ready" line and, at the end, for its timing summary. The
+child is told the launcher's PID (``--launcher-pid``) and arms the kernel's death signal
+with it from its first instructions (shared.lifeline): if the launcher dies, at any moment
+of the start-up or after, the DSP stops by itself within a second or so and exits 1. A
+segment and an instance lock left by a killed DSP are reaped.
 """
 
 from __future__ import annotations
@@ -18,10 +20,12 @@ import subprocess
 import time
 from pathlib import Path
 
+from pc_host.run import _warm
 from shared.clock import seconds_to_ns
 from shared.dpram import reap
 from shared.dsp_command import command
 from shared.errors import StartupError
+from shared.instance_lock import reap_lock
 from shared.realtime import RealtimeOptions
 
 READY = "spm dsp: ready"
@@ -44,7 +48,8 @@ class DspProcess:
         self.timing_file = None if timing_file is None else Path(timing_file)
         self.instance = dpram.instance
         self._stale_ns = seconds_to_ns(dpram.heartbeat_timeout_s)
-        self.argv = command(config_file, options=realtime, timing_json=self.timing_file)
+        self.argv = command(config_file, options=realtime, timing_json=self.timing_file,
+                            launcher_pid=os.getpid())
         self.proc: subprocess.Popen | None = None
         self.returncode: int | None = None
         self.reaped: str | None = None     # what reap() removed after the child ended
@@ -53,12 +58,19 @@ class DspProcess:
     def pid(self) -> int | None:
         return None if self.proc is None else self.proc.pid
 
-    def start(self, ready_timeout_s: float) -> None:
+    def start(self, ready_timeout_s: float, should_stop=lambda: False) -> bool:
+        """Start it and wait for its "ready"; False if ``should_stop()`` (polled) asked for
+        a stop first (the caller stops it)."""
+        _warm.wait()           # the DSP's kernels compiled beside the PC's: loaded, not again
+        if should_stop():
+            return False
         with open(self.log_file, "wb") as log:
             self.proc = subprocess.Popen(self.argv, stdin=subprocess.DEVNULL, stdout=log,
                                          stderr=subprocess.STDOUT, start_new_session=True)
         deadline = time.monotonic() + ready_timeout_s
         while READY not in self.log_text():
+            if should_stop():
+                return False
             if self.proc.poll() is not None:
                 self._ended()
                 raise StartupError(f"the DSP process exited with code {self.returncode} "
@@ -68,6 +80,7 @@ class DspProcess:
                 raise StartupError(f"the DSP process was not ready within "
                                    f"{ready_timeout_s:g} s: {self.tail()}")
             time.sleep(_POLL_S)
+        return True
 
     def running(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
@@ -97,6 +110,7 @@ class DspProcess:
                 self.reaped = reap(self.instance, self._stale_ns)
             except StartupError:      # not ours to judge: leave it, the next DSP says why
                 pass
+            reap_lock(self.instance)  # and its instance lock (never a held one)
 
     def timing(self) -> dict | None:
         """The DSP's timing summary (loop and floor) it wrote when it stopped; None if it

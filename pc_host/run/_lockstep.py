@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from pc_host.run import _warm
 from pc_host.run._meta import run_meta
 from pc_host.run._realtime import RunResult
 from pc_host.runlog import RunLog
@@ -35,6 +36,7 @@ class LockstepRun:
         self._stop = True
 
     def run(self) -> RunResult:
+        _warm.wait()         # the DSP's kernels, compiling beside the PC's: then loaded
         from pc_host.lockstep import check_lockstep, run_lockstep
 
         check_lockstep(self.config, self.trajectory)    # refused: no run folder

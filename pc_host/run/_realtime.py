@@ -4,12 +4,17 @@ Check the trajectory (nothing starts if it fails) -> the run folder and its conf
 the DSP child from that very file (so both sides run one configuration) -> the PC host in
 this process (approach, trajectory, stop at rest, disarm) with the run log and the dashboard
 on its telemetry -> the DSP stopped (SIGINT, its controlled stop) -> run.json, report.json,
-figures. A stop request at any point (``request_stop``, from SIGINT/SIGTERM) ends at rest and
-still writes what was recorded; the DSP is stopped and its segment gone whatever happens.
+figures. A stop request at any point (``request_stop``, from SIGINT/SIGTERM/SIGHUP) ends at
+rest and still writes what was recorded; the DSP is stopped and its segment gone whatever
+happens. A run that never moved (stopped before the DSP was ready, or the DSP refused to
+start: a second instance, a board that would not home) keeps no run folder: there is
+nothing to report, and an empty folder would read as a run (``RunResult.folder`` is then
+None and ``outcome`` says why).
 """
 
 from __future__ import annotations
 
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,7 +33,7 @@ class RunResult:
     a fault), outcome in words, the report (None if it could not be written: ``report_error``
     says why). The PC's own RunReport is in run.json (``pc``, ``timing``)."""
 
-    folder: Path
+    folder: Path | None
     exit_code: int
     outcome: str
     report: dict | None = None
@@ -37,7 +42,7 @@ class RunResult:
     def add_report(self, write_report) -> RunResult:
         """``write_report(folder)`` into ``report``, or why it failed into ``report_error``
         (the run's data is on disk: say so, do not lose it); nothing if it is None."""
-        if write_report is not None:
+        if write_report is not None and self.folder is not None:
             try:
                 self.report = write_report(self.folder)
             except Exception as exc:
@@ -71,6 +76,7 @@ class RealtimeRun:
 
     def run(self) -> RunResult:
         self.host.check()                      # Infeasible: nothing created, nothing started
+        made = not self.folder.exists()
         self.runlog = RunLog(self.folder, self.config)
         self.host.sink = Tee(self.runlog, self.sink)
         config_file = self.folder / CONFIG_FILE        # written by RunLog: the DSP loads it
@@ -79,14 +85,16 @@ class RealtimeRun:
                               realtime=self.realtime)
         started = time.time()
         rep, outcome, code = None, "", 1
+        moved = False
         try:
             if not self._stop:
                 self.log(f"starting the DSP process (log: {self.dsp.log_file})")
-                self.dsp.start(self.ready_timeout_s)
-                self.log(f"DSP ready (pid {self.dsp.pid})")
+                if self.dsp.start(self.ready_timeout_s, lambda: self._stop):
+                    self.log(f"DSP ready (pid {self.dsp.pid})")
             if self._stop:
                 outcome = "stopped on request before the motion"
             else:
+                moved = True
                 rep = self.host.run_checked()
                 outcome, code = rep.outcome, rep.exit_code
         except BaseException as exc:
@@ -94,7 +102,7 @@ class RealtimeRun:
             raise
         finally:
             dsp_code = self.dsp.stop()
-            if dsp_code not in (0, None):
+            if dsp_code not in (0, None) and not (self._stop and not moved):
                 code = 1
                 outcome += f"; the DSP process exited with code {dsp_code}"
             if self._stop and code == 0:
@@ -104,4 +112,9 @@ class RealtimeRun:
                 step=self.step, duration_s=self.duration_s, outcome=outcome, exit_code=code,
                 host=rep if rep is not None else self.host.report, started=started,
                 dsp_log=self.dsp.log_text(), dsp_timing=self.dsp.timing()))
+            if not moved and made:
+                shutil.rmtree(self.folder, ignore_errors=True)
+        if not moved:
+            return RunResult(None, code, outcome + "; nothing was recorded: no run folder "
+                             "kept")
         return RunResult(self.folder, code, outcome).add_report(self.write_report)

@@ -79,7 +79,7 @@ def test_the_monitor_reports_the_appearance_the_data_and_the_disappearance():
     assert lines[-2].startswith("absent HOLD tick 499")       # the final draw
 
 
-def test_an_emulator_already_there_is_present_and_ctrl_c_exits_0():
+def test_an_emulator_already_there_is_present_and_ctrl_c_exits_130():
     port, instance = free_port(), f"mon-int-{os.getpid()}"
     pub = Publisher(instance, port, "listen")
     try:
@@ -91,7 +91,7 @@ def test_an_emulator_already_there_is_present_and_ctrl_c_exits_0():
             code, err = _finish(proc, lines)
     finally:
         pub.close()
-    assert code == 0, err
+    assert code == 130, err                   # interrupted (pc_host.cli._signals)
     assert lines[-1].startswith("spm monitor: 0 telemetry rows in 0 batches")
 
 

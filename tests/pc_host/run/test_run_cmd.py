@@ -80,7 +80,8 @@ def test_ctrl_c_in_the_middle_of_a_run_stops_at_rest_and_leaves_nothing(tmp_path
         code, out, err = finished(p, 60.0)
     finally:
         kill(p)
-    assert code == 1, out + err                   # stopped early: not a completed run
+    assert code == 130, out + err                 # interrupted (pc_host.cli._signals)
+    assert "stopping: SIGINT received" in err
     meta = json.loads((folder / "run.json").read_text())
     assert meta["outcome"].startswith("stopped on request")
     assert meta["state"] == "IDLE"                # at rest, amplifiers off, when it ended
