@@ -5,14 +5,18 @@
 before motion raises (nothing was pushed, nothing armed): ``Infeasible`` with the
 feasibility report, ``StartupError`` when no DSP runs. While running it wakes on the
 doorbell (no spinning), beats its heartbeat every wake, keeps the FIFO ahead, drains the
-telemetry ring (model age into a histogram, batches to zenoh) and watches the DSP: HOLD or
-FAULT ends the run with the faults named; a stop request (``request_stop``, e.g. from
-SIGINT) or the plan's end posts STOP and waits for IDLE. The DSP stays up.
+telemetry ring (model age into a histogram, batches to zenoh) and watches the DSP: a HOLD is
+resumed (``_resume``: re-planned from where the platform stands, up to ``[host]
+max_resumes`` times, each in ``RunReport.resumes``), FAULT or a HOLD beyond that ends the
+run with the faults named; a stop request (``request_stop``, e.g. from SIGINT) or the plan's
+end posts STOP and waits for IDLE. The DSP stays up.
 
 ``sink`` (the run-log sink: ``telemetry(rows)``, ``dynamics(rows)``) gets every TELEMETRY
 row drained and every model as ModelCycle writes it. ``clock`` (shared.clock) and ``wait``
 (``wait(timeout_ns) -> bool`` in place of the doorbell's) are the lock-step harness's: it
 passes its virtual clock and a wait that serves the DSP's next tick (pc_host.lockstep).
+``realtime`` (default: no clock injected) runs the sink and zenoh on a worker thread
+(``Offload``) and the feeding thread at ``[host] rt_priority`` for the run.
 """
 
 from __future__ import annotations
@@ -25,7 +29,9 @@ import numpy as np
 from pc_host.feasibility import FeasibilityReport, check_trajectory
 from pc_host.host._cycle import ModelCycle
 from pc_host.host._feed import Feeder
+from pc_host.host._offload import Offload, SinkShell
 from pc_host.host._plan import Phase, RunPlan
+from pc_host.host._priority import FeedingPriority
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
 from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
 from shared.dynamics import PcCycle
@@ -34,7 +40,6 @@ from shared.kinematics import Kinematics
 from shared.latency import Quantiles, new_histogram, record_all
 from shared.records import SERVO_FEEDBACK, TELEMETRY
 from shared.servo_states import ServoState, fault_names, pc_model_rows, state_name
-from shared.telemetry_codec import encode_batch, encode_status
 
 # The first setpoint is for the tick after the latest feedback once ARMED: the tick that takes
 # the RUN posted right after the pre-fill. The DSP never reads the stamp: it pops one entry a
@@ -45,6 +50,13 @@ from shared.telemetry_codec import encode_batch, encode_status
 START_LEAD_TICKS = 1
 _DRAIN_ROWS = 1024
 _LIVENESS_S = 0.1
+# A PC loop gap (one wake to the next) longer than this is a stall, listed in the report (at
+# most _STALLS_KEPT of them; all counted). The loop wakes every tick, 10 ms at the latest.
+_STALL_S = 0.02
+# The run is done (STOP) this many ticks before the DSP takes the plan's last setpoint (at
+# most half the look-ahead): inside the final settle at rest, before the FIFO runs dry.
+_END_TICKS = 25
+_STALLS_KEPT = 50
 
 
 class Infeasible(SpmError, ValueError):
@@ -83,11 +95,21 @@ class RunReport:
     ticks: int = 0          # DSP ticks from the present pose's feedback to the end (lock-step:
                             # every tick the harness served)
     wall_s: float = 0.0     # wall time of the run, s
+    # Each HOLD resumed: at_s (since RUN, s), dsp_tick, cause (fault names new with it),
+    # plan_s (plan time held at), held_s (HOLD seen -> RUN taken), withdrawn (setpoints taken
+    # back from the FIFO), rejoin [first tick, last tick] of the REJOIN move.
+    resumes: list = field(default_factory=list)
+    stalls: list = field(default_factory=list)   # PC loop gaps > _STALL_S: at_s, gap_s
+    stall_count: int = 0
+    longest_gap_s: float = 0.0  # the longest PC loop gap while feeding, s
+    offload_dropped: int = 0    # sink/zenoh hand-overs dropped (the worker was behind)
+    feeding_priority: str = ""  # the feeding thread's scheduling ("" lock-step)
 
 
 class PcHost:
     def __init__(self, config, trajectory, step: bool = False, duration_s: float | None = None,
-                 open_publisher=None, log=None, sink=None, clock=None, wait=None):
+                 open_publisher=None, log=None, sink=None, clock=None, wait=None,
+                 realtime: bool | None = None):
         self.config, self.trajectory, self.step = config, trajectory, step
         self.duration_s = duration_s
         self.plan: RunPlan | None = None
@@ -99,8 +121,13 @@ class PcHost:
         self.sink = sink
         self.clock = clock or WallClock()
         self._bell_wait = wait
+        self.realtime = clock is None if realtime is None else bool(realtime)
+        self._out = SinkShell()      # the sink and zenoh, inline or offloaded (run_checked)
         self._cycle: ModelCycle | None = None    # runs on every wake once it exists
         self._stop = False
+        self._feeding: Feeder | None = None     # the feeder of the plan being fed
+        self._pushed = 0        # setpoints the DSP took from the feeders before this one
+        self._faults_seen = 0   # the fault word when the DSP last took RUN
         self.report = RunReport()
         self.dpram: Dpram | None = None
 
@@ -166,8 +193,15 @@ class PcHost:
 
     def present_pose(self, pc: PcCycle) -> tuple[np.ndarray, int]:
         """FK of a fresh feedback: (pose (6,) m and rad, its tick)."""
-        fb, rec = np.zeros((), SERVO_FEEDBACK), PcCycle.new_record()
+        fb = np.zeros((), SERVO_FEEDBACK)
         self._wait("publish its feedback", lambda: self.dpram.feedback.read(fb) == Status.OK)
+        return self._pose_of(pc, fb)
+
+    @staticmethod
+    def _pose_of(pc: PcCycle, fb) -> tuple[np.ndarray, int]:
+        """FK of the feedback ``fb`` (a SERVO_FEEDBACK record): (pose (6,), its tick);
+        OperationError naming the legs when it fails."""
+        rec = PcCycle.new_record()
         pc.step_into(fb["l_m"], fb["l_dot_mps"], rec, int(fb["tick"]))
         if not rec["valid"]:
             raise OperationError(f"forward kinematics of the DSP's feedback failed (status "
@@ -183,16 +217,36 @@ class PcHost:
         """``run`` after the caller's own ``check()`` (the lock-step harness checks before it
         creates the DSP's segment, so that the attach finds the DSP's heartbeat fresh)."""
         wall0 = time.perf_counter()
+        rep, host = self.report, self.config.host
         self.attach()
+        offload = None
         try:
             if self.open_publisher is not None:
                 self.publisher = self.open_publisher()
-            return self._run()
+            # The worker first: it keeps the ordinary priority the feeding thread then leaves.
+            offload = Offload() if self.realtime else None
+            self._out = SinkShell(self.sink, self.publisher, offload)
+            with FeedingPriority(host.rt_priority if self.realtime else 0) as prio:
+                if prio.refused:
+                    self.log("warning: the PC's feeding thread runs at the ordinary priority "
+                             f"(refused: {'; '.join(prio.refused)})")
+                rep.feeding_priority = ("" if not self.realtime else "SCHED_OTHER (refused)"
+                                        if prio.refused else f"SCHED_FIFO {prio.priority}"
+                                        if prio.priority else "SCHED_OTHER")
+                return self._run()
         finally:
-            self.report.wall_s = time.perf_counter() - wall0
-            self.dpram.close()
-            if self.publisher is not None:
-                self.publisher.close()
+            rep.wall_s = time.perf_counter() - wall0
+            try:
+                if offload is not None:
+                    try:
+                        self._out.flush()
+                        offload.close()
+                    finally:
+                        rep.offload_dropped = offload.dropped
+            finally:
+                self.dpram.close()
+                if self.publisher is not None:
+                    self.publisher.close()
 
     def _run(self) -> RunReport:
         rep, dp, host = self.report, self.dpram, self.config.host
@@ -204,7 +258,8 @@ class PcHost:
         pose, tick = self.present_pose(pc)
         first_tick = tick
         self._cycle = cycle = ModelCycle(dp, pc, seconds_to_ns(host.model_delay_s),
-                                         clock=self.clock, sink=self.sink)
+                                         clock=self.clock,
+                                         sink=self._out if self.sink is not None else None)
         self.plan = plan = RunPlan(self.trajectory, pose, self.config, self.kin,
                                    step=self.step, duration_s=self.duration_s)
         require_feasible(self.config, plan, "the run (approach, trajectory, stop)")
@@ -217,23 +272,17 @@ class PcHost:
             # From this read to the RUN: as little as may be (see START_LEAD_TICKS).
             if dp.feedback.read(fb) in (Status.OK, Status.SAME):
                 tick = int(fb["tick"])      # the ARM took ticks: start after the DSP's latest
-            lookahead = min(max(1, seconds_to_ticks(host.lookahead_s, self.period_ns)),
-                            self.config.dpram.fifo_capacity - 1)
-            feeder = Feeder(dp.setpoints, plan, self.kin, self.period_ns,
-                            tick + START_LEAD_TICKS, lookahead)
-            for phase in Phase:
-                span = plan.phase_span(phase)
-                if span:
-                    rep.phases[phase.name.lower()] = [
-                        feeder.tick0 + seconds_to_ticks(span[0], self.period_ns),
-                        feeder.tick0 + seconds_to_ticks(span[1], self.period_ns)]
+            feeder = self._feeder(plan, tick)
+            self._note_phases(feeder)
             feeder.top_up(tick)
             self.command(Command.RUN)
+            self._faults_seen = dp.peer_faults()
             self.log(f"running {self.trajectory.name}: ticks {feeder.tick0}..{feeder.last_tick}")
+            self._feeding = feeder
             try:
-                self._loop(feeder, cycle)
+                self._loop(cycle)
             finally:
-                rep.pushed, rep.models = feeder.pushed, cycle.models
+                rep.pushed, rep.models = self._pushed + self._feeding.pushed, cycle.models
                 rep.ticks = max(0, cycle.latest_tick - first_tick)
                 rep.cycle_ns = Quantiles.of(cycle.cycle_ns).as_dict()
         except BaseException:
@@ -241,30 +290,65 @@ class PcHost:
             raise
         return rep
 
-    def _loop(self, feeder: Feeder, cycle: ModelCycle) -> None:
+    def _feeder(self, plan: RunPlan, tick: int) -> Feeder:
+        """A feeder of ``plan`` from the tick after ``tick`` (the DSP's latest)."""
+        lookahead = min(max(1, seconds_to_ticks(self.config.host.lookahead_s, self.period_ns)),
+                        self.config.dpram.fifo_capacity - 1)
+        return Feeder(self.dpram.setpoints, plan, self.kin, self.period_ns,
+                      tick + START_LEAD_TICKS, lookahead)
+
+    def _note_phases(self, feeder: Feeder) -> None:
+        """The report's phase tick ranges from ``feeder``'s plan: a phase seen before (a
+        resumed run) keeps its first tick and takes the new last one."""
+        phases = self.report.phases
+        for phase in Phase:
+            span = feeder.plan.phase_span(phase)
+            if span:
+                name = phase.name.lower()
+                a, b = (feeder.tick0 + seconds_to_ticks(t, self.period_ns) for t in span)
+                phases[name] = [phases[name][0] if name in phases and phase is not
+                                Phase.REJOIN else a, b]
+
+    def _loop(self, cycle: ModelCycle) -> None:
         rep, dp, tel = self.report, self.dpram, self.config.telemetry
         now_ns = self.clock.now_ns
         wake_ns = seconds_to_ns(self.config.host.wake_timeout_s)
+        stall_ns = seconds_to_ns(_STALL_S)
         batch = np.zeros(_DRAIN_ROWS, TELEMETRY)
         age = new_histogram()
         errors = {name: 0.0 for name in rep.phases}
         spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
-        next_drain = next_status = next_alive = now_ns()
+        next_drain = next_status = next_alive = start = last = now_ns()
         cpu0, wall0 = time.process_time_ns(), time.perf_counter_ns()   # CPU per wall time
         while True:
+            feeder = self._feeding
             due = cycle.next_due_ns()
             timeout = wake_ns if due is None else max(0, min(wake_ns, due - now_ns()))
             self._wake(timeout)
             now = now_ns()
             dp.beat(now)
-            feeder.top_up(cycle.latest_tick)
+            if now - last > stall_ns:
+                self._stall(now - start, now - last)
+            last = now
             state = dp.peer_state()
+            if (state == ServoState.HOLD and not self._stop
+                    and len(rep.resumes) < self.config.host.max_resumes):
+                if not self._resume(cycle, (now - start) * 1e-9):
+                    break
+                errors.update({n: 0.0 for n in rep.phases if n not in errors})
+                spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
+                last = now_ns()
+                continue
             if state not in (ServoState.RUNNING, ServoState.ARMED):
                 # HOLD, FAULT, or a stop of its own (STOPPING, IDLE: e.g. it lost the PC)
                 faults = fault_names(dp.peer_faults())
+                resumed = (f" (after {len(rep.resumes)} resumed, [host] max_resumes "
+                           f"{self.config.host.max_resumes})"
+                           if state == ServoState.HOLD and rep.resumes else "")
                 self._ended(f"the DSP went to {self._state_name()}"
-                            + (f": {', '.join(faults)}" if faults else ""), 1)
+                            + (f": {', '.join(faults)}" if faults else "") + resumed, 1)
                 break
+            feeder.top_up(cycle.latest_tick)
             if now >= next_drain:
                 next_drain = now + seconds_to_ns(tel.batch_s)
                 self._drain(batch, age, errors, spans)
@@ -279,7 +363,8 @@ class PcHost:
             if self._stop:
                 self._ended("stopped on request", 0)
                 break
-            if feeder.done and cycle.latest_tick >= feeder.last_tick - feeder.lookahead // 2:
+            if feeder.done and cycle.latest_tick >= feeder.last_tick - min(
+                    feeder.lookahead // 2, _END_TICKS):
                 self._ended("done", 0)
                 break
         rep.cpu_share = (time.process_time_ns() - cpu0) / max(1, time.perf_counter_ns() - wall0)
@@ -288,18 +373,94 @@ class PcHost:
         self._drain(batch, age, errors, spans)
         rep.model_age_ticks = Quantiles.of(age).as_dict()
         rep.max_error_m = errors
-        self._publish_status(feeder, cycle, rep.outcome)
+        rep.outcome += self._resumed_note()
+        self._publish_status(self._feeding, cycle, rep.outcome)
+
+    def _resumed_note(self) -> str:
+        n = len(self.report.resumes)
+        if not n:
+            return ""
+        held = ", ".join(f"{r['held_s']:.2f} s on {'+'.join(r['cause'])}"
+                         for r in self.report.resumes)
+        return f" (resumed from {n} HOLD{'s' if n > 1 else ''}: {held})"
+
+    def _stall(self, at_ns: int, gap_ns: int) -> None:
+        rep = self.report
+        rep.stall_count += 1
+        rep.longest_gap_s = max(rep.longest_gap_s, gap_ns * 1e-9)
+        if len(rep.stalls) < _STALLS_KEPT:
+            rep.stalls.append({"at_s": round(at_ns * 1e-9, 4), "gap_s": round(gap_ns * 1e-9, 4)})
+
+    def _resume(self, cycle: ModelCycle, at_s: float) -> bool:
+        """The DSP holds: wait for the platform at rest (a fresh model in the mailbox), take
+        the setpoints left in the FIFO back, re-plan from the measured pose (the hold need
+        not stand at the last setpoint: the FK of the legs says where it is) onto the plan's
+        remainder from the last setpoint taken, and RUN again. False when the run ended
+        instead (the DSP left HOLD, did not come to rest, the rejoin is not feasible, or a
+        stop was asked), its outcome set."""
+        rep, dp, host = self.report, self.dpram, self.config.host
+        feeder, now_ns = self._feeding, self.clock.now_ns
+        seen_ns, hold_tick = now_ns(), cycle.latest_tick
+        faults = dp.peer_faults()
+        cause = fault_names(faults & ~self._faults_seen) or fault_names(faults) or ["HOLD"]
+        self.log(f"the DSP went to HOLD ({', '.join(cause)}) at tick {hold_tick}: resuming "
+                 f"({len(rep.resumes) + 1} of [host] max_resumes {host.max_resumes})")
+        rest_mps = self.config.supervisor.rest_speed_mps
+        rest_ns = seconds_to_ns(self.config.supervisor.rest_time_s)
+        deadline = seen_ns + seconds_to_ns(host.command_timeout_s)
+        written, still_since = cycle.written, None
+        while True:                      # at rest for rest_time_s, with a model of it
+            self._wake(2_000_000)
+            now = now_ns()
+            dp.beat(now)
+            if dp.peer_state() != ServoState.HOLD:
+                faults = fault_names(dp.peer_faults())
+                self._ended(f"the DSP went to {self._state_name()} while holding"
+                            + (f": {', '.join(faults)}" if faults else ""), 1)
+                return False
+            if self._stop:
+                self._ended("stopped on request", 0)
+                return False
+            if np.abs(cycle.feedback["l_dot_mps"]).max() >= rest_mps:
+                still_since = None
+            elif still_since is None:
+                still_since = now
+            if (still_since is not None and now - still_since >= rest_ns
+                    and cycle.written > written):
+                break
+            if now > deadline:
+                self._ended(f"the DSP went to HOLD ({', '.join(cause)}) and the platform did "
+                            f"not come to rest within {host.command_timeout_s:g} s", 1)
+                return False
+        withdrawn = dp.setpoints.withdraw()     # HOLD, no RUN posted: the DSP does not pop
+        taken = feeder.pushed - withdrawn       # setpoints the DSP consumed
+        plan_s = max(0, taken - 1) * self.period_ns * 1e-9
+        pose, tick = self._pose_of(cycle.pc, cycle.feedback)    # the latest feedback read
+        try:
+            plan = feeder.plan.rejoined(pose, plan_s, self.config, self.kin)
+            require_feasible(self.config, plan, "the rejoin after HOLD")
+        except Infeasible as e:
+            self._ended(f"the DSP went to HOLD ({', '.join(cause)}); {e}", 1)
+            return False
+        self._pushed += taken
+        fresh = self._feeder(plan, tick)
+        fresh.top_up(tick)
+        self.command(Command.RUN)
+        self._feeding, self.plan = fresh, plan
+        self._faults_seen = dp.peer_faults()
+        self._note_phases(fresh)
+        rejoin = rep.phases["rejoin"]
+        rep.resumes.append({"at_s": round(at_s, 4), "dsp_tick": hold_tick, "cause": cause,
+                            "plan_s": round(plan_s, 4),
+                            "held_s": round((now_ns() - seen_ns) * 1e-9, 4),
+                            "withdrawn": int(withdrawn), "rejoin": list(rejoin)})
+        self.log(f"resumed: rejoining the plan at {plan_s:.3f} s over ticks "
+                 f"{rejoin[0]}..{rejoin[1]}")
+        return True
 
     def _publish_status(self, feeder: Feeder, cycle: ModelCycle, what: str) -> None:
         """The PC's status to zenoh and to a sink that takes it (the live dashboard)."""
-        to_sink = getattr(self.sink, "status", None)
-        if self.publisher is None and to_sink is None:
-            return
-        status = self._status(feeder, cycle, what)
-        if self.publisher is not None:
-            self.publisher.status(encode_status(status))
-        if to_sink is not None:
-            to_sink(status)
+        self._out.status(self._status(feeder, cycle, what))
 
     def _drain(self, batch, age, errors, spans) -> None:
         rep, ring = self.report, self.dpram.telemetry
@@ -309,8 +470,7 @@ class PcHost:
                 break
             rows = batch[:n]
             rep.telemetry_read += n
-            if self.sink is not None:
-                self.sink.telemetry(rows)
+            self._out.telemetry(rows, ring.lost)
             running = rows["feedback"]["state"] == ServoState.RUNNING
             # A handful of distinct ages per batch: one call per value, not per row.
             record_all(age, rows["status"]["model_age_ticks"][pc_model_rows(rows)])
@@ -320,8 +480,6 @@ class PcHost:
                 inside = running & (ticks >= a) & (ticks <= b)
                 if inside.any():
                     errors[name] = max(errors[name], float(e[inside].max()))
-            if self.publisher is not None:
-                self.publisher.telemetry(encode_batch(rows, ring.lost))
             if n < batch.size:
                 break
         rep.telemetry_lost = ring.lost

@@ -39,6 +39,7 @@ class Phase(enum.IntEnum):
     SETTLE = 2      # holding at rest at the trajectory's start
     TRACK = 3       # the trajectory itself
     FINISH = 4      # bringing a moving end to rest and settling there
+    REJOIN = 5      # after a HOLD: from where the platform stands back onto the plan
 
 
 def quintic(t: np.ndarray, T: float, start: tuple, end: tuple) -> tuple[np.ndarray, ...]:
@@ -159,6 +160,31 @@ class RunPlan:
         add(Phase.FINISH, settle, "hold", (end[0],))
         self.segments = tuple(segs)
         self.duration_s = t
+
+    def rejoined(self, present_pose: np.ndarray, at_s: float, config: Config,
+                 kin: Kinematics) -> RunPlan:
+        """The plan after a HOLD at plan time ``at_s`` (s), the platform at rest at
+        ``present_pose`` (6,): a REJOIN quintic from there to this plan's state at ``at_s``
+        (pose, rate, acceleration: no step where it joins; the approach's duration rule),
+        then the remainder of this plan from ``at_s`` on, shifted later by the quintic's
+        duration (its phases kept). Plan time 0 is the new plan's first setpoint."""
+        at_s = min(max(0.0, float(at_s)), self.duration_s)
+        rest = np.zeros(6)
+        here = (np.asarray(present_pose, float), rest, rest)
+        T, there = move_duration(kin, config, here, lambda T: _state(self.sample(at_s)))
+        segs = [_Segment(Phase.REJOIN, 0.0, T, "quintic", here, there)]
+        for s in self.segments:
+            end = s.start_s + s.duration_s
+            if end <= at_s and s is not self.segments[-1]:
+                continue
+            first = max(s.start_s, at_s)     # this segment's remainder, from its plan time
+            segs.append(_Segment(s.phase, T + first - at_s, max(0.0, end - first),
+                                 "trajectory", (self, first)))
+        plan = object.__new__(RunPlan)
+        plan.trajectory = self.trajectory
+        plan.segments = tuple(segs)
+        plan.duration_s = T + max(0.0, self.duration_s - at_s)
+        return plan
 
     def phase_span(self, phase: Phase) -> tuple[float, float] | None:
         """(first, end) plan times of ``phase``, s, or None if the plan has none of it."""

@@ -12,8 +12,9 @@ from shared.errors import Problem
 class HostConfig:
     """The PC's feeding of setpoints, its model cycle and its approach move (docs/pc-host.md)."""
 
-    lookahead_s: float = param(0.05, "s", "setpoints kept in the FIFO ahead of the DSP's tick "
-                               "(fewer if the FIFO is smaller)", gt=0, le=10)
+    lookahead_s: float = param(0.15, "s", "setpoints kept in the FIFO ahead of the DSP's tick "
+                               "(fewer if the FIFO is smaller): a PC stall shorter than this "
+                               "does not run the FIFO dry", gt=0, le=10)
     settle_s: float = param(0.3, "s", "hold at rest after the approach move, before tracking "
                             "(and after the trajectory, before the stop)", ge=0, le=60)
     approach_margin: float = param(0.5, "", "the approach move uses at most this share of the "
@@ -24,6 +25,12 @@ class HostConfig:
                                      "command or reach a state", gt=0, le=600)
     wake_timeout_s: float = param(0.01, "s", "longest sleep on the doorbell before the loop "
                                   "looks at the DSP's state anyway", gt=0, le=1)
+    rt_priority: int = param(10, "", "SCHED_FIFO priority of the PC's feeding thread in real "
+                             "time, below the DSP's (spm dsp --rt-priority, default 20); 0: "
+                             "not asked; refused (no privilege): one warning", ge=0, le=98)
+    max_resumes: int = param(3, "holds", "HOLDs of the DSP in one run that the PC resumes "
+                             "from (re-planned from where the platform stands); the next one "
+                             "ends the run; 0: any HOLD ends it", ge=0, le=1000)
 
 
 LOOPBACK = "127.0.0.1"

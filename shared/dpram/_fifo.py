@@ -83,6 +83,16 @@ class FifoProducer(_Ring):
         self._head[0] = head + 1
         return _OK
 
+    def withdraw(self) -> int:
+        """Take back every entry not yet popped (``head`` set back to ``tail``: still the
+        producer's own word); how many. Only while the consumer does not pop (the DSP pops
+        in RUNNING and on the tick that takes a RUN: e.g. in HOLD with no RUN posted), or a
+        pop in between could pass a withdrawn entry."""
+        tail = self._tail[0]
+        n = self._head[0] - tail
+        self._head[0] = tail
+        return n
+
 
 class FifoConsumer(_Ring):
     """The DSP's end: ``pop``. ``underflows``: pops that found it empty; ``torn``: pops that

@@ -1,7 +1,8 @@
 """A fake DSP for the PC's tests: the DPRAM contract without dsp_node or hal.
 
 A thread that creates the segment as the DSP does, serves ticks at ``period_ns`` on the wall
-clock, acknowledges commands (IDLE -ARM-> ARMED -RUN-> RUNNING -STOP-> IDLE), pops one
+clock, acknowledges commands (IDLE -ARM-> ARMED -RUN-> RUNNING -STOP-> IDLE, HOLD -RUN->
+RUNNING as the real supervisor), pops one
 setpoint a tick while RUNNING (as the real DSP: the next entry, whatever its stamp),
 moves its "measured" legs a share of the way toward the setpoint, writes feedback and
 telemetry, rings the bell and beats. It records what it popped, the models it read and
@@ -24,13 +25,19 @@ from shared.servo_states import ServoState
 class FakeDsp:
     def __init__(self, config, start_pose=None, gain: float = 1.0, fault_at_run_tick=None,
                  fault_word: int = 0, go_to: ServoState = ServoState.FAULT,
-                 max_ticks: int = 30_000, freeze_at_run_tick=None):
+                 max_ticks: int = 30_000, freeze_at_run_tick=None, hold_offset_m: float = 0.0):
+        """``fault_at_run_tick``: a RUNNING tick count (or several) at which it goes to
+        ``go_to`` with ``fault_word`` (each once); ``hold_offset_m``: a HOLD ends this far
+        (every leg, m) from the last setpoint (as a ramped hold may), at rest."""
         self.config = config
         self.period_ns = config.dsp.period_ns
         kin = Kinematics(config.geometry)
         self.l = kin.leg_lengths(np.zeros(6) if start_pose is None else start_pose).copy()
         self.gain = gain
-        self.fault_at_run_tick, self.fault_word, self.go_to = fault_at_run_tick, fault_word, go_to
+        self.fault_at = sorted(np.atleast_1d(fault_at_run_tick).tolist()
+                               if fault_at_run_tick is not None else [])
+        self.fault_word, self.go_to = fault_word, go_to
+        self.hold_offset_m = hold_offset_m
         self.max_ticks = max_ticks
         self.freeze_at_run_tick = freeze_at_run_tick    # stop serving (a hung DSP), keep the segment
         self.state = ServoState.IDLE
@@ -78,7 +85,8 @@ class FakeDsp:
                 _, cmd, _ = unpack_command(word)
                 self.commands.append(cmd)
                 ok = ((cmd == Command.ARM and self.state == ServoState.IDLE)
-                      or (cmd == Command.RUN and self.state == ServoState.ARMED)
+                      or (cmd == Command.RUN and self.state in (ServoState.ARMED,
+                                                                ServoState.HOLD))
                       or cmd in (Command.STOP, Command.HOLD))
                 dp.acknowledge(word, CommandResult.ACCEPTED if ok else CommandResult.REFUSED)
                 if ok:
@@ -91,10 +99,13 @@ class FakeDsp:
                 if self.freeze_at_run_tick is not None and run_ticks >= self.freeze_at_run_tick:
                     self._halt.wait(10.0)
                     return
-                if self.fault_at_run_tick is not None and run_ticks >= self.fault_at_run_tick:
+                if self.fault_at and run_ticks >= self.fault_at[0]:
+                    self.fault_at.pop(0)
                     self.state = self.go_to
                     dp.set_faults(self.fault_word)
-                if dp.setpoints.pop(sp) == Status.OK:      # one a tick, as the real DSP
+                    hold_l = hold_l + self.hold_offset_m
+                if self.state == ServoState.RUNNING and dp.setpoints.pop(sp) == Status.OK:
+                    # one a tick, as the real DSP
                     self.popped.append(sp.copy())
                     target, target_rate, used = sp["l_d_m"], sp["l_dot_d_mps"], int(sp["tick"])
                     hold_l = target.copy()

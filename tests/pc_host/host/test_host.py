@@ -70,7 +70,7 @@ def test_an_infeasible_trajectory_is_refused_before_anything_moves():
 
 @pytest.mark.parametrize("go_to", [ServoState.FAULT, ServoState.HOLD])
 def test_hold_or_fault_ends_the_run_non_zero_naming_the_fault(go_to):
-    config = _config(f"fault{go_to.value}")
+    config = _config(f"fault{go_to.value}", "host.max_resumes=0")
     word = int(Fault.ENCODER | Fault.STROKE_LIMIT)
     with FakeDsp(config, fault_at_run_tick=100, fault_word=word, go_to=go_to) as dsp:
         report = PcHost(config, load_trajectory("ptp:x=5mm,T=1")).run()
@@ -109,3 +109,54 @@ def test_a_dsp_that_stops_by_itself_ends_the_run_non_zero():
         report = PcHost(config, load_trajectory("ptp:x=5mm,T=1")).run()
     assert report.exit_code == 1 and "the DSP went to IDLE" in report.outcome
     assert Command.STOP not in dsp.commands      # nothing to stop: its amplifiers are off
+
+
+def _steps(popped: np.ndarray) -> tuple[float, float]:
+    """Largest change of l_d and of l_dot_d from one popped setpoint to the next (m, m/s)."""
+    return (float(np.abs(np.diff(popped["l_d_m"], axis=0)).max()),
+            float(np.abs(np.diff(popped["l_dot_d_mps"], axis=0)).max()))
+
+
+def test_a_hold_is_resumed_from_where_the_platform_stands_and_the_run_completes(kin):
+    config = _config("resume")
+    offset = 0.5e-3      # the hold ends 0.5 mm from the last setpoint: not where it was fed
+    traj = load_trajectory("ptp:x=5mm,T=0.6")
+    with FakeDsp(config, start_pose=START, fault_at_run_tick=300, go_to=ServoState.HOLD,
+                 fault_word=int(Fault.FIFO_UNDERFLOW), hold_offset_m=offset) as dsp:
+        host = PcHost(config, traj)
+        report = host.run()
+    assert dsp.error is None
+    assert report.exit_code == 0 and report.outcome.startswith("done (resumed from 1 HOLD")
+    assert dsp.commands == [Command.ARM, Command.RUN, Command.RUN, Command.STOP]
+    (resume,) = report.resumes
+    assert resume["cause"] == ["FIFO_UNDERFLOW"] and resume["withdrawn"] > 0
+    assert resume["held_s"] > 0 and resume["plan_s"] > 0
+    popped = np.array(dsp.popped)
+    before, after = popped[:299], popped[299:]
+    # Nothing withdrawn was popped: the setpoints after the hold are the new plan's, from
+    # the legs where the platform stood (the last setpoint plus the offset), at rest.
+    first = after[0]
+    assert np.abs(first["l_d_m"] - (before[-1]["l_d_m"] + offset)).max() < 1e-6
+    assert np.abs(first["l_dot_d_mps"]).max() < 1e-6
+    assert first["tick"] == report.phases["rejoin"][0] + 1 or \
+        report.phases["rejoin"][0] <= first["tick"] <= report.phases["rejoin"][0] + 10
+    # No step anywhere in what the DSP was fed (its rejoin is a quintic at its limits' share).
+    for part in (before, after):
+        dl, dv = _steps(part)
+        assert dl < 1e-4 and dv < 0.05, (dl, dv)
+    # And the plan's remainder was fed to its end: the final setpoint is the plan's last.
+    end = host.plan.sample(host.plan.duration_s)
+    l_end = kin.leg_motion(end.pose, end.pose_rate, end.pose_acc)[0][0]
+    assert np.abs(popped[-1]["l_d_m"] - l_end).max() < 1e-9
+
+
+def test_holds_beyond_max_resumes_end_the_run_non_zero_after_resuming_that_many():
+    config = _config("resumes", "host.max_resumes=2")
+    with FakeDsp(config, fault_at_run_tick=(100, 200, 300), go_to=ServoState.HOLD,
+                 fault_word=int(Fault.MODEL_TOO_OLD)) as dsp:
+        report = PcHost(config, load_trajectory("ptp:x=5mm,T=2")).run()
+    assert dsp.error is None
+    assert report.exit_code == 1 and "HOLD" in report.outcome
+    assert "max_resumes 2" in report.outcome
+    assert len(report.resumes) == 2
+    assert dsp.commands == [Command.ARM] + [Command.RUN] * 3 + [Command.STOP]
