@@ -26,6 +26,7 @@ _SEP = " │ "
 # redraw's cost (about 3 of 4 ms), and a wrapped table is unreadable anyway.
 _NO_WRAP = {"no_wrap": True, "overflow": "crop"}
 
+_ON_PLAN = frozenset(int(s) for s in (ServoState.ARMED, ServoState.RUNNING, ServoState.HOLD))
 _STATE_STYLE = {ServoState.RUNNING: "bold green", ServoState.ARMED: "yellow",
                 ServoState.HOLD: "bold yellow", ServoState.STOPPING: "yellow",
                 ServoState.FAULT: "bold red"}
@@ -102,9 +103,13 @@ class DashboardState:
 
     def phase(self) -> tuple[str, float] | None:
         """(phase name, progress 0..1 of the whole plan) at the latest tick, from the PC's
-        phase tick ranges; None before the PC said."""
+        phase tick ranges; None before the PC said, once it said the run ended (its status
+        state no longer "running"), and while the servo follows no plan (the latest row's
+        state not ARMED, RUNNING or HOLD: stopped, its ticks go on past the plan's)."""
         phases, tick = self.status.get("phases") or {}, self.tick()
-        if not phases or tick is None:
+        if not phases or tick is None or self.status.get("state", "running") != "running":
+            return None
+        if self.latest is not None and int(self.latest["feedback"]["state"]) not in _ON_PLAN:
             return None
         start = min(a for a, _ in phases.values())
         end = max(int(self.status.get("last_tick", 0)), max(b for _, b in phases.values()))

@@ -113,6 +113,24 @@ def test_phase_and_progress_follow_the_pc_status(config):
     assert s.phase() == ("after", 1.0)
 
 
+@pytest.mark.parametrize("state", [ServoState.STOPPING, ServoState.IDLE, ServoState.FAULT])
+def test_no_phase_is_shown_once_the_servo_stopped(config, state):
+    s = DashboardState(config)
+    s.pc_status(STATUS, 0)
+    s.telemetry(rows(np.arange(6000, 6001), state=ServoState.HOLD))
+    assert s.phase()[0] == "track"                  # held: still on the plan (resumable)
+    s.telemetry(rows(np.arange(6001, 6002), state=state))
+    assert s.phase() is None and "phase" not in _text(s.render())
+    assert "phase" not in s.log_line()
+
+
+def test_no_phase_is_shown_once_the_pc_said_the_run_ended(config):
+    s = DashboardState(config)
+    s.telemetry(rows(np.arange(6000, 6001)))
+    s.pc_status({**STATUS, "state": "the DSP went to HOLD: FIFO_UNDERFLOW"}, 0)
+    assert s.phase() is None
+
+
 def test_before_any_telemetry_it_says_so(config):
     s = DashboardState(config)
     assert "waiting for telemetry" in _text(s.render())
