@@ -39,7 +39,13 @@ from shared.errors import OperationError, SpmError, SpmTimeoutError, StartupErro
 from shared.kinematics import Kinematics
 from shared.latency import Quantiles, new_histogram, record_all
 from shared.records import SERVO_FEEDBACK, TELEMETRY
-from shared.servo_states import ServoState, fault_names, pc_model_rows, state_name
+from shared.servo_states import (
+    ServoState,
+    fault_names,
+    pc_model_rows,
+    split_names,
+    state_name,
+)
 
 # The first setpoint is for the tick after the latest feedback once ARMED: the tick that takes
 # the RUN posted right after the pre-fill. The DSP never reads the stamp: it pops one entry a
@@ -401,8 +407,11 @@ class PcHost:
         rep, dp, host = self.report, self.dpram, self.config.host
         feeder, now_ns = self._feeding, self.clock.now_ns
         seen_ns, hold_tick = now_ns(), cycle.latest_tick
+        # What held it: the faults new since the last RUN (the word is latched until the next
+        # ARM), without the warnings (MODEL_STALE, OVERRUN: they do not hold).
         faults = dp.peer_faults()
-        cause = fault_names(faults & ~self._faults_seen) or fault_names(faults) or ["HOLD"]
+        cause = (split_names(faults & ~self._faults_seen)[0] or split_names(faults)[0]
+                 or ["HOLD"])
         self.log(f"the DSP went to HOLD ({', '.join(cause)}) at tick {hold_tick}: resuming "
                  f"({len(rep.resumes) + 1} of [host] max_resumes {host.max_resumes})")
         rest_mps = self.config.supervisor.rest_speed_mps

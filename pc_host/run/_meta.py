@@ -30,7 +30,9 @@ def run_meta(config, trajectory, *, mode: str, plant: str, step: bool,
         "phases": rep.get("phases", {}),
         "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started)),
         "wall_s": round(time.time() - started, 3),
-        "pc": {k: rep[k] for k in ("pushed", "models", "ticks", "max_error_m") if k in rep},
+        "pc": {k: rep[k] for k in ("pushed", "models", "ticks", "max_error_m", "resumes",
+                                   "stalls", "stall_count", "longest_gap_s",
+                                   "offload_dropped", "feeding_priority") if k in rep},
         # The report's timing block carries this beside its own figures from the telemetry.
         "timing": {name: rep[key] for name, key in (
             ("pc_cycle_ns", "cycle_ns"), ("pc_model_age_ticks", "model_age_ticks"),

@@ -1,6 +1,9 @@
 """Child processes of the DPRAM tests (module-level functions, for the spawn start method).
 
 ``child(target, *args)`` starts one and always reaps it: joined, or killed and joined.
+``wait_beating(dp, event)``: a creator waits for its child while beating, as a live side
+does (a spawned child imports for seconds on a loaded machine: a creator that only waited
+looked stale to the child's attach, whose limit is ``heartbeat_timeout_s``).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from shared.dpram import Dpram, Side
 
 CTX = mp.get_context("spawn")
 JOIN_S = 30.0
+BEAT_S = 0.05      # a waiting creator's heartbeat period (the heartbeat timeout is 1 s)
 
 
 @contextlib.contextmanager
@@ -37,6 +41,18 @@ def child(target, *args):
             os.kill(proc.pid, signal.SIGKILL)
             proc.join(JOIN_S)
         proc.close()
+
+
+def wait_beating(dp, event, timeout_s: float = JOIN_S) -> bool:
+    """Wait up to ``timeout_s`` for ``event`` (a multiprocessing Event), beating ``dp``'s
+    heartbeat at least every BEAT_S meanwhile; whether it was set."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        dp.beat(time.perf_counter_ns())
+        if event.wait(BEAT_S):
+            return True
+        if time.monotonic() > deadline:
+            return False
 
 
 def write_feedback(cfg, n_writes: int, ready, go) -> None:

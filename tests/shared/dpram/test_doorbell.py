@@ -8,7 +8,7 @@ import numpy as np
 
 from shared import records
 from shared.dpram import Dpram, Status
-from tests.shared.dpram.procs import CTX, child, ring_after
+from tests.shared.dpram.procs import CTX, child, ring_after, wait_beating
 
 
 def test_rings_never_block_and_one_wait_answers_them_all(cfg):
@@ -47,7 +47,7 @@ def test_the_dsp_ring_wakes_the_pc_in_another_process(cfg):
     with Dpram.create(cfg) as pc:
         ready = CTX.Event()
         with child(ring_after, cfg, 0.02, ready, 3) as proc:
-            assert ready.wait(30)
+            assert wait_beating(pc, ready)
             out = np.zeros((), records.SERVO_FEEDBACK)
             ticks = []
             for _ in range(100):  # 100 waits of up to 1 s: far beyond the child's 60 ms

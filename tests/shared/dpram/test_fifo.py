@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from shared import records
 from shared.dpram import Dpram, Side, Status
-from tests.shared.dpram.procs import CTX, child, push_setpoints
+from tests.shared.dpram.procs import CTX, child, push_setpoints, wait_beating
 
 
 def setpoint(tick: int) -> np.ndarray:
@@ -121,7 +121,7 @@ def test_entries_cross_processes_in_order(cfg):
     try:
         ready = CTX.Event()
         with child(push_setpoints, cfg, n, ready) as proc:
-            assert ready.wait(30), "the producer did not attach"
+            assert wait_beating(dsp, ready), "the producer did not attach"
             out = np.zeros((), records.SETPOINT)
             got = 0
             for i in range(1 << 40):  # bounded by the producer's life

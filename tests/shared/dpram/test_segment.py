@@ -15,7 +15,7 @@ from shared import records
 from shared.dpram import Dpram, Side, reap, segment_path
 from shared.dpram._map import HEADER, header_crc
 from shared.errors import StartupError
-from tests.shared.dpram.procs import CTX, child, hold
+from tests.shared.dpram.procs import CTX, child, hold, wait_beating
 
 
 def exists(cfg) -> tuple[bool, bool]:
@@ -45,7 +45,7 @@ def test_an_attacher_never_removes_the_segment_even_when_its_process_exits(cfg):
     with Dpram.create(cfg) as dp:
         ready, release = CTX.Event(), CTX.Event()
         with child(hold, cfg, Side.DSP, False, ready, release) as proc:
-            assert ready.wait(30)
+            assert wait_beating(dp, ready)
             release.set()
             proc.join(30)
             assert proc.exitcode == 0
@@ -75,7 +75,7 @@ def test_a_second_process_on_the_same_side_is_refused_naming_the_pid(cfg):
     with Dpram.create(cfg) as dp:
         ready, release = CTX.Event(), CTX.Event()
         with child(hold, cfg, Side.DSP, False, ready, release) as proc:
-            assert ready.wait(30)
+            assert wait_beating(dp, ready)
             assert dp.peer_alive(time.perf_counter_ns())
             with pytest.raises(StartupError, match=f"dsp side is held by PID {proc.pid}"):
                 Dpram.attach(cfg, Side.DSP)
@@ -106,7 +106,7 @@ def test_after_sigkill_of_the_attacher_the_creator_sees_it_and_removes_the_segme
     with Dpram.create(cfg) as dp:
         ready, release = CTX.Event(), CTX.Event()
         with child(hold, cfg, Side.DSP, False, ready, release) as proc:
-            assert ready.wait(30)
+            assert wait_beating(dp, ready)
             assert dp.peer_alive(time.perf_counter_ns())
             kill(proc)
             assert not dp.peer_alive(time.perf_counter_ns())

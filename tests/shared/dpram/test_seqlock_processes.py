@@ -10,7 +10,7 @@ import pytest
 
 from shared import records
 from shared.dpram import Dpram, Status
-from tests.shared.dpram.procs import CTX, child, write_feedback
+from tests.shared.dpram.procs import CTX, child, wait_beating, write_feedback
 
 N_WRITES = 1_000_000
 
@@ -25,7 +25,7 @@ def test_no_torn_read_is_ever_accepted_from_a_full_speed_writer(cfg, checksum):
     with Dpram.create(cfg) as pc:
         ready, go = CTX.Event(), CTX.Event()
         with child(write_feedback, cfg, N_WRITES, ready, go) as proc:
-            assert ready.wait(30), "the writer did not attach"
+            assert wait_beating(pc, ready), "the writer did not attach"
             out = np.zeros((), records.SERVO_FEEDBACK)
             words = out.reshape(1).view(np.uint64)
             read = pc.feedback.read
