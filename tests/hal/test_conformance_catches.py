@@ -26,8 +26,25 @@ def _board(name: str) -> str:
     return name if ":" in name else f"tests.hal.conformance_mutants:{name}"
 
 
-def _run(args: list[str], timeout_s: float = 300) -> subprocess.CompletedProcess:
+# The per-test limit of the tests below whose deadline must fire inside a blocked call: far
+# beyond what the suite's tests and a board's construction take on a loaded VM once the
+# kernels are imported (well under 0.1 s each with the loopback), and beyond its stalls.
+LIMIT_S = 5
+# A child's start-up is not a call that blocks: the compiled kernels (hal._kernels, numba:
+# 4.0-5.6 s measured at load 7 on this 2-core VM, a fraction of a second alone) are imported
+# before the module runs, outside every limit (a 1 s limit fired while the child imported).
+_WARM = ("import runpy, sys, hal._kernels; "
+         "runpy.run_module(sys.argv.pop(1), run_name='__main__', alter_sys=True)")
+
+
+def _run(args: list[str], timeout_s: float = 300, warm: bool = False
+         ) -> subprocess.CompletedProcess:
+    """``python ARGS`` in the repo; ``warm``: ARGS is ``["-m", MODULE, ...]``, run with the
+    kernels imported first (see _WARM)."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), str(HERE)]))
+    if warm:
+        assert args[0] == "-m", args
+        args = ["-c", _WARM, *args[1:]]
     return subprocess.run([sys.executable, *args], cwd=REPO, env=env, capture_output=True,
                           text=True, timeout=timeout_s)
 
@@ -78,26 +95,27 @@ def test_a_board_that_cannot_preset_its_counters_is_not_verified(virtual_clock_r
 
 @pytest.mark.parametrize("mutant", sorted(BLOCKING))
 def test_a_blocking_driver_fails_its_test_and_the_run_goes_on(mutant):
-    """The read that blocks for an hour is stopped by the 2 s deadline, inside the driver
+    """The read that blocks for an hour is stopped by the deadline, inside the driver
     (the traceback shows the sleep), and the tests after it run."""
     done = _run(["-m", "pytest", "hal/conformance/suite.py", "-p", "hal.conformance.plugin",
                  "-p", "no:cacheprovider", "-q", "--board", _board(mutant),
-                 "--board-test-timeout", "2"], timeout_s=120)
+                 "--board-test-timeout", str(LIMIT_S)], timeout_s=120, warm=True)
     out = done.stdout + done.stderr
     assert _failed(out) == {_board(mutant): {BLOCKING[mutant]}}, out[-3000:]
-    assert "SuiteTimeout: " in out and "no return within 2 s" in out
+    assert "SuiteTimeout: " in out and f"no return within {LIMIT_S} s" in out
     assert re.search(r">\s+time\.sleep\(3600\)\n.*SuiteTimeout: .*\n.*\n"
                      r"tests/hal/conformance_mutants\.py:\d+: SuiteTimeout", out), out[-3000:]
     assert re.search(r"\b1 failed, \d+ passed\b", out)
 
 
 def test_a_driver_that_swallows_the_timeout_ends_the_run_with_its_stack():
-    """A call that does not return even to the signal: 1 s later (as long again) the
-    process ends, exit code 1, with every thread's stack on stderr (faulthandler)."""
-    done = _run(["-m", "hal.conformance", _board("BlocksHard"), "--test-timeout", "1", "-q"],
-                timeout_s=120)
+    """A call that does not return even to the signal: as long again later the process
+    ends, exit code 1, with every thread's stack on stderr (faulthandler)."""
+    done = _run(["-m", "hal.conformance", _board("BlocksHard"), "--test-timeout",
+                 str(LIMIT_S), "-q"], timeout_s=120, warm=True)
     assert done.returncode == 1, (done.stdout + done.stderr)[-3000:]
-    assert re.search(r"Timeout \(0:00:02(\.0+)?\)!", done.stderr), done.stderr[-3000:]
+    hard = f"0:00:{2 * LIMIT_S:02d}"
+    assert re.search(rf"Timeout \({hard}(\.0+)?\)!", done.stderr), done.stderr[-3000:]
     assert re.search(r"conformance_mutants\.py\", line \d+ in read_inputs", done.stderr)
 
 

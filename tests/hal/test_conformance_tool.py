@@ -24,7 +24,7 @@ from hal.conformance._deadline import SuiteTimeout, deadline
 from hal.loopback import LoopbackPort
 from shared.config import load_config
 from tests.hal.conformance_mutants import BusTimeout, FlakyRead
-from tests.hal.test_conformance_catches import REPO, _board, _run
+from tests.hal.test_conformance_catches import LIMIT_S, REPO, _board, _run
 
 # ---- a board that does not start: one line, exit 2 -------------------------------------
 NOT_STARTING = {
@@ -47,12 +47,12 @@ def test_a_board_that_does_not_start_is_one_line_and_exit_2(mutant):
 
 
 def test_a_board_whose_open_blocks_is_one_line_and_exit_2():
-    done = _run(["-m", "hal.conformance", _board("OpenBlocks"), "--test-timeout=1"],
-                timeout_s=120)
+    done = _run(["-m", "hal.conformance", _board("OpenBlocks"), f"--test-timeout={LIMIT_S}"],
+                timeout_s=120, warm=True)
     assert done.returncode == 2 and done.stdout == "", done.stdout + done.stderr
-    assert re.fullmatch(r"board '\S+OpenBlocks': construct and configure: no return within "
-                        r"1 s, stopped here .* at \S+conformance_mutants\.py:\d+ in open\n",
-                        done.stderr), done.stderr
+    assert re.fullmatch(rf"board '\S+OpenBlocks': construct and configure: no return within "
+                        rf"{LIMIT_S} s, stopped here .* at \S+conformance_mutants\.py:\d+ in "
+                        r"open\n", done.stderr), done.stderr
 
 
 def test_an_unknown_board_or_a_bad_config_is_one_message_and_exit_2(tmp_path):
