@@ -70,3 +70,46 @@ def test_setpoints_are_ik_of_the_plan_at_their_ticks(config, kin):
     assert np.array_equal(sp["l_d_m"], l)
     assert np.array_equal(sp["l_dot_d_mps"], ld) and np.array_equal(sp["l_dd_d_mps2"], ldd)
     assert plan_ticks(plan, period) == round(plan.duration_s / (period * 1e-9)) + 1
+
+
+@pytest.mark.parametrize("spec, at_s", [("paper-smooth", 4.0), ("paper", 6.3),
+                                        ("ptp:x=20mm,T=2", 0.2)])
+def test_a_rejoin_starts_where_the_platform_stands_and_joins_the_remainder_without_a_step(
+        config, kin, spec, at_s):
+    plan = RunPlan(load_trajectory(spec), np.zeros(6), config, kin)
+    stands = plan.sample(at_s).pose[0] + np.array([0.001, -0.0005, 0.0002, 0.002, 0.0, -0.001])
+    again = plan.rejoined(stands, at_s, config, kin)
+    (rejoin,) = [s for s in again.segments if s.phase is Phase.REJOIN]
+    assert again.segments[0] is rejoin and rejoin.start_s == 0.0
+    s0 = again.sample(0.0)
+    assert np.allclose(s0.pose[0], stands, atol=1e-15)
+    assert np.abs(s0.pose_rate).max() < 1e-12 and np.abs(s0.pose_acc).max() < 1e-12
+    for seg in again.segments[1:]:
+        dp, dv, da = _jump(again, seg.start_s)
+        assert dp < 1e-6 and dv < 1e-4 and da < 1e-2, (seg.phase, dp, dv, da)
+    # After the rejoin: the plan's remainder from at_s, shifted by the rejoin's duration.
+    T = rejoin.duration_s
+    t = np.linspace(at_s, plan.duration_s + 0.5, 777)
+    a, b = plan.sample(t), again.sample(t - at_s + T)
+    for f in ("pose", "pose_rate", "pose_acc"):
+        assert np.allclose(getattr(a, f), getattr(b, f), atol=1e-12), f
+    assert again.duration_s == pytest.approx(T + plan.duration_s - at_s)
+    # Within the approach's share of the actuator's limits, and its phases kept after it.
+    s = again.sample(np.arange(0.0, T, DT))
+    _, ld, ldd = kin.leg_motion(s.pose, s.pose_rate, s.pose_acc)
+    there = plan.sample(at_s)          # the rejoin may be as fast as where it joins
+    v0 = np.abs(kin.leg_motion(there.pose, there.pose_rate, there.pose_acc)[1]).max()
+    m = config.host.approach_margin
+    assert np.abs(ld).max() <= max(m * config.actuator.speed_max_mps, v0) * (1 + 1e-6)
+    assert [p.phase for p in again.segments[1:]] == [
+        p.phase for p in plan.segments if p.start_s + p.duration_s > at_s]
+
+
+def test_a_rejoin_of_a_rejoined_plan_keeps_its_remainder(config, kin):
+    plan = RunPlan(load_trajectory("ptp:x=20mm,T=2"), np.zeros(6), config, kin)
+    once = plan.rejoined(plan.sample(1.0).pose[0], 1.0, config, kin)
+    T1 = once.segments[0].duration_s
+    twice = once.rejoined(once.sample(T1 + 0.5).pose[0], T1 + 0.5, config, kin)
+    T2 = twice.segments[0].duration_s
+    t = np.linspace(1.5, plan.duration_s, 300)
+    assert np.allclose(plan.sample(t).pose, twice.sample(t - 1.5 + T2).pose, atol=1e-12)

@@ -114,6 +114,22 @@ def test_the_fifo_behaves_as_a_bounded_queue(cfg, ops):
             assert dsp.setpoints.level() == len(model)
 
 
+def test_withdraw_takes_back_what_was_not_popped_and_the_next_push_comes_out_next(fifo):
+    prod, cons = fifo
+    out = np.zeros((), records.SETPOINT)
+    for k in range(7):                   # across the 8 slots' wrap on the second round
+        assert prod.push(setpoint(k)) == Status.OK
+    for k in range(3):
+        assert cons.pop(out) == Status.OK and out["tick"] == k
+    assert prod.withdraw() == 4 and (prod.level(), cons.level()) == (0, 0)
+    assert cons.pop(out) == Status.EMPTY and prod.withdraw() == 0
+    for k in (100, 101):
+        assert prod.push(setpoint(k)) == Status.OK
+    for k in (100, 101):
+        assert cons.pop(out) == Status.OK and out["tick"] == k
+    assert cons.pop(out) == Status.EMPTY
+
+
 def test_entries_cross_processes_in_order(cfg):
     """A spawned producer pushes 20000 entries through 8 slots while this side pops."""
     n = 20_000
