@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from shared import records
 from shared.dpram import Dpram, Side, Status
-from tests.shared.dpram.procs import CTX, child, push_setpoints
+from tests.shared.dpram.procs import CTX, child, push_setpoints, wait_beating
 
 
 def setpoint(tick: int) -> np.ndarray:
@@ -114,6 +114,22 @@ def test_the_fifo_behaves_as_a_bounded_queue(cfg, ops):
             assert dsp.setpoints.level() == len(model)
 
 
+def test_withdraw_takes_back_what_was_not_popped_and_the_next_push_comes_out_next(fifo):
+    prod, cons = fifo
+    out = np.zeros((), records.SETPOINT)
+    for k in range(7):                   # across the 8 slots' wrap on the second round
+        assert prod.push(setpoint(k)) == Status.OK
+    for k in range(3):
+        assert cons.pop(out) == Status.OK and out["tick"] == k
+    assert prod.withdraw() == 4 and (prod.level(), cons.level()) == (0, 0)
+    assert cons.pop(out) == Status.EMPTY and prod.withdraw() == 0
+    for k in (100, 101):
+        assert prod.push(setpoint(k)) == Status.OK
+    for k in (100, 101):
+        assert cons.pop(out) == Status.OK and out["tick"] == k
+    assert cons.pop(out) == Status.EMPTY
+
+
 def test_entries_cross_processes_in_order(cfg):
     """A spawned producer pushes 20000 entries through 8 slots while this side pops."""
     n = 20_000
@@ -121,7 +137,7 @@ def test_entries_cross_processes_in_order(cfg):
     try:
         ready = CTX.Event()
         with child(push_setpoints, cfg, n, ready) as proc:
-            assert ready.wait(30), "the producer did not attach"
+            assert wait_beating(dsp, ready), "the producer did not attach"
             out = np.zeros((), records.SETPOINT)
             got = 0
             for i in range(1 << 40):  # bounded by the producer's life
