@@ -9,22 +9,31 @@ import argparse
 import sys
 
 from shared import realtime
+from shared.config import Spec
+from shared.options import DURATION_MAX_S, NumberOption
 from shared.realtime import RealtimeOptions
 
 MODULE = "dsp_node"
 FLOOR_S = 1.0          # the floor measured before "ready" by default, s
+FLOOR_MAX_S = 600.0    # longer tells nothing more of the machine and delays "ready"
+
+# ``--duration`` as every command names it (``--duration-s``, its old name, still works).
+DURATION = NumberOption("--duration", Spec(
+    "s", "stop by itself after S seconds (benchmarks, tests; default: at SIGINT/SIGTERM)",
+    gt=0, le=DURATION_MAX_S), "S", aliases=("--duration-s",))
+FLOOR = NumberOption("--floor-s", Spec(
+    "s", "measure the machine's floor (a bare paced loop) for S s before ready and print it "
+    f"beside the timing summary (default {FLOOR_S:g}; 0: not measured)",
+    ge=0, le=FLOOR_MAX_S), "S")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The DSP's options but ``--config`` / ``--set``: the real-time settings
-    (shared.realtime), ``--duration-s``, ``--floor-s``, ``--timing-json``."""
+    (shared.realtime), ``--duration`` (dest ``duration_s``), ``--floor-s``,
+    ``--timing-json``; the numbers range-checked (shared.options)."""
     realtime.add_arguments(parser)
-    parser.add_argument("--duration-s", type=float, default=None, metavar="S",
-                        help="stop by itself after S seconds (benchmarks, tests)")
-    parser.add_argument("--floor-s", type=float, default=FLOOR_S, metavar="S",
-                        help="measure the machine's floor (a bare paced loop) for S s before "
-                             f"ready and print it beside the timing summary (default "
-                             f"{FLOOR_S:g}; 0: not measured)")
+    DURATION.add_to(parser, dest="duration_s")
+    FLOOR.add_to(parser, default=FLOOR_S)
     parser.add_argument("--timing-json", metavar="PATH", default=None,
                         help="write the timing summary (loop and floor) to PATH as JSON at "
                              "the end")
@@ -41,7 +50,7 @@ def command(config_file=None, overrides=(), options: RealtimeOptions | None = No
     for item in overrides:
         argv += ["--set", item]
     if duration_s is not None:
-        argv += ["--duration-s", repr(duration_s)]
+        argv += [DURATION.flag, repr(duration_s)]
     if floor_s is not None:
         argv += ["--floor-s", repr(floor_s)]
     if timing_json is not None:

@@ -1,12 +1,15 @@
 """The ``spm`` command line: one subcommand module each, wired here.
 
-Exit codes: 0 done; 1 the job ran and found a violation or failure (named on stderr);
-2 bad input (configuration, trajectory file, arguments), one message per problem.
+Exit codes: 0 done; 1 the job ran and found a violation or failure (named on stderr), or
+the machine failed it (a full disk, an I/O error: ``MACHINE_ERRNOS``, the file named);
+2 bad input (configuration, trajectory file, arguments, a path that cannot be read or
+written), one message per problem.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
 import sys
@@ -15,6 +18,10 @@ from collections.abc import Sequence
 from pc_host.cli._common import config_parent
 from shared.errors import SpmError
 from shared.version import software_version
+
+# OSErrors that are the machine's, not the input's: the job failed (exit 1), not bad input.
+MACHINE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG,
+                            errno.ENOMEM})
 
 # Each module has add_parser(subparsers, parents) and sets ``run`` on its parser(s).
 _COMMANDS = (
@@ -38,11 +45,30 @@ def build_parser() -> argparse.ArgumentParser:
     parents = [config_parent()]
     for name in _COMMANDS:
         importlib.import_module(name).add_parser(subparsers, parents)
+    parser.set_defaults(command_names=tuple(subparsers.choices))
     return parser
+
+
+def _misplaced(argv: Sequence[str], commands: Sequence[str]) -> str | None:
+    """What to say when a command's option comes before the command (``spm --config X
+    check``), where argparse would call the option's value an invalid command."""
+    if not argv or not argv[0].startswith("-") or argv[0] in ("-h", "--help", "--version"):
+        return None
+    command = next((i for i, word in enumerate(argv) if word in commands), None)
+    if command is None:
+        return None
+    fixed = [argv[command], *argv[:command], *argv[command + 1:]]
+    return (f"spm: {argv[0].split('=')[0]}: found before the command {argv[command]!r}, "
+            f"expected after it (every option belongs to a command): spm {' '.join(fixed)}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    misplaced = _misplaced(argv, parser.get_default("command_names"))
+    if misplaced:
+        print(misplaced, file=sys.stderr)
+        return 2
     args = parser.parse_args(argv)
     try:
         return int(args.run(args))
@@ -55,8 +81,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except OSError as exc:
-        print(f"spm {args.command}: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
-        return 2
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"spm {args.command}: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1 if exc.errno in MACHINE_ERRNOS else 2
     except KeyboardInterrupt:
         return 130
 

@@ -9,17 +9,11 @@ from rich.table import Table
 
 from pc_host.cli._common import add_trajectory_arguments, config_from_args
 from pc_host.cli._console import ProgressBar, stderr_console, stdout_console, styled
-from pc_host.feasibility import MIN_SAMPLES_PER_PERIOD, check_trajectory, format_time
+from pc_host.feasibility import check_trajectory, format_time
 from pc_host.trajectory import load_trajectory
 
 # Work shorter than this (about a second) is done before a bar would be read.
 PROGRESS_MIN_SAMPLES = 500_000
-
-RATE_HELP = (
-    "grid rate, Hz (default and least: the servo rate 1/dsp.period_ns, 1000 Hz by default; "
-    f"raised to {MIN_SAMPLES_PER_PERIOD} samples per period of the trajectory's fastest "
-    "motion). The end of the trajectory, a ptp move's analytic peaks and 65 points across it, "
-    "and every row of a CSV are checked besides the grid.")
 
 
 def add_parser(subparsers, parents) -> None:
@@ -31,7 +25,7 @@ def add_parser(subparsers, parents) -> None:
                     "against the rated force. Every setpoint the DSP would receive is seen "
                     "(see --rate-hz). Violations go to stderr, one line each; exit 1 on a "
                     "violation, 2 on bad input.")
-    add_trajectory_arguments(p, output=False, rate_default=None, rate_help=RATE_HELP)
+    add_trajectory_arguments(p, output=False)
     p.set_defaults(run=run)
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from pc_host.cli._common import add_trajectory_arguments, leg_names, sampled_legs, stroke_warning
 from pc_host.csv_table import write_csv_file
-from shared.dynamics import DynamicsModel, summarise_forces
+from shared.dynamics import DynamicsModel, ForceAccumulator
 
 
 def add_parser(subparsers, parents) -> None:
@@ -21,14 +21,16 @@ def add_parser(subparsers, parents) -> None:
                     "(eq. 6): t,l1..l6,ld1..ld6,ldd1..ldd6,f1..f6 (s, m, m/s, m/s^2, N). "
                     "Prints peak and RMS force per leg against the actuator's peak and rated "
                     "force and warns of samples outside the stroke; exit 1 if a leg needs "
-                    "more than the peak force (spm check judges the whole trajectory).")
+                    "more than the peak force (spm check judges the whole trajectory). "
+                    "Sampled at the instants spm check sees (see --rate-hz).")
     add_trajectory_arguments(p, output=True)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Write the forces CSV and the summary; 0 if within the peak force, 1 if not."""
-    config, sample, l, ld, ldd, files = sampled_legs(args)
+    config, checked, l, ld, ldd, files = sampled_legs(args)
+    sample = checked.sample
     forces = DynamicsModel(config.machine).forces(sample.pose, sample.pose_rate,
                                                   sample.pose_acc)
     header = ["t", *leg_names("l"), *leg_names("ld"), *leg_names("ldd"), *leg_names("f")]
@@ -43,8 +45,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"spm dynamics: {int(bad.sum())} sample(s) at a singular pose, first at "
               f"t = {sample.t_s[k]:.4f} s: no forces there", file=sys.stderr)
         return 1
-    summary = summarise_forces(sample.t_s, forces, config.actuator)
-    print(f"spm dynamics: {len(sample)} samples at {args.rate_hz:g} Hz, "
+    totals = ForceAccumulator()     # the RMS over the grid, as spm check weighs it
+    totals.add(sample.t_s[checked.uniform], forces[checked.uniform])
+    totals.add(sample.t_s[~checked.uniform], forces[~checked.uniform], uniform=False)
+    summary = totals.summary(config.actuator)
+    grid = int(checked.uniform.sum())
+    extra = f" and {len(sample) - grid} feature instants" if grid < len(sample) else ""
+    print(f"spm dynamics: {grid} samples at {checked.rate_hz:g} Hz{extra}, "
           f"{sample.t_s[-1] - sample.t_s[0]:g} s", file=sys.stderr)
     for line in summary.lines():
         print(f"  {line}", file=sys.stderr)

@@ -27,7 +27,8 @@ def add_parser(subparsers, parents) -> None:
     ik = subparsers.add_parser(
         "ik", parents=parents, help="inverse kinematics of a trajectory to a legs CSV",
         description="Leg lengths, rates and accelerations of a trajectory: "
-                    "t,l1..l6,ld1..ld6,ldd1..ldd6 (s, m, m/s, m/s^2).")
+                    "t,l1..l6,ld1..ld6,ldd1..ldd6 (s, m, m/s, m/s^2), at the instants spm "
+                    "check sees (see --rate-hz).")
     add_trajectory_arguments(ik, output=True)
     ik.set_defaults(run=run_ik)
 
@@ -43,10 +44,11 @@ def add_parser(subparsers, parents) -> None:
 
 
 def run_ik(args: argparse.Namespace) -> int:
-    config, sample, l, ld, ldd, files = sampled_legs(args)
+    config, checked, l, ld, ldd, files = sampled_legs(args)
+    t = checked.sample.t_s
     header = ["t", *leg_names("l"), *leg_names("ld"), *leg_names("ldd")]
-    write_csv_file(args.output, header, [sample.t_s, *l.T, *ld.T, *ldd.T], inputs=files)
-    warning = stroke_warning("ik", config, sample.t_s, l)
+    write_csv_file(args.output, header, [t, *l.T, *ld.T, *ldd.T], inputs=files)
+    warning = stroke_warning("ik", config, t, l)
     if warning:
         print(warning, file=sys.stderr)
     return 0

@@ -10,10 +10,22 @@ from pc_host.cli._common import Signals, config_from_args
 from pc_host.cli._console import stderr_console, stdout_console
 from pc_host.dashboard import DashboardState, LiveDashboard
 from shared.clock import now_ns, seconds_to_ns
+from shared.config import Spec
 from shared.errors import ConfigError, Problem, StartupError
+from shared.options import DURATION_MAX_S, NumberOption
 
 _POLL_S = 0.02              # the main loop's sleep between polls of the channels
 _GET_TIMEOUT_S = 1.0        # the first liveliness get
+
+DURATION = NumberOption("--duration", Spec(
+    "s", "stop S seconds after connecting (default: until Ctrl-C)", gt=0,
+    le=DURATION_MAX_S), "S")
+# Faster than a terminal's eye (or than the 20 ms poll) redraws nothing new.
+REFRESH = NumberOption("--refresh-hz", Spec("Hz", "redraws a second on a terminal", gt=0,
+                                            le=50), "HZ")
+LOG_EVERY = NumberOption("--log-s", Spec(
+    "s", "seconds between log lines when stdout is not a terminal", gt=0,
+    le=DURATION_MAX_S), "S")
 
 
 def add_parser(subparsers, parents) -> None:
@@ -28,12 +40,9 @@ def add_parser(subparsers, parents) -> None:
     p.add_argument("--connect", metavar="ENDPOINT", default=None,
                    help="be a client of the zenohd router at this endpoint instead, e.g. "
                         "tcp/192.168.1.20:7447 (docs/monitor.md)")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="stop S seconds after connecting (default: until Ctrl-C)")
-    p.add_argument("--refresh-hz", type=float, default=4.0, metavar="HZ",
-                   help="redraws a second on a terminal (default 4)")
-    p.add_argument("--log-s", type=float, default=5.0, metavar="S",
-                   help="seconds between log lines when stdout is not a terminal (default 5)")
+    DURATION.add_to(p)
+    REFRESH.add_to(p, default=4.0)
+    LOG_EVERY.add_to(p, default=5.0)
     p.set_defaults(run=run)
 
 
@@ -41,12 +50,6 @@ def run(args: argparse.Namespace) -> int:
     from pc_host.dashboard._monitor import Monitor  # zenoh loads only for this command
 
     config = config_from_args(args)
-    problems = [Problem(f"--{name.replace('_', '-')}", f"{value!r}", "> 0")
-                for name, value in (("duration", args.duration), ("refresh_hz", args.refresh_hz),
-                                    ("log_s", args.log_s))
-                if value is not None and not value > 0]
-    if problems:
-        raise ConfigError(problems, "arguments")
     instance, out = config.dpram.instance, stdout_console()
     stop = []
     with Signals(lambda: stop.append(1)):

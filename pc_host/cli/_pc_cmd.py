@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from pc_host.cli._common import Signals, add_run_arguments, config_from_args, print_refusal
+from pc_host.cli._common import (
+    Signals,
+    add_run_arguments,
+    config_from_args,
+    print_refusal,
+    tracked_duration,
+)
 from pc_host.cli._console import stderr_console, stdout_console
 from pc_host.host import Infeasible, PcHost, Publisher
 from pc_host.trajectory import load_trajectory
@@ -30,7 +36,8 @@ def run(args: argparse.Namespace) -> int:
     out, err = stdout_console(), stderr_console()
     config = config_from_args(args)
     traj = load_trajectory(args.trajectory)
-    host = PcHost(config, traj, step=args.step, duration_s=args.duration,
+    host = PcHost(config, traj, step=args.step,
+                  duration_s=tracked_duration(args, config, traj),
                   open_publisher=Publisher.opener(config, not args.no_telemetry),
                   log=lambda m: out.print(m))
     try:

@@ -5,7 +5,13 @@ from __future__ import annotations
 
 import argparse
 
-from pc_host.cli._common import Signals, add_run_arguments, config_from_args, print_refusal
+from pc_host.cli._common import (
+    Signals,
+    add_run_arguments,
+    config_from_args,
+    print_refusal,
+    tracked_duration,
+)
 from pc_host.cli._console import ProgressBar, stderr_console, stdout_console
 from pc_host.host import Infeasible
 from pc_host.run import render_summary, run_folder
@@ -49,7 +55,8 @@ def _prepare(args):
     if args.plant == "nominal":
         config = nominal_plant(config)
     traj = load_trajectory(args.trajectory)
-    return config, traj, run_folder(args.out, traj.name)
+    duration = tracked_duration(args, config, traj)     # before a run folder is made
+    return config, traj, duration, run_folder(args.out, traj.name)
 
 
 def run_realtime(args: argparse.Namespace) -> int:
@@ -58,11 +65,11 @@ def run_realtime(args: argparse.Namespace) -> int:
     from pc_host.run import DashboardSink, RealtimeRun
 
     out, err = stdout_console(), stderr_console()
-    config, traj, folder = _prepare(args)
+    config, traj, duration, folder = _prepare(args)
     state = DashboardState(config)
     live = LiveDashboard(state, out)       # plain log lines when stdout is not a terminal
     session = RealtimeRun(config, traj, folder, plant=args.plant, step=args.step,
-                          duration_s=args.duration, telemetry=not args.no_telemetry,
+                          duration_s=duration, telemetry=not args.no_telemetry,
                           sink=DashboardSink(state, live), log=live.event,
                           write_report=write_report,
                           realtime=realtime.options_of(args))
@@ -79,10 +86,10 @@ def run_lockstep(args: argparse.Namespace) -> int:
     from pc_host.run import LockstepRun
 
     out, err = stdout_console(), stderr_console()
-    config, traj, folder = _prepare(args)
+    config, traj, duration, folder = _prepare(args)
     bar = ProgressBar(err, "lock-step")
     session = LockstepRun(config, traj, folder, plant=args.plant, step=args.step,
-                          duration_s=args.duration, progress=bar)
+                          duration_s=duration, progress=bar)
     try:
         with Signals(session.request_stop):
             with bar:

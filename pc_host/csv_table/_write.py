@@ -8,9 +8,7 @@ before anything is written.
 
 from __future__ import annotations
 
-import errno
 import os
-import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TextIO
@@ -31,22 +29,17 @@ def write_csv_file(path: str | os.PathLike[str], header: Sequence[str],
     Floats are written with 17 significant digits (``%.17g``) so that files round-trip
     exactly; ``formats`` gives another %-format per column. ``inputs`` are the files the
     command read: an output naming one of them is refused (CsvError) before anything is
-    written. The file appears under its name only when complete. Rows are bounded by what
-    was read or sampled (``MAX_ROWS``, ``trajectory.MAX_SAMPLES``).
+    written. A file appears under its name only when complete; a device or a FIFO is written
+    as it is, a directory refused (``shared.files.replaced_atomically``). Rows are bounded by
+    what was read or sampled (``MAX_ROWS``, ``trajectory.MAX_SAMPLES``).
     """
     n = len(columns[0]) if columns else 0
     if len(header) != len(columns) or any(len(c) != n for c in columns):
         raise ValueError(f"write_csv_file: {len(header)} names for {len(columns)} columns of "
                          f"lengths {[len(c) for c in columns]}, expected equal counts")
     formats = list(formats) if formats is not None else ["%.17g"] * len(columns)
-    if str(path) == "-":
-        _write_rows(sys.stdout, header, columns, formats, n)
-        return
-    target = Path(path)
-    check_output_path(target, inputs)
-    if target.is_dir():
-        raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(target))
-    with replaced_atomically(target, newline="") as f:
+    check_output_path(path, inputs)
+    with replaced_atomically(path, newline="") as f:    # '-', a device, a FIFO: as they are
         _write_rows(f, header, columns, formats, n)
 
 

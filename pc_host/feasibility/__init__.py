@@ -20,8 +20,10 @@ from ._check import CHUNK_SAMPLES, check_samples, check_trajectory
 from ._plan import (
     MAX_CHECK_SAMPLES,
     MIN_SAMPLES_PER_PERIOD,
+    CheckedSample,
     SamplingPlan,
     plan_sampling,
+    sample_as_checked,
     servo_rate_hz,
 )
 from ._report import QUANTITIES, FeasibilityReport, Finding, format_time
@@ -36,10 +38,12 @@ __all__ = [
     "STEP_TOLERANCE_M",
     "FeasibilityReport",
     "Finding",
+    "CheckedSample",
     "SamplingPlan",
     "check_samples",
     "check_trajectory",
     "format_time",
     "plan_sampling",
+    "sample_as_checked",
     "servo_rate_hz",
 ]

@@ -26,6 +26,7 @@ from pc_host.trajectory import (
     MAX_SAMPLES,
     Trajectory,
     TrajectoryError,
+    TrajectorySample,
     UniformGrid,
     check_rate,
     uniform_grid,
@@ -53,15 +54,16 @@ def servo_rate_hz(config: Config) -> float:
     return 1e9 / config.dsp.period_ns
 
 
-def plan_sampling(config: Config, traj: Trajectory, rate_hz: float | None = None
-                  ) -> SamplingPlan:
+def plan_sampling(config: Config, traj: Trajectory, rate_hz: float | None = None,
+                  max_samples: int = MAX_CHECK_SAMPLES) -> SamplingPlan:
     """The instants at which ``check_trajectory`` looks at ``traj`` (see the module's rule).
 
     Args:
         rate_hz: the grid rate asked for, Hz; None for the lowest the rule allows.
+        max_samples: the most samples the caller can take (the grid and the feature times).
 
     Raises:
-        TrajectoryError: a rate that is not finite and > 0, or more than MAX_CHECK_SAMPLES.
+        TrajectoryError: a rate that is not finite and > 0, or more than ``max_samples``.
     """
     asked = None if rate_hz is None else check_rate(rate_hz)
     servo_hz = servo_rate_hz(config)
@@ -82,10 +84,41 @@ def plan_sampling(config: Config, traj: Trajectory, rate_hz: float | None = None
                "the servo rate 1/dsp.period_ns (every setpoint the DSP receives)")
         instead = "" if asked is None else f", not at the {asked:g} Hz asked"
         notes.append(f"sampled at {rate:g} Hz{instead}: {why}")
-    grid = uniform_grid(traj.duration_s, rate, traj.name, MAX_CHECK_SAMPLES)
+    grid = uniform_grid(traj.duration_s, rate, traj.name, max_samples)
     times = np.unique(np.asarray(traj.feature_times(), dtype=np.float64).ravel())
     times = times[(times >= 0.0) & (times <= traj.duration_s)]
-    return SamplingPlan(grid, _off_grid(times, grid), tuple(notes))
+    extra = _off_grid(times, grid)
+    if grid.count + extra.size > max_samples:
+        raise TrajectoryError(f"{traj.name}: found {grid.count} grid and {extra.size} feature "
+                              f"samples, expected at most {max_samples:.0e} in all")
+    return SamplingPlan(grid, extra, tuple(notes))
+
+
+@dataclass(frozen=True, eq=False)
+class CheckedSample:
+    """What a check sees of a trajectory, held whole and in time order: ``sample`` (N
+    instants, the grid's and the feature times merged), ``uniform`` (N,) bool, True where
+    the instant is on the grid (the RMS weighs only those), the grid's ``rate_hz`` and the
+    plan's ``notes``."""
+
+    sample: TrajectorySample
+    uniform: np.ndarray
+    rate_hz: float
+    notes: tuple[str, ...]
+
+
+def sample_as_checked(config: Config, traj: Trajectory, rate_hz: float | None = None,
+                      max_samples: int = MAX_SAMPLES) -> CheckedSample:
+    """``traj`` sampled at the instants ``check_trajectory`` sees (``plan_sampling``), for a
+    command that writes or sums every sample (``spm ik``, ``spm dynamics``): one sampling
+    rule for every command, so that a move too short for the grid is seen by all of them
+    alike. Held in memory, so at most ``max_samples`` (TrajectoryError beyond)."""
+    plan = plan_sampling(config, traj, rate_hz, max_samples)
+    t = np.concatenate([plan.grid.times(), plan.feature_times])
+    uniform = np.zeros(t.size, dtype=bool)
+    uniform[:plan.grid.count] = True
+    order = np.argsort(t, kind="stable")
+    return CheckedSample(traj.sample(t[order]), uniform[order], plan.grid.rate_hz, plan.notes)
 
 
 def _off_grid(times: np.ndarray, grid: UniformGrid) -> np.ndarray:

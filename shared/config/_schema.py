@@ -153,6 +153,15 @@ def _convert(tp: Any, value: Any, spec: Spec, key: str, problems: list[Problem])
     return frozen_array(arr)
 
 
+def check_value(tp: type, value: Any, spec: Spec, key: str) -> tuple[Any, Problem | None]:
+    """One value judged as a configuration key's is (type ``tp``, finite, ``spec``'s bounds):
+    (the value converted, None) or (None, the Problem naming ``key``). For values that come
+    from elsewhere than a TOML file: command-line numbers (``shared.options``)."""
+    problems: list[Problem] = []
+    converted = _convert(tp, value, spec, key, problems)
+    return (None, problems[0]) if problems else (converted, None)
+
+
 def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 

@@ -18,16 +18,18 @@ def read(path):
 
 def test_ik_then_fk_round_trip(tmp_path, capsys):
     legs, poses = tmp_path / "legs.csv", tmp_path / "poses.csv"
+    # 200 Hz asked, the servo's 1000 Hz given (every command samples as spm check does).
     assert main(["ik", "paper-smooth", "-o", str(legs), "--rate-hz", "200"]) == 0
+    assert "sampled at 1000 Hz, not at the 200 Hz asked" in capsys.readouterr().err
     table = read(legs)
     assert table.dtype.names[:7] == ("t", "l1", "l2", "l3", "l4", "l5", "l6")
-    assert len(table.dtype.names) == 19 and table.size == 13 * 200 + 1
+    assert len(table.dtype.names) == 19 and table.size == 13 * 1000 + 1
     assert main(["fk", str(legs), "-o", str(poses)]) == 0
     out = read(poses)
     assert out.dtype.names == ("t", "x", "y", "z", "alpha", "beta", "gamma", "iterations",
                                "residual_m", "status")
     assert set(out["status"]) == {"converged"}
-    expected = sample_uniform(PaperSmoothTrajectory(), 200.0).pose
+    expected = sample_uniform(PaperSmoothTrajectory(), 1000.0).pose
     got = np.column_stack([out[k] for k in ("x", "y", "z", "alpha", "beta", "gamma")])
     assert np.allclose(got, expected, atol=1e-9)
     assert "iterations median" in capsys.readouterr().err
@@ -142,7 +144,7 @@ def test_spreadsheet_csv_with_byte_order_mark(tmp_path, capsys):
 
 
 def test_absurd_sample_count_is_bad_input(capsys):
-    assert main(["ik", "paper", "--rate-hz", "1e9"]) == 2
+    assert main(["ik", "paper", "--rate-hz", "1e6"]) == 2      # 1.3e7 samples
     assert "expected at most 1e+07 samples" in capsys.readouterr().err
 
 

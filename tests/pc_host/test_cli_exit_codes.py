@@ -50,7 +50,8 @@ def test_ik_outside_the_stroke_warns_and_exits_0(tmp_path, capsys):
                  "--set", "geometry.leg_length_max_m=0.64"]) == 0
     err = capsys.readouterr().err
     assert "spm ik: warning:" in err and "outside the stroke" in err and "0.51..0.64 m" in err
-    assert out.read_text().count("\n") == 13 * 100 + 2          # the file is written whole
+    # the file is written whole, at the servo rate (100 Hz asked is raised to it)
+    assert out.read_text().count("\n") == 13 * 1000 + 2
 
 
 def test_dynamics_above_rated_rms_but_below_peak_warns_and_exits_0(tmp_path, capsys):
