@@ -9,12 +9,25 @@ import numpy as np
 from pc_host.csv_table import CsvError, CsvSchema, CsvTable, read_csv_file, read_csv_text
 from shared.names import POSE_AXES
 
+from ._bounds import bound_problems, expected
 from ._sample import TrajectoryError, TrajectorySample, as_times
 
 RATE_COLUMNS = tuple("d" + axis for axis in POSE_AXES)
 ACC_COLUMNS = tuple("dd" + axis for axis in POSE_AXES)
 # Three rows at least: the second-order finite differences need three points.
 SCHEMA = CsvSchema(required=("t", *POSE_AXES), groups=(RATE_COLUMNS, ACC_COLUMNS), min_rows=3)
+
+
+def _refuse_beyond(table: CsvTable, names: list[str], values: np.ndarray, how: str) -> None:
+    """TrajectoryError naming, for each column of ``values`` (N, len(names)) with a value
+    beyond its physical bound, its first such row, the value and the bound (``how`` says
+    where a derived value came from); one line a column."""
+    found = bound_problems(names, values)
+    if found:
+        raise TrajectoryError("\n".join(
+            f"{table.source}: row {table.lines[k]} (t = {float(table.columns['t'][k])!r} s), "
+            f"column {names[col]!r}: found {float(values[k, col])!r}{how}, expected "
+            f"{expected(names[col])}" for k, col in found))
 
 
 class CsvTrajectory:
@@ -77,6 +90,11 @@ class CsvTrajectory:
             table.check_increasing("t")
         except CsvError as exc:
             raise TrajectoryError(str(exc)) from exc
+        # The values as given, then the derivatives as computed, against the physical
+        # bounds (pc_host.trajectory._bounds) before any maths uses them.
+        given = [name for name in ("t", *POSE_AXES, *RATE_COLUMNS, *ACC_COLUMNS)
+                 if name in table.columns]
+        _refuse_beyond(table, given, table.stack(given), "")
         t = table.columns["t"]
         pose = table.stack(POSE_AXES)
         with np.errstate(all="ignore"):  # rows too close give inf, reported just below
@@ -88,13 +106,14 @@ class CsvTrajectory:
                 acc = table.stack(ACC_COLUMNS)
             else:
                 acc = np.gradient(rate, t, axis=0, edge_order=2)
-        bad = ~(np.isfinite(rate).all(axis=1) & np.isfinite(acc).all(axis=1))
-        if bad.any():
-            k = int(np.flatnonzero(bad)[0])
-            raise TrajectoryError(
-                f"{table.source}: row {table.lines[k]} (t = {float(t[k])!r} s): found "
-                "non-finite finite-difference derivatives (the rows around it are too close "
-                "in time), expected rows further apart or given dx..ddgamma columns")
+        derived = [(names, values) for names, values in ((RATE_COLUMNS, rate), (ACC_COLUMNS, acc))
+                   if not table.has(names)]
+        if derived:
+            _refuse_beyond(table, [n for names, _ in derived for n in names],
+                           np.hstack([values for _, values in derived]),
+                           " from the finite differences of the rows around it (rows too "
+                           "close in time for the change between them, or give the "
+                           "dx..ddgamma columns)")
         return cls(TrajectorySample(t_s=t, pose=pose, pose_rate=rate, pose_acc=acc),
                    table.source)
 

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from ._bounds import check_move
 from ._sample import TrajectoryError, TrajectorySample, as_times, check_duration
 
 # Extremes of the normalised profile s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 on [0, 1]:
@@ -75,6 +76,7 @@ class MinimumJerkMove:
         duration_s: float,
         start_s: float = 0.0,
         hold_after_s: float = 0.0,
+        source: str = "MinimumJerkMove",
     ):
         self.start_pose = _pose_vector(start_pose, "start_pose")
         self.end_pose = _pose_vector(end_pose, "end_pose")
@@ -84,6 +86,11 @@ class MinimumJerkMove:
                 raise TrajectoryError(f"{what}: found {value!r}, expected a finite time >= 0 s")
         self.start_s = float(start_s)
         self.hold_after_s = float(hold_after_s)
+        with np.errstate(over="ignore", divide="ignore"):   # an overflow is beyond a bound
+            peaks = self.peak_rate(), self.peak_acc()
+        check_move((self.start_pose, self.end_pose), *peaks,
+                   {"start_s": self.start_s, "duration_s": self.move_s,
+                    "hold_after_s": self.hold_after_s}, source)
         # Read-only so that peaks and samples keep describing the move that was built.
         self.start_pose.flags.writeable = False
         self.end_pose.flags.writeable = False
@@ -104,7 +111,8 @@ class MinimumJerkMove:
 
     def peak_acc(self) -> np.ndarray:
         """(6,) largest |pose acceleration| per axis, m/s^2 and rad/s^2: 5.7735 |D| / T^2."""
-        return PEAK_ACC_FACTOR * np.abs(self.displacement) / self.move_s**2
+        # Divided twice, not by T^2: a T whose square underflows gives inf, not 0/0 = NaN.
+        return PEAK_ACC_FACTOR * np.abs(self.displacement) / self.move_s / self.move_s
 
     # The feature times resolve the whole move (see the Trajectory protocol).
     highest_frequency_hz = 0.0

@@ -22,6 +22,7 @@ import numpy as np
 
 from shared.names import POSE_AXES
 
+from ._bounds import TIME_MAX_S
 from ._csv import CsvTrajectory
 from ._paper import PaperSmoothTrajectory, PaperTrajectory
 from ._ptp import MinimumJerkMove
@@ -84,19 +85,20 @@ def parse_ptp(spec: str) -> MinimumJerkMove:
         values[key] = _ptp_value(key, text, spec)
     if "T" not in values:
         raise TrajectoryError(f"{spec!r}: missing key 'T', expected the move time, e.g. T=2")
-    if values["T"] <= 0.0:
-        raise TrajectoryError(f"{spec!r}: key 'T': found {values['T']!r}, expected a time > 0 s")
+    if not 0.0 < values["T"] <= TIME_MAX_S:
+        raise TrajectoryError(f"{spec!r}: key 'T': found {values['T']!r}, expected a time > 0 "
+                              f"and <= {TIME_MAX_S:g} s")
     for key in ("start", "hold"):
-        if values.get(key, 0.0) < 0.0:
-            raise TrajectoryError(
-                f"{spec!r}: key {key!r}: found {values[key]!r}, expected a time >= 0 s"
-            )
+        if not 0.0 <= values.get(key, 0.0) <= TIME_MAX_S:
+            raise TrajectoryError(f"{spec!r}: key {key!r}: found {values[key]!r}, expected a "
+                                  f"time >= 0 and <= {TIME_MAX_S:g} s")
     return MinimumJerkMove(
         np.zeros(6),
         np.array([values.get(axis, 0.0) for axis in POSE_AXES]),
         values["T"],
         start_s=values.get("start", 0.0),
         hold_after_s=values.get("hold", 0.0),
+        source=repr(spec),
     )
 
 

@@ -19,6 +19,7 @@ from shared.config._layout import circle_points, paired_hexapod_joints
 from shared.config._load import config_to_toml, default_layer, load_config
 from shared.config._lockstep import LockstepConfig, lockstep_problems
 from shared.config._machine import (
+    LENGTH_MAX_M,
     MACHINE_SECTIONS,
     Actuator,
     Cylinder,
@@ -34,7 +35,7 @@ from shared.config._schema import Spec, describe, frozen_array, param, section
 from shared.config._solver import KinematicsSettings
 
 __all__ = [
-    "ALIAS_MARGIN", "BUILTIN_BOARDS", "COUNTS_PER_PERIOD_MAX", "ENTRY_POINT_GROUP",
+    "ALIAS_MARGIN", "BUILTIN_BOARDS", "LENGTH_MAX_M", "COUNTS_PER_PERIOD_MAX", "ENTRY_POINT_GROUP",
     "MACHINE_SECTIONS", "WATCHDOG_MIN_PERIODS", "Actuator", "Config", "Cylinder", "Departures",
     "ControlConfig", "DspConfig", "Geometry", "HalConfig", "KinematicsSettings", "Leg",
     "Machine", "Platform", "PlantConfig", "Rod", "Spec", "SupervisorConfig", "World",

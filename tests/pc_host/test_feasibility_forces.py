@@ -110,7 +110,7 @@ def test_a_singular_pose_is_a_violation(config):
 
 
 def test_spm_dynamics_warns_of_samples_outside_the_stroke_and_exits_0(tmp_path, capsys, kin):
-    s = sample_uniform(PaperSmoothTrajectory(), 100.0)
+    s = sample_uniform(PaperSmoothTrajectory(), 1000.0)    # 100 Hz asked: the servo's rate
     l = kin.leg_lengths(s.pose)
     over = l > 0.64
     k, leg = np.argwhere(over)[0]
@@ -122,6 +122,6 @@ def test_spm_dynamics_warns_of_samples_outside_the_stroke_and_exits_0(tmp_path, 
             f"first at t = {s.t_s[k]:.4f} s, leg {leg + 1}: {l[k, leg]:.6f} m, stroke "
             "0.51..0.64 m (see spm check)\n") in err
     assert err.count("outside the stroke") == 1
-    assert out.read_text().count("\n") == 13 * 100 + 2          # the file is written whole
+    assert out.read_text().count("\n") == 13 * 1000 + 2         # the file is written whole
     assert main(["dynamics", "paper-smooth", "--rate-hz", "100", "-o", str(out)]) == 0
     assert "outside the stroke" not in capsys.readouterr().err

@@ -87,11 +87,11 @@ def test_given_rate_without_acc_takes_the_gradient_of_the_given_rate():
 @given(st.lists(st.floats(0.01, 1.0), min_size=2, max_size=30))
 def test_finite_differences_are_exact_for_quadratics_on_any_spacing(steps):
     t = np.concatenate([[0.0], np.cumsum(steps)])
-    pose = np.outer(3.0 * t**2 - t + 0.5, np.arange(1, 7) / 6.0)
+    scale = 1e-3 * np.arange(1, 7) / 6.0    # within the physical bounds (a turn, 100 m)
+    pose = np.outer(3.0 * t**2 - t + 0.5, scale)
     traj = CsvTrajectory.from_text(to_csv(pose_columns(t, pose)))
-    scale = np.arange(1, 7) / 6.0
-    np.testing.assert_allclose(traj.rows.pose_rate, np.outer(6.0 * t - 1.0, scale), atol=1e-8)
-    np.testing.assert_allclose(traj.rows.pose_acc, np.full((t.size, 6), 6.0) * scale, atol=1e-6)
+    np.testing.assert_allclose(traj.rows.pose_rate, np.outer(6.0 * t - 1.0, scale), atol=1e-11)
+    np.testing.assert_allclose(traj.rows.pose_acc, np.full((t.size, 6), 6.0) * scale, atol=1e-9)
 
 
 def test_sample_interpolates_linearly_and_holds_at_rest_outside_the_rows():
