@@ -67,9 +67,21 @@ def load_port_class(name: str) -> type[RawPort]:
             f"(a plugin registers one under the entry-point group {ENTRY_POINT_GROUP!r})")
     target = boards[name]
     module_name, _, attr = target.partition(":")
+    if not module_name or not attr or not all(
+            part.isidentifier() for part in (*module_name.split("."), *attr.split("."))):
+        raise StartupError(
+            f"board {name!r}: found no backend of that name and no 'package.module:Class' "
+            f"form, expected one of {', '.join(sorted(available_boards()))} or "
+            "package.module:Class")
     try:
         module = importlib.import_module(module_name)
     except ModuleNotFoundError as exc:
+        # A module:Class typed as the name whose module is not there at all: a typo, not
+        # a missing dependency of a registered plugin (which says what to install).
+        if target == name and module_name.startswith(exc.name or "\0"):
+            raise StartupError(
+                f"board {name!r}: found no module {module_name!r}, expected an importable "
+                f"module (known backends: {', '.join(sorted(available_boards()))})") from exc
         raise StartupError(
             f"board {name!r}: its module {module_name!r} needs the missing module "
             f"{exc.name!r} (install the package that provides it)") from exc

@@ -4,7 +4,9 @@
 work too.
 
 Exit codes: pytest's (0 all passed, 1 a test failed, ...), and 2 with one line on stderr
-when the suite cannot run: no pytest, or a board that cannot be constructed or configured.
+when the suite cannot run: no pytest, no NAME, a NAME that is neither a backend nor
+``module:Class``, or a board that cannot be constructed or configured. ``--help``: this text,
+exit 0.
 """
 
 from __future__ import annotations
@@ -19,6 +21,9 @@ _OURS = {"--config": "--board-config", "--timing": "--board-timing",
 
 def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
+    if args and args[0] in ("-h", "--help"):       # asked for: stdout, exit 0
+        print(__doc__.strip())
+        return 0
     if not args or args[0].startswith("-"):
         print(__doc__.strip(), file=sys.stderr)
         return 2

@@ -14,6 +14,7 @@ from pc_host.cli._common import config_from_args
 from pc_host.cli._console import stdout_console
 from shared.config import Config, config_to_toml, describe, plant_departures
 from shared.config._schema import flatten, to_plain
+from shared.errors import ConfigError, Problem
 
 
 def add_parser(subparsers, parents) -> None:
@@ -54,6 +55,12 @@ def run_describe(args: argparse.Namespace, console: Console | None = None) -> in
         if spec.unit:
             allowed = allowed.replace(f"[{spec.unit}]", "").strip()
         rows.append((key, shown, spec.unit, allowed, spec.doc))
+    departures = _departure_rows(config, args.prefix)
+    if not rows and not departures:
+        sections = sorted({key.split(".")[0] for key, _ in describe(Config)})
+        raise ConfigError([Problem("PREFIX", repr(args.prefix),
+                                   "the start of a key: no key starts with it (sections: "
+                                   + ", ".join(sections) + ")")], "arguments")
     if console.width >= _TABLE_MIN_WIDTH:
         table = Table(title=_TITLE)
         table.add_column("key", no_wrap=True)
@@ -64,7 +71,7 @@ def run_describe(args: argparse.Namespace, console: Console | None = None) -> in
         console.print(table)
     else:
         _print_narrow(console, rows)
-    _print_departures(console, config, args.prefix)
+    _print_departures(console, departures)
     return 0
 
 
@@ -80,11 +87,14 @@ def _print_narrow(console: Console, rows) -> None:
             console.print(Padding(Text(doc), (0, 0, 0, 4)))
 
 
-def _print_departures(console: Console, config: Config, prefix: str) -> None:
+def _departure_rows(config: Config, prefix: str) -> list:
     """The simulated plant's departures from the nominal machine, as the run report lists
     them: all under ``plant`` (or no prefix), else those of the keys asked for."""
     everything = "plant.departures".startswith(prefix)
-    rows = [row for row in plant_departures(config) if everything or row[0].startswith(prefix)]
+    return [row for row in plant_departures(config) if everything or row[0].startswith(prefix)]
+
+
+def _print_departures(console: Console, rows: list) -> None:
     if not rows:
         return
     console.print(Text("\nthe simulated plant departs from the nominal machine "

@@ -52,10 +52,25 @@ def run(args: argparse.Namespace) -> int:
     return report.exit_code
 
 
+def phase_lines(r) -> str:
+    """Each planned phase's ticks and how far it ran: its max |e| once complete; "stopped at
+    tick N" and the max so far for the phase the run ended in (a figure of part of a phase
+    is not its result); "not reached" for those after."""
+    parts = []
+    for name, (a, b) in r.phases.items():
+        e = f"{r.max_error_m.get(name, 0.0) * 1e3:.3f} mm"
+        if r.outcome == "done" or r.last_tick >= b:     # done: the end's ticks need no wait
+            parts.append(f"{name} ticks {a}..{b} (max |e| {e})")
+        elif r.last_tick >= a:
+            parts.append(f"{name} ticks {a}..{b} (stopped at tick {r.last_tick}: max |e| so "
+                         f"far {e}, not a result)")
+        else:
+            parts.append(f"{name} ticks {a}..{b} (not reached)")
+    return ", ".join(parts)
+
+
 def _render(out, err, r) -> None:
-    phases = ", ".join(f"{k} ticks {a}..{b} (max |e| {r.max_error_m.get(k, 0.0) * 1e3:.3f} mm)"
-                       for k, (a, b) in r.phases.items())
-    out.print(f"phases: {phases}")
+    out.print(f"phases: {phase_lines(r)}")
     c, a = r.cycle_ns, r.model_age_ticks
     out.print(f"model cycle: {c.get('count', 0)} models, median {c.get('p50', 0) / 1e3:.1f} us, "
               f"p99 {c.get('p99', 0) / 1e3:.1f} us; model age at the DSP: median "

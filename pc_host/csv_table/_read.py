@@ -215,6 +215,12 @@ def _row(line: str, line_no: int, names: list[str], source: str) -> list[float]:
 
 def _header(fields: list[str], line: int, schema: CsvSchema, source: str) -> list[str]:
     names = [field.strip() for field in fields]
+    empty = [k + 1 for k, name in enumerate(names) if not name]
+    if empty:
+        trailing = " (a trailing comma?)" if empty == [len(names)] else ""
+        raise CsvError(f"{source}: row {line}: found no name for column(s) {empty} of "
+                       f"{len(names)}{trailing}, expected a name for every column: "
+                       f"{', '.join(schema.required)} and the optional ones")
     repeated = sorted({name for name in names if names.count(name) > 1})
     if repeated:
         raise CsvError(f"{source}: row {line}: found column(s) {repeated} more than once, "

@@ -17,6 +17,7 @@ passes its virtual clock and a wait that serves the DSP's next tick (pc_host.loc
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -27,7 +28,7 @@ from pc_host.host._cycle import ModelCycle
 from pc_host.host._feed import Feeder
 from pc_host.host._plan import Phase, RunPlan
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
-from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
+from shared.dpram import Command, CommandResult, Dpram, Side, Status, segment_path, unpack_command
 from shared.dynamics import PcCycle
 from shared.errors import OperationError, SpmError, SpmTimeoutError, StartupError
 from shared.kinematics import Kinematics
@@ -83,6 +84,7 @@ class RunReport:
     ticks: int = 0          # DSP ticks from the present pose's feedback to the end (lock-step:
                             # every tick the harness served)
     wall_s: float = 0.0     # wall time of the run, s
+    last_tick: int = -1     # the DSP's latest tick the PC saw (-1: none): which phases ran
 
 
 class PcHost:
@@ -118,6 +120,9 @@ class PcHost:
         try:
             self.dpram = Dpram.attach(cfg, Side.PC)
         except StartupError as e:
+            if os.path.exists(segment_path(cfg.instance)):   # a DSP, refusing this PC
+                raise StartupError(f"cannot attach to the DSP of instance {cfg.instance!r}: "
+                                   f"{e}") from None
             raise StartupError(f"no DSP is running for instance {cfg.instance!r} (start it "
                                f"with spm dsp): {e}") from None
         self.dpram.beat(self.clock.now_ns())
@@ -235,6 +240,7 @@ class PcHost:
             finally:
                 rep.pushed, rep.models = feeder.pushed, cycle.models
                 rep.ticks = max(0, cycle.latest_tick - first_tick)
+                rep.last_tick = cycle.latest_tick
                 rep.cycle_ns = Quantiles.of(cycle.cycle_ns).as_dict()
         except BaseException:
             self._finish()      # never leave the platform armed behind an error

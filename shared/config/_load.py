@@ -18,7 +18,7 @@ from shared.config._config import Config
 from shared.config._departures import departed_sections
 from shared.config._machine import MACHINE_SECTIONS, Machine
 from shared.config._rules import plant_rules
-from shared.config._schema import build, format_float, to_plain
+from shared.config._schema import build, flatten, format_float, to_plain
 from shared.errors import ConfigError, Problem
 
 
@@ -77,9 +77,13 @@ def resolve(raw: dict[str, Any], problems: list[Problem]) -> Config | None:
     true_raw = departed_sections(config, config.plant.departures)
     _merge(true_raw, plant_overrides, "plant", problems)
     sections = {}
+    written = flatten(plant_overrides, "plant")
+    nominal = flatten(to_plain(config))
     for name in MACHINE_SECTIONS:
         cls = type(getattr(config, name))
+        before = len(problems)
         sections[name] = build(cls, true_raw[name], f"plant.{name}", problems)
+        problems[before:] = [_as_written(p, written, nominal) for p in problems[before:]]
     if problems:
         return None
     true = Machine(**sections)
@@ -93,6 +97,19 @@ def resolve(raw: dict[str, Any], problems: list[Problem]) -> Config | None:
         return None
     plant = dataclasses.replace(config.plant, machine=true)
     return dataclasses.replace(config, plant=plant)
+
+
+def _as_written(problem: Problem, written: dict[str, Any], nominal: dict[str, Any]) -> Problem:
+    """A problem of a derived plant key (``plant.platform.mass_kg`` made from the nominal
+    ``platform.mass_kg`` by ``[plant.departures]``) named by the key the user wrote, with
+    the derived value; a ``[plant.<section>]`` key the user wrote stays as it is."""
+    key = problem.key
+    machine_key = key.removeprefix("plant.")
+    if key in written or machine_key not in nominal:
+        return problem
+    return Problem(machine_key, f"{nominal[machine_key]!r}, which [plant.departures] makes "
+                                f"{problem.found} on the simulated plant ({key})",
+                   problem.expected)
 
 
 def parse_override(item: str, problems: list[Problem]) -> tuple[list[str], Any]:
