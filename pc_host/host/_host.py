@@ -21,6 +21,7 @@ passes its virtual clock and a wait that serves the DSP's next tick (pc_host.loc
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -33,7 +34,7 @@ from pc_host.host._offload import Offload, SinkShell
 from pc_host.host._plan import Phase, RunPlan
 from pc_host.host._priority import FeedingPriority
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
-from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
+from shared.dpram import Command, CommandResult, Dpram, Side, Status, segment_path, unpack_command
 from shared.dynamics import PcCycle
 from shared.errors import OperationError, SpmError, SpmTimeoutError, StartupError
 from shared.kinematics import Kinematics
@@ -110,6 +111,7 @@ class RunReport:
     longest_gap_s: float = 0.0  # the longest PC loop gap while feeding, s
     offload_dropped: int = 0    # sink/zenoh hand-overs dropped (the worker was behind)
     feeding_priority: str = ""  # the feeding thread's scheduling ("" lock-step)
+    last_tick: int = -1     # the DSP's latest tick the PC saw (-1: none): which phases ran
 
 
 class PcHost:
@@ -151,6 +153,9 @@ class PcHost:
         try:
             self.dpram = Dpram.attach(cfg, Side.PC)
         except StartupError as e:
+            if os.path.exists(segment_path(cfg.instance)):   # a DSP, refusing this PC
+                raise StartupError(f"cannot attach to the DSP of instance {cfg.instance!r}: "
+                                   f"{e}") from None
             raise StartupError(f"no DSP is running for instance {cfg.instance!r} (start it "
                                f"with spm dsp): {e}") from None
         dp = self.dpram
@@ -304,6 +309,7 @@ class PcHost:
             finally:
                 rep.pushed, rep.models = self._pushed + self._feeding.pushed, cycle.models
                 rep.ticks = max(0, cycle.latest_tick - first_tick)
+                rep.last_tick = cycle.latest_tick
                 rep.cycle_ns = Quantiles.of(cycle.cycle_ns).as_dict()
         except BaseException:
             self._finish()      # never leave the platform armed behind an error
