@@ -40,7 +40,14 @@ from shared import realtime
 from shared.clock import now_ns, seconds_to_ticks
 from shared.config import load_config
 from shared.dpram import Command, Dpram, Side
-from shared.latency import Quantiles, Recorder, measure_floor, new_histogram, record_all
+from shared.latency import (
+    Quantiles,
+    Recorder,
+    measure_floor,
+    new_histogram,
+    rate_ratio,
+    record_all,
+)
 from shared.records import DYNAMICS, SETPOINT
 from shared.servo_states import fault_names, state_name
 
@@ -325,21 +332,6 @@ def main() -> None:
           f"{'met' if missed <= limit else 'NOT MET'}; the stalls behind them (wake-ups "
           f">= 1 ms late) {gaps} vs {floor_gaps}: rate ratio {ratio:.2f}, 95 % interval "
           f"{lo:.2f} .. {hi:.2f} ({where})")
-
-
-def rate_ratio(k_a: int, k_b: int, confidence: float = 0.95) -> tuple[float, float, float]:
-    """The ratio of two Poisson rates seen over equal times (``k_a`` and ``k_b`` events),
-    with its exact interval: given k_a + k_b events, k_a is binomial with p = r / (1 + r)
-    (Clopper-Pearson on p, mapped to r). (ratio, low, high); inf where unbounded."""
-    from scipy.stats import beta
-
-    n, alpha = k_a + k_b, 1.0 - confidence
-    if n == 0:
-        return float("nan"), 0.0, float("inf")
-    p_lo = beta.ppf(alpha / 2, k_a, n - k_a + 1) if k_a > 0 else 0.0
-    p_hi = beta.ppf(1 - alpha / 2, k_a + 1, n - k_a) if k_a < n else 1.0
-    lo, hi = (p / (1.0 - p) if p < 1.0 else float("inf") for p in (p_lo, p_hi))
-    return (k_a / k_b if k_b else float("inf")), lo, hi
 
 
 if __name__ == "__main__":

@@ -176,3 +176,22 @@ def measure_floor(seconds: float, period_ns: int, clock=None) -> Floor:
         gaps_10ms += late >= 10_000_000
         record(late)
     return Floor(seconds, n, Quantiles.of(hist), overruns, gaps_1ms, gaps_10ms)
+
+
+def rate_ratio(k_a: int, k_b: int, confidence: float = 0.95,
+               exposure: float = 1.0) -> tuple[float, float, float]:
+    """The ratio of two Poisson rates (``k_a`` events over a time ``exposure`` times the
+    time of ``k_b``'s; 1: equal times), with its exact interval: given k_a + k_b events,
+    k_a is binomial with p = r e / (1 + r e) (Clopper-Pearson on p, mapped to r). (ratio,
+    low, high); inf where unbounded. Stalls of a loop (wake-ups >= 1 ms late) are roughly
+    Poisson events: their rate ratio to a bare loop's says whether the loop or the machine
+    made them (scripts/bench_servo.py, spm soak)."""
+    from scipy.stats import beta
+
+    n, alpha = k_a + k_b, 1.0 - confidence
+    if n == 0:
+        return float("nan"), 0.0, float("inf")
+    p_lo = beta.ppf(alpha / 2, k_a, n - k_a + 1) if k_a > 0 else 0.0
+    p_hi = beta.ppf(1 - alpha / 2, k_a + 1, n - k_a) if k_a < n else 1.0
+    lo, hi = (p / (1.0 - p) / exposure if p < 1.0 else float("inf") for p in (p_lo, p_hi))
+    return (k_a / k_b / exposure if k_b else float("inf")), lo, hi

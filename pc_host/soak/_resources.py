@@ -1,0 +1,75 @@
+"""Resident memory, open descriptors and CPU time of the soak's two processes (psutil), and
+the verdict on their growth."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+# The verdict "no growth": after the first minute (imports, caches, the first repetition's
+# allocations), RSS rises by at most this much an hour (and at least this much is allowed).
+SETTLE_S = 60.0
+RSS_MB_PER_HOUR = 2.0
+
+
+class Sampler:
+    """``sample()`` -> {dsp_rss_b, pc_rss_b, dsp_fds, pc_fds, dsp_cpu_s, pc_cpu_s} of the DSP
+    process ``dsp_pid`` (its fields -1 once it is gone) and this process. About 0.1 ms."""
+
+    def __init__(self, dsp_pid: int | None):
+        import psutil
+
+        self._psutil = psutil
+        self._pc = psutil.Process(os.getpid())
+        self._dsp = psutil.Process(dsp_pid) if dsp_pid else None
+
+    def _one(self, proc, prefix: str) -> dict:
+        try:
+            with proc.oneshot():
+                cpu = proc.cpu_times()
+                return {f"{prefix}_rss_b": proc.memory_info().rss,
+                        f"{prefix}_fds": proc.num_fds(),
+                        f"{prefix}_cpu_s": cpu.user + cpu.system}
+        except (self._psutil.Error, AttributeError):
+            return {}
+
+    def sample(self) -> dict:
+        out = self._one(self._pc, "pc")
+        if self._dsp is not None:
+            out.update(self._one(self._dsp, "dsp"))
+        return out
+
+
+def growth(t_s: np.ndarray, values: np.ndarray, settle_s: float = SETTLE_S) -> dict | None:
+    """How ``values`` (n,) sampled at ``t_s`` (n,) s grew after ``settle_s``: the first
+    value after it, the largest, the rise (largest - first), the least-squares slope per
+    hour; None with fewer than two samples after it (negative values: not sampled)."""
+    ok = (t_s >= settle_s) & (values >= 0)
+    t, v = t_s[ok], values[ok].astype(float)
+    if len(t) < 2:
+        return None
+    slope = float(np.polyfit(t, v, 1)[0]) * 3600.0 if np.ptp(t) > 0 else 0.0
+    return {"samples": int(len(t)), "from_s": float(t[0]), "to_s": float(t[-1]),
+            "first": float(v[0]), "max": float(v.max()), "last": float(v[-1]),
+            "rise": float(v.max() - v[0]), "slope_per_hour": slope}
+
+
+def rss_verdict(g: dict | None) -> dict:
+    """"no growth" if the RSS rose by at most RSS_MB_PER_HOUR an hour after the first
+    minute (at least that much allowed for a shorter soak); ``g`` from :func:`growth`."""
+    if g is None:
+        return {"verdict": "not measured (the soak was shorter than its first minute)"}
+    hours = max(1.0, (g["to_s"] - g["from_s"]) / 3600.0)
+    allowed_b = RSS_MB_PER_HOUR * 2**20 * hours
+    ok = g["rise"] <= allowed_b
+    return {"verdict": "no growth" if ok else "GROWTH", "rise_mb": g["rise"] / 2**20,
+            "allowed_mb": allowed_b / 2**20, "slope_mb_per_hour": g["slope_per_hour"] / 2**20}
+
+
+def fd_verdict(g: dict | None) -> dict:
+    """"no growth" if no descriptor was left open after the first minute."""
+    if g is None:
+        return {"verdict": "not measured (the soak was shorter than its first minute)"}
+    return {"verdict": "no growth" if g["max"] <= g["first"] else "GROWTH",
+            "first": int(g["first"]), "max": int(g["max"]), "last": int(g["last"])}

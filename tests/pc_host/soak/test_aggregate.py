@@ -1,0 +1,116 @@
+"""SoakAggregate: the soak's figures from synthetic telemetry, in a fixed footprint."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pc_host.soak import SoakAggregate
+from pc_host.soak._hist import quantiles_of
+from shared.records import TELEMETRY
+from shared.servo_states import ServoState
+
+P = 1_000_000           # ns, the period
+
+
+def rows(ticks, *, late=None, state=ServoState.RUNNING, err=0.0, t0_ns=0):
+    """TELEMETRY rows of ``ticks`` one period apart, tracking with a true error ``err`` (m)
+    on leg 1; ``late`` {tick: lateness ns}."""
+    ticks = np.asarray(ticks)
+    r = np.zeros(len(ticks), TELEMETRY)
+    r["feedback"]["tick"] = ticks
+    r["feedback"]["t_ns"] = t0_ns + ticks * P
+    r["feedback"]["state"] = state
+    r["setpoint"]["tick"] = ticks
+    r["truth_valid"] = 1
+    r["true_l_m"][:, 0] = err
+    r["status"]["exec_ns"] = 20_000
+    r["status"]["fifo_level"] = 40
+    r["status"]["model_tick"] = ticks - 2
+    r["status"]["model_age_ticks"] = 2
+    for tick, ns in (late or {}).items():
+        r["status"]["lateness_ns"][ticks == tick] = ns
+    # the DSP's running overrun count: each stall skips late // P deadlines
+    missed = r["status"]["lateness_ns"] // P
+    r["status"]["overruns"] = np.cumsum(missed)
+    return r
+
+
+def aggregate(**kw):
+    kw.setdefault("context", 5)
+    kw.setdefault("cost_s", 0.01)
+    return SoakAggregate(P, 1.0, 0, **kw)
+
+
+def test_a_stall_counts_every_period_it_covered_in_the_corrected_histogram():
+    a = aggregate()
+    a.telemetry(rows(range(100), late={50: 5_500_000}))
+    a.close(100 * P)
+    raw, corrected = a.total["lateness_raw_ns"], a.total["lateness_ns"]
+    assert quantiles_of(raw)["count"] == 100
+    # the 5.5 ms stall skipped 5 deadlines: 4.5, 3.5, 2.5, 1.5, 0.5 ms late
+    assert quantiles_of(corrected)["count"] == 105
+    assert a.overruns == 5 and a.stalls == 1
+    assert quantiles_of(corrected)["max"] == quantiles_of(raw)["max"]
+
+
+def test_a_stall_is_an_event_with_its_state_and_its_cost_in_tracking_error():
+    a = aggregate()
+    a.begin_repetition(1, {"track": [0, 10_000]})
+    r = rows(range(200), late={100: 2_000_000}, err=1e-6)
+    r["true_l_m"][101:111, 0] = 50e-6               # the stall cost 49 um for 10 ticks
+    a.telemetry(r)
+    a.end_repetition({"exit_code": 0})
+    (e,) = a.stall_events()
+    assert e["tick"] == 100 and e["missed"] == 2 and e["state"] == ServoState.RUNNING
+    assert e["repetition"] == 1
+    assert e["error_after_m"] - e["error_before_m"] == pytest.approx(49e-6)
+
+
+def test_rows_a_new_pc_reads_again_from_the_ring_count_once():
+    a = aggregate()
+    a.telemetry(rows(range(0, 500)))
+    a.telemetry(rows(range(300, 800)))               # the next PC's drain: 300..499 again
+    assert a.ticks == 800
+
+
+def test_the_worst_stalls_are_kept_with_their_context_rows():
+    a = aggregate(worst=2)
+    late = {100: 1_500_000, 300: 9_000_000, 500: 4_000_000}
+    a.telemetry(rows(range(700), late=late))
+    a.close(700 * P)
+    events, kept = a.worst_rows()
+    assert kept.shape == (2, 11)
+    assert kept[0]["feedback"]["tick"].tolist() == list(range(295, 306))
+    assert kept[1]["feedback"]["tick"][5] == 500            # the second worst, centred
+
+
+def test_intervals_close_on_the_rows_clock_and_between_repetitions_on_poll():
+    a = aggregate()
+    a.telemetry(rows(range(0, 2500), late={1200: 3_000_000}))
+    a.poll(5_000 * P)                               # no rows: a floor block, say
+    s = a.series.rows
+    assert s["ticks"].tolist() == [1000, 1000, 500, 0, 0]
+    assert s["lateness_max_ns"][1] == 3_000_000 and s["overruns"].tolist()[:3] == [0, 3, 0]
+    assert s["end_s"].tolist() == [1.0, 2.0, 3.0, 4.0, 5.0]
+
+
+def test_the_tracking_error_of_a_repetition_is_over_its_track_phase_from_the_truth():
+    a = aggregate()
+    a.begin_repetition(1, {"track": [100, 199]})
+    r = rows(range(300), err=0.0)
+    r["true_l_m"][100:200, 0] = 6e-6                 # leg 1 off by 6 um while tracking
+    r["true_l_m"][250, 0] = 1.0                      # outside the phase: not counted
+    a.telemetry(r)
+    rep = a.end_repetition({"exit_code": 0})
+    assert rep["tracking_max_m"] == pytest.approx(6e-6)
+    assert rep["tracking_rms_m"] == pytest.approx(6e-6 / np.sqrt(6))   # one leg of six
+
+
+def test_the_footprint_does_not_grow_with_the_ticks():
+    a = aggregate(series_capacity=8)
+    for k in range(40):
+        a.telemetry(rows(range(k * 1000, (k + 1) * 1000), late={k * 1000 + 7: 1_200_000}))
+    assert a.series.n <= 8 and a.series.merges >= 2
+    assert a.series.rows["ticks"].sum() == 40_000 - 1000   # the last interval still open
+    assert a.ticks == 40_000 and a.n_events == 40
