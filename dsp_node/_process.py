@@ -237,7 +237,10 @@ def _serve(args, stop: _Stop, config, dpram) -> int:
         finally:
             gc.enable()
             gc.unfreeze()
-        if why == "orphaned" or stop.orphaned:
+        if why == "orphaned" and loop.pc_lost_active and not stop.orphaned:
+            print("spm dsp: the PC vanished mid-run and none came back within "
+                  "supervisor.orphan_timeout_s: stopping by itself", file=sys.stderr)
+        elif why == "orphaned" or stop.orphaned:
             print("spm dsp: no PC and no launcher left: stopping by itself", file=sys.stderr)
         elif why == "peer_corrupt":
             print(f"spm dsp: PEER_CORRUPT: {loop.corrupt}; stopped in control, the segment "

@@ -69,8 +69,8 @@ def test_killed_pc_makes_the_dsp_stop_by_itself(repo_root, orphan_s):
         # heartbeat timeout (1 s) + orphan timeout + the controlled stop: well inside 10 s
         out, err = dsp.communicate(timeout=10)
         took = time.monotonic() - killed
-        assert dsp.returncode == 0, err
-        assert "stopping by itself" in err
+        assert dsp.returncode == 1, err        # a self-stop on a lost peer is not a request
+        assert "the PC vanished mid-run" in err and "stopping by itself" in err
         assert took < 10
         assert not os.path.exists(segment_path(instance))
     finally:
