@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pc_host.report._envelope import envelope
 from pc_host.report._metrics import perturbation
 from pc_host.report._offline import Offline, recompute
 from pc_host.report._report import tracking_mask, trajectory_time_offset
@@ -28,11 +29,26 @@ _LEGS = leg_names("leg ")
 _ZERO_COMMAND = 1e-7
 
 
+# inches: fixed margins (left for the tick labels and the y label, top for a two-line
+# title, bottom for the x label) and gaps between axes. matplotlib's constrained layout
+# measured every label's extent twice more per save: 2.7 x the time of the figure itself.
+_MARGINS_IN = {"left": 0.85, "right": 0.15, "top": 0.75, "bottom": 0.5}
+_GAP_IN = {"h": 0.3, "w": 1.05}
+
+
 def _figure(rows: int, cols: int = 1, height: float = 2.0, width: float = 9.0,
             sharex: bool = True):
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(width, 0.8 + height * rows), layout="constrained")
+    h_in = 0.8 + height * rows
+    fig = Figure(figsize=(width, h_in))
+    m = _MARGINS_IN
+    axes_h = (h_in - m["top"] - m["bottom"]) / rows
+    axes_w = (width - m["left"] - m["right"]) / cols
+    fig.subplots_adjust(left=m["left"] / width, right=1 - m["right"] / width,
+                        bottom=m["bottom"] / h_in, top=1 - m["top"] / h_in,
+                        hspace=(_GAP_IN["h"] + (0 if sharex else 0.35)) / axes_h,
+                        wspace=_GAP_IN["w"] / axes_w)
     axes = fig.subplots(rows, cols, sharex=sharex, squeeze=False)
     for ax in axes.flat:
         ax.grid(True, alpha=0.3)
@@ -61,8 +77,9 @@ def _fig3(run, off, rows, t, xlabel):
     labels = ("M: row norm ||dM_j|| / ||M_j||", "V: |dV_j| / RMS total force of leg j",
               "G: |dG_j| / max_k |G_k|")
     for ax, key, label in zip(axes[:, 0], ("m", "v", "g"), labels):
+        te, ye = envelope(t[at], series[key])
         for j in range(6):
-            ax.plot(t[at], series[key][:, j], lw=0.6, label=_LEGS[j])
+            ax.plot(te, ye[:, j], lw=0.6, label=_LEGS[j])
         ax.set_ylabel("perturbation (%)")
         ax.set_title(label, fontsize=9, loc="left")
     axes[0, 0].legend(ncol=6, fontsize=7, loc="upper right")
@@ -80,15 +97,18 @@ def _fig4(run, off, rows, t, xlabel):
     true_err = np.where(truth[:, None], tel["true_pose_m_rad"][rows] - cmd, np.nan)
     enc_err = off.pose_enc[rows] - cmd
     fig, axes = _figure(6, 2, height=1.5, width=11)
+    tc, cmd_e = envelope(t, cmd)
+    te, true_e = envelope(t, true_err)
+    _, enc_e = envelope(t, enc_err)
     for i, axis in enumerate(POSE_AXES):
         (kc, uc), (ke, ue) = POSE_DISPLAY[i], POSE_ERROR_DISPLAY[i]
-        axes[i, 0].plot(t, kc * cmd[:, i], lw=0.8, color="k")
+        axes[i, 0].plot(tc, kc * cmd_e[:, i], lw=0.8, color="k")
         if not np.nanmax(np.abs(cmd[:, i]), initial=0.0) > _ZERO_COMMAND:
             axes[i, 0].set_ylim(-1.0, 1.0)     # a zero command, not its FK round-off
         axes[i, 0].set_ylabel(f"{axis} ({uc})")
         if truth.any():
-            axes[i, 1].plot(t, ke * true_err[:, i], lw=0.6, label="true pose")
-        axes[i, 1].plot(t, ke * enc_err[:, i], lw=0.6, ls="--", label="FK of encoders")
+            axes[i, 1].plot(te, ke * true_e[:, i], lw=0.6, label="true pose")
+        axes[i, 1].plot(te, ke * enc_e[:, i], lw=0.6, ls="--", label="FK of encoders")
         axes[i, 1].set_ylabel(f"error {axis} ({ue})")
     axes[0, 0].set_title("command", fontsize=9)
     axes[0, 1].set_title("tracking error (pose - command)", fontsize=9)
@@ -108,7 +128,8 @@ def _fig5(run, report, rows, t, xlabel):
     ax.axhspan(-s_o, s_o, color="tab:green", alpha=0.12, label=f"boundary layer +-{s_o:g} m/s")
     ax.axhline(s_o, color="tab:green", lw=0.8, ls="--")
     ax.axhline(-s_o, color="tab:green", lw=0.8, ls="--")
-    ax.plot(t, s, lw=0.6, color="tab:blue", label=f"s = e_dot + lambda e, {_LEGS[j]}")
+    ax.plot(*envelope(t, s), lw=0.6, color="tab:blue",
+            label=f"s = e_dot + lambda e, {_LEGS[j]}")
     ax.set_ylabel("sliding function s (m/s)")
     ax.set_xlabel(xlabel)
     ax.legend(fontsize=8, loc="upper right")
@@ -124,8 +145,8 @@ def _fig6(run, off, report, rows, t, xlabel):
     u = run.telemetry["feedback"]["u_n"][rows, j]
     fig, axes = _figure(1, height=3.5)
     ax = axes[0, 0]
-    ax.plot(t, u, lw=0.7, label="control force u (after the limit)")
-    ax.plot(t, off.feedforward_n[rows, j], lw=0.7, ls="--",
+    ax.plot(*envelope(t, u), lw=0.7, label="control force u (after the limit)")
+    ax.plot(*envelope(t, off.feedforward_n[rows, j]), lw=0.7, ls="--",
             label="nominal feed-forward M l_dd_d + V + G (model used)")
     ax.set_ylabel(f"force of {_LEGS[j]} (N)")
     ax.set_xlabel(xlabel)
@@ -143,8 +164,8 @@ def _timing(run):
     fig, axes = _figure(1, 3, height=3.0, width=12, sharex=False)
     for ax, key, what in ((axes[0, 0], "lateness_ns", "tick lateness"),
                           (axes[0, 1], "exec_ns", "DSP compute (read -> write)")):
-        us = st[key] * 1e-3
-        ax.hist(us, bins=100, log=True)
+        # stepfilled: one polygon, where the default bars draw 100 patches
+        ax.hist(st[key] * 1e-3, bins=100, log=True, histtype="stepfilled")
         ax.set_xlabel(f"{what} (us)")
         ax.set_ylabel("ticks")
     ages, counts = np.unique(st["model_age_ticks"][pc_model_rows(run.telemetry)],

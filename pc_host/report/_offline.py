@@ -52,16 +52,26 @@ def _commanded_poses(config: Config, l_d: np.ndarray) -> np.ndarray:
     return out
 
 
+# Rows of DYNAMICS records computed at a time: the records (~0.5 kB a row) are a scratch
+# copied into the result's arrays, never a whole run's worth.
+_CHUNK_ROWS = 4096
+
+
 def _models(config: Config, l_m: np.ndarray, l_dot: np.ndarray, ticks: np.ndarray):
     pc = PcCycle(config.machine, config.kinematics,
                  np.asarray(config.hal.homing.reference_pose, float))
-    rec = np.zeros(len(l_m), DYNAMICS)
-    for i in range(len(l_m)):
-        pc.step_into(l_m[i], l_dot[i], rec[i, ...], int(ticks[i]))
-    bad = rec["valid"] == 0
-    pose, m, v, g = (rec[k].copy() for k in ("pose_m_rad", "m_kg", "v_n", "g_n"))
-    for a in (pose, m, v, g):
-        a[bad] = np.nan
+    n = len(l_m)
+    pose, v, g = (np.empty((n, 6)) for _ in range(3))
+    m = np.empty((n, 6, 6))
+    rec = np.zeros(min(n, _CHUNK_ROWS), DYNAMICS)
+    for a in range(0, n, _CHUNK_ROWS):
+        b = min(n, a + _CHUNK_ROWS)
+        for i in range(a, b):
+            pc.step_into(l_m[i], l_dot[i], rec[i - a, ...], int(ticks[i]))
+        part, bad = rec[:b - a], rec["valid"][:b - a] == 0
+        for out, key in ((pose, "pose_m_rad"), (m, "m_kg"), (v, "v_n"), (g, "g_n")):
+            out[a:b] = part[key]
+            out[a:b][bad] = np.nan
     return pose, m, v, g
 
 
