@@ -56,6 +56,21 @@ class FloorBlock:
         return d
 
 
+def merge_block(block: FloorBlock, total: np.ndarray | None) -> np.ndarray | None:
+    """Add ``block``'s histogram into ``total`` (a recorder row; None: a new one) and drop
+    it from the block, which keeps its figures only; the total. A block's row is 221 kB:
+    kept per block they were what grew (47 MB in a 10 min soak of 150 blocks)."""
+    from pc_host.soak._aggregate import merge_row
+
+    if block.row is None:
+        return total
+    if total is None:
+        total = empty_row()
+    merge_row(total, block.row)
+    block.row = None
+    return total
+
+
 def tool_available() -> str | None:
     """The cyclictest on PATH, or None."""
     return shutil.which(CYCLICTEST)

@@ -70,21 +70,14 @@ def _log_axes(ax, xlabel: str) -> None:
     ax.set_ylabel("ticks")
 
 
-def _timing_figure(aggregate, floors):
-    from pc_host.soak._aggregate import merge_row
-    from pc_host.soak._hist import empty_row
-
+def _timing_figure(aggregate, floor_row):
     fig, axes = _figure(1, 2, height=3.5, width=12)
     ax = axes[0, 0]
     _binned(ax, aggregate.total["lateness_raw_ns"], "servo, as logged", lw=1.6, alpha=0.6)
     _binned(ax, aggregate.total["lateness_ns"], "servo, corrected for coordinated omission",
             lw=0.8, color="k")
-    rows = [f.row for f in floors if f.row is not None]
-    if rows:
-        total = empty_row()
-        for r in rows:
-            merge_row(total, r)
-        _binned(ax, total, "floor (cyclictest, between repetitions)", lw=0.8)
+    if floor_row is not None:
+        _binned(ax, floor_row, "floor (cyclictest, between repetitions)", lw=0.8)
     _log_axes(ax, "tick lateness (us)")
     ax.legend(fontsize=7)
     _binned(axes[0, 1], aggregate.total["exec_ns"], "DSP compute", lw=0.8)
@@ -180,6 +173,9 @@ def markdown(summary: dict) -> str:
              f"{len(reps['held_or_faulted'])}."]
     for h in reps["held_or_faulted"]:
         lines.append(f"- repetition {h['index']}: {h['outcome']}")
+    for between in reps.get("faults_between", ()):
+        lines.append(f"- the DSP was found in FAULT after the {between['after']} "
+                     f"({between['at_s']:.0f} s): cleared with STOP")
     lines += ["", "## Timing of the DSP loop", "",
               f"{t['ticks']:,} ticks logged; {t['missed_deadlines']:,} deadlines missed; "
               f"{t['stalls_over_1ms']:,} stalls >= 1 ms, {t['stalls_over_10ms']:,} >= 10 ms; "
@@ -220,13 +216,15 @@ def markdown(summary: dict) -> str:
               f"{_us(pc['cycle_ns_max'])} us. CPU share (psutil, over the soak): DSP "
               f"{_num(res['dsp']['cpu_share'], '{:.1%}')}, PC "
               f"{_num(res['pc']['cpu_share'], '{:.1%}')}.",
-              "", "## Resources", "", "| process | RSS | rise after 1 min (MB) | slope (MB/h) "
-              "| descriptors |", "|---|---|---|---|---|"]
+              "", "## Resources", "",
+              "| process | RSS | rise of the lows after 1 min (MB) | slope (MB/h) | descriptors |",
+              "|---|---|---|---|---|"]
     for who in ("dsp", "pc"):
         r, d = res[who]["rss"], res[who]["fds"]
         lines.append(f"| {who.upper()} | {r['verdict']} | {_num(r.get('rise_mb'), '{:.2f}')} "
                      f"| {_num(r.get('slope_mb_per_hour'), '{:.2f}')} | {d['verdict']} "
-                     f"({d.get('first', '-')} .. {d.get('max', '-')}) |")
+                     f"(lows {d.get('low_early', '-')} -> {d.get('low_late', '-')}, max "
+                     f"{d.get('max', '-')}) |")
     lines += ["", "![resources](soak_resources.png)", "", "## Tracking", "",
               f"Verdict: {tr['verdict']}"]
     if "first_rms_m" in tr:
@@ -237,15 +235,15 @@ def markdown(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def write_markdown(folder: Path, summary: dict, aggregate, floors=()) -> list[str]:
-    """report.md and (with an aggregate) the figures; the file names written. ``floors``:
-    the FloorBlocks (their histograms beside the servo's)."""
+def write_markdown(folder: Path, summary: dict, aggregate, floor_row=None) -> list[str]:
+    """report.md and (with an aggregate) the figures; the file names written.
+    ``floor_row``: the floor's merged histogram (beside the servo's; None: none)."""
     folder = Path(folder)
     names = [REPORT_FILE]
     (folder / REPORT_FILE).write_text(markdown(summary), encoding="utf-8")
     if aggregate is None:
         return names
-    figs = (_timing_figure(aggregate, floors),
+    figs = (_timing_figure(aggregate, floor_row),
             _intervals_figure(summary["series"]), _resources_figure(summary["series"]),
             _tracking_figure(summary["repetitions"]["list"]))
     for name, fig in zip(FIGURES, figs):

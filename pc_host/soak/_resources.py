@@ -43,21 +43,31 @@ class Sampler:
 
 def growth(t_s: np.ndarray, values: np.ndarray, settle_s: float = SETTLE_S) -> dict | None:
     """How ``values`` (n,) sampled at ``t_s`` (n,) s grew after ``settle_s``: the first
-    value after it, the largest, the rise (largest - first), the least-squares slope per
-    hour; None with fewer than two samples after it (negative values: not sampled)."""
+    value after it, the largest, the last, the least-squares slope per hour, and the rise:
+    the lowest of the last quarter of the samples minus the lowest of the first; None
+    with fewer than two samples after it (negative values: not sampled).
+
+    Why the lows: the samples fall at any phase of a repetition (a PC host's sockets and
+    buffers are there during one and gone in the floor block after it), so the first and
+    the largest sample differ by what one repetition holds; a leak raises every sample,
+    the lows with them."""
     ok = (t_s >= settle_s) & (values >= 0)
     t, v = t_s[ok], values[ok].astype(float)
     if len(t) < 2:
         return None
     slope = float(np.polyfit(t, v, 1)[0]) * 3600.0 if np.ptp(t) > 0 else 0.0
+    q = max(1, len(v) // 4)
+    low_early, low_late = float(v[:q].min()), float(v[-q:].min())
     return {"samples": int(len(t)), "from_s": float(t[0]), "to_s": float(t[-1]),
             "first": float(v[0]), "max": float(v.max()), "last": float(v[-1]),
-            "rise": float(v.max() - v[0]), "slope_per_hour": slope}
+            "low_early": low_early, "low_late": low_late, "rise": low_late - low_early,
+            "slope_per_hour": slope}
 
 
 def rss_verdict(g: dict | None) -> dict:
     """"no growth" if the RSS rose by at most RSS_MB_PER_HOUR an hour after the first
-    minute (at least that much allowed for a shorter soak); ``g`` from :func:`growth`."""
+    minute (at least that much allowed for a shorter soak): the rise of the lows,
+    :func:`growth`'s ``g``."""
     if g is None:
         return {"verdict": "not measured (the soak was shorter than its first minute)"}
     hours = max(1.0, (g["to_s"] - g["from_s"]) / 3600.0)
@@ -68,8 +78,10 @@ def rss_verdict(g: dict | None) -> dict:
 
 
 def fd_verdict(g: dict | None) -> dict:
-    """"no growth" if no descriptor was left open after the first minute."""
+    """"no growth" if no descriptor was left open after the first minute: the later
+    last quarter's low no higher than the first's (:func:`growth`)."""
     if g is None:
         return {"verdict": "not measured (the soak was shorter than its first minute)"}
-    return {"verdict": "no growth" if g["max"] <= g["first"] else "GROWTH",
-            "first": int(g["first"]), "max": int(g["max"]), "last": int(g["last"])}
+    return {"verdict": "no growth" if g["rise"] <= 0 else "GROWTH",
+            "first": int(g["first"]), "max": int(g["max"]), "last": int(g["last"]),
+            "low_early": int(g["low_early"]), "low_late": int(g["low_late"])}

@@ -28,7 +28,7 @@ from pc_host.run import DspProcess, Tee
 from pc_host.run._meta import run_meta
 from pc_host.runlog import CONFIG_FILE, RunLog
 from pc_host.soak._aggregate import SoakAggregate
-from pc_host.soak._floor import run_block, tool_available
+from pc_host.soak._floor import merge_block, run_block, tool_available
 from pc_host.soak._hist import IntervalLog, warm_up
 from pc_host.soak._resources import Sampler
 from shared.clock import now_ns
@@ -108,9 +108,11 @@ class Soak:
         self._stop = False
         self._host: PcHost | None = None
         self.aggregate: SoakAggregate | None = None
-        self.floors: list = []
+        self.floors: list = []              # FloorBlocks, their figures only
+        self.floor_row = None               # their histograms merged (a recorder row)
         self.t0_ns = self.end_ns = self.hard_end_ns = 0
-        self._phase = "starting"
+        self._phase = "start"
+        self.faults_between: list[dict] = []   # a FAULT found between repetitions: when
 
     def request_stop(self) -> None:
         self._stop = True
@@ -174,6 +176,8 @@ class Soak:
             summary = write_soak(self.folder, config=config, trajectory=self.trajectory,
                                  settings=s, aggregate=self.aggregate, floors=self.floors,
                                  dsp_timing=dsp.timing(), outcome=outcome,
+                                 faults_between=self.faults_between,
+                                 floor_row=self.floor_row,
                                  started=started, stopped=self._stop,
                                  wall_s=(end - self.t0_ns) * 1e-9 if self.t0_ns else 0.0)
         return summary
@@ -199,6 +203,10 @@ class Soak:
             t = time.perf_counter()
             # A repetition that runs on far past the end (held long, a slow stop) is ended.
             self.hard_end_ns = self.end_ns + int(max(60.0, 2 * last_wall_s) * 1e9)
+            # Cleared before each repetition, not only after: the DSP idling through a floor
+            # block can fault too (its board watchdog when a stall outlasts it), and the
+            # next repetition's RUN would be refused (8 of 150 in a soak at load 13-16).
+            self._clear_fault(between=True)
             self._repetition(index, dsp)
             last_wall_s = time.perf_counter() - t
             if not dsp.running():
@@ -245,13 +253,19 @@ class Soak:
                 "stopped": self._stop or now_ns() >= self.hard_end_ns})
             self.log(f"repetition {index}: {outcome}")
 
-    def _clear_fault(self) -> None:
+    def _clear_fault(self, between: bool = False) -> None:
         """A DSP left in FAULT is cleared with STOP (FAULT -> IDLE), as a PC that finds it
-        so does; the fault was recorded with its repetition."""
+        so does. After a repetition the fault was recorded with it; ``between`` (before
+        the next one) it is recorded in ``faults_between``."""
         host = PcHost(self.config, self.trajectory)
         try:
             host.attach()
             if host.dpram.peer_state() == ServoState.FAULT:
+                if between:
+                    self.log(f"the DSP was found in FAULT after the {self._phase}: "
+                             "cleared with STOP")
+                    self.faults_between.append({"after": self._phase,
+                                                "at_s": (now_ns() - self.t0_ns) * 1e-9})
                 host.command(Command.STOP)
         except SpmError as exc:
             self.log(f"clearing the DSP's FAULT failed: {exc}")
@@ -270,6 +284,7 @@ class Soak:
         self.floors.append(block)
         if block.row is not None:
             floor_log.write(block.row, (t0 - self.t0_ns) * 1e-9, (now_ns() - self.t0_ns) * 1e-9)
+        self.floor_row = merge_block(block, self.floor_row)    # the fixed footprint
         self.aggregate.poll(now_ns())
         self.report_progress()
 

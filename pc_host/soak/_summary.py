@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from pc_host.soak._aggregate import HISTOGRAMS
-from pc_host.soak._hist import at_least, empty_row, quantiles_of
+from pc_host.soak._hist import at_least, quantiles_of
 from pc_host.soak._resources import fd_verdict, growth, rss_verdict
 from pc_host.soak._series import FIELDS
 from shared.latency import rate_ratio
@@ -36,14 +36,10 @@ def _ratio(a: float, b: float) -> float | None:
     return a / b if b else None
 
 
-def _floor_block(floors, cyclictest: str | None) -> dict:
-    from pc_host.soak._aggregate import merge_row
-
+def _floor_block(floors, cyclictest: str | None, row) -> dict:
+    """The floor's figures from its blocks and ``row``, their merged histogram (None: the
+    tool gave none)."""
     tools = sorted({f.tool for f in floors})
-    row = empty_row()
-    rows = [f.row for f in floors if f.row is not None]
-    for r in rows:
-        merge_row(row, r)
     out = {
         "tool": ", ".join(tools) or None,
         "cyclictest": cyclictest,
@@ -57,7 +53,7 @@ def _floor_block(floors, cyclictest: str | None) -> dict:
         "stalls_over_10ms": int(sum(f.over_10ms for f in floors)),
         "max_ns": int(max([f.max_ns for f in floors], default=0)),
         "p99_ns_by_block": [int(f.p99_ns) for f in floors],
-        "lateness_ns": quantiles_of(row) if rows else None,
+        "lateness_ns": quantiles_of(row) if row is not None else None,
     }
     return out
 
@@ -157,14 +153,19 @@ def _merged_pc(reps: list[dict]) -> dict:
 
 
 def soak_summary(*, config, trajectory, settings, aggregate, floors, dsp_timing,
-                 outcome: str, started: float, stopped: bool, wall_s: float) -> dict:
-    """soak.json's contents (plain values: the caller makes them JSON-safe)."""
+                 outcome: str, started: float, stopped: bool, wall_s: float,
+                 faults_between: list | None = None, floor_row=None) -> dict:
+    """soak.json's contents (plain values: the caller makes them JSON-safe).
+    ``faults_between``: [{"after": phase, "at_s"}] each FAULT the DSP was found in between
+    repetitions (cleared with STOP; it makes the soak not clean); ``floor_row``: the floor
+    blocks' histograms merged (a recorder row, None if the tool gave none)."""
+    faults_between = list(faults_between or ())
     a = aggregate
     reps = a.repetitions if a else []
     held = [{"index": r["index"], "outcome": r["outcome"], "state": r["state"],
              "faults": r["faults"]} for r in reps if r["exit_code"] != 0 and not r["stopped"]]
     series = a.series.rows if a else np.zeros(0, [(n, d) for n, d, _ in FIELDS])
-    floor = _floor_block(floors, settings.cyclictest)
+    floor = _floor_block(floors, settings.cyclictest, floor_row)
     ticks = a.ticks if a else 0
     timing = {"ticks": ticks, "missed_deadlines": a.overruns if a else 0,
               "stalls_over_1ms": a.stalls if a else 0,
@@ -175,7 +176,8 @@ def soak_summary(*, config, trajectory, settings, aggregate, floors, dsp_timing,
     timing["events"] = _events(a) if a else None
     timing["dsp"] = dsp_timing
     done = [r for r in reps if r["exit_code"] == 0 and not r["stopped"]]
-    exit_code = 0 if (outcome == "done" and not held and reps and not stopped) else 1
+    exit_code = 0 if (outcome == "done" and not held and not faults_between and reps
+                      and not stopped) else 1
     return {
         "soak_version": SOAK_VERSION,
         "soak": {"trajectory": trajectory.name, "plant": settings.plant, "log": settings.log,
@@ -187,7 +189,7 @@ def soak_summary(*, config, trajectory, settings, aggregate, floors, dsp_timing,
                  "design": DESIGN},
         "machine": {"cpus": os.cpu_count(), "loadavg_end": list(os.getloadavg())},
         "repetitions": {"count": len(reps), "complete": len(done), "held_or_faulted": held,
-                        "list": reps},
+                        "faults_between": faults_between, "list": reps},
         "timing": timing,
         "floor": floor,
         "versus_floor": _versus_floor(ticks, timing["missed_deadlines"],

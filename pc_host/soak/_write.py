@@ -28,7 +28,7 @@ def write_soak(folder: Path, *, aggregate, **facts) -> dict:
                                   "shape": list(rows.shape)}
         files.append(WORST_FILE)
     try:
-        files += write_markdown(folder, summary, aggregate, facts.get("floors", ()))
+        files += write_markdown(folder, summary, aggregate, facts.get("floor_row"))
     except Exception as exc:        # the figures are a view: soak.json must still be there
         summary["report_error"] = f"{type(exc).__name__}: {exc}"
     summary["files"] = sorted(files + [p.name for p in folder.glob("*.hlog")])

@@ -114,3 +114,34 @@ def test_the_footprint_does_not_grow_with_the_ticks():
     assert a.series.n <= 8 and a.series.merges >= 2
     assert a.series.rows["ticks"].sum() == 40_000 - 1000   # the last interval still open
     assert a.ticks == 40_000 and a.n_events == 40
+
+
+def _summary(a, **kw):
+    from types import SimpleNamespace
+
+    from pc_host.soak import SoakSettings
+    from pc_host.soak._summary import soak_summary
+    from shared.config import load_config
+
+    return soak_summary(config=load_config(), trajectory=SimpleNamespace(name="ptp"),
+                        settings=SoakSettings(duration_s=1.0), aggregate=a, floors=[],
+                        dsp_timing=None, outcome="done", started=0.0, stopped=False,
+                        wall_s=1.0, **kw)
+
+
+def test_a_fault_found_between_repetitions_is_listed_and_makes_the_soak_not_clean():
+    a = aggregate()
+    a.begin_repetition(1, {"track": [0, 10_000]})
+    a.telemetry(rows(range(100)))
+    a.end_repetition({"outcome": "completed", "exit_code": 0, "stopped": False,
+                      "state": "IDLE", "faults": []})
+    a.close(100 * P)
+    assert _summary(a)["soak"]["exit_code"] == 0
+    between = [{"after": "floor", "at_s": 12.0}]
+    s = _summary(a, faults_between=between)
+    assert s["soak"]["exit_code"] == 1 and s["repetitions"]["faults_between"] == between
+    assert s["repetitions"]["held_or_faulted"] == []     # no repetition is blamed for it
+    from pc_host.soak._report import markdown
+
+    text = markdown(s)
+    assert "found in FAULT after the floor (12 s)" in text and "Floor: " in text

@@ -10,7 +10,7 @@ import pytest
 
 from pc_host.cli._soak_cmd import duration
 from pc_host.soak import compare, flatten
-from pc_host.soak._floor import parse_cyclictest, run_block
+from pc_host.soak._floor import merge_block, parse_cyclictest, run_block
 from pc_host.soak._resources import fd_verdict, growth, rss_verdict
 from pc_host.soak._series import IntervalSeries, empty_interval
 from pc_host.soak._summary import _tracking
@@ -64,6 +64,22 @@ def test_growth_after_the_first_minute_decides_the_verdicts():
     assert rss_verdict(growth(t[:5], flat[:5]))["verdict"].startswith("not measured")
 
 
+def test_what_one_repetition_holds_is_not_growth_a_leak_is():
+    """Samples fall during repetitions and between them: the PC's descriptors and memory
+    come and go with each one; only a rise of the lows is growth."""
+    t = np.arange(0, 600, 10.0)
+    phase = (np.arange(len(t)) % 3 == 0)                  # a third of the samples between
+    fds = np.where(phase, 19, 25)
+    fds[6] = 19                                           # the first after 60 s: between
+    assert fd_verdict(growth(t, fds))["verdict"] == "no growth"
+    assert fd_verdict(growth(t, fds + (t > 300)))["verdict"] == "GROWTH"   # one left open
+    rss = np.where(phase, 230e6, 240e6)
+    assert rss_verdict(growth(t, rss))["verdict"] == "no growth"
+    leak = rss + (t - 60).clip(0) * 80e3                  # 0.33 MB a repetition of 4 s
+    v = rss_verdict(growth(t, leak))
+    assert v["verdict"] == "GROWTH" and v["rise_mb"] > 10
+
+
 def test_drift_compares_the_last_complete_repetition_with_the_first():
     reps = [{"exit_code": 0, "tracking_rms_m": v, "tracking_max_m": 2 * v}
             for v in (100e-6, 101e-6, 104e-6)]
@@ -99,3 +115,18 @@ def test_a_bad_duration_is_refused_naming_it(text):
 
     with pytest.raises(argparse.ArgumentTypeError, match="expected a duration"):
         duration(text)
+
+
+def test_floor_blocks_keep_their_figures_and_one_merged_histogram():
+    from pc_host.soak._hist import quantiles_of
+
+    doc = {"thread": {"0": {"histogram": {"12": 900, "40": 99}, "cycles": 1000,
+                            "max": 2500}}}
+    blocks, total = [], None
+    for _ in range(3):
+        blocks.append(parse_cyclictest(doc, 1.0, 1_000_000))
+        total = merge_block(blocks[-1], total)
+    assert all(b.row is None for b in blocks)        # no histogram kept per block
+    assert quantiles_of(total)["count"] == 3 * quantiles_of(
+        parse_cyclictest(doc, 1.0, 1_000_000).row)["count"]
+    assert merge_block(blocks[0], total) is total    # a block without a row adds nothing

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import json
 import os
+import re
 
 import numpy as np
+import psutil
 import pytest
 
 from shared.dpram import segment_path
@@ -33,7 +35,8 @@ def test_a_60_s_soak_repeats_the_trajectory_and_reports_beside_the_floor(tmp_pat
     code, out, err = finished(p, TIMEOUT_S)
     s = json.loads((folder / "soak.json").read_text())
     reps = s["repetitions"]
-    assert code == (0 if not reps["held_or_faulted"] else 1), out + err
+    clean = not reps["held_or_faulted"] and not reps["faults_between"]
+    assert code == (0 if clean else 1), out + err
     assert reps["count"] >= 3, out + err
     # every repetition completed or is named with its cause
     named = {h["index"] for h in reps["held_or_faulted"]}
@@ -50,7 +53,9 @@ def test_a_60_s_soak_repeats_the_trajectory_and_reports_beside_the_floor(tmp_pat
     assert "stall_rate_ratio" in s["versus_floor"]
     series = s["series"]
     assert min(series["dsp_rss_b"]) > 0 and min(series["pc_fds"]) > 0   # both sampled
-    assert s["tracking"]["verdict"] in ("no drift", "DRIFT")
+    # the verdict needs two complete repetitions: on a loaded machine they may all hold
+    assert s["tracking"]["verdict"] in (("no drift", "DRIFT") if reps["complete"] >= 2 else
+                                        ("not measured (fewer than two complete repetitions)",))
     for name in ("report.md", "soak_timing.png", "soak_intervals.png", "soak_resources.png",
                  "soak_tracking.png", "config.toml", "dsp.log"):
         assert (folder / name).is_file(), name
@@ -63,6 +68,8 @@ def test_a_60_s_soak_repeats_the_trajectory_and_reports_beside_the_floor(tmp_pat
         worst = np.load(folder / "worst_ticks.npy")
         assert worst.ndim == 2 and worst.shape[0] <= 16
     assert not os.path.exists(segment_path(instance))
+    dsp_pid = int(re.search(r"DSP ready \(pid (\d+)\)", out + err).group(1))
+    assert not psutil.pid_exists(dsp_pid) or psutil.Process(dsp_pid).status() == "zombie"
     p2 = spawn_cli("soak", "--compare", str(folder), str(folder))
     code2, out2, err2 = finished(p2, 60.0)
     assert code2 == 0, err2
