@@ -34,6 +34,7 @@ from shared.dynamics import delay_perturbation, summarise_forces
 # surface at the paper's 60 rad/s: an error left at the start has decayed by e^-6).
 TRANSIENT_S = 0.1
 PERCENTILES = (50.0, 90.0, 99.0)
+_PERTURBATION_ROWS = 8192     # rows of Fig. 3's percentages computed at a time
 
 
 def _rms(x: np.ndarray) -> list | None:
@@ -125,17 +126,24 @@ def perturbation(telemetry: np.ndarray, off: Offline, mask: np.ndarray) -> tuple
     """Fig. 3's percentages over the rows of ``mask`` whose model is known: (percentiles of
     each, the per-row series {"row", "m", "v", "g"} for the figure)."""
     rows = np.flatnonzero(mask & (off.model_row >= 0))
-    k = off.model_row[rows]
-    p = delay_perturbation((off.m_kg[k], off.v_n[k], off.g_n[k]),
-                           (off.m_kg[rows], off.v_n[rows], off.g_n[rows]))
     total = off.total_now_n[mask]
     total = total[np.all(np.isfinite(total), axis=1)]
     scale = np.sqrt(np.mean(total * total, axis=0)) if len(total) else np.full(6, np.nan)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        v_pct = 100.0 * np.abs(off.v_n[rows] - off.v_n[k]) / scale
+    m_pct, v_pct, g_pct = (np.empty((len(rows), 6)) for _ in range(3))
+    # In chunks of rows: the models gathered by row (M alone 288 B a row, twice) and
+    # delay_perturbation's differences were whole-run temporaries, 1.5 kB a row at the
+    # report's peak (91 MiB of a 60 s run).
+    for a in range(0, len(rows), _PERTURBATION_ROWS):
+        r = rows[a:a + _PERTURBATION_ROWS]
+        k = off.model_row[r]
+        p = delay_perturbation((off.m_kg[k], off.v_n[k], off.g_n[k]),
+                               (off.m_kg[r], off.v_n[r], off.g_n[r]))
+        m_pct[a:a + len(r)], g_pct[a:a + len(r)] = p.m_leg_pct, p.g_leg_pct
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v_pct[a:a + len(r)] = 100.0 * np.abs(off.v_n[r] - off.v_n[k]) / scale
     age = np.asarray(telemetry["status"]["model_age_ticks"])[rows].astype(float)
-    series = {"row": rows, "m": p.m_leg_pct, "v": v_pct, "g": p.g_leg_pct}
-    summary = {"m_row_pct": percentiles(p.m_leg_pct), "v_of_total_force_pct": percentiles(v_pct),
-               "g_pct": percentiles(p.g_leg_pct), "model_age_ticks": percentiles(age),
+    series = {"row": rows, "m": m_pct, "v": v_pct, "g": g_pct}
+    summary = {"m_row_pct": percentiles(m_pct), "v_of_total_force_pct": percentiles(v_pct),
+               "g_pct": percentiles(g_pct), "model_age_ticks": percentiles(age),
                "total_force_rms_n": scale.tolist()}
     return summary, series
