@@ -4,6 +4,8 @@ paper's experiment end to end, into a run folder with its report and figures."""
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
 
 from pc_host.cli._common import (
     Signals,
@@ -78,7 +80,7 @@ def run_realtime(args: argparse.Namespace) -> int:
             result = session.run()
     except Infeasible as e:
         return print_refusal(err, e, "spm run")
-    return _finish(out, err, result)
+    return _finish(out, err, result, config)
 
 
 def run_lockstep(args: argparse.Namespace) -> int:
@@ -97,12 +99,12 @@ def run_lockstep(args: argparse.Namespace) -> int:
             result.add_report(write_report)     # the bar gone first, as the run is
     except Infeasible as e:
         return print_refusal(err, e, "spm sim")
-    return _finish(out, err, result)
+    return _finish(out, err, result, config)
 
 
-def _finish(out, err, result) -> int:
+def _finish(out, err, result, config) -> int:
     if result.report is not None:
-        out.print(render_summary(result.report, result))
+        out.print(render_summary(result.report, result, config, _faults(result.folder)))
     else:
         err.print(f"the report could not be written: {result.report_error}")
     line = f"run folder: {result.folder}"
@@ -110,3 +112,11 @@ def _finish(out, err, result) -> int:
     if result.exit_code != 0:
         err.print(f"run not completed: {result.outcome}")
     return result.exit_code
+
+
+def _faults(folder: Path) -> list[str]:
+    """The DSP's latched fault and warning names at the end, from the run's run.json."""
+    try:
+        return list(json.loads((folder / "run.json").read_text()).get("faults", []))
+    except (OSError, ValueError, AttributeError):
+        return []

@@ -12,9 +12,9 @@ from pc_host.run import RunResult, render_summary
 from tests.pc_host.report.synthetic import N_APPROACH, TRACK_TICKS, synthetic_run
 
 
-def _text(report, result) -> str:
+def _text(report, result, config=None, faults=()) -> str:
     console = Console(file=io.StringIO(), width=120, color_system=None)
-    console.print(render_summary(report, result))
+    console.print(render_summary(report, result, config, faults))
     return console.file.getvalue()
 
 
@@ -54,3 +54,64 @@ def test_a_run_that_did_not_complete_says_why_and_lockstep_shows_no_lateness(con
     assert "NOT completed: the DSP went to HOLD" in text
     assert "lock-step (virtual time)" in text and "lateness" not in text
     assert "ticks/s of wall time" in text
+
+
+def test_each_force_is_read_against_its_limit_and_what_is_over_is_said(config, tmp_path):
+    """246 N RMS on leg 3 against the rated 240 N: flagged in its cell and in a line."""
+    u = np.full((N_APPROACH + TRACK_TICKS, 6), 100.0)
+    u[:, 2] = 246.0
+    run = synthetic_run(config, u_n=u, meta={"mode": "lockstep", "timing": {"wall_s": 1}})
+    text = _text(compute_report(run), RunResult(tmp_path, 0, "done"), config)
+    assert "peak 720" in text and "rated 240" in text and "1 count 2.08" in text
+    leg3 = next(line for line in text.splitlines() if "leg 3" in line)
+    assert leg3.count("!") == 1 and leg3.count("246 !") == 1    # the RMS; the peak < 720
+    assert "over: RMS force above the rated 240 N on leg 3 246 N" in text
+    assert "peak force above" not in text
+    within = synthetic_run(config, u_n=np.full_like(u, 100.0),
+                           meta={"mode": "lockstep", "timing": {"wall_s": 1}})
+    text = _text(compute_report(within), RunResult(tmp_path, 0, "done"), config)
+    assert "within: every leg's peak force below the drive's 720 N and its RMS below the " \
+           "rated 240 N" in text and "!" not in text
+
+
+def test_a_warning_is_not_shown_as_a_fault(config, tmp_path):
+    run = synthetic_run(config, meta={"mode": "lockstep", "timing": {"wall_s": 1}})
+    report = compute_report(run)
+    text = _text(report, RunResult(tmp_path, 0, "done"), config, ["MODEL_STALE"])
+    assert "faults: none; warnings (latched, the servo went on): MODEL_STALE" in text
+    text = _text(report, RunResult(tmp_path, 1, "FAULT"), config,
+                 ["SATURATION", "MODEL_STALE"])
+    assert "faults: SATURATION; warnings (latched, the servo went on): MODEL_STALE" in text
+
+
+def test_a_run_stopped_before_tracking_shows_the_phase_it_ran_not_dashes(config, tmp_path):
+    err = np.zeros((N_APPROACH // 2, 6))
+    err[:, 2] = 25e-6
+    run = synthetic_run(config, pose_error_true=err, pose_error_enc=err, n=N_APPROACH // 2,
+                        meta={"mode": "lockstep", "timing": {"wall_s": 1}})
+    text = _text(compute_report(run), RunResult(tmp_path, 1, "stopped on request"), config)
+    assert "the run stopped in the approach, before it tracked: the figures are the " \
+           "approach's" in text and "pose error over the approach" in text
+    z = next(line for line in text.splitlines() if line.startswith(("│ z ", "| z ")))
+    assert z.count("25.00") == 4
+
+
+def test_the_nominal_plants_figures_stand_beside_a_trajectory_they_were_measured_for(
+        config, tmp_path):
+    report = compute_report(synthetic_run(config, meta={"mode": "lockstep",
+                                                        "timing": {"wall_s": 1}}))
+    assert "nominal plant RMS" not in _text(report, RunResult(tmp_path, 0, "done"))
+    report["run"]["trajectory"] = "paper"
+    text = _text(report, RunResult(tmp_path, 0, "done"))
+    z = next(line for line in text.splitlines() if line.startswith(("│ z ", "| z ")))
+    assert "nominal plant RMS" in text and "15.94" in z
+
+
+def test_a_run_stopped_before_any_motion_shows_no_table(config, tmp_path):
+    run = synthetic_run(config, n=N_APPROACH // 2, meta={
+        "mode": "lockstep", "timing": {"wall_s": 1},
+        "phases": {"approach": [10_000, 10_099], "track": [10_100, 11_000]}})
+    text = _text(compute_report(run), RunResult(tmp_path, 1, "stopped on request"), config)
+    assert "no figures: the run stopped before any motion" in text
+    assert "pose error" not in text and "legs" not in text and " - " not in text.split(
+        "\n", 1)[1]
