@@ -13,6 +13,7 @@ from pc_host.cli._common import (
 )
 from pc_host.cli._console import stderr_console, stdout_console
 from pc_host.host import Infeasible, PcHost, Publisher
+from pc_host.run import fault_line
 from pc_host.trajectory import load_trajectory
 from shared.errors import StartupError
 
@@ -55,10 +56,12 @@ def run(args: argparse.Namespace) -> int:
 def phase_lines(r) -> str:
     """Each planned phase's ticks and how far it ran: its max |e| once complete; "stopped at
     tick N" and the max so far for the phase the run ended in (a figure of part of a phase
-    is not its result); "not reached" for those after."""
+    is not its result); "not reached" for those after; "no telemetry read" where the PC read
+    none (its max |e| would be a 0 it never measured)."""
     parts = []
     for name, (a, b) in r.phases.items():
-        e = f"{r.max_error_m.get(name, 0.0) * 1e3:.3f} mm"
+        known = r.telemetry_read > 0 and name in r.max_error_m
+        e = f"{r.max_error_m[name] * 1e3:.3f} mm" if known else "unknown: no telemetry read"
         if r.outcome == "done" or r.last_tick >= b:     # done: the end's ticks need no wait
             parts.append(f"{name} ticks {a}..{b} (max |e| {e})")
         elif r.last_tick >= a:
@@ -69,13 +72,29 @@ def phase_lines(r) -> str:
     return ", ".join(parts)
 
 
+def figure_lines(r) -> list[str]:
+    """The PC's figures, each one measured or said to be unknown and why (a DSP that faulted
+    before the run, or stopped beating, leaves some unmeasured: never a 0 as a result)."""
+    c, a = r.cycle_ns, r.model_age_ticks
+    looped = r.last_tick >= 0              # the run reached its loop: CPU and telemetry
+    cycle = (f"model cycle: {c['count']} models, median {c['p50'] / 1e3:.1f} us, p99 "
+             f"{c['p99'] / 1e3:.1f} us" if c.get("count") else
+             "model cycle: unknown (no model computed)")
+    age = (f"model age at the DSP: median {a['p50']}, p99 {a['p99']} ticks" if a.get("count")
+           else "model age at the DSP: unknown (no telemetry row of a running model read)")
+    cpu = f"CPU {100 * r.cpu_share:.1f} %" if looped else "CPU unknown (the run never looped)"
+    tel = (f"telemetry {r.telemetry_read} read, {r.telemetry_lost} lost since the attach"
+           if looped else "telemetry: none read")
+    return [f"{cycle}; {age}", f"{cpu}; {tel}"]
+
+
 def _render(out, err, r) -> None:
     out.print(f"phases: {phase_lines(r)}")
-    c, a = r.cycle_ns, r.model_age_ticks
-    out.print(f"model cycle: {c.get('count', 0)} models, median {c.get('p50', 0) / 1e3:.1f} us, "
-              f"p99 {c.get('p99', 0) / 1e3:.1f} us; model age at the DSP: median "
-              f"{a.get('p50', 0)}, p99 {a.get('p99', 0)} ticks; CPU {100 * r.cpu_share:.1f} %; "
-              f"telemetry {r.telemetry_read} read, {r.telemetry_lost} lost")
-    line = f"{r.outcome} (DSP {r.state}" + (f", faults {', '.join(r.faults)})" if r.faults
-                                             else ")")
-    (out if r.exit_code == 0 else err).print(("spm pc: " if r.exit_code else "") + line)
+    for line in figure_lines(r):
+        out.print(line)
+    if r.outcome.startswith("the DSP stopped (no heartbeat)"):
+        out.print(f"the DSP stopped beating after tick {r.last_tick}: the figures above are "
+                  f"up to the last telemetry it wrote; what it did after is unknown")
+    (out if r.exit_code == 0 else err).print(("spm pc: " if r.exit_code else "")
+                                             + f"{r.outcome} (DSP {r.state})")
+    out.print(fault_line(r.faults))

@@ -257,6 +257,7 @@ class PcHost:
         spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
         next_drain = next_status = next_alive = now_ns()
         cpu0, wall0 = time.process_time_ns(), time.perf_counter_ns()   # CPU per wall time
+        gone = False        # the DSP stopped beating: no STOP to wait for, its state unknown
         while True:
             due = cycle.next_due_ns()
             timeout = wake_ns if due is None else max(0, min(wake_ns, due - now_ns()))
@@ -281,7 +282,8 @@ class PcHost:
                 next_alive = now + seconds_to_ns(_LIVENESS_S)
                 if not dp.peer_alive(now):
                     self._ended("the DSP stopped (no heartbeat)", 1)
-                    return
+                    gone = True
+                    break
             if self._stop:
                 self._ended("stopped on request", 0)
                 break
@@ -289,8 +291,11 @@ class PcHost:
                 self._ended("done", 0)
                 break
         rep.cpu_share = (time.process_time_ns() - cpu0) / max(1, time.perf_counter_ns() - wall0)
-        self._finish()
-        rep.state = self._state_name()
+        if not gone:
+            self._finish()
+        rep.state = (f"state unknown, its last word {self._state_name()}" if gone
+                     else self._state_name())
+        # Also after a loss: the ring is in the segment, its rows up to the loss are there.
         self._drain(batch, age, errors, spans)
         rep.model_age_ticks = Quantiles.of(age).as_dict()
         rep.max_error_m = errors
