@@ -108,6 +108,9 @@ def selection_figures(config: Config, telemetry: np.ndarray, off: Offline,
         "leg_error_rms_m": _rms(fb["e_m"][mask]),
         "leg_error_max_m": _max_abs(fb["e_m"][mask]),
         "leg_error_true_rms_m": _rms((telemetry["true_l_m"] - sp["l_d_m"])[truth]),
+        # The measured legs' extremes, for the summary to read against the stroke.
+        "leg_length_min_m": np.min(fb["l_m"][mask], axis=0).tolist() if mask.any() else None,
+        "leg_length_max_m": np.max(fb["l_m"][mask], axis=0).tolist() if mask.any() else None,
         "sliding_inside_boundary_fraction": (
             np.mean(np.abs(s) <= config.control.s_o_mps, axis=0).tolist() if len(s) else None),
         "sliding_max_abs_mps": _max_abs(s),

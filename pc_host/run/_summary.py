@@ -5,8 +5,9 @@ beside what it is to be read against.
   where they were measured for that trajectory (docs/error-budget.md, docs/run-folder.md):
   what the departures of the default plant cost.
 - Per leg: |e| beside the encoder's count (the measurement's floor), the share inside the
-  boundary layer beside its width s_o, the peak force beside the drive's peak and the RMS
-  force beside its rated (continuous) force; what is over is flagged, and said in a line.
+  boundary layer beside its width s_o, the peak force beside the drive's peak, the RMS
+  force beside its rated (continuous) force, the measured length's range beside the stroke;
+  what is over is flagged, and said in a line.
 - The DSP's timing beside the machine's floor (a bare loop measured just before it).
 - Faults apart from warnings (``shared.servo_states.split_names``): a latched MODEL_STALE is
   a warning (the servo went on), not a fault of a completed run.
@@ -102,17 +103,19 @@ def _legs_table(figures: dict, report: dict, limits: dict) -> tuple[Table, list[
     say what is over."""
     table = Table(title="legs", title_justify="left")
     for col in ("leg", "|e| RMS um", "in layer %", "after start %", "peak N", "RMS N",
-                "chatter N"):
+                "chatter N", "length m"):
         table.add_column(col, justify="left" if col == "leg" else "right")
-    peak, rated, s_o, count = (limits.get(k) for k in ("peak_n", "rated_n", "s_o_mps",
-                                                         "count_m"))
+    peak, rated, s_o, count, stroke = (limits.get(k) for k in (
+        "peak_n", "rated_n", "s_o_mps", "count_m", "stroke_m"))
     table.add_row(Text("against", style="dim"),
                   Text("-" if count is None else f"1 count {count * 1e6:.2f}", style="dim"),
                   Text("-" if s_o is None else f"|s|<={s_o:g} m/s", style="dim"),
                   Text("100", style="dim"),
                   Text("-" if peak is None else f"peak {peak:g}", style="dim"),
                   Text("-" if rated is None else f"rated {rated:g}", style="dim"),
-                  Text("-", style="dim"), end_section=True)
+                  Text("-", style="dim"),
+                  Text("-" if stroke is None else f"stroke {stroke[0]:.3f}..{stroke[1]:.3f}",
+                       style="dim"), end_section=True)
     # The share after the start transient is the tracking's alone (phases do not have it).
     after = report.get("sliding_inside_boundary_fraction_after_transient") \
         if figures is report else None
@@ -121,11 +124,33 @@ def _legs_table(figures: dict, report: dict, limits: dict) -> tuple[Table, list[
     per_leg.append(after or [None] * 6)
     per_leg += [figures.get(k) or [None] * 6 for k in (
         "force_peak_n", "force_rms_n", "chattering_n")]
+    lo, hi = (figures.get(k) or [None] * 6 for k in ("leg_length_min_m", "leg_length_max_m"))
     for j, name in enumerate(leg_names("leg ")):
         e, inside, after, fpeak, frms, chat = (v[j] for v in per_leg)
         table.add_row(name, _num(e, 1e6, 2), _num(inside, 100, 2), _num(after, 100, 2),
-                      _cell(fpeak, peak, 1, 0), _cell(frms, rated, 1, 0), _num(chat, 1, 2))
-    return table, _over_lines(per_leg, peak, rated)
+                      _cell(fpeak, peak, 1, 0), _cell(frms, rated, 1, 0), _num(chat, 1, 2),
+                      _length_cell(lo[j], hi[j], stroke))
+    lines = _over_lines(per_leg, peak, rated)
+    outside = [f"leg {j + 1} {lo[j]:.4f}..{hi[j]:.4f} m" for j in range(6)
+               if stroke and _outside(lo[j], hi[j], stroke)]
+    if outside:
+        lines.insert(0, f"over: a leg beyond the stroke {stroke[0]:g}..{stroke[1]:g} m: "
+                        + ", ".join(outside))
+    return table, lines
+
+
+def _outside(lo, hi, stroke) -> bool:
+    return lo is not None and hi is not None and (lo < stroke[0] or hi > stroke[1])
+
+
+def _length_cell(lo, hi, stroke) -> Text:
+    """The leg's measured min..max, red with a '!' when it leaves the stroke."""
+    if lo is None or hi is None:
+        return Text("-")
+    text = f"{lo:.3f}..{hi:.3f}"
+    if stroke and _outside(lo, hi, stroke):
+        return Text(text + " !", style="bold red")
+    return Text(text)
 
 
 def _over_lines(per_leg, peak, rated) -> list[str]:
@@ -155,8 +180,10 @@ def _limits(report: dict, config) -> dict:
     if config is None:
         return {"peak_n": run.get("force_peak_limit_n"), "s_o_mps": run.get("s_o_mps")}
     a = config.actuator
+    g = config.geometry
     return {"peak_n": a.force_peak_n, "rated_n": a.force_rated_n,
-            "s_o_mps": config.control.s_o_mps, "count_m": a.metres_per_count}
+            "s_o_mps": config.control.s_o_mps, "count_m": a.metres_per_count,
+            "stroke_m": (g.leg_length_min_m, g.leg_length_max_m)}
 
 
 def _timing(report: dict, run: dict) -> list:

@@ -115,3 +115,17 @@ def test_a_run_stopped_before_any_motion_shows_no_table(config, tmp_path):
     assert "no figures: the run stopped before any motion" in text
     assert "pose error" not in text and "legs" not in text and " - " not in text.split(
         "\n", 1)[1]
+
+
+def test_each_legs_length_is_read_against_the_stroke(config, tmp_path):
+    report = compute_report(synthetic_run(config, meta={"mode": "lockstep",
+                                                        "timing": {"wall_s": 1}}))
+    lo, hi = report["leg_length_min_m"], report["leg_length_max_m"]
+    assert all(0.51 < a <= b < 0.71 for a, b in zip(lo, hi))     # the synthetic path's legs
+    text = _text(report, RunResult(tmp_path, 0, "done"), config)
+    assert "stroke 0.510..0.710" in text and "beyond the stroke" not in text
+    report["leg_length_max_m"][1] = 0.7100001                     # just over: flagged
+    text = _text(report, RunResult(tmp_path, 0, "done"), config)
+    leg2 = next(line for line in text.splitlines() if "leg 2" in line)
+    assert leg2.count("!") == 1 and "0.710 !" in leg2
+    assert f"over: a leg beyond the stroke 0.51..0.71 m: leg 2 {lo[1]:.4f}..0.7100 m" in text
