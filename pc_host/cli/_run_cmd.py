@@ -104,7 +104,9 @@ def run_lockstep(args: argparse.Namespace) -> int:
 
 def _finish(out, err, result, config) -> int:
     if result.report is not None:
-        out.print(render_summary(result.report, result, config, _faults(result.folder)))
+        meta = _run_json(result.folder)
+        whole = meta.get("duration_s") is None and not meta.get("step")
+        out.print(render_summary(result.report, result, config, meta.get("faults", []), whole))
     else:
         err.print(f"the report could not be written: {result.report_error}")
     line = f"run folder: {result.folder}"
@@ -114,9 +116,11 @@ def _finish(out, err, result, config) -> int:
     return result.exit_code
 
 
-def _faults(folder: Path) -> list[str]:
-    """The DSP's latched fault and warning names at the end, from the run's run.json."""
+def _run_json(folder: Path) -> dict:
+    """The run's run.json (the DSP's latched faults at the end, what was tracked); {} if it
+    cannot be read (the summary then says less, the folder has what there is)."""
     try:
-        return list(json.loads((folder / "run.json").read_text()).get("faults", []))
-    except (OSError, ValueError, AttributeError):
-        return []
+        meta = json.loads((folder / "run.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return meta if isinstance(meta, dict) else {}

@@ -103,19 +103,18 @@ def _legs_table(figures: dict, report: dict, limits: dict) -> tuple[Table, list[
     say what is over."""
     table = Table(title="legs", title_justify="left")
     for col in ("leg", "|e| RMS um", "in layer %", "after start %", "peak N", "RMS N",
-                "chatter N", "length m"):
+                "chatter N", "to stroke mm"):
         table.add_column(col, justify="left" if col == "leg" else "right")
     peak, rated, s_o, count, stroke = (limits.get(k) for k in (
         "peak_n", "rated_n", "s_o_mps", "count_m", "stroke_m"))
     table.add_row(Text("against", style="dim"),
-                  Text("-" if count is None else f"1 count {count * 1e6:.2f}", style="dim"),
-                  Text("-" if s_o is None else f"|s|<={s_o:g} m/s", style="dim"),
+                  Text("-" if count is None else f"count {count * 1e6:.2f}", style="dim"),
+                  Text("-" if s_o is None else f"s_o {s_o:g}", style="dim"),
                   Text("100", style="dim"),
                   Text("-" if peak is None else f"peak {peak:g}", style="dim"),
                   Text("-" if rated is None else f"rated {rated:g}", style="dim"),
                   Text("-", style="dim"),
-                  Text("-" if stroke is None else f"stroke {stroke[0]:.3f}..{stroke[1]:.3f}",
-                       style="dim"), end_section=True)
+                  Text("-" if stroke is None else "> 0", style="dim"), end_section=True)
     # The share after the start transient is the tracking's alone (phases do not have it).
     after = report.get("sliding_inside_boundary_fraction_after_transient") \
         if figures is report else None
@@ -144,11 +143,12 @@ def _outside(lo, hi, stroke) -> bool:
 
 
 def _length_cell(lo, hi, stroke) -> Text:
-    """The leg's measured min..max, red with a '!' when it leaves the stroke."""
-    if lo is None or hi is None:
+    """How close the leg came to either end of the stroke, mm (negative: beyond it, red with
+    a '!')."""
+    if lo is None or hi is None or not stroke:
         return Text("-")
-    text = f"{lo:.3f}..{hi:.3f}"
-    if stroke and _outside(lo, hi, stroke):
+    text = f"{min(lo - stroke[0], stroke[1] - hi) * 1e3:.1f}"
+    if _outside(lo, hi, stroke):
         return Text(text + " !", style="bold red")
     return Text(text)
 
@@ -220,10 +220,13 @@ def _timing(report: dict, run: dict) -> list:
     return parts
 
 
-def render_summary(report: dict, result, config=None, faults: Sequence[str] = ()) -> Group:
+def render_summary(report: dict, result, config=None, faults: Sequence[str] = (),
+                   whole: bool = True) -> Group:
     """Rich renderables: the outcome with the faults apart from the warnings, the pose
     errors (beside the nominal plant's where known), the legs against their limits (from
-    ``config``: the run's Config; None: those the report holds), the timing."""
+    ``config``: the run's Config; None: those the report holds), the timing. ``faults``:
+    the DSP's latched bits by name at the end; ``whole``: the run tracked the whole
+    trajectory as by default (no --duration, no --step), so the nominal figures apply."""
     run = report.get("run", {})
     ok = result.exit_code == 0
     title = (f"{run.get('trajectory', '?')} - {run.get('mode', '?')}, "
@@ -235,7 +238,9 @@ def render_summary(report: dict, result, config=None, faults: Sequence[str] = ()
         parts.append(Text(why, style="yellow"))
     if figures is None:
         return Group(*parts, *_timing(report, run))
-    nominal = NOMINAL_RMS.get(run.get("trajectory")) if figures is report else None
+    # The nominal figures are of the whole trajectory as tracked by default: not beside a
+    # part of it (--duration) or another reading of it (--step).
+    nominal = NOMINAL_RMS.get(run.get("trajectory")) if figures is report and whole else None
     legs, lines = _legs_table(figures, report, _limits(report, config))
     parts += [_pose_table(figures, over, nominal), legs]
     styles = {"over": "red", "within": "green"}

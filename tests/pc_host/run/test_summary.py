@@ -12,9 +12,9 @@ from pc_host.run import RunResult, render_summary
 from tests.pc_host.report.synthetic import N_APPROACH, TRACK_TICKS, synthetic_run
 
 
-def _text(report, result, config=None, faults=()) -> str:
+def _text(report, result, config=None, faults=(), whole=True) -> str:
     console = Console(file=io.StringIO(), width=120, color_system=None)
-    console.print(render_summary(report, result, config, faults))
+    console.print(render_summary(report, result, config, faults, whole))
     return console.file.getvalue()
 
 
@@ -62,7 +62,7 @@ def test_each_force_is_read_against_its_limit_and_what_is_over_is_said(config, t
     u[:, 2] = 246.0
     run = synthetic_run(config, u_n=u, meta={"mode": "lockstep", "timing": {"wall_s": 1}})
     text = _text(compute_report(run), RunResult(tmp_path, 0, "done"), config)
-    assert "peak 720" in text and "rated 240" in text and "1 count 2.08" in text
+    assert "peak 720" in text and "rated 240" in text and "count 2.08" in text
     leg3 = next(line for line in text.splitlines() if "leg 3" in line)
     assert leg3.count("!") == 1 and leg3.count("246 !") == 1    # the RMS; the peak < 720
     assert "over: RMS force above the rated 240 N on leg 3 246 N" in text
@@ -105,6 +105,8 @@ def test_the_nominal_plants_figures_stand_beside_a_trajectory_they_were_measured
     text = _text(report, RunResult(tmp_path, 0, "done"))
     z = next(line for line in text.splitlines() if line.startswith(("│ z ", "| z ")))
     assert "nominal plant RMS" in text and "15.94" in z
+    part = _text(report, RunResult(tmp_path, 0, "done"), whole=False)   # --duration, --step
+    assert "nominal plant" not in part
 
 
 def test_a_run_stopped_before_any_motion_shows_no_table(config, tmp_path):
@@ -123,9 +125,14 @@ def test_each_legs_length_is_read_against_the_stroke(config, tmp_path):
     lo, hi = report["leg_length_min_m"], report["leg_length_max_m"]
     assert all(0.51 < a <= b < 0.71 for a, b in zip(lo, hi))     # the synthetic path's legs
     text = _text(report, RunResult(tmp_path, 0, "done"), config)
-    assert "stroke 0.510..0.710" in text and "beyond the stroke" not in text
-    report["leg_length_max_m"][1] = 0.7100001                     # just over: flagged
+    assert "to stroke mm" in text and "beyond the stroke" not in text
+    report["leg_length_min_m"][1] = 0.52
+    report["leg_length_max_m"][1] = 0.71                          # exactly at the end: not over
     text = _text(report, RunResult(tmp_path, 0, "done"), config)
     leg2 = next(line for line in text.splitlines() if "leg 2" in line)
-    assert leg2.count("!") == 1 and "0.710 !" in leg2
-    assert f"over: a leg beyond the stroke 0.51..0.71 m: leg 2 {lo[1]:.4f}..0.7100 m" in text
+    assert "!" not in leg2 and leg2.rstrip(" │|").endswith("0.0")
+    report["leg_length_max_m"][1] = 0.7101                        # just over: flagged
+    text = _text(report, RunResult(tmp_path, 0, "done"), config)
+    leg2 = next(line for line in text.splitlines() if "leg 2" in line)
+    assert leg2.count("!") == 1 and "-0.1 !" in leg2
+    assert "over: a leg beyond the stroke 0.51..0.71 m: leg 2 0.5200..0.7101 m" in text
