@@ -164,3 +164,40 @@ def test_a_directory_or_socket_as_output_is_refused_by_name(tmp_path, capsys):
         assert main(["ik", "ptp:x=1mm,T=0.05", "-o", str(sock_path)]) == 2
     err = capsys.readouterr().err
     assert str(sock_path) in err and "Traceback" not in err
+
+
+# ---------------------------------------------------------------- every command, through main
+
+_POSITIONAL = {"ik": ["paper"], "check": ["paper"], "dynamics": ["paper"]}
+_BAD = st.one_of(st.sampled_from(["-1", "0", "nan", "inf", "-inf", "1e400", "1e12", "", "abc",
+                                  "1,5", "5e-324", "10 s"]),
+                 st.text(max_size=6), st.floats().map(repr))
+
+
+def _spm_options():
+    from tests.pc_host.test_cli_numbers import OPTIONS
+    return [o for o in OPTIONS if not o[0].startswith("python -m")]
+
+
+@FUZZ
+@given(option=st.sampled_from(_spm_options()), text=_BAD)
+def test_a_bad_number_to_any_command_is_exit_2_with_one_line_never_a_run(option, text):
+    """Through ``main`` as a user types it: a value its option refuses ends in argparse's
+    exit 2 with the option named, before anything runs (spm dsp never execs its DSP)."""
+    import argparse
+
+    cmd, flag, number, _ = option
+    try:
+        number.parse(text)
+    except argparse.ArgumentTypeError:
+        pass
+    else:
+        return                                  # a good value: test_cli_numbers' business
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        with pytest.raises(SystemExit) as exc:
+            main([*cmd.split(), f"{flag}={text}", *_POSITIONAL.get(cmd, [])])
+    assert exc.value.code == 2
+    lines = err.getvalue().strip().splitlines()
+    assert lines[-1].startswith(f"spm {cmd}: error: argument {flag}: found ")
+    assert "Traceback" not in err.getvalue()
