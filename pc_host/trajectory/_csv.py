@@ -19,15 +19,24 @@ SCHEMA = CsvSchema(required=("t", *POSE_AXES), groups=(RATE_COLUMNS, ACC_COLUMNS
 
 
 def _refuse_beyond(table: CsvTable, names: list[str], values: np.ndarray, how: str) -> None:
-    """TrajectoryError naming, for each column of ``values`` (N, len(names)) with a value
-    beyond its physical bound, its first such row, the value and the bound (``how`` says
-    where a derived value came from); one line a column."""
-    found = bound_problems(names, values)
-    if found:
-        raise TrajectoryError("\n".join(
-            f"{table.source}: row {table.lines[k]} (t = {float(table.columns['t'][k])!r} s), "
-            f"column {names[col]!r}: found {float(values[k, col])!r}{how}, expected "
-            f"{expected(names[col])}" for k, col in found))
+    """TrajectoryError naming, for each row with a value beyond its physical bound, its
+    first such column, the value and the bound (``how`` says where a derived value came
+    from), and how many more columns of that row are beyond theirs; one line a row (rows too
+    close in time make every derived column of a row nan: one cause, one line)."""
+    by_row: dict[int, list[int]] = {}
+    for k, col in bound_problems(names, values):
+        by_row.setdefault(k, []).append(col)
+    lines = []
+    for k, cols in sorted(by_row.items()):
+        col = cols[0]
+        more = (f" (and {len(cols) - 1} more column{'s' if len(cols) > 2 else ''} of this "
+                f"row: {', '.join(repr(names[c]) for c in cols[1:])})" if len(cols) > 1
+                else "")
+        lines.append(f"{table.source}: row {table.lines[k]} (t = "
+                     f"{float(table.columns['t'][k])!r} s), column {names[col]!r}: found "
+                     f"{float(values[k, col])!r}{how}, expected {expected(names[col])}{more}")
+    if lines:
+        raise TrajectoryError("\n".join(lines))
 
 
 class CsvTrajectory:

@@ -129,7 +129,10 @@ def test_check_rejects_csv_rows_too_close_for_finite_differences(tmp_path, capsy
     path.write_text("t,x,y,z,alpha,beta,gamma\n0,0,0,0,0,0,0\n1e-320,0.01,0,0,0,0,0\n"
                     "1,0,0,0,0,0,0\n")
     assert main(["check", str(path)]) == 2
-    assert "non-finite finite-difference derivatives" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err                   # one cause, one line
+    assert "row 2 (t = 0.0 s), column 'dx': found nan" in err and "rows too close in time" \
+        in err and "(and 11 more columns of this row: 'dy', " in err
 
 
 def test_spreadsheet_csv_with_byte_order_mark(tmp_path, capsys):
