@@ -17,7 +17,7 @@ from pc_host.dashboard._window import TickWindow, WindowStats
 from shared.clock import seconds_to_ticks
 from shared.names import leg_label
 from shared.records import N_LEGS, TELEMETRY
-from shared.servo_states import ServoState, fault_names, state_name
+from shared.servo_states import ServoState, split_names, state_name
 
 WINDOW_S = 1.0          # the span of the windowed figures (lateness, |e|, peak |u|)
 NEAR_LIMIT = 0.9        # a peak force at this share of the limit is flagged "near limit"
@@ -112,8 +112,11 @@ class DashboardState:
                     "before" if tick < start else "after")
         return name, min(1.0, max(0.0, (tick - start) / max(1, end - start)))
 
-    def faults(self) -> list[str]:
-        return [] if self.latest is None else fault_names(int(self.latest["feedback"]["faults"]))
+    def faults(self) -> tuple[list[str], list[str]]:
+        """(the faults, the warnings) latched in the latest row, by name: a warning
+        (MODEL_STALE, OVERRUN) is not shown as a fault."""
+        return (([], []) if self.latest is None
+                else split_names(int(self.latest["feedback"]["faults"])))
 
     def force_flags(self, w: WindowStats) -> list[str]:
         """Per leg: "AT LIMIT" (the law asked for the peak force or more), "near limit" (a
@@ -137,9 +140,12 @@ class DashboardState:
         else:
             state = int(self.latest["feedback"]["state"])
             t.append(state_name(state), style=_STATE_STYLE.get(state, "dim"))
-            faults = self.faults()
+            faults, warnings = self.faults()
             t.append("  faults: ")
             t.append(", ".join(faults) if faults else "none", style="bold red" if faults else "")
+            if warnings:
+                t.append("  warnings: ")
+                t.append(", ".join(warnings), style="yellow")
             t.append(f"  tick {self.tick()}")
         where = self.phase()
         if where is not None:
@@ -212,9 +218,10 @@ class DashboardState:
         if self.latest is None:
             return presence + "waiting for telemetry"
         w = self.window.stats()
-        faults = self.faults()
+        faults, warnings = self.faults()
         head = (f"{presence}{state_name(int(self.latest['feedback']['state']))} tick "
-                f"{self.tick()}" + (f" faults {','.join(faults)}" if faults else ""))
+                f"{self.tick()}" + (f" faults {','.join(faults)}" if faults else "")
+                + (f" warnings {','.join(warnings)}" if warnings else ""))
         where = self.phase()
         if where is not None:
             head += f" phase {where[0]} {100 * where[1]:.0f}%"

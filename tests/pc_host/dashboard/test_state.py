@@ -57,9 +57,14 @@ def test_a_fault_is_named_and_the_state_shown_by_name(config):
     word = int(Fault.FIFO_UNDERFLOW | Fault.MODEL_STALE)
     s.telemetry(rows(np.arange(10), state=ServoState.HOLD, faults=word))
     text = _text(s.render())
-    assert "HOLD" in text and "faults: MODEL_STALE, FIFO_UNDERFLOW" in text
+    assert "HOLD" in text and "faults: FIFO_UNDERFLOW  warnings: MODEL_STALE" in text
     assert "PC cycle -;" in text and "cycle p99 - |" in s.log_line()      # no PC status yet
-    assert "HOLD" in s.log_line() and "faults MODEL_STALE,FIFO_UNDERFLOW" in s.log_line()
+    assert "HOLD" in s.log_line() and "faults FIFO_UNDERFLOW warnings MODEL_STALE" \
+        in s.log_line()
+    s.telemetry(rows(np.arange(10, 20), faults=int(Fault.MODEL_STALE)))  # a warning alone
+    text = _text(s.render())
+    assert "faults: none  warnings: MODEL_STALE" in text
+    assert " faults " not in s.log_line() and "warnings MODEL_STALE" in s.log_line()
 
 
 def test_a_force_near_the_limit_is_flagged_and_one_at_it_more_so(config):
