@@ -136,3 +136,22 @@ def test_each_legs_length_is_read_against_the_stroke(config, tmp_path):
     leg2 = next(line for line in text.splitlines() if "leg 2" in line)
     assert leg2.count("!") == 1 and "-0.1 !" in leg2
     assert "over: a leg beyond the stroke 0.51..0.71 m: leg 2 0.5200..0.7101 m" in text
+
+
+def test_a_figure_exactly_at_its_limit_is_not_over(config, tmp_path):
+    """The boundaries: RMS exactly the rated 240 N and peak exactly the drive's 720 N are
+    within (the limits are what the drive may do); a hair above is over."""
+    u = np.full((N_APPROACH + TRACK_TICKS, 6), 100.0)
+    u[:, 2], u[:, 3] = 240.0, 720.0
+    run = synthetic_run(config, u_n=u, meta={"mode": "lockstep", "timing": {"wall_s": 1}})
+    text = _text(compute_report(run), RunResult(tmp_path, 0, "done"), config)
+    leg3 = next(line for line in text.splitlines() if "leg 3" in line)
+    leg4 = next(line for line in text.splitlines() if "leg 4" in line)
+    assert "!" not in leg3
+    assert leg4.count("!") == 1 and "720 !" in leg4        # its RMS 720 > 240; its peak not
+    assert "over: RMS force above the rated 240 N on leg 4 720 N" in text
+    assert "peak force above" not in text
+    u[:, 2] = 240.001
+    run = synthetic_run(config, u_n=u, meta={"mode": "lockstep", "timing": {"wall_s": 1}})
+    text = _text(compute_report(run), RunResult(tmp_path, 0, "done"), config)
+    assert "on leg 3 240 N, leg 4 720 N" in text
