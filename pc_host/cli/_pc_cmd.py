@@ -13,7 +13,7 @@ from pc_host.cli._common import (
 )
 from pc_host.cli._console import stderr_console, stdout_console
 from pc_host.host import Infeasible, PcHost, Publisher
-from pc_host.run import fault_line
+from pc_host.run._summary import fault_line
 from pc_host.trajectory import load_trajectory
 from shared.errors import StartupError
 

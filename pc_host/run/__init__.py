@@ -13,8 +13,8 @@ from pc_host.run._dsp_process import DspProcess
 from pc_host.run._folder import run_folder
 from pc_host.run._lockstep import LockstepRun
 from pc_host.run._realtime import RealtimeRun, RunResult
-from pc_host.run._summary import fault_line, render_summary
+from pc_host.run._summary import render_summary
 from pc_host.run._tee import Tee
 
 __all__ = ["DashboardSink", "DspProcess", "LockstepRun", "RealtimeRun", "RunResult", "Tee",
-           "fault_line", "render_summary", "run_folder"]
+           "render_summary", "run_folder"]
