@@ -165,8 +165,8 @@ def _over_lines(per_leg, peak, rated) -> list[str]:
             lines.append(f"over: {what} {limit:g} N on {', '.join(legs)}")
     known = [v for v in (*per_leg[3], *per_leg[4]) if v is not None]
     if known and not lines and peak is not None and rated is not None:
-        lines.append(f"within: every leg's peak force below the drive's {peak:g} N and its "
-                     f"RMS below the rated {rated:g} N")
+        lines.append(f"within: every leg's peak force at most the drive's {peak:g} N and its "
+                     f"RMS at most the rated {rated:g} N")
     inside = [v for v in per_leg[2] if v is not None and math.isfinite(v)]
     if inside and min(inside) < 1.0:
         lines.append(f"note: after the start transient a leg left the boundary layer "

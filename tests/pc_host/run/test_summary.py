@@ -70,8 +70,8 @@ def test_each_force_is_read_against_its_limit_and_what_is_over_is_said(config, t
     within = synthetic_run(config, u_n=np.full_like(u, 100.0),
                            meta={"mode": "lockstep", "timing": {"wall_s": 1}})
     text = _text(compute_report(within), RunResult(tmp_path, 0, "done"), config)
-    assert "within: every leg's peak force below the drive's 720 N and its RMS below the " \
-           "rated 240 N" in text and "!" not in text
+    assert "within: every leg's peak force at most the drive's 720 N and its RMS at most " \
+           "the rated 240 N" in text and "!" not in text
 
 
 def test_a_warning_is_not_shown_as_a_fault(config, tmp_path):
