@@ -4,6 +4,8 @@ paper's experiment end to end, into a run folder with its report and figures."""
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
 
 from pc_host.cli._common import (
     Signals,
@@ -78,7 +80,7 @@ def run_realtime(args: argparse.Namespace) -> int:
             result = session.run()
     except Infeasible as e:
         return print_refusal(err, e, "spm run")
-    return _finish(out, err, result)
+    return _finish(out, err, result, config)
 
 
 def run_lockstep(args: argparse.Namespace) -> int:
@@ -97,15 +99,17 @@ def run_lockstep(args: argparse.Namespace) -> int:
             result.add_report(write_report)     # the bar gone first, as the run is
     except Infeasible as e:
         return print_refusal(err, e, "spm sim")
-    return _finish(out, err, result)
+    return _finish(out, err, result, config)
 
 
-def _finish(out, err, result) -> int:
+def _finish(out, err, result, config) -> int:
     if result.folder is None:          # it never moved: nothing to report, no folder kept
         err.print(f"run not completed: {result.outcome}")
         return result.exit_code
     if result.report is not None:
-        out.print(render_summary(result.report, result))
+        meta = _run_json(result.folder)
+        whole = meta.get("duration_s") is None and not meta.get("step")
+        out.print(render_summary(result.report, result, config, meta.get("faults", []), whole))
     else:
         err.print(f"the report could not be written: {result.report_error}")
     line = f"run folder: {result.folder}"
@@ -113,3 +117,13 @@ def _finish(out, err, result) -> int:
     if result.exit_code != 0:
         err.print(f"run not completed: {result.outcome}")
     return result.exit_code
+
+
+def _run_json(folder: Path) -> dict:
+    """The run's run.json (the DSP's latched faults at the end, what was tracked); {} if it
+    cannot be read (the summary then says less, the folder has what there is)."""
+    try:
+        meta = json.loads((folder / "run.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return meta if isinstance(meta, dict) else {}
