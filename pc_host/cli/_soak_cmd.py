@@ -10,10 +10,16 @@ import time
 from pc_host.cli._common import Signals, config_from_args, print_refusal
 from pc_host.cli._console import stderr_console, stdout_console
 from shared import realtime
+from shared.config import Spec
+from shared.options import DURATION_MAX_S, NumberOption
 
 _UNITS = {"s": 1.0, "m": 60.0, "h": 3600.0}
 _DURATION = re.compile(r"^\s*(\d+(?:\.\d*)?)\s*([smh]?)\s*$")
 _PLAIN_S = 10.0          # a plain progress line this often when stdout is not a terminal
+INTERVAL = NumberOption("--interval", Spec(
+    "s", "the per-interval series' interval", gt=0, le=DURATION_MAX_S), "S")
+FLOOR_SHARE = NumberOption("--floor-share", Spec(
+    "", "the share of the soak's time the floor gets (dimensionless)", ge=0, le=0.9), "F")
 
 
 def duration(text: str) -> float:
@@ -49,10 +55,8 @@ def add_parser(subparsers, parents) -> None:
                    help="full: every repetition's run folder; decimated (default): "
                         "per-interval aggregates and the worst stalls' rows; none: "
                         "aggregates only")
-    p.add_argument("--interval", type=float, default=10.0, metavar="S",
-                   help="the per-interval series' interval, s (default 10)")
-    p.add_argument("--floor-share", type=float, default=0.2, metavar="F",
-                   help="the share of the soak's time the floor gets, 0 .. 0.9 (default 0.2)")
+    INTERVAL.add_to(p, default=10.0)
+    FLOOR_SHARE.add_to(p, default=0.2)
     p.add_argument("--no-telemetry", action="store_true", help="do not open zenoh")
     p.add_argument("--compare", nargs=2, metavar=("A", "B"), default=None,
                    help="compare two soak folders (nothing is run)")

@@ -195,9 +195,8 @@ def test_a_bad_number_to_any_command_is_exit_2_with_one_line_never_a_run(option,
         return                                  # a good value: test_cli_numbers' business
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        with pytest.raises(SystemExit) as exc:
-            main([*cmd.split(), f"{flag}={text}", *_POSITIONAL.get(cmd, [])])
-    assert exc.value.code == 2
+        code = main([*cmd.split(), f"{flag}={text}", *_POSITIONAL.get(cmd, [])])
+    assert code == 2
     lines = err.getvalue().strip().splitlines()
     assert lines[-1].startswith(f"spm {cmd}: error: argument {flag}: found ")
     assert "Traceback" not in err.getvalue()

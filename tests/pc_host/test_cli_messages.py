@@ -25,9 +25,8 @@ def test_a_second_config_file_is_refused_not_dropped(tmp_path, capsys):
     a, b = tmp_path / "a.toml", tmp_path / "b.toml"
     a.write_text("[platform]\nmass_kg = 50.0\n")
     b.write_text("")
-    with pytest.raises(SystemExit) as exc:
-        main(["config", "show", "--config", str(a), "--config", str(b)])
-    assert exc.value.code == 2
+    # spm's main returns argparse's exit code (it stops SystemExit: the signal mechanism)
+    assert main(["config", "show", "--config", str(a), "--config", str(b)]) == 2
     assert f"--config: found a second file '{b}' after '{a}', expected one" in \
         capsys.readouterr().err
 

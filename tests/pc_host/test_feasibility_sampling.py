@@ -130,9 +130,8 @@ def test_a_check_that_needs_too_many_samples_is_refused(capsys):
     assert main(["check", "ptp:z=1mm,T=2e5"]) == 2
     assert "expected at most 1e+08 samples" in capsys.readouterr().err
     for bad in ("0", "-5", "nan", "inf"):
-        with pytest.raises(SystemExit) as exc:      # argparse refuses it (shared.options)
-            main(["check", "paper", "--rate-hz", bad])
-        assert exc.value.code == 2
+        # argparse refuses it (shared.options); main returns its exit code
+        assert main(["check", "paper", "--rate-hz", bad]) == 2
         assert f"--rate-hz: found '{bad}'" in capsys.readouterr().err
 
 

@@ -53,9 +53,7 @@ def test_a_closed_pipe_exits_0_without_a_traceback(args):
 
 
 def test_version(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["--version"])
-    assert exc.value.code == 0
+    assert main(["--version"]) == 0      # argparse's SystemExit is main's return code
     assert capsys.readouterr().out.startswith("spm ")
 
 
