@@ -105,7 +105,9 @@ def _as_written(problem: Problem, written: dict[str, Any], nominal: dict[str, An
     the derived value; a ``[plant.<section>]`` key the user wrote stays as it is."""
     key = problem.key
     machine_key = key.removeprefix("plant.")
-    if key in written or machine_key not in nominal:
+    # Written as a value or as a table (flatten gives its entries: ``key.a``).
+    if key in written or any(w.startswith(key + ".") for w in written) \
+            or machine_key not in nominal:
         return problem
     return Problem(machine_key, f"{nominal[machine_key]!r}, which [plant.departures] makes "
                                 f"{problem.found} on the simulated plant ({key})",

@@ -103,7 +103,8 @@ def test_a_singular_pose_is_a_violation(config):
     pose[1, 5] = math.pi / 2
     report = check_samples(config, TrajectorySample(t, pose, np.zeros((3, 6)), np.zeros((3, 6))))
     found = by_quantity(report)
-    assert found["worst Jacobian condition (1-norm)"].value == math.inf
+    # inf, or beyond 1/eps where LAPACK's estimate stays finite (it differs between builds)
+    assert found["worst Jacobian condition (1-norm)"].value > 1e15
     assert found["worst Jacobian condition (1-norm)"].violated
     assert found["peak leg force"].violated and found["peak leg force"].t_s == 0.001
     assert not found["peak leg force"].value <= 1e12

@@ -8,6 +8,7 @@ import numpy as np
 
 from pc_host.cli import _dynamics_cmd
 from pc_host.cli._common import config_parent
+from pc_host.feasibility import sample_as_checked
 from pc_host.trajectory import load_trajectory, sample_uniform
 from shared.config import load_config
 from shared.dynamics import DynamicsModel
@@ -34,7 +35,8 @@ def test_forces_csv_columns_and_values(tmp_path, capsys):
     assert names[0] == "t" and len(names) == 25
     assert names[1:7] == tuple(f"l{i}" for i in range(1, 7))
     assert names[19:] == tuple(f"f{i}" for i in range(1, 7))
-    s = sample_uniform(load_trajectory("paper-smooth"), 100.0)
+    # The instants spm check sees (one sampling rule for every command: at least the servo's)
+    s = sample_as_checked(load_config(), load_trajectory("paper-smooth"), 100.0).sample
     machine = load_config().machine
     f = DynamicsModel(machine).forces(s.pose, s.pose_rate, s.pose_acc)
     l, _, ldd = Kinematics(machine.geometry).leg_motion(s.pose, s.pose_rate, s.pose_acc)
@@ -55,7 +57,10 @@ def test_csv_trajectory_with_derivative_columns(tmp_path):
     out = tmp_path / "f.csv"
     assert spm(["dynamics", str(traj), "-o", str(out), "--rate-hz", "200"]) == 0
     f = DynamicsModel(load_config().machine).forces(s.pose, s.pose_rate, s.pose_acc)
-    got = np.column_stack([read(out)[f"f{i}"] for i in range(1, 7)])
+    table = read(out)       # sampled as spm check samples (the servo's rate): the CSV's rows too
+    at_rows = np.isin(np.round(table["t"] * 200.0, 9), np.round(s.t_s * 200.0, 9))
+    assert at_rows.sum() == s.t_s.size
+    got = np.column_stack([table[f"f{i}"][at_rows] for i in range(1, 7)])
     assert np.allclose(got, f, rtol=1e-9, atol=1e-9)
 
 
