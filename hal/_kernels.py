@@ -16,9 +16,11 @@ an implausible counter step is flagged in the mask. Imported when a Board (or a 
 object) is built, never by ``import hal`` (tests/hal/test_no_numba.py): numba is 0.15 s and
 65 MB that the DSP process pays before it needs them.
 
-The ``loopback_*`` kernels are not device logic: they are the loopback board's simulated
-hardware (hal.loopback_hardware, whose register layout they compile in), here because a
-kernel module loads only when a board is built.
+The bottom of hal's kernels: the flags it returns are ``hal.Status`` bits (SATURATED,
+BAD_COMMAND), and it imports none of its users (hal._scaling's classes and hal._board call
+it; the loopback board's simulated hardware is hal._loopback_kernels): shared.numba_cache
+keys each kernel's cache on the sources it imports, so an edit of a user recompiles nothing
+here (tests/hal/test_kernel_imports.py holds the direction).
 """
 
 from __future__ import annotations
@@ -35,29 +37,18 @@ from hal._port import (
     VOLTS_PER_CODE,
     WATCHDOG_BITTEN,
 )
-from hal._scaling import ForceDac
 from hal._types import Status
-from hal._watchdog import timer_ticks
-from hal.loopback_hardware import (
-    N_REGS,
-    REG_COUNTS,
-    REG_DAC,
-    REG_ENABLE,
-    REG_GAIN,
-    REG_T,
-    REG_TIMER_HZ,
-    TIMER_MASK,
-)
 from shared import numba_cache
-from shared.records import BOARD_FEEDBACK, N_ADC, N_COUNTERS, N_DAC, N_LEGS, field_word
+from shared.records import BOARD_FEEDBACK, N_ADC, N_DAC, N_LEGS, field_word
 
 numba_cache.install()  # before the first @njit (see shared.numba_cache)
 
-OK, SATURATED, NOT_FINITE = ForceDac.OK, ForceDac.SATURATED, ForceDac.NOT_FINITE
-# Status bits as plain ints (compiled in as constants).
+# Status bits as plain ints (compiled in as constants). The scaling kernels return them:
+# OK, SATURATED (a force beyond the peak, clipped), NOT_FINITE (Status.BAD_COMMAND: a
+# non-finite force or voltage, sent as 0).
 _IO_ERROR, _WATCHDOG, _AMPLIFIER, _ENCODER = (int(Status.IO_ERROR), int(Status.WATCHDOG),
                                               int(Status.AMPLIFIER), int(Status.ENCODER))
-_SAT_BIT, _BAD_COMMAND = int(Status.SATURATED), int(Status.BAD_COMMAND)
+OK, SATURATED, NOT_FINITE = 0, int(Status.SATURATED), int(Status.BAD_COMMAND)
 _LOW_F, _HIGH_F = float(CODE_MIN), float(CODE_MAX)
 # Feedback words (the record layout is compiled in: shared/records.py is a kernel source).
 (_W_T, _W_PERIOD, _W_L, _W_COUNTS, _W_RAW, _W_ADC, _W_AMPS, _W_DAC, _W_TIMER, _W_AMP_ENABLED,
@@ -211,61 +202,8 @@ def board_write(command, codes, p):                                   # pragma: 
     """Board.write's device logic: ``command`` (8,) float64 (the forces (6,), N, then the
     spare volts (2,): the BOARD_COMMAND record's first words) to ``codes`` (8,) int64;
     returns the Status bits SATURATED and/or BAD_COMMAND (non-finite, sent as 0)."""
-    flags = force_codes(command[:N_LEGS], codes[:N_LEGS], p)
-    aux = volts_codes(command[N_LEGS:N_DAC], codes[N_LEGS:N_DAC])
-    status = _SAT_BIT if flags & SATURATED else 0
-    if (flags | aux) & NOT_FINITE:
-        status |= _BAD_COMMAND
-    return status
-
-
-# ---- the loopback board's simulated hardware (hal.loopback_hardware) -------------------------
-# BoardTimer's rule, the one definition (hal._watchdog), compiled.
-_ticks = njit(_I(_I, _I, _I), cache=True, nogil=True)(timer_ticks)
-_COUNTER_MASK = (1 << COUNTER_BITS) - 1
-
-
-@njit(types.void(_W, _I), cache=True, nogil=True)
-def loopback_run(regs, t_ns):                                         # pragma: no cover
-    """The drives from the model's time ``regs[REG_T]`` to ``t_ns`` under the outputs on the
-    pins: each enabled leg's count += code * (gain * dt), dt in s (float64, the order of the
-    Python model it replaced: tests/hal/test_loopback_hardware.py); time only moves forward."""
-    floats = regs.view(np.float64)
-    dt = max(t_ns - regs[REG_T], 0) * 1e-9
-    regs[REG_T] = max(t_ns, regs[REG_T])
-    enable = regs[REG_ENABLE]
-    if enable and dt:
-        gain = floats[REG_GAIN] * dt
-        for i in range(N_LEGS):
-            if enable >> i & 1:
-                floats[REG_COUNTS + i] += regs[REG_DAC + i] * gain
-
-
-@njit(types.UniTuple(_I, 3)(_W, _I, types.boolean, _W, _W, _W), cache=True, nogil=True)
-def loopback_read(regs, t_ns, bitten, counters, adc, dac_readback):   # pragma: no cover
-    """Run to ``t_ns``, then latch: ``counters`` (6,) floor(count) mod 2^24, ``adc[:8]`` and
-    ``dac_readback`` (8,) the DAC codes on the pins (ADC 8..15 untouched). Returns
-    (timer ticks, status word: WATCHDOG_BITTEN if ``bitten``, the enables)."""
-    loopback_run(regs, t_ns)
-    floats = regs.view(np.float64)
-    for i in range(min(N_COUNTERS, counters.size)):
-        counters[i] = np.int64(np.floor(floats[REG_COUNTS + i])) & _COUNTER_MASK
-    for i in range(min(N_DAC, adc.size, dac_readback.size)):
-        adc[i] = regs[REG_DAC + i]
-        dac_readback[i] = regs[REG_DAC + i]
-    status = WATCHDOG_BITTEN if bitten else 0
-    return _ticks(t_ns, regs[REG_TIMER_HZ], TIMER_MASK), status, regs[REG_ENABLE]
-
-
-@njit(types.void(_W, _I, _W, _I, types.boolean), cache=True, nogil=True)
-def loopback_write(regs, t_ns, dac_codes, amp_enable, drive):         # pragma: no cover
-    """Run to ``t_ns`` under the outputs on the pins; then, if ``drive``, put ``dac_codes``
-    (8,) and ``amp_enable`` on them."""
-    loopback_run(regs, t_ns)
-    if drive:
-        for i in range(min(N_DAC, dac_codes.size)):
-            regs[REG_DAC + i] = dac_codes[i]
-        regs[REG_ENABLE] = amp_enable
+    return (force_codes(command[:N_LEGS], codes[:N_LEGS], p)
+            | volts_codes(command[N_LEGS:N_DAC], codes[N_LEGS:N_DAC]))
 
 
 def warm() -> None:
@@ -280,6 +218,3 @@ def warm() -> None:
     board_read(raw, np.zeros(N_ADC, np.int64), np.zeros(N_DAC, np.int64), 0, 0, 0, 0, 0, 1,
                state, counts, zero, words)
     board_write(np.zeros(N_DAC), np.zeros(N_DAC, np.int64), np.ones(5))
-    regs = np.zeros(N_REGS, np.int64)
-    loopback_write(regs, 1, np.ones(N_DAC, np.int64), ALL_LEGS, True)
-    loopback_read(regs, 2, False, raw, np.zeros(N_ADC, np.int64), np.zeros(N_DAC, np.int64))

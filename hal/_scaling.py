@@ -4,7 +4,9 @@ Pure arithmetic; no clock, no I/O, nothing raises on the 1 ms path. The arithmet
 compiled (hal._kernels: ``Board.read`` and ``Board.write`` are one kernel call each, made of
 the same kernels these classes call); these classes hold the state and the parameters and
 give the array face. The kernel module is imported when one of them is built, so that
-``import hal`` stays free of a compiler (tests/hal/test_no_numba.py).
+``import hal`` stays free of a compiler (tests/hal/test_no_numba.py). These classes stand
+above the kernels and are not a kernel source (shared.numba_cache): an edit here recompiles
+nothing. Their flags are the kernels' own, ``hal.Status`` bits.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import math
 import numpy as np
 
 from hal._port import CODE_MAX, CODE_MIN, COUNTER_BITS, VOLTS_PER_CODE
+from hal._types import Status
 
 
 def _kernels():
@@ -79,11 +82,12 @@ class ForceDac:
 
     code = round(F / force_per_volt / volts_per_code) (to even, as np.rint), limited to the
     codes of +-peak force and to the converter's range (-2048..2047); ``force_of_codes`` is
-    the inverse on codes. ``codes_into`` returns bit flags, both may be set: SATURATED (a
-    requested force was beyond +-peak: clipped), NOT_FINITE (a non-finite force: sent as 0 N).
+    the inverse on codes. ``codes_into`` returns Status bits, both may be set: SATURATED (a
+    requested force was beyond +-peak: clipped), NOT_FINITE (Status.BAD_COMMAND: a
+    non-finite force, sent as 0 N).
     """
 
-    OK, SATURATED, NOT_FINITE = 0, 1, 2
+    OK, SATURATED, NOT_FINITE = 0, int(Status.SATURATED), int(Status.BAD_COMMAND)
 
     def __init__(self, force_per_volt_n_per_v: float, force_peak_n: float):
         self.force_per_volt = float(force_per_volt_n_per_v)

@@ -6,7 +6,8 @@ expired; when it has, the port forces its outputs to 0 V, drops the enables and 
 which latches until ``reset``. No clock is read: time comes with each call.
 
 ``timer_ticks`` is the timer's rule as a plain function of integers: BoardTimer runs it in
-Python and the loopback board's compiled model (hal._kernels) compiles this same function.
+Python and the loopback board's compiled model (hal._loopback_kernels) compiles this same
+function.
 """
 
 from __future__ import annotations

@@ -7,28 +7,18 @@ per DAC code on its leg's DAC while that leg's amplifier is enabled (an ideal ve
 drive), read as ``floor(count) mod 2^24``; a free-running 18-bit timer (hal.BoardTimer's
 rule, ``hal._watchdog.timer_ticks``). The watchdog stays the port's (hal.SoftwareWatchdog).
 
-Its state is one preallocated int64 array of registers (``REG_*``; the counts and the gain
-are float64 words, through a view) and its every-cycle work is one compiled call
-(hal._kernels.loopback_read / loopback_write: run the drives to ``t_ns``, then latch or
-drive), so that a loopback tick measures the servo and the device logic, not this model.
-numba loads when a LoopbackHardware is built (``LoopbackPort.open``), not at import.
+Its state is one preallocated int64 array of registers (the layout and the every-cycle work
+are hal._loopback_kernels': one compiled call a read or a write, run the drives to ``t_ns``,
+then latch or drive), so that a loopback tick measures the servo and the device logic, not
+this model. numba loads when a LoopbackHardware is built (``LoopbackPort.open``), not at
+import; this class is not a kernel source (an edit here recompiles nothing).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from hal._port import N_COUNTERS, N_DAC, TIMER_BITS, RawInputs
-
-# The register layout (int64 words), compiled into hal._kernels' loopback kernels.
-REG_DAC = 0                        # N_DAC words: the DAC codes on the pins
-REG_ENABLE = REG_DAC + N_DAC       # the amplifier enables as driven, bit i for leg i + 1
-REG_T = REG_ENABLE + 1             # the latest t_ns the model has run to, ns
-REG_TIMER_HZ = REG_T + 1           # the timer's clock, Hz
-REG_COUNTS = REG_TIMER_HZ + 1      # N_COUNTERS float64 words: the counters, counts
-REG_GAIN = REG_COUNTS + N_COUNTERS  # float64: counts per second per DAC code while enabled
-N_REGS = REG_GAIN + 1
-TIMER_MASK = (1 << TIMER_BITS) - 1
+from hal._port import N_COUNTERS, N_DAC, RawInputs
 
 
 class LoopbackHardware:
@@ -36,31 +26,33 @@ class LoopbackHardware:
     and the outputs off; ``counts_per_s_per_code``: the drives' gain; ``timer_hz``: the
     timer's clock. ``dac`` (8,) int64 and ``counts`` (6,) float64 are views of ``regs``."""
 
-    __slots__ = ("regs", "dac", "counts", "_read", "_write", "_run")
+    __slots__ = ("regs", "dac", "counts", "_enable", "_outputs", "_read", "_write", "_run")
 
     def __init__(self, t_ns: int, counts: np.ndarray, counts_per_s_per_code: float,
                  timer_hz: int):
-        from hal import _kernels  # numba: loaded (or compiled) here, not at ``import hal``
+        from hal import _loopback_kernels as k  # numba: loaded (or compiled) here
 
-        self._read, self._write, self._run = (_kernels.loopback_read, _kernels.loopback_write,
-                                              _kernels.loopback_run)
-        self.regs = regs = np.zeros(N_REGS, np.int64)
+        k.warm()
+        self._read, self._write, self._run = k.loopback_read, k.loopback_write, k.loopback_run
+        self.regs = regs = np.zeros(k.N_REGS, np.int64)
         floats = regs.view(np.float64)
-        self.dac = regs[REG_DAC:REG_DAC + N_DAC]
-        self.counts = floats[REG_COUNTS:REG_COUNTS + N_COUNTERS]
+        self.dac = regs[k.REG_DAC:k.REG_DAC + N_DAC]
+        self._enable = regs[k.REG_ENABLE:k.REG_ENABLE + 1]
+        self._outputs = regs[k.REG_DAC:k.REG_ENABLE + 1]     # the DACs and the enables
+        self.counts = floats[k.REG_COUNTS:k.REG_COUNTS + N_COUNTERS]
         self.counts[:] = counts
-        floats[REG_GAIN] = counts_per_s_per_code
-        regs[REG_T] = t_ns
-        regs[REG_TIMER_HZ] = timer_hz
+        floats[k.REG_GAIN] = counts_per_s_per_code
+        regs[k.REG_T] = t_ns
+        regs[k.REG_TIMER_HZ] = timer_hz
 
     @property
     def enable(self) -> int:
         """The amplifier enables on the pins (bit mask)."""
-        return int(self.regs[REG_ENABLE])
+        return int(self._enable[0])
 
     @enable.setter
     def enable(self, bits: int) -> None:
-        self.regs[REG_ENABLE] = bits
+        self._enable[0] = bits
 
     def run(self, t_ns: int) -> None:
         """Run the drives to ``t_ns`` under the outputs on the pins (a time before the
@@ -81,4 +73,4 @@ class LoopbackHardware:
 
     def outputs_off(self) -> None:
         """0 V on every DAC, every enable off, now."""
-        self.regs[REG_DAC:REG_ENABLE + 1] = 0
+        self._outputs[:] = 0

@@ -45,10 +45,9 @@ KERNEL_SOURCES = (
     "dsp_node/_kernels.py",       # the servo tick's (estimator, law, supervision inputs)
     "hal/_port.py",               # the converters' ranges and status bits, compiled in
     "hal/_types.py",              # hal.Status bits, compiled in
-    "hal/_scaling.py",            # ForceDac's flags, compiled in
-    "hal/_watchdog.py",           # the board timer's rule, compiled into the loopback's model
-    "hal/loopback_hardware.py",   # the loopback's register layout, compiled in
     "hal/_kernels.py",            # the board's device logic (Board.read / Board.write)
+    "hal/_watchdog.py",           # the board timer's rule, compiled into the loopback's model
+    "hal/_loopback_kernels.py",   # the loopback board's simulated hardware and its registers
 )
 
 

@@ -1,6 +1,6 @@
-"""The loopback board's compiled hardware model (hal.loopback_hardware, hal._kernels'
-loopback_*) against the plain-Python model it replaced, exactly; the watchdog's one-check
-path and the timer's rule; the hot path allocates nothing."""
+"""The loopback board's compiled hardware model (hal.loopback_hardware over
+hal._loopback_kernels) against the plain-Python model it replaced, exactly; the watchdog's
+one-check path and the timer's rule; the hot path allocates nothing."""
 
 from __future__ import annotations
 
@@ -134,10 +134,10 @@ def test_timer_ticks_is_the_exact_product_rule(t_ns, hz, bits):
 def test_the_compiled_timer_is_the_same_function(t_ns, hz, bits):
     """int64 wraps in ``seconds * hz`` (t_ns up to 2^63): the low bits, all that is kept,
     stay exact."""
-    from hal import _kernels
+    from hal import _loopback_kernels
 
     mask = (1 << bits) - 1
-    assert _kernels._ticks(t_ns, hz, mask) == timer_ticks(t_ns, hz, mask)
+    assert _loopback_kernels._ticks(t_ns, hz, mask) == timer_ticks(t_ns, hz, mask)
 
 
 @given(st.lists(st.tuples(st.sampled_from(["refresh", "bite", "reset", "check"]),

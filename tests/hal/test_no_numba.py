@@ -20,12 +20,13 @@ _PROBE = textwrap.dedent("""
     import importlib, pkgutil, sys
     import hal, hal.loopback, hal.sim
     for info in pkgutil.walk_packages(hal.__path__, "hal."):
-        if info.name != "hal._kernels":
+        if info.name not in ("hal._kernels", "hal._loopback_kernels"):   # the compiled ones
             importlib.import_module(info.name)
     from hal import Command, create_board
     from shared.config import load_config
     config = load_config()
-    print(" ".join(m for m in ("numba", "llvmlite", "hal._kernels") if m in sys.modules))
+    print(" ".join(m for m in ("numba", "llvmlite", "hal._kernels", "hal._loopback_kernels")
+                   if m in sys.modules))
     board = create_board(config)
     board.configure(0)
     board.read(0, 1_000_000)

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hal import VOLTS_PER_CODE, CurrentAdc, EncoderUnwrap, ForceDac, VoltsDac
+from hal import VOLTS_PER_CODE, CurrentAdc, EncoderUnwrap, ForceDac, Status, VoltsDac
 
 MOD = 1 << 24
 MPC = 0.025 / 12000
@@ -95,6 +95,27 @@ def test_dac_reports_saturation_and_non_finite_independently(dac):
     status = dac.codes_into(np.array([np.nan, 5000.0, 10.0]), codes)
     assert status == ForceDac.SATURATED | ForceDac.NOT_FINITE     # neither hides the other
     assert codes.tolist() == [0, 2047, 28]
+
+
+def test_the_scaling_flags_are_the_kernels_status_bits(dac):
+    # hal._kernels returns Status bits itself (Board.write ORs them into its word); the
+    # classes above it name the same bits, declared once in hal.Status.
+    from hal import _kernels
+
+    assert (ForceDac.SATURATED, ForceDac.NOT_FINITE) == (Status.SATURATED, Status.BAD_COMMAND)
+    assert (_kernels.SATURATED, _kernels.NOT_FINITE) == (Status.SATURATED, Status.BAD_COMMAND)
+    assert VoltsDac.NOT_FINITE == Status.BAD_COMMAND and ForceDac.OK == VoltsDac.OK == 0
+    codes = np.zeros(8, dtype=np.int64)
+    assert _kernels.force_codes(np.array([np.nan, 5000.0]), codes, dac.params) == int(
+        Status.SATURATED | Status.BAD_COMMAND)
+    assert _kernels.volts_codes(np.array([np.inf]), codes) == int(Status.BAD_COMMAND)
+    command = np.zeros(8)
+    command[7] = np.nan                          # a spare channel alone: BAD_COMMAND
+    assert _kernels.board_write(command, codes, dac.params) == int(Status.BAD_COMMAND)
+    command[7], command[0] = 0.0, -800.0         # a force beyond the peak alone: SATURATED
+    assert _kernels.board_write(command, codes, dac.params) == int(Status.SATURATED)
+    command[0] = 100.0
+    assert _kernels.board_write(command, codes, dac.params) == 0
 
 
 def test_spare_dac_volts_non_finite_are_zero_and_reported():
