@@ -1,19 +1,26 @@
-"""Stale-cache guard of the compiled kernels: one list of kernel sources, keyed on content.
+"""Stale-cache guard of the compiled kernels: each kernel's cache keyed on the sources it
+depends on, and on nothing else.
 
-numba's on-disk cache (``cache=True``) stamps each function's cache with the content of the
-module that holds it, and nothing else. A kernel that calls kernels of *another* module
-(the dynamics call ``shared.kinematics.kernels``; the PC cycle calls both) has their machine
-code compiled into its own, so after an edit of the callee's module it would go on running
-the old code, byte-identical output and all.
+numba's on-disk cache (``cache=True``) stamps each function's cache with the modification
+time and size of the module that holds it, and nothing else. A kernel that calls kernels of
+*another* module (the dynamics call ``shared.kinematics.kernels``; the PC cycle calls both)
+or compiles in its constants (a record layout, a status bit) has their machine code or values
+in its own, so after an edit of that module it would go on running the old code,
+byte-identical output and all.
 
-:func:`install` puts one locator in front of numba's own: for every file in
+:func:`install` puts one locator in front of numba's own: for a function of a module in
 :data:`KERNEL_SOURCES` it asks numba's default locators where the cache lives (so
 ``NUMBA_CACHE_DIR``, the in-tree ``__pycache__`` and the user-wide cache are all honoured
-exactly as numba chooses them) and stamps the cache with a SHA-256 of the *contents* of
-every file in the list. An edit of any kernel source then invalidates every kernel's cache;
-numba recompiles and overwrites it. Each kernel module calls ``install()`` before its first
-``@njit``. (An explicit ``NUMBA_CACHE_LOCATOR_CLASSES`` replaces numba's list and with it
-this guard: that variable is for numba's own tests, leave it unset.)
+exactly as numba chooses them) and stamps the cache with :func:`module_digest`: a SHA-256
+over the contents of the module's *dependencies*, the kernel sources it imports,
+transitively, itself included (:func:`dependencies`; the imports are read from the text,
+through any project module in between). An edit of one kernel source then recompiles its
+own kernels and those of the modules that import it, no other; a module outside the list
+(a wrapper that calls the kernels, its docstrings and all) is in no key. This module
+compiles into no kernel and is in no key; a change of the key's form changes
+:data:`STAMP_TAG`. Each kernel module calls ``install()`` before its first ``@njit``. (An
+explicit ``NUMBA_CACHE_LOCATOR_CLASSES`` replaces numba's list and with it this guard: that
+variable is for numba's own tests, leave it unset.)
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import re
 from pathlib import Path
 
 from numba.core import caching, event
@@ -28,10 +36,10 @@ from numba.core import caching, event
 _ROOT = Path(__file__).resolve().parents[1]
 
 # Every module with ``cache=True`` kernels, relative to the repo root, and every module whose
-# contents those kernels are compiled from (the tuple layouts, the parameter indices). A
-# test walks the tree for ``cache=True`` and fails on a module missing here.
+# contents those kernels are compiled from (the tuple layouts, the parameter indices, the
+# status bits). A test walks the tree for ``cache=True`` and fails on a module missing here;
+# another, on a cycle among them or a kernel source that imports a module calling its kernels.
 KERNEL_SOURCES = (
-    "shared/numba_cache.py",
     "shared/records.py",          # the dynamics record's layout is compiled into the cycle
     "shared/servo_states.py",     # the board fault bits, compiled into the servo tick
     "shared/_hdr_kernels.py",     # the loops' latency recorder (HdrHistogram's layout)
@@ -49,50 +57,140 @@ KERNEL_SOURCES = (
     "hal/_watchdog.py",           # the board timer's rule, compiled into the loopback's model
     "hal/_loopback_kernels.py",   # the loopback board's simulated hardware and its registers
 )
+STAMP_TAG = "kernel-deps-sha256"   # the first word of every stamp this guard gives
 
 
 def kernel_paths() -> tuple[Path, ...]:
     """Absolute paths of :data:`KERNEL_SOURCES`."""
-    return tuple(_ROOT / p for p in KERNEL_SOURCES)
+    return tuple(Path(f) for f in _kernel_files(str(_ROOT), KERNEL_SOURCES))
 
 
-def sources_digest(paths=None) -> bytes:
-    """SHA-256 over the contents of ``paths`` (default: every kernel source), in list order.
-
-    A missing file counts as empty (its name still enters the hash), so that a module not yet
-    written does not break the others' caching.
-    """
-    paths = kernel_paths() if paths is None else tuple(Path(p) for p in paths)
-    stamps = []
-    for p in paths:
-        try:
-            st = os.stat(p)
-            stamps.append((str(p), st.st_mtime_ns, st.st_size))
-        except OSError:
-            stamps.append((str(p), -1, -1))
-    return _digest(tuple(stamps))
-
-
+# Paths are plain strings below: every kernel's stamp walks its dependencies again (an edit
+# during a run is seen), and pathlib costs ~15 ms a walk on a loaded machine.
 @functools.lru_cache(maxsize=8)
-def _digest(stamps: tuple) -> bytes:
-    # Keyed on (path, mtime, size) like numba's own hash, so an edit during a run re-hashes.
-    h = hashlib.sha256()
-    for path, _, size in stamps:
-        h.update(path.encode())
-        if size >= 0:
-            try:
-                h.update(Path(path).read_bytes())
-            except OSError:
-                pass
-        h.update(b"\0")
+def _kernel_files(root: str, sources: tuple) -> tuple[str, ...]:
+    return tuple(os.path.join(root, *rel.split("/")) for rel in sources)
+
+
+def _stat(path: str) -> tuple:
+    try:
+        st = os.stat(path)
+        return (path, st.st_mtime_ns, st.st_size)
+    except OSError:
+        return (path, -1, -1)
+
+
+# An import statement at the start of a line: ``from X import a, b`` (or a parenthesised
+# list over several lines) and ``import a.b as c, d``. Read from the text, not a syntax tree
+# (20 ms a file to parse on a loaded machine, at every process's start): an import-like line
+# in a docstring at most adds a dependency, never drops one. Comments go first (a comment in
+# a parenthesised list may hold a parenthesis).
+_IMPORT = re.compile(r"^[ \t]*(?:from[ \t]+(\.*[\w.]*)[ \t]+import[ \t]+(\([^)]*\)|[^\n]*)"
+                     r"|import[ \t]+([^\n]*))", re.MULTILINE)
+_COMMENT = re.compile(r"#[^\n]*")
+
+
+@functools.lru_cache(maxsize=256)
+def _parsed(stamp: tuple, root: str) -> tuple[bytes, tuple[str, ...]]:
+    """(SHA-256 of the contents, the project modules it imports) of the file of ``stamp``
+    (path, mtime, size: numba's own key, so that an edit during a run reads it again),
+    modules under ``root``. A missing file counts as empty."""
+    try:
+        with open(stamp[0], "rb") as f:
+            source = f.read() if stamp[2] >= 0 else b""
+    except OSError:
+        source = b""
+    return (hashlib.sha256(source).digest(),
+            _imported_files(source.decode(errors="replace"), stamp[0], root))
+
+
+@functools.lru_cache(maxsize=1024)
+def _module_file(root: str, name: str) -> str | None:
+    """The file of the module ``name`` (dotted) under ``root``, or None (not the project's)."""
+    if not name or name.startswith(".") or ".." in name:
+        return None
+    base = os.path.join(root, *name.split("."))
+    for path in (base + ".py", os.path.join(base, "__init__.py")):
+        if os.path.isfile(path):
+            return path
+    return None
+
+
+def _imported_files(source: str, path: str, root: str) -> tuple[str, ...]:
+    """The project modules that ``source`` (the module at ``path``) imports, anywhere in it:
+    ``import a.b``, ``from a import b`` (b a module, else a), relative forms included."""
+    rel = os.path.relpath(os.path.dirname(path), root)
+    package = () if rel == "." or rel.startswith("..") else tuple(rel.split(os.sep))
+    names = []
+    for base, listed, plain in _IMPORT.findall(_COMMENT.sub("", source)):
+        if plain:
+            names += [n.split()[0] for n in plain.split(",") if n.strip()]
+            continue
+        level = len(base) - len(base.lstrip("."))
+        if level:
+            name = base.lstrip(".")
+            base = ".".join((*package[:len(package) - level + 1], *([name] if name else [])))
+        for word in (item.split()[0] for item in listed.strip("()").split(",") if item.strip()):
+            names.append(f"{base}.{word}" if _module_file(root, f"{base}.{word}") else base)
+    return tuple(sorted({f for n in names if (f := _module_file(root, n)) is not None}))
+
+
+def imported_sources(path) -> tuple[Path, ...]:
+    """The project modules the module at ``path`` imports itself (anywhere in it)."""
+    return tuple(Path(f) for f in _parsed(_stat(os.path.realpath(path)), str(_ROOT))[1])
+
+
+def _closure(path: str) -> tuple[str, ...]:
+    root = str(_ROOT)
+    seen, todo = set(), [path]
+    while todo:
+        p = todo.pop()
+        if p not in seen:
+            seen.add(p)
+            todo.extend(_parsed(_stat(p), root)[1])
+    return tuple(f for f in _kernel_files(root, KERNEL_SOURCES) if f in seen)
+
+
+def dependencies(path) -> tuple[Path, ...]:
+    """The kernel sources the module at ``path`` depends on: itself (if it is one) and every
+    kernel source it imports, transitively, through any project module in between (a
+    package's ``__init__`` that re-exports kernels, a module with the type a kernel source
+    takes). Absolute paths, in :data:`KERNEL_SOURCES` order."""
+    return tuple(Path(f) for f in _closure(os.path.realpath(path)))
+
+
+def _digest(files) -> bytes:
+    root, h = str(_ROOT), hashlib.sha256()
+    for f in files:
+        h.update(f.encode())
+        h.update(_parsed(_stat(f), root)[0])
     return h.digest()
 
 
-class KernelSetLocator(caching._CacheLocator):
-    """Numba's own cache location for a kernel module, stamped with all kernel sources."""
+def sources_digest(paths=None) -> bytes:
+    """SHA-256 over the contents of ``paths`` (default: every kernel source), in order: each
+    file's name, then the digest of its contents."""
+    return _digest(_kernel_files(str(_ROOT), KERNEL_SOURCES) if paths is None
+                   else [str(p) for p in paths])
 
-    def __init__(self, inner: caching._CacheLocator):
+
+def module_digest(path) -> bytes:
+    """The key of the kernels of the module at ``path``: :func:`sources_digest` of its
+    :func:`dependencies`."""
+    return _digest(_closure(os.path.realpath(path)))
+
+
+def source_stamp(path) -> tuple[str, str]:
+    """The source stamp the guard gives the caches of the kernels in ``path``."""
+    return (STAMP_TAG, module_digest(path).hex())
+
+
+class KernelSetLocator(caching._CacheLocator):
+    """Numba's own cache location for a kernel module, stamped with its dependencies."""
+
+    def __init__(self, inner: caching._CacheLocator, source: str):
         self._inner = inner
+        self._source = source
 
     def __getattr__(self, name):
         # numba reads a few private attributes of its locators (``_py_file`` in warnings).
@@ -108,21 +206,22 @@ class KernelSetLocator(caching._CacheLocator):
         return self._inner.get_disambiguator()
 
     def get_source_stamp(self):
-        return ("kernel-set-sha256", sources_digest())
+        return source_stamp(self._source)
 
     @classmethod
     def from_function(cls, py_func, py_file):
         try:
-            if Path(py_file).resolve() not in kernel_paths():
-                return None
-        except OSError:
+            source = os.path.realpath(py_file)
+        except (OSError, TypeError, ValueError):
+            return None
+        if source not in _kernel_files(str(_ROOT), KERNEL_SOURCES):
             return None
         for other in caching.CacheImpl._locator_classes:
             if other is cls:
                 continue
             inner = other.from_function(py_func, py_file)
             if inner is not None:
-                return cls(inner)
+                return cls(inner, source)
         return None
 
 
@@ -212,7 +311,7 @@ def is_cached(rel: str) -> bool:
         function = index.name.rsplit("-", 1)[0]
         if function not in newest or index.stat().st_mtime > newest[function].stat().st_mtime:
             newest[function] = index
-    stamp = ("kernel-set-sha256", sources_digest())
+    stamp = source_stamp(path)
     for index in newest.values():
         try:
             with open(index, "rb") as f:

@@ -1,8 +1,10 @@
-"""The stale-cache guard: one list of kernel sources, keyed on their content, and a caller
-that runs the new code after an edit of a kernel in another module."""
+"""The stale-cache guard: one list of kernel sources, each kernel keyed on the contents of
+the sources it depends on, and a caller that runs the new code after an edit of a kernel
+in another module."""
 
 from __future__ import annotations
 
+import ast
 import os
 import shutil
 import subprocess
@@ -19,15 +21,27 @@ from shared import numba_cache
 REPO = Path(__file__).resolve().parents[2]
 
 
+def _has_cached_kernels(path: Path) -> bool:
+    """Whether ``path`` calls anything with ``cache=True`` (njit's, in code, not in prose)."""
+    return any(isinstance(node, ast.keyword) and node.arg == "cache"
+               and isinstance(node.value, ast.Constant) and node.value.value is True
+               for node in ast.walk(ast.parse(path.read_text())))
+
+
 def test_the_list_holds_every_module_with_cached_kernels():
     cached = set()
     for folder in ("shared", "pc_host", "hal", "dsp_node"):
         for path in (REPO / folder).rglob("*.py"):
-            if "cache=True" in path.read_text():
+            if _has_cached_kernels(path):
                 cached.add(path.relative_to(REPO).as_posix())
-    assert cached, "no cached kernels found: the walk is broken"
+    assert {"hal/_kernels.py", "hal/_loopback_kernels.py", "dsp_node/_kernels.py"} <= cached, \
+        "the walk is broken"
     assert cached <= set(numba_cache.KERNEL_SOURCES)
     assert all(p.is_file() for p in numba_cache.kernel_paths())
+    # The wrappers above the kernels and the guard itself compile into no kernel.
+    for wrapper in ("hal/_scaling.py", "hal/loopback_hardware.py", "hal/_board.py",
+                    "shared/numba_cache.py"):
+        assert wrapper not in numba_cache.KERNEL_SOURCES, wrapper
 
 
 def test_every_cached_kernel_is_stamped_by_the_guard():
@@ -69,9 +83,137 @@ def test_the_locator_stands_first_and_keeps_numbas_cache_location():
     theirs = next(loc for cls in classes[1:]
                   if (loc := cls.from_function(py_func, asm.__file__)) is not None)
     assert ours.get_cache_path() == theirs.get_cache_path()
-    assert ours.get_source_stamp() == ("kernel-set-sha256", numba_cache.sources_digest())
+    assert ours.get_source_stamp() == (numba_cache.STAMP_TAG,
+                                       numba_cache.module_digest(asm.__file__).hex())
     # A module outside the list is numba's business alone.
     assert numba_cache.KernelSetLocator.from_function(py_func, __file__) is None
+
+
+# What each kernel source's key covers: itself and the kernel sources it imports, transitively
+# (written out here, not derived: the test of the reader that derives it).
+_DEPENDS = {
+    "shared/records.py": set(),
+    "shared/servo_states.py": set(),
+    "shared/_hdr_kernels.py": set(),
+    "shared/kinematics/_tuples.py": set(),
+    "shared/kinematics/kernels.py": {"shared/kinematics/_tuples.py"},
+    "shared/dynamics/_params.py": {"shared/records.py"},    # through shared.config
+    "dsp_node/_kernels.py": {"shared/records.py", "shared/servo_states.py"},
+    "hal/_port.py": {"shared/records.py"},
+    "hal/_types.py": {"shared/records.py"},
+    "hal/_kernels.py": {"shared/records.py", "hal/_port.py", "hal/_types.py"},
+    "hal/_watchdog.py": {"shared/records.py", "hal/_port.py"},
+    "hal/_loopback_kernels.py": {"shared/records.py", "hal/_port.py", "hal/_watchdog.py"},
+}
+_KINEMATICS = {"shared/records.py", "shared/kinematics/kernels.py",
+               "shared/kinematics/_tuples.py", "shared/dynamics/_params.py"}
+_DEPENDS["shared/dynamics/_tuples.py"] = _KINEMATICS
+_DEPENDS["shared/dynamics/_kernels.py"] = _KINEMATICS
+_DEPENDS["shared/dynamics/_assemble.py"] = _KINEMATICS | {"shared/dynamics/_tuples.py",
+                                                          "shared/dynamics/_kernels.py"}
+_DEPENDS["shared/dynamics/_cycle_kernel.py"] = (_DEPENDS["shared/dynamics/_assemble.py"]
+                                                | {"shared/dynamics/_assemble.py"})
+
+
+def test_each_kernel_source_depends_on_what_it_imports():
+    assert set(_DEPENDS) == set(numba_cache.KERNEL_SOURCES)
+    for rel, expected in _DEPENDS.items():
+        found = {p.relative_to(REPO).as_posix() for p in numba_cache.dependencies(REPO / rel)}
+        assert found == expected | {rel}, rel
+
+
+@pytest.fixture
+def tree_copy(tmp_path, monkeypatch):
+    """A copy of the packages the kernels live in, the guard's root pointed at it."""
+    for folder in ("shared", "hal", "dsp_node"):
+        shutil.copytree(REPO / folder, tmp_path / folder,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(numba_cache, "_ROOT", tmp_path)
+    return tmp_path
+
+
+def _stamps(root: Path) -> dict[str, tuple]:
+    return {rel: numba_cache.source_stamp(root / rel) for rel in numba_cache.KERNEL_SOURCES}
+
+
+def _edit(path: Path, text: str) -> None:
+    stat = path.stat()
+    path.write_text(path.read_text() + text)
+    os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns + 10**9))   # a new (path, mtime)
+
+
+@pytest.mark.parametrize("edited", sorted(_DEPENDS))
+def test_an_edit_of_one_kernel_source_changes_the_keys_of_its_dependants_only(tree_copy,
+                                                                            edited):
+    before = _stamps(tree_copy)
+    _edit(tree_copy / edited, "\n_EDITED = 1\n")
+    after = _stamps(tree_copy)
+    changed = {rel for rel in before if after[rel] != before[rel]}
+    assert changed == {rel for rel, deps in _DEPENDS.items() if rel == edited or edited in deps}
+
+
+@pytest.mark.parametrize("edited", ["hal/_scaling.py", "hal/loopback_hardware.py",
+                                    "hal/_board.py", "hal/__init__.py", "shared/numba_cache.py",
+                                    "shared/config/_machine.py", "shared/kinematics/__init__.py"])
+def test_an_edit_of_a_module_that_is_no_kernel_source_changes_no_key(tree_copy, edited):
+    # The wrappers that call the kernels, the guard, and modules a kernel source imports
+    # only on the way to others (shared.config's types, a package's re-exports).
+    before = _stamps(tree_copy)
+    _edit(tree_copy / edited, '\n"""A docstring."""\n_EDITED = 1\n')
+    assert _stamps(tree_copy) == before
+
+
+def test_a_new_import_between_kernel_sources_enters_the_key(tree_copy):
+    before = _stamps(tree_copy)
+    _edit(tree_copy / "hal/_types.py", "\nfrom shared import (  # a parenthesised list\n"
+          "    servo_states,\n)\n")
+    after = _stamps(tree_copy)
+    assert after["hal/_kernels.py"] != before["hal/_kernels.py"]
+    assert [p.relative_to(tree_copy).as_posix() for p in
+            numba_cache.dependencies(tree_copy / "hal/_kernels.py")] == [
+        "shared/records.py", "shared/servo_states.py", "hal/_port.py", "hal/_types.py",
+        "hal/_kernels.py"]
+    stamp = after["shared/servo_states.py"]
+    _edit(tree_copy / "shared/servo_states.py", "\n_EDITED = 1\n")
+    assert _stamps(tree_copy)["hal/_kernels.py"] != after["hal/_kernels.py"]
+    assert _stamps(tree_copy)["shared/servo_states.py"] != stamp
+
+
+def _closure(path: Path) -> set[Path]:
+    """Every project module ``path`` imports, transitively (itself only through a cycle)."""
+    seen, todo = set(), list(numba_cache.imported_sources(path))
+    while todo:
+        p = todo.pop()
+        if p not in seen:
+            seen.add(p)
+            todo.extend(numba_cache.imported_sources(p))
+    return seen
+
+
+def test_no_kernel_source_imports_itself_through_any_module():
+    # No cycle among the kernel sources, nor through a wrapper: a cycle would put every
+    # module on it into every other's key (the docstring of a wrapper recompiling kernels).
+    for path in numba_cache.kernel_paths():
+        assert path not in _closure(path), path.relative_to(REPO)
+
+
+def test_the_reader_finds_every_form_of_import(tmp_path, monkeypatch):
+    for rel in ("pkg/__init__.py", "pkg/a.py", "pkg/b.py", "pkg/c.py", "pkg/sub/__init__.py",
+                "pkg/sub/d.py", "pkg/e.py", "pkg/f.py"):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text("")
+    (tmp_path / "pkg/sub/d.py").write_text(
+        "import os, pkg.a as alias  # a comment\n"
+        "from pkg import (\n    b,  # noqa\n    c,\n)\n"
+        "from .. import e\n"
+        "from . import nothing_here\n"
+        "def lazy():\n    from pkg.f import name\n"
+        "import numpy\n")
+    monkeypatch.setattr(numba_cache, "_ROOT", tmp_path)
+    found = {p.relative_to(tmp_path).as_posix()
+             for p in numba_cache.imported_sources(tmp_path / "pkg/sub/d.py")}
+    assert found == {"pkg/a.py", "pkg/b.py", "pkg/c.py", "pkg/e.py", "pkg/sub/__init__.py",
+                     "pkg/f.py"}
 
 
 _PROBE = """
