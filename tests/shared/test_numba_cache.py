@@ -256,3 +256,38 @@ def test_an_edited_kinematics_kernel_reaches_the_dynamics_through_numba_cache_di
                                                               np.zeros(6))
     assert not np.array_equal(after, before)
     np.testing.assert_allclose(after, expected, rtol=1e-12, atol=0)
+
+
+_CACHE_PROBE = """
+import sys
+from shared.numba_cache import is_cached, on_first_compile
+fired = []
+on_first_compile(lambda: fired.append(1))
+before = is_cached("hal/_loopback_kernels.py")
+import hal._loopback_kernels
+print(before, bool(fired), is_cached("hal/_loopback_kernels.py"))
+"""
+
+
+@pytest.mark.slow
+def test_is_cached_and_the_first_compile_follow_the_key_of_the_module(tmp_path):
+    # The real cache (start's is_cached, on_first_compile): the loopback's kernels (four
+    # small ones) compiled once; an edit of a wrapper leaves them cached, an edit of a
+    # source they import compiles them again.
+    for folder in ("shared", "hal"):
+        shutil.copytree(REPO / folder, tmp_path / folder,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "NUMBA_CACHE_DIR": str(tmp_path / "nc")}
+
+    def probe():
+        done = subprocess.run([sys.executable, "-c", _CACHE_PROBE], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, timeout=100)
+        assert done.returncode == 0, done.stderr
+        return done.stdout.split()
+
+    assert probe() == ["False", "True", "True"]          # cold: compiled, then cached
+    for wrapper in ("hal/loopback_hardware.py", "hal/_scaling.py"):
+        _edit(tmp_path / wrapper, '\n"""A docstring."""\n_EDITED = 1\n')
+    assert probe() == ["True", "False", "True"]          # loaded, nothing compiled
+    _edit(tmp_path / "hal" / "_watchdog.py", "\n_EDITED = 1\n")   # a source it imports
+    assert probe() == ["False", "True", "True"]
