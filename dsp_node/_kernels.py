@@ -187,6 +187,7 @@ T_STATE4 = field_offset(_TEL, "feedback", "state") // 4   # int32 fields: via an
 T_FIFO4 = field_offset(_TEL, "status", "fifo_level") // 4
 SP_WORDS, SP_TICK = _SP.itemsize // 8, field_word(_SP, "tick")
 FB_L, FB_STATUS = field_word(_FB, "leg_length_m"), field_word(_FB, "status")
+FB_DAC = field_word(_FB, "dac_v")
 D_TICK, D_M, D_V, D_G = (field_word(_DYN, f) for f in ("tick", "m_kg", "v_n", "g_n"))
 D_VALID = field_offset(_DYN, "valid")                        # a byte
 C_FORCE = field_word(BOARD_COMMAND, "force_n")
@@ -198,16 +199,22 @@ FOLLOW, RETARGET, KEEP = 0, 1, 2
 # Parameter vector ``par`` (float64): the law's gains and limit, the soft stroke limits, the
 # supervisor's quiet-tick thresholds.
 (P_LAM, P_INV_SO, P_K, P_LIMIT, P_LO, P_HI, P_STALE, P_MAX_AGE, P_ALLOW, P_PERIOD, P_DECEL,
- P_JERK, P_N) = range(13)
+ P_JERK, P_FERR, P_MIN_FERR, P_VMAX, P_V_PER_N, P_DAC_TOL, P_FROZEN_V, P_FROZEN_N, P_NOMO_N,
+ P_N) = range(21)
 # Rows of the tick's block (ServoCore): M (6 rows), V, G, the target (the hold position, the
 # ramp's), the legs clipped inside the soft limits, a scratch row (the largest rate), the
-# ramp's rate and acceleration, its signed deceleration and jerk limits.
-B_V, B_G, B_HOLD, B_CLIP, B_SCRATCH, B_RV, B_RA, B_RD, B_RJ, B_ROWS = range(6, 16)
+# ramp's rate and acceleration, its signed deceleration and jerk limits; the motion
+# supervision's: the last tick's leg lengths and |e|, the ticks a counter has stood still
+# while its setpoint moved, the ticks the force has been at the limit while |e| grew.
+(B_V, B_G, B_HOLD, B_CLIP, B_SCRATCH, B_RV, B_RA, B_RD, B_RJ, B_PREV_L, B_PREV_E, B_FROZEN,
+ B_NOMO, B_ROWS) = range(6, 20)
 # The tick's integers ``ints``: the model's tick; 1 when the last tick tracked a setpoint
 # (the next that does not starts a ramp from it); 1 while the ramp moves.
 I_MTICK, I_TRACKED, I_RAMPING, I_N = range(4)
-# The tick's answer: bits of what the supervisor has to look at.
-OUTSIDE, LIMITED, QUIET = 1, 2, 4
+# The tick's answer: bits of what the supervisor has to look at; the motion supervision's
+# findings (MOTION: any of them).
+OUTSIDE, LIMITED, QUIET, FERROR, DAC_BAD, FROZEN, NO_MOTION = 1, 2, 4, 8, 16, 32, 64
+MOTION = FERROR | DAC_BAD | FROZEN | NO_MOTION
 
 # Eager signatures: a call with other types is converted or refused (a TypeError, which the
 # servo latches as INTERNAL), never compiled on the 1 ms path.
@@ -224,11 +231,12 @@ SIG_FINISH = _I(_W, _W, _W, _B, _F2, _W, _F, _A, _A, _A, _A, _A, _B, *_TAIL)
 
 @njit(cache=True, nogil=True)
 def quiet_tick(running, board_status, pc_alive, has_sp, model_age, outside, limited,
-               lateness_ns, par):                                   # pragma: no cover
+               lateness_ns, par, motion):                           # pragma: no cover
     """True when Supervisor.check would only clear its counters: RUNNING with a setpoint,
-    the PC alive, no board fault, nothing outside the stroke or limited, the model fresh,
-    no overrun beyond the allowance (test_supervisor checks it against ``check``)."""
-    return (running and pc_alive and has_sp and not outside and not limited
+    the PC alive, no board fault, nothing outside the stroke or limited, no finding of the
+    motion supervision (``motion``: its bits), the model fresh, no overrun beyond the
+    allowance (test_fused_tick checks it against ``check``)."""
+    return (running and pc_alive and has_sp and not outside and not limited and motion == 0
             and board_status & BOARD_FAULT_BITS == 0 and model_age <= par[P_STALE]
             and model_age <= par[P_MAX_AGE]
             and lateness_ns // np.int64(par[P_PERIOD]) <= par[P_ALLOW])
@@ -280,6 +288,57 @@ def _prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par):  # pr
 
 
 @njit(cache=True, nogil=True)
+def supervise_motion(ff, tf, cf, was_on, block, e, u_req, active, par):  # pragma: no cover
+    """The motion supervision of one tick (LinuxCNC's following error, a drive's readback
+    checks), with the amplifiers on (``active``; off: the counters cleared). ``ff``, ``tf``,
+    ``cf``: the board feedback's, the telemetry's and the board command's float words (the
+    command still the last tick's: what was written); ``was_on``: its enable. Per leg:
+
+    - FERROR: |e| beyond the limit min_ferror + (ferror - min_ferror) |l_dot_d| / v_max
+      (at most ferror), or not finite;
+    - DAC_BAD: the DAC readback (the last write, 12-bit) further than the tolerance from the
+      volts of the force last written (a non-finite force is sent as 0 V), when it was on;
+    - FROZEN: the leg length (its counter) the same for P_FROZEN_N ticks in a row while its
+      setpoint moves faster than P_FROZEN_V;
+    - NO_MOTION: the force asked beyond the limit while |e| grew, P_NOMO_N ticks in a row.
+
+    Returns the bits found."""
+    motion = 0
+    prev_l, prev_e, frozen, nomo = (block[B_PREV_L], block[B_PREV_E], block[B_FROZEN],
+                                    block[B_NOMO])
+    span = par[P_FERR] - par[P_MIN_FERR]
+    for j in range(6):
+        lj, ej = ff[FB_L + j], e[j]
+        if active:
+            speed = abs(tf[T_SPLD + j])
+            limit = par[P_FERR] if speed >= par[P_VMAX] else par[P_MIN_FERR] + span * (
+                speed / par[P_VMAX])
+            if not abs(ej) <= limit:
+                motion |= FERROR
+            if was_on:
+                uj = cf[C_FORCE + j]
+                want = uj * par[P_V_PER_N] if uj == uj else 0.0
+                if not abs(ff[FB_DAC + j] - want) <= par[P_DAC_TOL]:
+                    motion |= DAC_BAD
+            if lj == prev_l[j] and speed > par[P_FROZEN_V]:
+                frozen[j] += 1.0
+                if frozen[j] >= par[P_FROZEN_N]:
+                    motion |= FROZEN
+            else:
+                frozen[j] = 0.0
+            if abs(u_req[j]) > par[P_LIMIT] and abs(ej) > prev_e[j]:
+                nomo[j] += 1.0
+                if nomo[j] >= par[P_NOMO_N]:
+                    motion |= NO_MOTION
+            else:
+                nomo[j] = 0.0
+        else:
+            frozen[j] = nomo[j] = 0.0
+        prev_l[j], prev_e[j] = lj, abs(ej)
+    return motion
+
+
+@njit(cache=True, nogil=True)
 def _finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limited, active,
             running, pc_alive, has_sp, tick, t_ns, lateness_ns, cmd):  # pragma: no cover
     """The supervision inputs; the force and the enable into the telemetry and the board
@@ -292,6 +351,8 @@ def _finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limi
                                     par[P_HI], block[B_CLIP])
     block[B_SCRATCH, 0] = rate
     model_age = tick - ints[I_MTICK]
+    motion = supervise_motion(ff, tf, cf, cmd.view(np.uint8)[C_ENABLE] != 0, block, e, u_req,
+                              active, par)
     for j in range(6):
         tf[T_L + j] = l[j]
         tf[T_LD + j] = l_dot[j]
@@ -307,9 +368,9 @@ def _finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req, limi
     tel[T_MTICK] = ints[I_MTICK]
     tel[T_MAGE] = model_age
     tel[T_SPTICK] = sp[SP_TICK] if tracking else -1
-    code = (OUTSIDE if outside else 0) | (LIMITED if limited else 0)
+    code = (OUTSIDE if outside else 0) | (LIMITED if limited else 0) | motion
     if quiet_tick(running, board_status, pc_alive, has_sp, model_age, outside, limited,
-                  lateness_ns, par):
+                  lateness_ns, par, motion):
         code |= QUIET
     return code
 

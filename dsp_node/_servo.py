@@ -123,6 +123,13 @@ class ServoCore:
         par[K.P_STALE], par[K.P_MAX_AGE] = lim.stale_ticks, lim.max_age_ticks
         par[K.P_ALLOW], par[K.P_PERIOD] = lim.overrun_allowance, period_ns
         par[K.P_DECEL], par[K.P_JERK] = lim.stop_decel_mps2, lim.stop_jerk_mps3
+        par[K.P_FERR], par[K.P_MIN_FERR] = lim.ferror_m, lim.min_ferror_m
+        par[K.P_VMAX] = config.actuator.speed_max_mps
+        par[K.P_V_PER_N] = 1.0 / config.hal.scaling.force_per_volt_n_per_v
+        par[K.P_DAC_TOL] = lim.dac_tolerance_v
+        par[K.P_FROZEN_V], par[K.P_FROZEN_N] = lim.frozen_speed_mps, lim.frozen_ticks
+        par[K.P_NOMO_N] = lim.no_motion_ticks
+        par[K.P_LIMIT] = config.actuator.force_peak_n
         if isinstance(law, SlidingModeLaw):       # the fused tick's law: its gains in ``par``
             gains = law.gains
             par[K.P_LAM], par[K.P_INV_SO] = gains.lambda_rad_s, 1.0 / gains.s_o_mps
@@ -266,7 +273,7 @@ class ServoCore:
         tel = self._tel
         sup.check(int(tel[_T_BSTAT]), pc_alive, has_sp, int(tel[_T_MAGE]),
                   bool(code & _OUTSIDE), bool(code & _LIMITED), float(block[K.B_SCRATCH, 0]),
-                  lateness_ns // self.period_ns, bool(ints[K.I_RAMPING]))
+                  lateness_ns // self.period_ns, bool(ints[K.I_RAMPING]), code & K.MOTION)
         if sup.entered and sup.state == STOPPING and sup.faults & F_STROKE:
             # Hold inside the soft limits, not beyond: no ramp further out.
             self.hold_l_m[:] = self._clipped

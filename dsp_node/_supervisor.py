@@ -41,6 +41,15 @@ F_STROKE, F_SAT, F_STALE, F_OLD, F_FIFO, F_PC, F_ESTOP, F_OVERRUN, F_INTERNAL, F
                      Fault.MODEL_TOO_OLD, Fault.FIFO_UNDERFLOW, Fault.PC_LOST,
                      Fault.EMERGENCY_STOP, Fault.OVERRUN, Fault.INTERNAL,
                      Fault.BOARD_WATCHDOG))
+F_FERROR, F_DAC, F_NO_MOTION, F_FROZEN = (int(f) for f in (
+    Fault.FOLLOWING_ERROR, Fault.DAC_READBACK, Fault.FORCE_NO_MOTION, Fault.ENCODER_FROZEN))
+# The motion supervision's findings (dsp_node._kernels.supervise_motion's bits, the same
+# values: the kernels import nothing of this module) and what each latches. A leg whose
+# command does not reach its drive, whose counter stands still or that does not move under
+# the peak force is not under control: FAULT, amplifiers off and brakes on at once (no
+# servoing it through a stop). A following error with the loop intact: the ramped stop.
+M_FERROR, M_DAC, M_FROZEN, M_NO_MOTION = 8, 16, 32, 64
+UNCONTROLLABLE = ((M_DAC, F_DAC), (M_FROZEN, F_FROZEN), (M_NO_MOTION, F_NO_MOTION))
 # [supervisor] stop_jerk_mps3 = 0: the stop's deceleration is reached in this time.
 STOP_JERK_RISE_S = 0.02
 # hal.Status's sticky bits are the fault word's first four, bit for bit (a test holds it).
@@ -67,6 +76,10 @@ class SupervisorLimits:
         self.rest_ticks = ticks(sup.rest_time_s)
         self.stop_timeout_ticks = ticks(sup.stop_timeout_s)
         self.overrun_allowance = sup.overrun_allowance
+        self.ferror_m, self.min_ferror_m = sup.ferror_m, sup.min_ferror_m
+        self.dac_tolerance_v = sup.dac_tolerance_v
+        self.frozen_speed_mps, self.frozen_ticks = sup.frozen_speed_mps, sup.frozen_ticks
+        self.no_motion_ticks = sup.no_motion_ticks
 
 
 class Supervisor:
@@ -138,9 +151,10 @@ class Supervisor:
 
     def check(self, board_status: int, pc_alive: bool, has_setpoint: bool, model_age: int,
               outside_stroke: bool, limited: bool, max_rate_mps: float, missed: int,
-              ramping: bool = False) -> None:
+              ramping: bool = False, motion: int = 0) -> None:
         """One tick's supervision (after the law ran on what the tick had); ``ramping``:
-        the target still decelerates along the stop ramp (not at rest however slow)."""
+        the target still decelerates along the stop ramp (not at rest however slow);
+        ``motion``: the motion supervision's bits (M_*)."""
         lim = self.limits
         if self.state == BOOT:
             self._go(IDLE)
@@ -156,6 +170,15 @@ class Supervisor:
         st = self.state
         if st not in ACTIVE:
             return
+        if motion:
+            for bit, fault in UNCONTROLLABLE:
+                if motion & bit:
+                    self.latch(fault, FAULT)
+            if self.state == FAULT:
+                return
+            # Holding inside the soft limits pulls a leg back by up to the stroke margin.
+            if motion & M_FERROR and not self.faults & F_STROKE:
+                self.latch(F_FERROR, STOPPING)
         if outside_stroke:
             self.latch(F_STROKE, STOPPING)
         if limited and st == RUNNING:

@@ -75,7 +75,7 @@ class SupervisorConfig:
     dac_tolerance_v: float = param(0.05, "V", "the DAC readback further than this from the "
                                    "volts last written: DAC_READBACK (one LSB of the 12-bit "
                                    "+-10 V DAC is 4.9 mV)", gt=0, le=20)
-    frozen_ticks: int = param(20, "ticks", "a counter that reads the same for this many "
+    frozen_ticks: int = param(10, "ticks", "a counter that reads the same for this many "
                               "ticks while its setpoint moves faster than frozen_speed_mps: "
                               "ENCODER_FROZEN", ge=2, le=1_000_000)
     frozen_speed_mps: float = param(0.005, "m/s", "... (2.4 counts a tick at 1 kHz: a moving "

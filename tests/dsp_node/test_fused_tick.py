@@ -30,18 +30,21 @@ def _params(limits: SupervisorLimits) -> np.ndarray:
                                int(Status.SATURATED), int(Status.NOT_ACTIVE)]),
        pc_alive=st.booleans(), has_sp=st.booleans(), model_age=st.integers(-1, 300),
        outside=st.booleans(), limited=st.booleans(), lateness=st.integers(0, 20 * PERIOD_NS),
-       sat=st.integers(0, 3), lost=st.integers(0, 3))
+       sat=st.integers(0, 3), lost=st.integers(0, 3),
+       motion=st.sampled_from([0, K.FERROR, K.DAC_BAD, K.FROZEN, K.NO_MOTION]))
 def test_a_quiet_tick_is_exactly_what_check_does_when_nothing_happens(
-        config, status, pc_alive, has_sp, model_age, outside, limited, lateness, sat, lost):
+        config, status, pc_alive, has_sp, model_age, outside, limited, lateness, sat, lost,
+        motion):
     limits = SupervisorLimits(config.supervisor, config.machine, PERIOD_NS)
     assume(sat < limits.saturation_ticks - 1 and lost < limits.pc_lost_stop_ticks)
     sup = Supervisor(limits)
     sup.state, sup._sat_ticks, sup._pc_lost_ticks = RUNNING, sat, lost
-    sup.check(status, pc_alive, has_sp, model_age, outside, limited, 0.5, lateness // PERIOD_NS)
+    sup.check(status, pc_alive, has_sp, model_age, outside, limited, 0.5, lateness // PERIOD_NS,
+              False, motion)
     untouched = (sup.state == RUNNING and sup.faults == 0 and not sup.entered
                  and sup._sat_ticks == 0 and sup._pc_lost_ticks == 0)
     quiet = quiet_tick(True, status, pc_alive, has_sp, model_age, outside, limited, lateness,
-                       _params(limits))
+                       _params(limits), motion)
     assert quiet == untouched
 
 
@@ -98,3 +101,13 @@ def test_a_law_replaced_after_construction_is_the_one_used(config):
         rig.tick(5)
     assert np.abs(built.core.telemetry["u_request_n"]).max() > 0
     assert built.core.telemetry.tobytes() == replaced.core.telemetry.tobytes()
+
+
+def test_the_supervisor_reads_the_kernels_motion_bits():
+    """_supervisor's M_* are the kernel's bits (declared twice: the kernels import nothing of
+    the supervisor)."""
+    from dsp_node import _supervisor as S
+
+    assert (S.M_FERROR, S.M_DAC, S.M_FROZEN, S.M_NO_MOTION) == (
+        K.FERROR, K.DAC_BAD, K.FROZEN, K.NO_MOTION)
+    assert K.MOTION == S.M_FERROR | S.M_DAC | S.M_FROZEN | S.M_NO_MOTION

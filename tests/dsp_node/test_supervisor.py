@@ -27,6 +27,7 @@ class Rig:
         self.sp = np.zeros((), SETPOINT)
         self.sp["l_d_m"] = self.l0
         self.limits = self.core.supervisor.limits
+        self.volts_n = config.hal.scaling.force_per_volt_n_per_v
 
     def send(self, command: Command) -> int:
         self.serial += 1
@@ -38,6 +39,9 @@ class Rig:
              rate_mps=0.0):
         for _ in range(n):
             self.fb["status"] = status
+            # The DAC reads back the last write, as a board's does (quantisation aside).
+            cmd = self.core.command
+            self.fb["dac_v"][:6] = cmd["force_n"] / self.volts_n if cmd["enable"] else 0.0
             self.fb["leg_length_m"] = self.fb["leg_length_m"] + rate_mps * 1e-3
             use = None
             if sp and self.core.wants_setpoint(self.word):
