@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from dsp_node._kernels import observer_update
+from shared.config import observer_gains
 from shared.records import N_LEGS
 
 
@@ -58,8 +59,7 @@ class TrackingObserver:
     def _gains(self, dt_ns: int) -> None:
         if dt_ns != self._dt_ns:        # a scalar exp only when the step changes
             self._dt_ns = dt_ns
-            p = math.exp(-self.omega * dt_ns * 1e-9)
-            self.alpha, self.beta = 1.0 - p * p, (1.0 - p) ** 2
+            self.alpha, self.beta = observer_gains(self.omega, dt_ns * 1e-9)
 
     def advance(self, t_ns: int) -> float:
         """Move the observer's time to ``t_ns``; returns the step dt, s, with ``alpha`` and

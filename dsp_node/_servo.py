@@ -39,6 +39,7 @@ from dsp_node._supervisor import (
     Supervisor,
     SupervisorLimits,
 )
+from shared.config import observer_bandwidth_hz
 from shared.dpram import Command
 from shared.records import (
     BOARD_COMMAND,
@@ -87,8 +88,8 @@ class ServoCore:
                                                             period_ns))
         self.law = controller or SlidingModeLaw(SlidingModeGains.of(config.control),
                                                 config.actuator.force_peak_n)
-        self.estimator = TrackingObserver(
-            min(config.control.estimator_bandwidth_hz, 1e9 / period_ns / 5), period_ns)
+        self.estimator = TrackingObserver(observer_bandwidth_hz(config.control, period_ns),
+                                          period_ns)
         # The tick's own state in one block (rows: _kernels.B_*: M (6), V, G, the target, the
         # legs clipped inside the soft limits, a scratch row, the stop ramp's), for one call.
         self._block = block = np.zeros((K.B_ROWS, N_LEGS))

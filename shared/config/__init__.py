@@ -2,15 +2,23 @@
 
 Layers: built-in defaults (the default machine) <- ``--config FILE`` <- ``--set key=value``.
 Unknown keys are rejected with their full key path; every value is type- and range-checked;
-rules across sections (stroke, watchdog, DAC full scale, encoder aliasing, timer, board) are
-checked too; all problems are reported together in one :class:`shared.errors.ConfigError`.
+rules across sections (stroke, watchdog, the law's gains at the period, DAC full scale,
+encoder aliasing, timer, board) are checked too; all problems are reported together in one
+:class:`shared.errors.ConfigError`.
 The simulated plant is the nominal machine with its departures (``[plant.departures]``):
 :func:`plant_departures` lists them, :func:`nominal_plant` turns them off.
 """
 
 from shared.config._boards import BUILTIN_BOARDS, ENTRY_POINT_GROUP, plugin_boards
 from shared.config._config import Config
-from shared.config._control import ControlConfig, SupervisorConfig
+from shared.config._control import (
+    ControlConfig,
+    SupervisorConfig,
+    gain_problems,
+    loop_radius,
+    observer_bandwidth_hz,
+    observer_gains,
+)
 from shared.config._departures import nominal_plant, plant_departures
 from shared.config._dsp import WATCHDOG_MIN_PERIODS, DspConfig
 from shared.config._hal import Departures, HalConfig, PlantConfig
@@ -36,7 +44,8 @@ from shared.config._solver import KinematicsSettings
 __all__ = [
     "ALIAS_MARGIN", "BUILTIN_BOARDS", "COUNTS_PER_PERIOD_MAX", "ENTRY_POINT_GROUP",
     "MACHINE_SECTIONS", "WATCHDOG_MIN_PERIODS", "Actuator", "Config", "Cylinder", "Departures",
-    "ControlConfig", "DspConfig", "Geometry", "HalConfig", "KinematicsSettings", "Leg",
+    "ControlConfig", "DspConfig", "gain_problems", "loop_radius", "observer_bandwidth_hz",
+    "observer_gains", "Geometry", "HalConfig", "KinematicsSettings", "Leg",
     "Machine", "Platform", "PlantConfig", "Rod", "Spec", "SupervisorConfig", "World",
     "circle_points", "config_to_toml", "default_layer",
     "describe", "frozen_array", "load_config", "nominal_plant", "paired_hexapod_joints",

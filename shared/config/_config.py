@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from shared import geometry
-from shared.config._control import ControlConfig, SupervisorConfig
+from shared.config._control import ControlConfig, SupervisorConfig, gain_problems
 from shared.config._dpram import DpramConfig
 from shared.config._dsp import DspConfig, watchdog_problems
 from shared.config._hal import HalConfig, PlantConfig
@@ -56,12 +56,14 @@ class Config:
         """Rules across sections: the board's reference pose must lie within the nominal
         machine's stroke, or the zero offsets would be nonsense. (The plant's power-up pose
         is checked against the plant's true geometry by the loader, once it has resolved it.)
-        The board's watchdog must outlast the servo period with margin (see _dsp); the DAC,
+        The board's watchdog must outlast the servo period with margin (see _dsp); the law's
+        gains must keep the discrete loop stable at that period (_control); the DAC,
         encoder and timer rules are _rules'."""
         return [*self.geometry.stroke_problems("hal.homing.reference_pose",
                                                self.hal.homing.reference_pose, "[geometry]"),
                 *self._condition_problems(),
                 *watchdog_problems(self.dsp, self.hal.watchdog.timeout_s),
+                *gain_problems(self.control, self.dsp.period_ns),
                 *nominal_rules(self)]
 
     def _condition_problems(self) -> list[Problem]:

@@ -7,10 +7,20 @@ seconds and metres here; the servo turns them into ticks of ``[dsp] period_ns`` 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from shared.config._schema import param
 from shared.errors import Problem
+
+# The servo runs the observer at most this fraction of its rate (a faster one would only pass
+# the counts' quantisation through).
+OBSERVER_RATE_SHARE = 0.2
+# A loop whose error modes grow by less than this a period is at the edge (the law with
+# k = 0 has no position feedback: its error's integrator sits at exactly 1).
+RADIUS_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -26,6 +36,78 @@ class ControlConfig:
     estimator_bandwidth_hz: float = param(
         80.0, "Hz", "natural frequency of the leg-rate tracking observer (critically damped); "
         "the servo uses at most a fifth of its rate 1/dsp.period_ns", gt=0, le=100_000)
+
+
+def observer_bandwidth_hz(control: ControlConfig, period_ns: int) -> float:
+    """The leg-rate observer's natural frequency the servo uses, Hz: the configured one, at
+    most OBSERVER_RATE_SHARE of the servo rate 1/period."""
+    return min(control.estimator_bandwidth_hz, OBSERVER_RATE_SHARE * 1e9 / period_ns)
+
+
+def observer_gains(omega_rad_s: float, dt_s: float) -> tuple[float, float]:
+    """(alpha, beta) of the critically damped tracking observer (dsp_node._estimator):
+    both error poles at p = exp(-omega dt); alpha = 1 - p^2, beta = (1 - p)^2."""
+    p = math.exp(-omega_rad_s * dt_s)
+    return 1.0 - p * p, (1.0 - p) ** 2
+
+
+def loop_radius(lambda_rad_s: float, k_over_so: float, period_s: float,
+                omega_rad_s: float) -> float:
+    """The spectral radius of one leg's discrete error loop inside the boundary layer: a mass
+    the model cancels, the force held over each period (zero-order hold), the rate from the
+    observer fed the planned acceleration (it sees the law's own correction one period
+    late), eq. (9)'s correction a = -lambda e_dot - (k/s_o) (e_dot + lambda e) on the
+    observer's e_dot and the measured e. State after the tick's observer update: [e, e_dot,
+    the observer's e and e_dot]. Below 1: stable."""
+    t, c = period_s, k_over_so
+    alpha, beta = observer_gains(omega_rad_s, t)
+    a = np.array([-c * lambda_rad_s, 0.0, 0.0, -(lambda_rad_s + c)])   # the correction
+    e_next = np.array([1.0, t, 0.0, 0.0]) + 0.5 * t * t * a
+    rate_next = np.array([0.0, 1.0, 0.0, 0.0]) + t * a
+    predicted = np.array([0.0, 0.0, 1.0, t])
+    residual = e_next - predicted
+    step = np.array([e_next, rate_next, predicted + alpha * residual,
+                     np.array([0.0, 0.0, 0.0, 1.0]) + beta / t * residual])
+    return float(np.abs(np.linalg.eigvals(step)).max())
+
+
+def _largest_stable(radius, hi: float) -> float:
+    """The largest x in (0, hi] with radius(x) stable (0.0: none), by a scan on a log grid
+    from hi down, then bisection at the first stable point's edge."""
+    grid = np.geomspace(hi, hi * 1e-9, 200)
+    stable = [x for x in grid if radius(x) <= 1.0 + RADIUS_TOLERANCE]
+    if not stable:
+        return 0.0
+    lo = stable[0]
+    up = grid[max(0, int(np.flatnonzero(grid == lo)[0]) - 1)]
+    for _ in range(40):
+        mid = math.sqrt(lo * up)
+        lo, up = (mid, up) if radius(mid) <= 1.0 + RADIUS_TOLERANCE else (lo, mid)
+    return lo
+
+
+def gain_problems(control: ControlConfig, period_ns: int) -> list[Problem]:
+    """The law's gains against the discrete loop's stable range at the servo period (a
+    loop_radius above 1: the error grows every period until the force saturates). The
+    bound is stated for lambda with the other gains, or for k/s_o when no lambda is stable."""
+    t = period_ns * 1e-9
+    omega = 2 * math.pi * observer_bandwidth_hz(control, period_ns)
+    lam, c = control.lambda_rad_s, control.k_n_per_kg / control.s_o_mps
+    rho = loop_radius(lam, c, t, omega)
+    if rho <= 1.0 + RADIUS_TOLERANCE:
+        return []
+    found = (f"lambda {lam:g} rad/s, k/s_o {c:g} 1/s at dsp.period_ns = {period_ns} with "
+             f"the observer at {omega / (2 * math.pi):g} Hz: the discrete loop grows "
+             f"{rho:.4g}x a period")
+    best_lam = _largest_stable(lambda x: loop_radius(x, c, t, omega), 1e3 * max(lam, 1 / t))
+    if best_lam > 0:
+        return [Problem("control.lambda_rad_s", found,
+                        f"a stable loop: lambda_rad_s <= {best_lam:.4g} rad/s with these "
+                        f"(lambda T <= {best_lam * t:.3g})")]
+    best_c = _largest_stable(lambda x: loop_radius(lam, x, t, omega), 1e3 * c)
+    bound = (f"k_n_per_kg / s_o_mps <= {best_c:.4g} 1/s with this lambda" if best_c > 0
+             else "lower lambda_rad_s and k_n_per_kg / s_o_mps")
+    return [Problem("control.k_n_per_kg, control.s_o_mps", found, f"a stable loop: {bound}")]
 
 
 @dataclass(frozen=True, eq=False)
