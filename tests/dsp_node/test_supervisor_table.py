@@ -269,3 +269,27 @@ def test_a_disabled_drive_with_lag_has_no_torque_at_once():
     assert not amps.force_n.any()
     amps.advance(1e-4)
     assert not amps.force_n.any()
+
+
+def test_a_stale_model_is_kept_and_said_then_holds(config):
+    """The model-age degrade: past model_stale_s the servo goes on RUNNING with the last model
+    (its tick kept, the law's M, V, G unchanged) and says so (MODEL_STALE, a warning); past
+    model_max_age_s it holds (MODEL_TOO_OLD)."""
+    from tests.dsp_node.test_supervisor import fresh_model
+
+    rig = Rig(config)
+    rig.tick()
+    rig.running()
+    model = fresh_model(rig, g_n=np.full(6, 321.0))
+    rig.tick(dyn=model)
+    used = rig.core.model_tick
+    lim = rig.limits
+    rig.tick(lim.stale_ticks + 1)
+    assert rig.state is S.RUNNING and rig.core.faults == Fault.MODEL_STALE
+    assert Fault.MODEL_STALE & Fault.warnings()
+    assert rig.core.model_tick == used and (rig.core.g_n == 321.0).all()
+    rig.tick(lim.max_age_ticks - lim.stale_ticks - 1)
+    assert rig.state is S.RUNNING and rig.core.telemetry["status"]["model_age_ticks"] == (
+        lim.max_age_ticks)
+    rig.tick()
+    assert rig.state is S.HOLD and rig.core.faults & Fault.MODEL_TOO_OLD
