@@ -197,7 +197,9 @@ BOARD_FAULT_BITS = int(Fault.board())
 # stand inside the soft limits (just armed), keep it.
 FOLLOW, RETARGET, KEEP = 0, 1, 2
 # Parameter vector ``par`` (float64): the law's gains and limit, the soft stroke limits, the
-# supervisor's quiet-tick thresholds.
+# supervisor's quiet-tick thresholds, the stop ramp's limits, the motion supervision's
+# (following error at rest and at full speed, the full speed, volts per newton, the DAC's
+# tolerance, the frozen counter's speed and ticks, the no-motion ticks).
 (P_LAM, P_INV_SO, P_K, P_LIMIT, P_LO, P_HI, P_STALE, P_MAX_AGE, P_ALLOW, P_PERIOD, P_DECEL,
  P_JERK, P_FERR, P_MIN_FERR, P_VMAX, P_V_PER_N, P_DAC_TOL, P_FROZEN_V, P_FROZEN_N, P_NOMO_N,
  P_N) = range(21)
@@ -382,7 +384,7 @@ def servo_tick(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par, est,
     """One tick of ServoCore with the TrackingObserver and the SlidingModeLaw: _prepare,
     the observer (fed the acceleration tracked; ``dt`` 0: its first measurement, a reset),
     eq. (9) and the limit into ``law`` (rows u_request, u, e, e_dot, s, n), _finish.
-    Returns the OUTSIDE | LIMITED | QUIET bits."""
+    Returns the OUTSIDE | LIMITED | QUIET bits and the motion supervision's (MOTION)."""
     _prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par)
     tf, ff = tel.view(np.float64), fb.view(np.float64)
     l = ff[FB_L:FB_L + 6]

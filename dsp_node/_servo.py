@@ -11,7 +11,9 @@ One tick (``ServoCore.step``):
 4. the target: RUNNING with a setpoint tracks it; every other active state decelerates the
    last target to rest along the jerk-limited stop ramp (``_kernels.ramp_step``) and holds;
 5. the law of eq. (9), the force limit; amplifiers on only in ARMED, RUNNING, HOLD, STOPPING;
-6. the supervisor's checks (board faults, stroke, saturation, model age, PC, rest);
+6. the motion supervision (following error, DAC readback, a frozen counter, the peak force
+   without motion: ``_kernels.supervise_motion``) and the supervisor's checks (board
+   faults, stroke, saturation, model age, PC, rest);
 7. the servo feedback and telemetry records.
 
 Steps 2-7 but the supervisor's decisions are one compiled call (``_kernels.servo_tick``;

@@ -9,11 +9,15 @@ table):
     ARMED, HOLD -> RUNNING  RUN: track the setpoint FIFO
     RUNNING, ARMED -> HOLD  HOLD; FIFO underflow; dynamics too old; PC heartbeat lost
     HOLD -> STOPPING        the PC still lost after pc_lost_stop_s
-    any active -> STOPPING  STOP; soft stroke limit; force saturation for saturation_time_s
+    any active -> STOPPING  STOP; soft stroke limit; force saturation for saturation_time_s;
+                            a following error beyond its speed-scaled limit (FOLLOWING_ERROR)
     STOPPING -> IDLE        at rest (every rate below rest_speed for rest_time_s), or the
                             stop timed out: amplifiers off, the brakes hold
     any -> FAULT            a board fault (I/O, watchdog, amplifier, encoder), EMERGENCY_STOP
                             or an internal error: amplifiers off at once
+    any active -> FAULT     a leg not under control (DAC_READBACK, ENCODER_FROZEN,
+                            FORCE_NO_MOTION: _kernels.supervise_motion): amplifiers off and
+                            brakes on at once, no servoing it through a stop
     FAULT -> IDLE           STOP: the faults are reset (the board's too, by the shell)
 
 Host gaps (docs/servo.md, "Timing and the overrun policy"): in IDLE the amplifiers are off
