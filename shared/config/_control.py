@@ -21,6 +21,8 @@ OBSERVER_RATE_SHARE = 0.2
 # A loop whose error modes grow by less than this a period is at the edge (the law with
 # k = 0 has no position feedback: its error's integrator sits at exactly 1).
 RADIUS_TOLERANCE = 1e-9
+# The stable-range search looks no lower than this (rad/s, 1/s): a gain below it is no loop.
+STABLE_SCAN_FLOOR = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,20 +63,23 @@ def loop_radius(lambda_rad_s: float, k_over_so: float, period_s: float,
     the observer's e and e_dot]. Below 1: stable."""
     t, c = period_s, k_over_so
     alpha, beta = observer_gains(omega_rad_s, t)
-    a = np.array([-c * lambda_rad_s, 0.0, 0.0, -(lambda_rad_s + c)])   # the correction
-    e_next = np.array([1.0, t, 0.0, 0.0]) + 0.5 * t * t * a
-    rate_next = np.array([0.0, 1.0, 0.0, 0.0]) + t * a
-    predicted = np.array([0.0, 0.0, 1.0, t])
-    residual = e_next - predicted
-    step = np.array([e_next, rate_next, predicted + alpha * residual,
-                     np.array([0.0, 0.0, 0.0, 1.0]) + beta / t * residual])
-    return float(np.abs(np.linalg.eigvals(step)).max())
+    with np.errstate(all="ignore"):     # gains so high that a term overflows: not stable
+        a = np.array([-c * lambda_rad_s, 0.0, 0.0, -(lambda_rad_s + c)])   # the correction
+        e_next = np.array([1.0, t, 0.0, 0.0]) + 0.5 * t * t * a
+        rate_next = np.array([0.0, 1.0, 0.0, 0.0]) + t * a
+        predicted = np.array([0.0, 0.0, 1.0, t])
+        residual = e_next - predicted
+        step = np.array([e_next, rate_next, predicted + alpha * residual,
+                         np.array([0.0, 0.0, 0.0, 1.0]) + beta / t * residual])
+        if not np.isfinite(step).all():
+            return math.inf
+        return float(np.abs(np.linalg.eigvals(step)).max())
 
 
 def _largest_stable(radius, hi: float) -> float:
     """The largest x in (0, hi] with radius(x) stable (0.0: none), by a scan on a log grid
-    from hi down, then bisection at the first stable point's edge."""
-    grid = np.geomspace(hi, hi * 1e-9, 200)
+    from hi down to STABLE_SCAN_FLOOR, then bisection at the first stable point's edge."""
+    grid = np.geomspace(hi, min(hi, STABLE_SCAN_FLOOR), 400)
     stable = [x for x in grid if radius(x) <= 1.0 + RADIUS_TOLERANCE]
     if not stable:
         return 0.0

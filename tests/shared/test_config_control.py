@@ -3,11 +3,20 @@
 from __future__ import annotations
 
 import re
+import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from shared.config import gain_problems, load_config, loop_radius, observer_bandwidth_hz
+from shared.config import (
+    ControlConfig,
+    gain_problems,
+    load_config,
+    loop_radius,
+    observer_bandwidth_hz,
+)
 from shared.errors import ConfigError
 
 
@@ -87,12 +96,29 @@ def test_the_bound_moves_with_the_period():
         load_config(overrides=["control.lambda_rad_s=2000", "dsp.period_ns=250000"])
 
 
-def test_a_switching_gain_too_high_for_the_period_names_k_and_s_o():
+@pytest.mark.parametrize("override", ["control.k_n_per_kg=1000", "control.s_o_mps=1e-300"])
+def test_a_switching_gain_too_high_for_the_period_names_k_and_s_o(override):
     with pytest.raises(ConfigError, match=r"control\.k_n_per_kg, control\.s_o_mps: .*"
                                           r"k_n_per_kg / s_o_mps <= [0-9.]+ 1/s"):
-        load_config(overrides=["control.k_n_per_kg=1000"])
+        load_config(overrides=[override])
 
 
 def test_no_switching_gain_is_the_edge_not_unstable():
     """k = 0: no position feedback, the error's integrator at exactly 1: accepted."""
     assert load_config(overrides=["control.k_n_per_kg=0"]).control.k_n_per_kg == 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(lam=st.floats(1e-6, 1e4), s_o=st.floats(1e-300, 100), k=st.floats(0, 1e4),
+       bandwidth=st.floats(1e-3, 1e5), period_ns=st.integers(100_000, 100_000_000))
+def test_any_gains_in_range_give_a_verdict_never_an_error(lam, s_o, k, bandwidth, period_ns):
+    """Every value the keys' ranges allow: stable (no problem) or one problem that states a
+    bound, never an exception or a numpy warning."""
+    control = ControlConfig(lambda_rad_s=lam, s_o_mps=s_o, k_n_per_kg=k,
+                            estimator_bandwidth_hz=bandwidth)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        problems = gain_problems(control, period_ns)
+    assert len(problems) <= 1
+    if problems:
+        assert "expected a stable loop" in str(problems[0])
