@@ -97,6 +97,7 @@ class ServoLoop:
         self.corrupt: str | None = None
         self.end: str | None = None     # "peer_corrupt" or "internal" once latched
         self.stale_setpoints = 0
+        self._served = 0
         self._session_stale = 0
         self.refused_runs = 0
         self._parent = os.getppid()
@@ -313,9 +314,11 @@ class ServoLoop:
             except Exception:              # a bug of the shell's: latch it, stop in control
                 self._internal_error()
             served += 1
+            self._served += 1
             if self.end is not None:
                 return self.end
-            if served % self.liveness_ticks == 0:
+            # Counted over every call (lock-step and the stop serve one tick a call).
+            if self._served % self.liveness_ticks == 0:
                 now = clock.now_ns()
                 self._check_peer(now)
                 if self.orphaned(now):

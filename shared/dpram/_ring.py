@@ -11,7 +11,8 @@ a later record (lapped) is lost, counted, and skipped, never read as the record 
 A new reader starts with the oldest record the ring still holds, and ``lost`` counts only
 records written after it attached that it missed: the history before its attach (records
 the ring had already let go, or lets go before the first read) was never its to read.
-So ``read + lost + lag() + before_attach == written``, ``before_attach`` being those.
+So ``read + lost + lag() + before_attach == written``, ``before_attach`` counting every
+record of before the attach it did not read (those the ring had let go already among them).
 The writer keeps its count locally (a count word overwritten in the segment is not read
 back: the next write stores the true one).
 """
@@ -89,7 +90,8 @@ class RingReader(_Slots):
         # A new reader starts with what the ring still holds; what it misses of that is not lost.
         self.attached = self._count[0]
         self.next = max(0, self.attached - capacity)
-        self.lost = self.before_attach = 0
+        self.lost = 0
+        self.before_attach = self.next          # already let go by the ring
         self.retries = 0
         self.torn = 0
 
