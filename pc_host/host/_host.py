@@ -264,6 +264,11 @@ class PcHost:
         errors = {name: 0.0 for name in rep.phases}
         spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
         next_drain = next_status = next_alive = now_ns()
+        # The PC's own bound on a DSP that stops ticking with a heartbeat that looks fresh
+        # (a wedged loop, a stamp written by something else): no new tick for the heartbeat
+        # timeout ends the run as a dead heartbeat would.
+        ticks_seen, ticks_ns = cycle.latest_tick, next_alive
+        stuck_ns = seconds_to_ns(self.config.dpram.heartbeat_timeout_s)
         cpu0, wall0 = time.process_time_ns(), time.perf_counter_ns()   # CPU per wall time
         while True:
             due = cycle.next_due_ns()
@@ -289,6 +294,13 @@ class PcHost:
                 next_alive = now + seconds_to_ns(_LIVENESS_S)
                 if not dp.peer_alive(now):
                     self._ended("the DSP stopped (no heartbeat)", 1)
+                    return
+                if cycle.latest_tick != ticks_seen:
+                    ticks_seen, ticks_ns = cycle.latest_tick, now
+                elif now - ticks_ns > stuck_ns:
+                    self._ended(f"the DSP stopped ticking (no tick after {ticks_seen} for "
+                                f"{(now - ticks_ns) / 1e9:.3g} s, beyond [dpram] "
+                                "heartbeat_timeout_s, its heartbeat fresh)", 1)
                     return
             if self._stop:
                 self._ended("stopped on request", 0)
