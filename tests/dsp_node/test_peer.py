@@ -338,3 +338,53 @@ def test_a_real_dsp_whose_live_segment_is_scribbled_on_stops_and_exits_1(repo_ro
         assert not os.path.exists(path) and not os.path.exists(path + ".bell")
     finally:
         kill_dsp(dsp, instance)
+
+
+# ---- the FIFO is popped only by a tick that tracks ---------------------------------------------
+def test_the_pre_fill_is_kept_while_armed_and_held_and_the_run_starts_with_its_first():
+    """Only RUNNING (and the tick that takes RUN) pops: the PC's pre-fill waits in the FIFO
+    whole however long the DSP stays ARMED or IDLE, and the RUN tracks its first entry."""
+    r = Rig(running=False)
+    try:
+        lead = 40
+        first = r.loop.core.tick + lead
+        r.feed(20, first=first)
+        level = r.pc.setpoints.level()
+        assert level == 20
+        for _ in range(lead - 5):                      # ARMED: every tick leaves it whole
+            r.serve(1)
+            assert r.loop.core.state == ServoState.ARMED
+            assert r.pc.setpoints.level() == level
+        assert r.loop.stale_setpoints == 0
+        r.pc.post_command(Command.RUN)
+        r.serve(1)
+        assert r.loop.core.state == ServoState.RUNNING
+        assert r.pc.setpoints.level() == level - 1     # the RUN's tick took exactly one
+        batch = np.zeros(256, TELEMETRY)
+        rows = batch[:r.pc.telemetry.drain(batch)]
+        assert int(rows["status"]["setpoint_tick"][-1]) == first
+    finally:
+        r.close()
+
+
+def test_hold_leaves_the_fifo_alone(rig):
+    r = rig
+    r.feed(40, first=r.loop.core.tick + 20)
+    r.pc.post_command(Command.HOLD)
+    r.serve(2)
+    assert r.loop.core.state == ServoState.HOLD
+    level = r.pc.setpoints.level()
+    for _ in range(20):
+        r.serve(1)
+        assert r.loop.core.state == ServoState.HOLD and r.pc.setpoints.level() == level
+
+
+def test_idle_leaves_the_fifo_alone():
+    r = Rig(running=False)
+    try:
+        assert r.loop.stop() and r.loop.core.state == ServoState.IDLE
+        r.feed(10, first=r.loop.core.tick + 100)
+        r.serve(30)
+        assert r.pc.setpoints.level() == 10 and r.loop.stale_setpoints == 0
+    finally:
+        r.close()
