@@ -89,12 +89,27 @@ def _open_segment(path: str, flags: int) -> int:
     try:
         return os.open(path, flags | os.O_CLOEXEC | os.O_NONBLOCK)   # a FIFO never blocks it
     except PermissionError:
-        try:
-            owner = _user(os.stat(path).st_uid)
-        except OSError:
-            owner = "a user this process cannot see"
-        raise StartupError(f"dual-port RAM {path}: permission denied (owned by {owner}, "
-                           f"this process is {_user(os.geteuid())}); refused") from None
+        raise _denied(path, "refused") from None
+
+
+def _unlink(path: str) -> None:
+    """Remove ``path`` if it exists; a PermissionError (another user's file in the sticky
+    /dev/shm) becomes a StartupError naming it and its owner."""
+    try:
+        os.unlink(path)
+    except FileNotFoundError:
+        pass
+    except PermissionError:
+        raise _denied(path, "not removed") from None
+
+
+def _denied(path: str, what: str) -> StartupError:
+    try:
+        owner = _user(os.stat(path).st_uid)
+    except OSError:
+        owner = "a user this process cannot see"
+    return StartupError(f"dual-port RAM {path}: permission denied (owned by {owner}, this "
+                        f"process is {_user(os.geteuid())}); {what}")
 
 
 def side_words(buf: memoryview, m, side: Side) -> memoryview:
@@ -166,6 +181,9 @@ class Segment:
                 break
             except FileExistsError:
                 replaced = _remove_if_stale(path, timeout_ns, refuse=True)
+            except PermissionError:
+                raise StartupError(f"dual-port RAM {path}: permission denied creating it in "
+                                   f"{shm_dir} (this process is {_user(os.geteuid())})") from None
         else:
             raise StartupError(f"dual-port RAM {path}: still there after removing a stale "
                                f"segment (another process is creating it)")
@@ -182,8 +200,7 @@ class Segment:
             raise
         seg._claim()
         try:
-            if os.path.exists(seg.bell_path):
-                os.unlink(seg.bell_path)  # a stale segment's bell
+            _unlink(seg.bell_path)  # a stale segment's bell
             make_bell(seg.bell_path)
             seg._bell_inode = os.stat(seg.bell_path).st_ino
         except BaseException:
@@ -299,11 +316,8 @@ def _unlink_inspected(path: str, st: os.stat_result, why: str) -> str | None:
     """Remove the segment we inspected (and its bell), not one created since by another."""
     if not (stat.S_ISREG(st.st_mode) and os.stat(path).st_ino == st.st_ino):
         return None
-    os.unlink(path)
-    try:
-        os.unlink(path + ".bell")
-    except FileNotFoundError:
-        pass
+    _unlink(path)
+    _unlink(path + ".bell")
     return f"stale segment {path} removed ({why})"
 
 
