@@ -21,6 +21,7 @@ from hal import create_board
 from shared.clock import VirtualClock, now_ns
 from shared.config import load_config
 from shared.dpram import (
+    PID_MAX,
     Command,
     CommandResult,
     Dpram,
@@ -31,6 +32,8 @@ from shared.dpram import (
     unpack_command,
 )
 from shared.dpram._map import REFUSAL, STALE
+from shared.dpram._ring import RingReader
+from shared.dynamics import PcCycle
 from shared.records import SETPOINT, TELEMETRY
 from shared.servo_states import Fault, ServoState, fault_names
 from tests.processes import kill_dsp, spawn_cli, wait_for_line
@@ -49,7 +52,16 @@ class Rig:
             f'dpram.instance="t-peer-{os.getpid()}-{next(_runs)}"',
             "supervisor.stop_timeout_s=0.05", "dpram.fifo_capacity=64"])
         self.board = create_board(self.config, "loopback")
+        self.dsp = self.pc = None
+        try:
+            self._start(running)
+        except BaseException:
+            self.close()            # the segment goes even when the rig never got going
+            raise
+
+    def _start(self, running: bool) -> None:
         self.dsp = Dpram.create(self.config.dpram, Side.DSP)
+        self.dsp.beat(now_ns())         # fresh at the attach, however loaded the machine
         self.pc = Dpram.attach(self.config.dpram, Side.PC)
         self.board.configure(0)
         self.board.activate()
@@ -100,8 +112,9 @@ class Rig:
 
     def close(self) -> None:
         self.board.close()
-        self.pc.close()
-        self.dsp.close()
+        for side in (self.pc, self.dsp):
+            if side is not None:
+                side.close()
 
 
 def _pc_blocks(m) -> list[tuple[int, int]]:
@@ -386,5 +399,183 @@ def test_idle_leaves_the_fifo_alone():
         r.feed(10, first=r.loop.core.tick + 100)
         r.serve(30)
         assert r.pc.setpoints.level() == 10 and r.loop.stale_setpoints == 0
+    finally:
+        r.close()
+
+
+def test_runs_in_a_row_on_one_dsp_track_no_setpoint_of_another_run():
+    """Three PCs in a row on one DSP loop, each dying mid-run with its FIFO full of setpoints
+    stamped for ticks still ahead (the replay of issue 17: not stale, only the hand-over can
+    drop them), each the other way from the held legs: every RUNNING tick of a run tracks a
+    setpoint of that run, at its stamp, never one of the run before."""
+    r = Rig(running=False)
+    try:
+        m = r.dsp.segment.map
+        ring = RingReader(r.dsp.segment.buf, m.telemetry_count, m.telemetry_slots,
+                          m.telemetry_slot_bytes, m.telemetry_capacity, TELEMETRY,
+                          r.dsp.segment.checksum, 8)
+        batch, chunks = np.zeros(1024, TELEMETRY), []
+
+        def drain():
+            while (k := ring.drain(batch)) > 0:
+                chunks.append(batch[:k].copy())
+
+        tol = r.config.supervisor.start_tolerance_m
+        runs = []                                   # (ARM tick, offset, stamps pushed)
+        for k, off in enumerate((0.4 * tol, -0.4 * tol, 0.2 * tol)):
+            if k:
+                r.dsp.beat(now_ns())
+                r.pc = Dpram.attach(r.config.dpram, Side.PC)
+                r.pc.beat(r.clock.now_ns())
+                r.pc.open_session()
+                r.serve(2)
+                assert r.pc.session_taken()
+                assert r.command(Command.ARM) == CommandResult.ACCEPTED
+            arm = r.loop.core.tick
+            hold = r.loop.core.hold_l_m.copy()
+            core, dyn = r.loop.core, PcCycle.new_record()     # a fresh model (the last
+            dyn["valid"], dyn["tick"] = 1, core.tick - 1        # run's is too old to RUN on)
+            dyn["m_kg"], dyn["v_n"], dyn["g_n"] = core.m_kg, core.v_n, core.g_n
+            r.pc.dynamics.write(dyn)
+            r.serve(1)
+            first = r.loop.core.tick
+            r.feed(60, first=first, offset_m=off)
+            assert r.command(Command.RUN) == CommandResult.ACCEPTED
+            r.serve(15)
+            assert r.loop.core.state == ServoState.RUNNING, (k, fault_names(r.loop.core.faults))
+            runs.append((arm, off, hold, set(range(first, first + 60))))
+            drain()
+            r.pc.close()                            # dies mid-run, 40 setpoints ahead queued
+            for _ in range(3000):                   # PC lost: HOLD, STOPPING, IDLE
+                r.serve(1, beat=False)
+                drain()
+                if r.loop.core.state == ServoState.IDLE:
+                    break
+            assert r.loop.core.state == ServoState.IDLE, fault_names(r.loop.core.faults)
+            assert r.loop.dpram.setpoints.level() == 0
+        drain()
+        assert ring.lost == 0
+        rows = np.concatenate(chunks)
+        fb, sp = rows["feedback"], rows["setpoint"]
+        running = fb["state"] == ServoState.RUNNING
+        bounds = [a for a, *_ in runs] + [np.iinfo(np.int64).max]
+        for (arm, off, hold, stamps), nxt in zip(runs, bounds[1:]):
+            mine = running & (fb["tick"] >= arm) & (fb["tick"] < nxt)
+            assert mine.sum() >= 15
+            assert set(rows["status"]["setpoint_tick"][mine].tolist()) <= stamps
+            assert (rows["status"]["setpoint_tick"][mine] == fb["tick"][mine]).all()
+            assert np.allclose(sp["l_d_m"][mine] - hold, off, atol=1e-12, rtol=0)
+    finally:
+        r.close()
+
+
+# ---- every word at its limit (usable) and just beyond it (PEER_CORRUPT) -------------------------
+def _word_case(name: str, value_of):
+    """A case setting the PC's side word ``name`` to ``value_of(rig)``."""
+    return lambda r: _set_word(r, name, value_of(r))
+
+
+def _fifo_level_case(extra: int):
+    def apply(r: Rig) -> None:
+        m = r.pc.segment.map
+        buf = r.pc.segment.buf
+        tail = buf[m.fifo_tail:m.fifo_tail + 8].cast("Q")[0]
+        buf[m.fifo_head:m.fifo_head + 8].cast("Q")[0] = tail + r.config.dpram.fifo_capacity + extra
+    return apply
+
+
+def _setpoint_case(field: str, value_of):
+    def apply(r: Rig) -> None:
+        r.loop.dpram.setpoints.discard()            # the next one popped: this one
+        r.entry["l_d_m"] = r.loop.core.hold_l_m
+        r.entry["l_dot_d_mps"] = r.entry["l_dd_d_mps2"] = 0.0
+        r.entry["tick"] = r.loop.core.tick
+        if field == "tick":
+            r.entry["tick"] = value_of(r)
+        else:
+            r.entry[field][0] = value_of(r)
+        r.pc.setpoints.push(r.entry)
+    return apply
+
+
+def _dynamics_case(field: str, value_of):
+    def apply(r: Rig) -> None:
+        from shared.dynamics import PcCycle
+        dyn = PcCycle.new_record()
+        dyn["valid"], dyn["tick"] = 1, r.loop.core.tick - 1
+        dyn["m_kg"] = r.loop.core.m_kg
+        if field == "m_kg":
+            dyn["m_kg"][0, 0] = value_of(r)
+        elif field in ("v_n", "g_n"):
+            dyn[field][0] = value_of(r)
+        else:
+            dyn[field] = value_of(r)
+        r.pc.dynamics.write(dyn)
+    return apply
+
+
+# (what, at the limit, just beyond): each applied to a RUNNING rig on its own.
+BOUNDARIES = [
+    ("pid", _word_case("pid", lambda r: PID_MAX), _word_case("pid", lambda r: PID_MAX + 1)),
+    ("pid low", _word_case("pid", lambda r: 0), _word_case("pid", lambda r: -1)),
+    ("heartbeat", _word_case("heartbeat", lambda r: 0), _word_case("heartbeat", lambda r: -1)),
+    ("heartbeat_ns", _word_case("heartbeat_ns", lambda r: 0),
+     _word_case("heartbeat_ns", lambda r: -1)),
+    ("state", _word_case("state", lambda r: 255), _word_case("state", lambda r: 256)),
+    ("state low", _word_case("state", lambda r: 0), _word_case("state", lambda r: -1)),
+    ("faults", _word_case("faults", lambda r: 0), _word_case("faults", lambda r: -1)),
+    ("refusal", _word_case("refusal", lambda r: 0), _word_case("refusal", lambda r: -1)),
+    ("stale", _word_case("stale", lambda r: 0), _word_case("stale", lambda r: -1)),
+    ("session", _word_case("session", lambda r: (1 << 47) - 1),
+     _word_case("session", lambda r: 1 << 47)),
+    ("session back", _word_case("session", lambda r: r.loop._session),
+     _word_case("session", lambda r: r.loop._session - 1)),
+    ("command code", _word_case("command", lambda r: (r.loop._serial << 16) | max(Command)),
+     _word_case("command", lambda r: (r.loop._serial << 16) | (max(Command) + 1))),
+    ("command serial", _word_case("command", lambda r: (r.loop._serial << 16) | Command.NONE),
+     _word_case("command", lambda r: ((r.loop._serial - 1) << 16) | Command.HOLD)),
+    ("fifo level", _fifo_level_case(0), _fifo_level_case(1)),
+    ("setpoint stroke low", _setpoint_case("l_d_m", lambda r: r.loop.limits.stroke_lo_m),
+     _setpoint_case("l_d_m", lambda r: np.nextafter(r.loop.limits.stroke_lo_m, 0))),
+    ("setpoint stroke high", _setpoint_case("l_d_m", lambda r: r.loop.limits.stroke_hi_m),
+     _setpoint_case("l_d_m", lambda r: np.nextafter(r.loop.limits.stroke_hi_m, 1))),
+    ("setpoint rate", _setpoint_case("l_dot_d_mps", lambda r: -r.loop.limits.rate_max_mps),
+     _setpoint_case("l_dot_d_mps", lambda r: np.nextafter(-r.loop.limits.rate_max_mps, -9))),
+    ("setpoint accel", _setpoint_case("l_dd_d_mps2", lambda r: r.loop.limits.accel_max_mps2),
+     _setpoint_case("l_dd_d_mps2", lambda r: np.nextafter(r.loop.limits.accel_max_mps2, 1e9))),
+    ("setpoint tick", _setpoint_case("tick", lambda r: r.loop.core.tick + 64),
+     _setpoint_case("tick", lambda r: r.loop.core.tick + 10_000)),
+    ("dynamics valid", _dynamics_case("valid", lambda r: 1),
+     _dynamics_case("valid", lambda r: 2)),
+    ("dynamics tick", _dynamics_case("tick", lambda r: r.loop.core.tick),
+     _dynamics_case("tick", lambda r: r.loop.core.tick + 5)),
+    ("dynamics tick low", _dynamics_case("tick", lambda r: -1),
+     _dynamics_case("tick", lambda r: -2)),
+    ("dynamics m diagonal", _dynamics_case("m_kg", lambda r: 1e-9),
+     _dynamics_case("m_kg", lambda r: 0.0)),
+    ("dynamics m size", _dynamics_case("m_kg", lambda r: r.loop.limits.m_max_kg),
+     _dynamics_case("m_kg", lambda r: np.nextafter(r.loop.limits.m_max_kg, np.inf))),
+    ("dynamics force", _dynamics_case("g_n", lambda r: -r.loop.limits.force_max_n),
+     _dynamics_case("g_n", lambda r: np.nextafter(-r.loop.limits.force_max_n, -np.inf))),
+]
+
+
+@pytest.mark.parametrize(("what", "at_limit", "beyond"), BOUNDARIES,
+                         ids=[b[0] for b in BOUNDARIES])
+def test_every_word_at_its_limit_is_used_and_just_beyond_is_peer_corrupt(what, at_limit,
+                                                                         beyond):
+    r = Rig()
+    try:
+        at_limit(r)
+        r.serve(3, beat=False)
+        assert r.loop.corrupt is None, (what, r.loop.corrupt)
+        assert not r.loop.core.faults & Fault.PEER_CORRUPT
+        assert r.loop.internal_errors == 0
+    finally:
+        r.close()
+    r = Rig()
+    try:
+        beyond(r)
+        _ends_in_a_controlled_stop(r, beat=False)
     finally:
         r.close()
