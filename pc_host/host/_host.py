@@ -37,11 +37,13 @@ from shared.servo_states import ServoState, fault_names, pc_model_rows, state_na
 from shared.telemetry_codec import encode_batch, encode_status
 
 # The first setpoint is for the tick after the latest feedback once ARMED: the tick that takes
-# the RUN posted right after the pre-fill. The DSP never reads the stamp: it pops one entry a
-# tick from the tick that takes RUN (dsp_node ServoLoop.tick, ServoCore.wants_setpoint), so
-# the stamps are its ticks exactly when no tick falls between that feedback and the RUN (always
-# in lock-step; in real time a tick that does makes the stamps lag by one). The plan starts at
-# rest at the present pose, so a late RUN holds there a tick longer: no step either way.
+# the RUN posted right after the pre-fill. The DSP pops from the tick that takes RUN (dsp_node
+# ServoLoop.tick, ServoCore.wants_setpoint) and refuses, counted, every setpoint stamped for a
+# tick already served, so the stamps are its ticks exactly when no tick falls between that
+# feedback and the RUN (always in lock-step); in real time each tick that does drops the first
+# setpoint: the plan is entered that many ticks in. It starts at rest at the present pose, so
+# a few ticks are a few um; a RUN whose first setpoint is beyond [supervisor]
+# start_tolerance_m (a pre-fill slower than the ticks) is refused.
 START_LEAD_TICKS = 1
 _DRAIN_ROWS = 1024
 _LIVENESS_S = 0.1
