@@ -51,18 +51,43 @@ EXIT_S = 30.0            # from the write to the DSP's exit, at most
 _PEER = int(Fault.PEER_CORRUPT)
 
 
+PC_PRIORITY = 10         # spm pc at SCHED_FIFO where permitted (below the DSP's 20)
+
+
+def _pc_priority() -> None:
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PC_PRIORITY))
+    except (PermissionError, AttributeError, OSError):
+        pass                # the ordinary priority: more runs hold on a loaded machine
+
+
+WATCH_PRIORITY = 15
+
+
+def _watch_priority(priority: int) -> None:
+    try:
+        if priority:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        else:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except (PermissionError, AttributeError, OSError):
+        pass
+
+
 def spm(args: list[str], log: Path) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
     with open(log, "w") as f:
         return subprocess.Popen([sys.executable, "-m", "pc_host.cli", *args], cwd=REPO,
-                                env=env, stdout=f, stderr=subprocess.STDOUT)
+                                env=env, stdout=f, stderr=subprocess.STDOUT,
+                                preexec_fn=_pc_priority if args[0] == "pc" else None)
 
 
 # Settings of both processes (--set to change): margins a loaded, shared machine needs for a
 # run to get going at all (a watchdog that does not bite, a model age limit that rides
 # through the PC's stalls, a DSP that waits for the next PC); the DSP at SCHED_FIFO where
-# permitted. (A longer look-ahead makes the pre-fill slower than the ticks under load: its
-# first setpoints are then stale at RUN, refused, and the run refused for its start.)
+# permitted, spm pc at PC_PRIORITY. (A longer look-ahead makes the pre-fill slower than the
+# ticks under load: its first setpoints are then stale at RUN, refused, and the run refused
+# for its start.)
 SETS = ["hal.watchdog.timeout_s=0.2", "supervisor.model_max_age_s=1.0",
         "supervisor.orphan_timeout_s=8"]
 
@@ -152,16 +177,24 @@ def corrupt_trial(i: int, whole: bool, work: Path) -> dict:
             return {"trial": i, "setup": "left RUNNING: " + plog.read_text()[-300:]}
         rnd = random.Random(i)
         ranges = [(0, seg.map.segment_bytes)] if whole else seg.pc_blocks()
+        # The watch at SCHED_FIFO (between the PC's and the DSP's) for its figures to be the
+        # DSP's, not this process's wake-ups on a loaded machine.
+        _watch_priority(WATCH_PRIORITY)
+        garbage = None      # the DSP's state and fault words as written here (whole)
         for lo, hi in ranges:
-            seg.buf[lo:hi] = rnd.randbytes(hi - lo)
+            data = rnd.randbytes(hi - lo)
+            seg.buf[lo:hi] = data
+            if whole:
+                at = seg.map.sides[Side.DSP]
+                words = np.frombuffer(data[at:at + SIDE.itemsize], np.int64)
+                garbage = (int(words[STATE]), int(words[FAULTS]))
         t0 = time.perf_counter_ns()
-        garbage = (seg.dsp[STATE], seg.dsp[FAULTS])      # until the DSP's next tick
         detect = stopping = off = None
         end = t0 + int(EXIT_S * 1e9)
         while time.perf_counter_ns() < end:
             now = time.perf_counter_ns()
             state, faults = seg.dsp[STATE], seg.dsp[FAULTS]
-            if (state, faults) != garbage:
+            if (state, faults) != garbage:          # the DSP's own, not the bytes written
                 if detect is None and faults & _PEER:
                     detect = now
                 if stopping is None and state == ServoState.STOPPING:
@@ -173,6 +206,7 @@ def corrupt_trial(i: int, whole: bool, work: Path) -> dict:
                 break
             time.sleep(0.0002)
         exited = time.perf_counter_ns() if dsp.poll() is not None else None
+        _watch_priority(0)
         pc_rc = stop(pc, EXIT_S)
         dsp_rc = stop(dsp)
         texts = dlog.read_text() + plog.read_text()
@@ -181,6 +215,7 @@ def corrupt_trial(i: int, whole: bool, work: Path) -> dict:
         seg.buf.release()
         seg.mm.close()
     finally:
+        _watch_priority(0)
         stop(pc)
         stop(dsp)
 
@@ -192,7 +227,19 @@ def corrupt_trial(i: int, whole: bool, work: Path) -> dict:
             "named": "PEER_CORRUPT:" in dlog.read_text()}
 
 
+def _fmt(v) -> str:
+    return "-" if v is None else f"{v:7.1f}"
+
+
+def _row(r: dict) -> str:
+    return (f"{r['trial']:5d}  {'whole' if r['whole'] else 'pc   '}  {_fmt(r['detect_ms']):>15}"
+            f"  {_fmt(r['stopping_ms']):>11}  {_fmt(r['off_ms']):>13}  {_fmt(r['exit_ms']):>7}"
+            f"  {r['dsp_rc']!s:>6}  {r['pc_rc']!s:>5}  {r['traceback']!s:>9}  {r['left']}")
+
+
 def run_corrupt(n: int, work: Path) -> int:
+    print("trial  bytes  PEER_CORRUPT ms  STOPPING ms  drives off ms  exit ms  dsp rc  pc rc  "
+          "traceback  left", flush=True)
     rows = []
     for i in range(n):
         # A trial whose run did not get going (a watchdog bite of the loaded machine before
@@ -204,16 +251,9 @@ def run_corrupt(n: int, work: Path) -> int:
             print(f"trial {i}: not started ({r['setup'].splitlines()[-1]}); again",
                   flush=True)
         rows.append(r)
+        if "setup" not in r:
+            print(_row(r), flush=True)
     rows = [r for r in rows if "setup" not in r]
-
-    def f(v):
-        return "-" if v is None else f"{v:7.1f}"
-    print("trial  bytes  PEER_CORRUPT ms  STOPPING ms  drives off ms  exit ms  dsp rc  pc rc  "
-          "traceback  left")
-    for r in rows:
-        print(f"{r['trial']:5d}  {'whole' if r['whole'] else 'pc   '}  {f(r['detect_ms']):>15}"
-              f"  {f(r['stopping_ms']):>11}  {f(r['off_ms']):>13}  {f(r['exit_ms']):>7}"
-              f"  {r['dsp_rc']!s:>6}  {r['pc_rc']!s:>5}  {r['traceback']!s:>9}  {r['left']}")
     good = [r for r in rows if r["detect_ms"] is not None and r["detect_ms"] <= 50
             and r["stopping_ms"] is not None and r["exit_ms"] is not None and r["dsp_rc"] == 1
             and not r["traceback"] and not r["left"] and r["named"]]
@@ -253,6 +293,9 @@ def run_pc_runs(n: int, work: Path) -> int:
                 time.sleep(0.05)
             rcs.append(stop(pc))
             drain()
+            if rcs[-1]:
+                print(f"run {i}: exit {rcs[-1]}: "
+                      f"{(work / f'pc{i}.log').read_text().strip().splitlines()[-1]}", flush=True)
         lost = ring.lost
         ring = None
         seg.dsp.release()
