@@ -49,11 +49,13 @@ from shared.servo_states import (
 )
 
 # The first setpoint is for the tick after the latest feedback once ARMED: the tick that takes
-# the RUN posted right after the pre-fill. The DSP never reads the stamp: it pops one entry a
-# tick from the tick that takes RUN (dsp_node ServoLoop.tick, ServoCore.wants_setpoint), so
-# the stamps are its ticks exactly when no tick falls between that feedback and the RUN (always
-# in lock-step; in real time a tick that does makes the stamps lag by one). The plan starts at
-# rest at the present pose, so a late RUN holds there a tick longer: no step either way.
+# the RUN posted right after the pre-fill. The DSP pops from the tick that takes RUN (dsp_node
+# ServoLoop.tick, ServoCore.wants_setpoint) and refuses, counted, every setpoint stamped for a
+# tick already served, so the stamps are its ticks exactly when no tick falls between that
+# feedback and the RUN (always in lock-step); in real time each tick that does drops the first
+# setpoint: the plan is entered that many ticks in. It starts at rest at the present pose, so
+# a few ticks are a few um; a RUN whose first setpoint is beyond [supervisor]
+# start_tolerance_m (a pre-fill slower than the ticks) is refused.
 START_LEAD_TICKS = 1
 _DRAIN_ROWS = 1024
 _LIVENESS_S = 0.1
@@ -345,6 +347,11 @@ class PcHost:
         errors = {name: 0.0 for name in rep.phases}
         spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
         next_drain = next_status = next_alive = start = last = now_ns()
+        # The PC's own bound on a DSP that stops ticking with a heartbeat that looks fresh
+        # (a wedged loop, a stamp written by something else): no new tick for the heartbeat
+        # timeout ends the run as a dead heartbeat would.
+        ticks_seen, ticks_ns = cycle.latest_tick, next_alive
+        stuck_ns = seconds_to_ns(self.config.dpram.heartbeat_timeout_s)
         cpu0, wall0 = time.process_time_ns(), time.perf_counter_ns()   # CPU per wall time
         gone = False        # the DSP stopped beating: no STOP to wait for, its state unknown
         while True:
@@ -386,6 +393,14 @@ class PcHost:
                 next_alive = now + seconds_to_ns(_LIVENESS_S)
                 if not dp.peer_alive(now):
                     self._ended("the DSP stopped (no heartbeat)", 1)
+                    gone = True
+                    break
+                if cycle.latest_tick != ticks_seen:
+                    ticks_seen, ticks_ns = cycle.latest_tick, now
+                elif now - ticks_ns > stuck_ns:
+                    self._ended(f"the DSP stopped ticking (no tick after {ticks_seen} for "
+                                f"{(now - ticks_ns) / 1e9:.3g} s, beyond [dpram] "
+                                "heartbeat_timeout_s, its heartbeat fresh)", 1)
                     gone = True
                     break
             if self._stop:
