@@ -219,8 +219,9 @@ def test_the_fifo_is_kept_in_every_state_but_running(loop_rig):
     loop.serve(3)                                          # IDLE
     entry = np.zeros((), SETPOINT)
     entry["l_d_m"] = loop.core.hold_l_m
-    for k in range(10):
-        entry["tick"] = k
+    first = loop.core.tick + 3 + 5 + 5 + 1     # stamped for the ticks from the RUN on (the
+    for k in range(10):                        # DSP refuses a setpoint for a tick it served)
+        entry["tick"] = first + k
         assert pc.setpoints.push(entry) == Status.OK
     loop.serve(3)
     assert pc.setpoints.level() == 10                      # IDLE
