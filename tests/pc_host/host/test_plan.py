@@ -7,6 +7,7 @@ import pytest
 
 from pc_host.host import Phase, RunPlan, plan_ticks, quintic, setpoints
 from pc_host.trajectory import load_trajectory
+from shared.config import load_config
 
 DT = 1e-3
 
@@ -49,6 +50,21 @@ def test_the_approach_stays_within_its_share_of_the_limits(config, kin):
     m = config.host.approach_margin
     assert np.abs(ldd).max() <= m * config.actuator.acceleration_max_mps2 * (1 + 1e-9)
     assert np.abs(ld).max() <= m * config.actuator.speed_max_mps * (1 + 1e-9)
+
+
+def test_a_long_approach_is_as_slow_as_its_share_of_the_speed_limit(kin):
+    """The speed share binds here (a 0.5 m/s drive, 100 mm below the start: the shortest
+    move's 0.5 s would peak at about 0.34 m/s): the approach is stretched until its peak
+    leg speed is the share (0.25 m/s), not the whole limit."""
+    config = load_config(None, ["actuator.speed_max_mps=0.5"])
+    plan = RunPlan(load_trajectory("ptp:x=5mm,T=1"), np.array([0, 0, -0.1, 0, 0, 0.0]),
+                   config, kin)
+    a, b = plan.phase_span(Phase.APPROACH)
+    s = plan.sample(np.arange(a, b, DT / 10))
+    _, ld, _ = kin.leg_motion(s.pose, s.pose_rate, s.pose_acc)
+    share = config.host.approach_margin * config.actuator.speed_max_mps
+    assert np.abs(ld).max() <= share * (1 + 1e-9)
+    assert np.abs(ld).max() >= 0.8 * share and b - a > 0.5     # binding: the test can fail
 
 
 def test_quintic_meets_its_boundary_states():
