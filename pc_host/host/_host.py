@@ -325,6 +325,14 @@ class PcHost:
         errors = {name: 0.0 for name in rep.phases}
         spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
         next_drain = next_status = next_alive = start = last = now_ns()
+        # The PC's own bound on a DSP that stops ticking while its heartbeat looks fresh (a
+        # hung loop, a heartbeat misread): no new feedback for as long as a silent heartbeat
+        # would take and one liveness check more (so that a silent heartbeat is named first),
+        # the PC awake all that time, ends the run. A gap of the PC's own (a stall) starts
+        # the count again: it was not looking.
+        silent_s = self.config.dpram.heartbeat_timeout_s + _LIVENESS_S
+        silent_ns = seconds_to_ns(silent_s)
+        tick_seen, tick_since = cycle.latest_tick, start
         cpu0, wall0 = time.process_time_ns(), time.perf_counter_ns()   # CPU per wall time
         while True:
             feeder = self._feeding
@@ -335,7 +343,10 @@ class PcHost:
             dp.beat(now)
             if now - last > stall_ns:
                 self._stall(now - start, now - last)
+                tick_since = now
             last = now
+            if cycle.latest_tick != tick_seen:
+                tick_seen, tick_since = cycle.latest_tick, now
             state = dp.peer_state()
             if (state == ServoState.HOLD and not self._stop
                     and len(rep.resumes) < self.config.host.max_resumes):
@@ -343,7 +354,8 @@ class PcHost:
                     break
                 errors.update({n: 0.0 for n in rep.phases if n not in errors})
                 spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
-                last = now_ns()
+                last = tick_since = now_ns()
+                tick_seen = cycle.latest_tick
                 continue
             if state not in (ServoState.RUNNING, ServoState.ARMED):
                 # HOLD, FAULT, or a stop of its own (STOPPING, IDLE: e.g. it lost the PC)
@@ -366,6 +378,12 @@ class PcHost:
                 if not dp.peer_alive(now):
                     self._ended("the DSP stopped (no heartbeat)", 1)
                     return
+                if now - tick_since > silent_ns:
+                    self._ended(f"the DSP stopped ticking: no feedback after tick {tick_seen} "
+                                f"for {(now - tick_since) * 1e-9:.2f} s, its heartbeat fresh "
+                                f"(the limit: [dpram] heartbeat_timeout_s + {_LIVENESS_S:g} s "
+                                f"= {silent_s:g} s)", 1)
+                    break
             if self._stop:
                 self._ended("stopped on request", 0)
                 break

@@ -25,8 +25,11 @@ from shared.servo_states import ServoState
 class FakeDsp:
     def __init__(self, config, start_pose=None, gain: float = 1.0, fault_at_run_tick=None,
                  fault_word: int = 0, go_to: ServoState = ServoState.FAULT,
-                 max_ticks: int = 30_000, freeze_at_run_tick=None, hold_offset_m: float = 0.0):
-        """``fault_at_run_tick``: a RUNNING tick count (or several) at which it goes to
+                 max_ticks: int = 30_000, freeze_at_run_tick=None, hold_offset_m: float = 0.0,
+                 beat_while_frozen: bool = False):
+        """``freeze_at_run_tick``: it stops ticking then (a hung DSP), the segment kept; with
+        ``beat_while_frozen`` its heartbeat goes on (a loop hung beside a live beat).
+        ``fault_at_run_tick``: a RUNNING tick count (or several) at which it goes to
         ``go_to`` with ``fault_word`` (each once); ``hold_offset_m``: a HOLD ends this far
         (every leg, m) from the last setpoint (as a ramped hold may), at rest."""
         self.config = config
@@ -39,7 +42,8 @@ class FakeDsp:
         self.fault_word, self.go_to = fault_word, go_to
         self.hold_offset_m = hold_offset_m
         self.max_ticks = max_ticks
-        self.freeze_at_run_tick = freeze_at_run_tick    # stop serving (a hung DSP), keep the segment
+        self.freeze_at_run_tick = freeze_at_run_tick
+        self.beat_while_frozen = beat_while_frozen
         self.state = ServoState.IDLE
         self.commands: list[Command] = []
         self.popped: list[np.ndarray] = []
@@ -97,7 +101,12 @@ class FakeDsp:
             if self.state == ServoState.RUNNING:
                 run_ticks += 1
                 if self.freeze_at_run_tick is not None and run_ticks >= self.freeze_at_run_tick:
-                    self._halt.wait(10.0)
+                    beat_ns = self.period_ns if self.beat_while_frozen else 10_000_000_000
+                    for _ in range(10_000_000_000 // beat_ns):      # 10 s at most
+                        if self._halt.wait(beat_ns * 1e-9):
+                            break
+                        if self.beat_while_frozen:
+                            dp.beat(now_ns())
                     return
                 if self.fault_at and run_ticks >= self.fault_at[0]:
                     self.fault_at.pop(0)

@@ -103,6 +103,21 @@ def test_a_dsp_that_stops_beating_ends_the_run_non_zero():
     assert report.pushed < 500
 
 
+def test_a_dsp_that_stops_ticking_with_its_heartbeat_fresh_ends_the_run_non_zero():
+    """The PC's own bound: no new feedback for [dpram] heartbeat_timeout_s + 0.1 s while the
+    DSP's heartbeat goes on (a hung loop; or a heartbeat check that ignores its age) ends the
+    run, named, exit 1, instead of waiting for ever."""
+    config = _config("silent", "dpram.heartbeat_timeout_s=0.2", "host.command_timeout_s=0.3")
+    with FakeDsp(config, freeze_at_run_tick=50, beat_while_frozen=True) as dsp:
+        report = PcHost(config, load_trajectory("ptp:x=5mm,T=2")).run()
+    assert dsp.error is None
+    assert report.exit_code == 1, report
+    assert report.outcome.startswith("the DSP stopped ticking: no feedback after tick "), report
+    assert "[dpram] heartbeat_timeout_s + 0.1 s = 0.3 s" in report.outcome
+    assert "stop: DSP: acknowledge STOP" in report.outcome    # tried, bounded, named
+    assert report.pushed < 500
+
+
 def test_a_dsp_that_stops_by_itself_ends_the_run_non_zero():
     config = _config("idle")
     with FakeDsp(config, fault_at_run_tick=100, go_to=ServoState.IDLE) as dsp:
