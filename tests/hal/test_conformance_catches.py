@@ -57,15 +57,23 @@ def _failed(output: str) -> dict[str, set[str]]:
     return found
 
 
+# The whole suite against every mutant board in one child: over 120 s at load 15 on this
+# 2-core VM, the suite's per-test limit, which the first test using the fixture paid (every
+# test using it then errored). Its bound is the child's timeout; its users are allowed that.
+SUITE_RUN_S = 300
+
+
 @pytest.fixture(scope="module")
 def virtual_clock_run():
     boards = [arg for name in EXPECTED_FAILURES for arg in ("--board", _board(name))]
     done = _run(["-m", "pytest", "hal/conformance/suite.py", "-p", "hal.conformance.plugin",
-                 "-p", "no:cacheprovider", "-q", "-rfEs", *boards])
+                 "-p", "no:cacheprovider", "-q", "-rfEs", *boards], timeout_s=SUITE_RUN_S)
     return done.stdout + done.stderr
 
 
 @pytest.mark.parametrize("mutant", sorted(EXPECTED_FAILURES))
+@pytest.mark.slow
+@pytest.mark.timeout(SUITE_RUN_S + 60)
 def test_the_suite_catches_each_defect(virtual_clock_run, mutant):
     board = _board(mutant)
     failed = _failed(virtual_clock_run).get(board, set())
@@ -78,6 +86,8 @@ def test_the_suite_catches_each_defect(virtual_clock_run, mutant):
             f"{board}: the suite failed {sorted(failed)}\n{lines}"
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(SUITE_RUN_S + 60)
 def test_the_drivers_own_exception_is_shown(virtual_clock_run):
     """Behind Status.IO_ERROR: the driver's exception, its message and where it was raised."""
     assert re.search(r"30 read_inputs/write_outputs call\(s\) failed; the last raised "
@@ -87,6 +97,8 @@ def test_the_drivers_own_exception_is_shown(virtual_clock_run):
                      r"\(returned False; io_error set\)", virtual_clock_run)
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(SUITE_RUN_S + 60)
 def test_a_board_that_cannot_preset_its_counters_is_not_verified(virtual_clock_run):
     assert re.search(r"SKIPPED \[1\] \S+: not verified: the 24-bit counters \(board "
                      r"'tests.hal.conformance_mutants:NoPreset' cannot preset its counters",
