@@ -54,6 +54,8 @@ def _render(out, err, r) -> None:
               f"p99 {c.get('p99', 0) / 1e3:.1f} us; model age at the DSP: median "
               f"{a.get('p50', 0)}, p99 {a.get('p99', 0)} ticks; CPU {100 * r.cpu_share:.1f} %; "
               f"telemetry {r.telemetry_read} read, {r.telemetry_lost} lost")
+    out.print(f"PC loop: {r.stall_count} stalls > 20 ms, longest gap "
+              f"{r.longest_gap_s * 1e3:.0f} ms; {r.feeding_priority}")
     line = f"{r.outcome} (DSP {r.state}" + (f", faults {', '.join(r.faults)})" if r.faults
                                              else ")")
     (out if r.exit_code == 0 else err).print(("spm pc: " if r.exit_code else "") + line)
