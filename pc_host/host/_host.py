@@ -21,12 +21,14 @@ passes its virtual clock and a wait that serves the DSP's next tick (pc_host.loc
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from pc_host.feasibility import FeasibilityReport, check_trajectory
+from pc_host.feasibility._report import RMS_FORCE
 from pc_host.host._cycle import ModelCycle
 from pc_host.host._feed import Feeder
 from pc_host.host._offload import Offload, SinkShell
@@ -74,9 +76,17 @@ class Infeasible(SpmError, ValueError):
             f.describe() for f in report.violations))
 
 
-def require_feasible(config, trajectory, what: str) -> None:
-    """``spm check`` of ``trajectory`` (or a RunPlan); raises Infeasible naming ``what``."""
+def require_feasible(config, trajectory, what: str, whole_run: bool = True) -> None:
+    """``spm check`` of ``trajectory`` (or a RunPlan); raises Infeasible naming ``what``.
+    ``whole_run=False``: ``trajectory`` is the remainder of a run already checked whole (a
+    rejoin after HOLD): the rated (RMS) force, a figure of the whole run, is not asked of it
+    (a window of the paper's later part alone came to 240.9 N against 240 N after two
+    resumes); every limit at an instant (stroke, speed, acceleration, peak force, the FK's
+    condition) is."""
     report = check_trajectory(config, trajectory)
+    if not whole_run:
+        report = dataclasses.replace(report, findings=tuple(
+            f for f in report.findings if f.quantity != RMS_FORCE))
     if not report.feasible:
         raise Infeasible(report, what)
 
@@ -465,7 +475,7 @@ class PcHost:
         pose, tick = self._pose_of(cycle.pc, cycle.feedback)    # the latest feedback read
         try:
             plan = feeder.plan.rejoined(pose, plan_s, self.config, self.kin)
-            require_feasible(self.config, plan, "the rejoin after HOLD")
+            require_feasible(self.config, plan, "the rejoin after HOLD", whole_run=False)
         except Infeasible as e:
             self._ended(f"the DSP went to HOLD ({', '.join(cause)}); {e}", 1)
             return False

@@ -107,7 +107,7 @@ def test_a_dsp_that_stops_ticking_with_its_heartbeat_fresh_ends_the_run_non_zero
     """The PC's own bound: no new feedback for [dpram] heartbeat_timeout_s + 0.1 s while the
     DSP's heartbeat goes on (a hung loop; or a heartbeat check that ignores its age) ends the
     run, named, exit 1, instead of waiting for ever."""
-    config = _config("silent", "dpram.heartbeat_timeout_s=0.2", "host.command_timeout_s=0.3")
+    config = _config("silent", "dpram.heartbeat_timeout_s=0.2")
     with FakeDsp(config, freeze_at_run_tick=50, beat_while_frozen=True) as dsp:
         report = PcHost(config, load_trajectory("ptp:x=5mm,T=2")).run()
     assert dsp.error is None

@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pc_host.host import Phase, RunPlan, plan_ticks, quintic, setpoints
+from pc_host.host import (
+    Infeasible,
+    Phase,
+    RunPlan,
+    plan_ticks,
+    quintic,
+    require_feasible,
+    setpoints,
+)
 from pc_host.trajectory import load_trajectory
 from shared.config import load_config
 
@@ -65,6 +73,22 @@ def test_a_long_approach_is_as_slow_as_its_share_of_the_speed_limit(kin):
     share = config.host.approach_margin * config.actuator.speed_max_mps
     assert np.abs(ld).max() <= share * (1 + 1e-9)
     assert np.abs(ld).max() >= 0.8 * share and b - a > 0.5     # binding: the test can fail
+
+
+def test_a_rejoin_is_checked_at_every_instant_but_not_for_the_whole_runs_rms_force(kin):
+    """The rated (RMS) force is a figure of the whole run, checked before it starts; a
+    rejoin's plan is only the remainder (after two resumes of the paper its RMS came to
+    240.9 N against 240 N and ended the run): not asked of it. A limit at an instant is."""
+    low_rms = load_config(None, ["actuator.force_rated_n=1"])
+    plan = RunPlan(load_trajectory("ptp:x=20mm,T=2"), np.zeros(6), low_rms, kin)
+    again = plan.rejoined(plan.sample(1.0).pose[0] + 0.001, 1.0, low_rms, kin)
+    with pytest.raises(Infeasible, match="RMS leg force"):
+        require_feasible(low_rms, again, "the rejoin")
+    require_feasible(low_rms, again, "the rejoin", whole_run=False)
+    weak = load_config(None, ["actuator.force_rated_n=1", "actuator.force_peak_n=1"])
+    with pytest.raises(Infeasible, match="peak leg force") as info:
+        require_feasible(weak, again, "the rejoin", whole_run=False)
+    assert "RMS" not in str(info.value)
 
 
 def test_quintic_meets_its_boundary_states():
