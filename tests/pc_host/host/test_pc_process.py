@@ -11,6 +11,12 @@ import time
 from shared.dpram import segment_path
 from tests.conftest import REPO
 
+# The fake DSP outlives the test (the suite's 120 s per test; terminated at its end): with 20 s
+# it had ended by itself at load 15 while the PC was still starting ('assert dsp.poll() is
+# None' failed). Its start (imports) and the segment's creation within START_S.
+DSP_LIFE_S = 120
+START_S = 60.0
+
 
 def _spawn(*args: str) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
@@ -27,10 +33,10 @@ def _stop(p: subprocess.Popen) -> None:
 def test_sigint_brings_the_platform_to_rest_and_exits_0():
     instance = f"pcp-{os.getpid()}"
     sets = ["--set", f"dpram.instance='{instance}'"]
-    dsp = _spawn("tests.pc_host.host.fake_dsp", *sets, "--seconds", "20")
+    dsp = _spawn("tests.pc_host.host.fake_dsp", *sets, "--seconds", str(DSP_LIFE_S))
     pc = None
     try:
-        for _ in range(1000):                        # bounded: 10 s for the segment
+        for _ in range(int(START_S / 0.01)):         # bounded: START_S for the segment
             if os.path.exists(segment_path(instance)):
                 break
             time.sleep(0.01)

@@ -29,6 +29,12 @@ STALL_S = 0.2               # the PC stopped this long mid-track (issue 18's tar
 HEARTBEAT_TIMEOUT_S = load_config(None, []).dpram.heartbeat_timeout_s     # the default, s
 
 
+def one_line(out: str) -> str:
+    """``out`` with every run of white space one space: the console wraps its lines at its
+    width when stdout is a pipe ('done (resumed from 2 HOLDs: ...) \\n(DSP IDLE' was missed)."""
+    return " ".join(out.split())
+
+
 @pytest.fixture(scope="module", autouse=True)
 def kernels_compiled():
     """The compiled kernels of both processes in the checkout's cache before any child is
@@ -58,7 +64,7 @@ def test_spm_dsp_and_spm_pc_run_a_trajectory_to_the_end_and_leave_nothing():
         out, err = pc.communicate(timeout=RUN_TIMEOUT_S)
         assert pc.returncode == 0, out + err
         # Ran to the end, the DSP at rest (an OVERRUN warning, a VM stall, may be named).
-        assert re.search(r"^done\b.*\(DSP IDLE", out, re.M), out + err
+        assert re.search(r"(^| )done\b.*?\(DSP IDLE", one_line(out)), out + err
         assert dsp.poll() is None                        # and still up for the next PC
         dsp.send_signal(signal.SIGINT)
         dsp_out, dsp_err = dsp.communicate(timeout=20)
@@ -99,11 +105,12 @@ def test_a_pc_stopped_mid_track_for_200_ms_completes_the_run_and_reports_the_sta
         code, out, err = finished(pc, RUN_TIMEOUT_S)
         out = "\n".join(lines) + "\n" + out
         assert code == 0, out + err
-        assert re.search(r"^done( \(resumed from \d HOLDs?: [^)]*\))? \(DSP IDLE", out,
-                         re.M), out + err
-        for cause in re.findall(r"went to HOLD \(([A-Z_, ]+)\)", out):
+        flat = one_line(out)
+        assert re.search(r"(^| )done( \(resumed from \d+ HOLDs?: [^)]*\))? \(DSP IDLE", flat), (
+            out + err)
+        for cause in re.findall(r"went to HOLD \(([A-Z_, ]+)\)", flat):
             assert set(cause.split(", ")) <= {"MODEL_TOO_OLD", "FIFO_UNDERFLOW"}, out + err
-        gap = re.search(r"^PC loop: (\d+) stalls > 20 ms, longest gap (\d+) ms", out, re.M)
+        gap = re.search(r"PC loop: (\d+) stalls > 20 ms, longest gap (\d+) ms", flat)
         assert gap and int(gap[1]) >= 1, out + err
         # The gap the PC saw holds the stop, less at most one sleep on the bell.
         assert int(gap[2]) >= 1e3 * (stall_s - load_config(None, []).host.wake_timeout_s), (
