@@ -144,6 +144,7 @@ class PcHost:
         self._feeding: Feeder | None = None     # the feeder of the plan being fed
         self._pushed = 0        # setpoints the DSP took from the feeders before this one
         self._faults_seen = 0   # the fault word when the DSP last took RUN
+        self._loop_start_ns = 0  # when the feeding loop began (the stalls' at_s count from it)
         self.report = RunReport()
         self.dpram: Dpram | None = None
 
@@ -335,6 +336,7 @@ class PcHost:
         errors = {name: 0.0 for name in rep.phases}
         spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
         next_drain = next_status = next_alive = start = last = now_ns()
+        self._loop_start_ns = start
         # The PC's own bound on a DSP that stops ticking while its heartbeat looks fresh (a
         # hung loop, a heartbeat misread): no new feedback for as long as a silent heartbeat
         # would take and one liveness check more (so that a silent heartbeat is named first),
@@ -446,10 +448,14 @@ class PcHost:
         rest_ns = seconds_to_ns(self.config.supervisor.rest_time_s)
         deadline = seen_ns + seconds_to_ns(host.command_timeout_s)
         written, still_since = cycle.written, None
+        stall_ns, last = seconds_to_ns(_STALL_S), seen_ns
         while True:                      # at rest for rest_time_s, with a model of it
             self._wake(2_000_000)
             now = now_ns()
             dp.beat(now)
+            if now - last > stall_ns:    # a stall while holding is a stall all the same
+                self._stall(now - self._loop_start_ns, now - last)
+            last = now
             if dp.peer_state() != ServoState.HOLD:
                 faults = fault_names(dp.peer_faults())
                 self._ended(f"the DSP went to {self._state_name()} while holding"

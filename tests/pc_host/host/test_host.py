@@ -4,6 +4,7 @@ cycle, refusals, reactions to HOLD and FAULT."""
 from __future__ import annotations
 
 import os
+import time
 
 import numpy as np
 import pytest
@@ -124,6 +125,35 @@ def test_a_dsp_that_stops_by_itself_ends_the_run_non_zero():
         report = PcHost(config, load_trajectory("ptp:x=5mm,T=1")).run()
     assert report.exit_code == 1 and "the DSP went to IDLE" in report.outcome
     assert Command.STOP not in dsp.commands      # nothing to stop: its amplifiers are off
+
+
+def test_a_pc_stall_while_it_resumes_a_hold_is_reported(kin):
+    """The PC stopped 60 ms while it waits for the held platform to come to rest (a SIGSTOP
+    then, as one of the 200 ms ones measured): listed in the report's stalls like any other."""
+    config = _config("stall-hold")
+    pause_s = 3 * 0.02                   # three times the stall threshold (_STALL_S)
+    with FakeDsp(config, start_pose=START, fault_at_run_tick=300, go_to=ServoState.HOLD,
+                 fault_word=int(Fault.FIFO_UNDERFLOW)) as dsp:
+        host = PcHost(config, load_trajectory("ptp:x=5mm,T=0.6"))
+        held_wakes, paused = [], []
+
+        def wait(timeout_ns: int) -> bool:
+            # The third wake in HOLD is the resume's (the loop's own is the first or second).
+            if host.dpram.peer_state() == ServoState.HOLD:
+                held_wakes.append(1)
+                if len(held_wakes) == 3:
+                    paused.append(1)
+                    time.sleep(pause_s)
+            return host.dpram.bell.wait(timeout_ns)
+        host._bell_wait = wait
+        report = host.run()
+    assert dsp.error is None and paused
+    assert report.exit_code == 0 and len(report.resumes) == 1, report
+    # The pause itself: ended inside the resume, HOLD seen -> RUN taken (this VM's own ~100 ms
+    # losses are listed too, elsewhere in the run).
+    (r,) = report.resumes
+    assert any(s["gap_s"] >= pause_s and r["at_s"] <= s["at_s"] <= r["at_s"] + r["held_s"]
+               for s in report.stalls), (report.stalls, r)
 
 
 def _steps(popped: np.ndarray) -> tuple[float, float]:
