@@ -92,6 +92,8 @@ def _render(out, err, r) -> None:
     out.print(f"phases: {phase_lines(r)}")
     for line in figure_lines(r):
         out.print(line)
+    out.print(f"PC loop: {r.stall_count} stalls > 20 ms, longest gap "
+              f"{r.longest_gap_s * 1e3:.0f} ms; {r.feeding_priority}")
     if r.outcome.startswith("the DSP stopped (no heartbeat)"):
         out.print(f"the DSP stopped beating after tick {r.last_tick}: the figures above are "
                   f"up to the last telemetry it wrote; what it did after is unknown")

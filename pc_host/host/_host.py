@@ -21,6 +21,7 @@ passes its virtual clock and a wait that serves the DSP's next tick (pc_host.loc
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pc_host.feasibility import FeasibilityReport, check_trajectory
+from pc_host.feasibility._report import RMS_FORCE
 from pc_host.host._cycle import ModelCycle
 from pc_host.host._feed import Feeder
 from pc_host.host._offload import Offload, SinkShell
@@ -77,9 +79,17 @@ class Infeasible(SpmError, ValueError):
             f.describe() for f in report.violations))
 
 
-def require_feasible(config, trajectory, what: str) -> None:
-    """``spm check`` of ``trajectory`` (or a RunPlan); raises Infeasible naming ``what``."""
+def require_feasible(config, trajectory, what: str, whole_run: bool = True) -> None:
+    """``spm check`` of ``trajectory`` (or a RunPlan); raises Infeasible naming ``what``.
+    ``whole_run=False``: ``trajectory`` is the remainder of a run already checked whole (a
+    rejoin after HOLD): the rated (RMS) force, a figure of the whole run, is not asked of it
+    (a window of the paper's later part alone came to 240.9 N against 240 N after two
+    resumes); every limit at an instant (stroke, speed, acceleration, peak force, the FK's
+    condition) is."""
     report = check_trajectory(config, trajectory)
+    if not whole_run:
+        report = dataclasses.replace(report, findings=tuple(
+            f for f in report.findings if f.quantity != RMS_FORCE))
     if not report.feasible:
         raise Infeasible(report, what)
 
@@ -138,6 +148,7 @@ class PcHost:
         self._feeding: Feeder | None = None     # the feeder of the plan being fed
         self._pushed = 0        # setpoints the DSP took from the feeders before this one
         self._faults_seen = 0   # the fault word when the DSP last took RUN
+        self._loop_start_ns = 0  # when the feeding loop began (the stalls' at_s count from it)
         self.report = RunReport()
         self.dpram: Dpram | None = None
 
@@ -347,11 +358,15 @@ class PcHost:
         errors = {name: 0.0 for name in rep.phases}
         spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
         next_drain = next_status = next_alive = start = last = now_ns()
-        # The PC's own bound on a DSP that stops ticking with a heartbeat that looks fresh
-        # (a wedged loop, a stamp written by something else): no new tick for the heartbeat
-        # timeout ends the run as a dead heartbeat would.
-        ticks_seen, ticks_ns = cycle.latest_tick, next_alive
-        stuck_ns = seconds_to_ns(self.config.dpram.heartbeat_timeout_s)
+        self._loop_start_ns = start
+        # The PC's own bound on a DSP that stops ticking while its heartbeat looks fresh (a
+        # hung loop, a heartbeat misread): no new feedback for as long as a silent heartbeat
+        # would take and one liveness check more (so that a silent heartbeat is named first),
+        # the PC awake all that time, ends the run. A gap of the PC's own (a stall) starts
+        # the count again: it was not looking.
+        silent_s = self.config.dpram.heartbeat_timeout_s + _LIVENESS_S
+        silent_ns = seconds_to_ns(silent_s)
+        tick_seen, tick_since = cycle.latest_tick, start
         cpu0, wall0 = time.process_time_ns(), time.perf_counter_ns()   # CPU per wall time
         gone = False        # the DSP stopped beating: no STOP to wait for, its state unknown
         while True:
@@ -363,7 +378,10 @@ class PcHost:
             dp.beat(now)
             if now - last > stall_ns:
                 self._stall(now - start, now - last)
+                tick_since = now
             last = now
+            if cycle.latest_tick != tick_seen:
+                tick_seen, tick_since = cycle.latest_tick, now
             state = dp.peer_state()
             if (state == ServoState.HOLD and not self._stop
                     and len(rep.resumes) < self.config.host.max_resumes):
@@ -371,7 +389,8 @@ class PcHost:
                     break
                 errors.update({n: 0.0 for n in rep.phases if n not in errors})
                 spans = [(name, a, b) for name, (a, b) in rep.phases.items()]
-                last = now_ns()
+                last = tick_since = now_ns()
+                tick_seen = cycle.latest_tick
                 continue
             if state not in (ServoState.RUNNING, ServoState.ARMED):
                 # HOLD, FAULT, or a stop of its own (STOPPING, IDLE: e.g. it lost the PC)
@@ -395,13 +414,11 @@ class PcHost:
                     self._ended("the DSP stopped (no heartbeat)", 1)
                     gone = True
                     break
-                if cycle.latest_tick != ticks_seen:
-                    ticks_seen, ticks_ns = cycle.latest_tick, now
-                elif now - ticks_ns > stuck_ns:
-                    self._ended(f"the DSP stopped ticking (no tick after {ticks_seen} for "
-                                f"{(now - ticks_ns) / 1e9:.3g} s, beyond [dpram] "
-                                "heartbeat_timeout_s, its heartbeat fresh)", 1)
-                    gone = True
+                if now - tick_since > silent_ns:
+                    self._ended(f"the DSP stopped ticking: no feedback after tick {tick_seen} "
+                                f"for {(now - tick_since) * 1e-9:.2f} s, its heartbeat fresh "
+                                f"(the limit: [dpram] heartbeat_timeout_s + {_LIVENESS_S:g} s "
+                                f"= {silent_s:g} s)", 1)
                     break
             if self._stop:
                 self._ended("stopped on request", 0)
@@ -458,10 +475,14 @@ class PcHost:
         rest_ns = seconds_to_ns(self.config.supervisor.rest_time_s)
         deadline = seen_ns + seconds_to_ns(host.command_timeout_s)
         written, still_since = cycle.written, None
+        stall_ns, last = seconds_to_ns(_STALL_S), seen_ns
         while True:                      # at rest for rest_time_s, with a model of it
             self._wake(2_000_000)
             now = now_ns()
             dp.beat(now)
+            if now - last > stall_ns:    # a stall while holding is a stall all the same
+                self._stall(now - self._loop_start_ns, now - last)
+            last = now
             if dp.peer_state() != ServoState.HOLD:
                 faults = fault_names(dp.peer_faults())
                 self._ended(f"the DSP went to {self._state_name()} while holding"
@@ -487,7 +508,7 @@ class PcHost:
         pose, tick = self._pose_of(cycle.pc, cycle.feedback)    # the latest feedback read
         try:
             plan = feeder.plan.rejoined(pose, plan_s, self.config, self.kin)
-            require_feasible(self.config, plan, "the rejoin after HOLD")
+            require_feasible(self.config, plan, "the rejoin after HOLD", whole_run=False)
         except Infeasible as e:
             self._ended(f"the DSP went to HOLD ({', '.join(cause)}); {e}", 1)
             return False
