@@ -27,6 +27,7 @@ _COMMANDS = (
     "pc_host.cli._dsp_cmd",
     "pc_host.cli._pc_cmd",
     "pc_host.cli._monitor_cmd",
+    "pc_host.cli._warmup_cmd",
 )
 
 

@@ -11,13 +11,14 @@ The very code of real time, driven by one clock that moves only when the DSP tic
   its ring from the real doorbell.
 
 Both sides meet in a real dual-port RAM (a private segment ``spm-lockstep-<pid>-<n>``,
-created as the DSP side and removed at the end), so the setpoint FIFO's pop rule, the
-mailboxes' seqlocks, the telemetry ring and the command word work exactly as between two
-processes; it costs a few microseconds a tick. The PC's work takes no virtual time: it wakes
-on every tick, and its model reaches the DSP ``[lockstep] model_delay_ticks`` after the
-feedback it was computed from (ModelCycle's hold-back, on the virtual clock, replaces
-``host.model_delay_s``). Deterministic: the telemetry of two runs is equal bit for bit (the
-dynamics records too, but for ``compute_ns``, the wall time the PC's step took).
+created as the DSP side and removed at the end; one that a killed harness left is reaped by
+the next run, ``reap_lockstep``, as a launcher reaps a killed DSP's), so the setpoint FIFO's
+pop rule, the mailboxes' seqlocks, the telemetry ring and the command word work exactly as
+between two processes; it costs a few microseconds a tick. The PC's work takes no virtual
+time: it wakes on every tick, and its model reaches the DSP ``[lockstep] model_delay_ticks``
+after the feedback it was computed from (ModelCycle's hold-back, on the virtual clock,
+replaces ``host.model_delay_s``). Deterministic: the telemetry of two runs is equal bit for
+bit (the dynamics records too, but for ``compute_ns``, the wall time the PC's step took).
 
 In lock-step the DSP asks whether its PC is alive when a command arrives (``serve(1)``'s own
 liveness check is every ``liveness_ticks`` of one call); a PC that stops beating is not a
@@ -29,14 +30,15 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import os
+import re
 import time
 
 from dsp_node import ServoLoop
 from hal import create_board
 from pc_host.host import PcHost, RunReport, require_feasible
-from shared.clock import VirtualClock, now_ns, seconds_to_ticks
+from shared.clock import VirtualClock, now_ns, seconds_to_ns, seconds_to_ticks
 from shared.config import lockstep_problems
-from shared.dpram import Dpram, Side
+from shared.dpram import PREFIX, SHM_DIR, Dpram, Side, pid_alive, reap
 from shared.errors import ConfigError
 
 # The DSP serves this many ticks in IDLE before the PC attaches, as a DSP that has been up
@@ -51,6 +53,29 @@ IDLE_TICKS before the PC attached) and
 ``wall_s`` the wall time of the whole call (check, set-up, run)."""
 
 _runs = itertools.count(1)
+_LOCKSTEP = re.compile(rf"{PREFIX}(lockstep-(\d+)-\d+)")
+
+
+def reap_lockstep(timeout_ns: int, shm_dir: str = SHM_DIR) -> list[str]:
+    """Remove the lock-step segments of harnesses that are gone (the PID in the name has
+    ended: a killed ``spm sim``); returns what was removed. A live harness's are left alone
+    (their heartbeats run on virtual time: only the PID tells)."""
+    removed = []
+    try:
+        names = os.listdir(shm_dir)
+    except OSError:
+        return removed
+    for name in names:
+        m = _LOCKSTEP.fullmatch(name)
+        if m is None or int(m.group(2)) == os.getpid() or pid_alive(int(m.group(2))):
+            continue
+        try:
+            what = reap(m.group(1), timeout_ns, shm_dir)
+        except Exception:           # not ours to judge (unreadable): left for a person
+            what = None
+        if what:
+            removed.append(what)
+    return removed
 
 
 def lockstep_config(config):
@@ -116,6 +141,7 @@ def run_lockstep(config, trajectory, *, step: bool = False, duration_s: float | 
     if not checked:     # before the segment exists: the attach then finds a fresh DSP
         check_lockstep(config, trajectory)
     config = lockstep_config(config)
+    reap_lockstep(seconds_to_ns(config.dpram.heartbeat_timeout_s))
     clock = VirtualClock()
     pump = _Pump(seconds_to_ticks(config.supervisor.rest_time_s + config.host.settle_s,
                                   config.dsp.period_ns), progress)

@@ -20,6 +20,8 @@ import subprocess
 import sys
 
 DSP_KERNELS = ("dsp_node/_kernels.py", "hal/_kernels.py", "shared/_hdr_kernels.py")
+PC_KERNELS = ("shared/kinematics/kernels.py", "shared/dynamics/_kernels.py",
+              "shared/dynamics/_assemble.py", "shared/dynamics/_cycle_kernel.py")
 COMMANDS = ("run", "sim", "dsp", "warm-up")     # the commands that load the DSP's kernels
 _END_TIMEOUT_S = 5.0
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import os
+
 import numpy as np
 import pytest
 from numpy.lib.recfunctions import repack_fields
@@ -185,3 +188,31 @@ def test_a_model_delay_beyond_the_models_maximum_age_is_refused_before_anything_
     assert "lockstep.model_delay_ticks: found 101" in str(info.value)
     assert "<= 100" in str(info.value) and sink.tel == []
     assert lockstep_problems(load_config(None, ["lockstep.model_delay_ticks=100"])) == []
+
+
+def test_the_segments_of_a_killed_harness_are_reaped_and_live_ones_left(tmp_path):
+    """A ``spm sim`` killed by SIGKILL leaves its private segment; the next run removes it
+    (its PID, in the name, is gone), never one of a harness that runs (this process's own,
+    or another live PID's)."""
+    import shutil
+    import subprocess
+
+    from pc_host.lockstep import reap_lockstep
+    from shared.dpram import Dpram, Side
+
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    cfg = load_config(None, []).dpram
+    names = {pid: f"spm-lockstep-{pid}-1" for pid in (gone.pid, os.getpid(), 1)}
+    made = Dpram.create(dataclasses.replace(cfg, instance="lockstep-made-1"), Side.DSP,
+                        str(tmp_path))
+    try:
+        for name in names.values():
+            shutil.copy(tmp_path / "spm-lockstep-made-1", tmp_path / name)
+            os.mkfifo(tmp_path / (name + ".bell"))       # the doorbell is a FIFO
+    finally:
+        made.close()
+    removed = reap_lockstep(0, str(tmp_path))
+    assert len(removed) == 1 and names[gone.pid] in removed[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        n + e for pid, n in names.items() if pid != gone.pid for e in ("", ".bell"))
