@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-_LIMIT_S = 600.0        # the whole cold run, compile included, on a loaded machine
+_LIMIT_S = 1800.0       # the whole cold run, compile included, on a loaded machine
 _EXIT_S = 30.0          # after the SIGINT
 
 
@@ -88,6 +88,9 @@ def main() -> int:
                 time.sleep(0.1)
 
         threading.Thread(target=watch, daemon=True).start()
+        limit = threading.Timer(_LIMIT_S, p.kill)       # the run is bounded however it goes
+        limit.daemon = True
+        limit.start()
         if args.interrupt_s is not None:
             threading.Timer(args.interrupt_s, lambda: (
                 marks.setdefault("SIGINT sent", time.monotonic() - t0),
@@ -105,10 +108,9 @@ def main() -> int:
                         if word == "RUNNING tick" and args.interrupt_s is None:
                             marks["SIGINT sent"] = t
                             p.send_signal(signal.SIGINT)
-                if t > _LIMIT_S:
-                    break
             code = p.wait(_EXIT_S)
         finally:
+            limit.cancel()
             if p.poll() is None:
                 p.kill()
                 p.wait()
