@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import signal
 import subprocess
@@ -123,6 +124,9 @@ def main() -> int:
             print(f"  {mark:<28} {t:7.2f} s")
         if "SIGINT sent" in marks:
             print(f"  {'exit after the SIGINT':<28} {marks['exit'] - marks['SIGINT sent']:7.2f} s")
+        cpu = resource.getrusage(resource.RUSAGE_CHILDREN)      # the run's tree, reaped
+        print(f"  CPU of the run's processes  {cpu.ru_utime + cpu.ru_stime:7.2f} s "
+              "(user + system: what a loaded machine stretches)")
         print(f"  exit code {code}; processes left {left}; /dev/shm left {shm}")
         return 0 if not left and not shm else 1
     finally:

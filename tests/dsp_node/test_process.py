@@ -69,7 +69,7 @@ def test_killed_pc_makes_the_dsp_stop_by_itself(repo_root, orphan_s):
         # heartbeat timeout (1 s) + orphan timeout + the controlled stop: well inside 10 s
         out, err = dsp.communicate(timeout=10)
         took = time.monotonic() - killed
-        assert dsp.returncode == 0, err
+        assert dsp.returncode == 1, err        # a self-stop on a lost peer: not a SIGINT's 0
         assert "stopping by itself" in err
         assert took < 10
         assert not os.path.exists(segment_path(instance))

@@ -25,8 +25,8 @@ from tests.processes import free_port
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 START_S = 120.0      # imports (and a compile on a new checkout) on a loaded 2-core machine
-RUN_S = 150.0        # a DSP's start-up and a run's first motion, loaded machine (within
-                     # pytest-timeout's 120 s with the stop)
+RUN_S = 150.0        # a DSP's start-up and a run's first motion, loaded machine (the
+                     # mid-run tests carry their own timeout: these two and the stop)
 ACK_S = 5.0          # the acknowledgement is immediate; this is the loaded machine's margin
 END_S = 150.0        # the controlled stop, the report (figures), the DSP's own stop
 
