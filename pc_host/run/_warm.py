@@ -23,7 +23,9 @@ DSP_KERNELS = ("dsp_node/_kernels.py", "hal/_kernels.py", "shared/_hdr_kernels.p
 PC_KERNELS = ("shared/kinematics/kernels.py", "shared/dynamics/_kernels.py",
               "shared/dynamics/_assemble.py", "shared/dynamics/_cycle_kernel.py")
 COMMANDS = ("run", "sim", "dsp", "warm-up")     # the commands that load the DSP's kernels
-_END_TIMEOUT_S = 5.0
+# A compile stopped early is killed after this: numba writes its cache files beside and
+# renames them, so a killed compile leaves no half entry, and a Ctrl-C waits for no one.
+_END_TIMEOUT_S = 0.5
 
 _child: subprocess.Popen | None = None
 
@@ -63,7 +65,7 @@ def wait(timeout_s: float = 600.0) -> int | None:
 
 
 def end() -> None:
-    """Stop the DSP's compile if it still runs (SIGTERM, SIGKILL after a few seconds)."""
+    """Stop the DSP's compile if it still runs (SIGTERM, SIGKILL half a second later)."""
     global _child
     if _child is None:
         return
