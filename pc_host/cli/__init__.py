@@ -62,12 +62,14 @@ def _announce_compile(command: str | None):
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     word = _command_word(argv)
-    previous = _signals.install(f"spm {word}" if word else "spm")
+    previous: dict = {}
     try:
         try:
+            previous = _signals.install(f"spm {word}" if word else "spm")
             from shared.numba_cache import on_first_compile
 
             on_first_compile(_announce_compile(word))
+            _signals.track_compiles(_warm.kill)
             _warm.start(word)              # the DSP's kernels compile beside the PC's
             code = _main(argv)
         except KeyboardInterrupt:    # a stop signal (or Ctrl-C) outside a controlled stop

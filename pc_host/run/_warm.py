@@ -64,6 +64,12 @@ def wait(timeout_s: float = 600.0) -> int | None:
         return None
 
 
+def kill() -> None:
+    """SIGKILL the DSP's compile now (the CLI ending a compile from a signal: no waits)."""
+    if _child is not None and _child.poll() is None:
+        _child.kill()
+
+
 def end() -> None:
     """Stop the DSP's compile if it still runs (SIGTERM, SIGKILL half a second later)."""
     global _child

@@ -205,3 +205,45 @@ def test_a_stop_signal_mid_run_is_one_controlled_stop_leaving_nothing(tmp_path, 
         meta = json.loads((tmp_path / "out" / "run.json").read_text())
         assert meta["outcome"].startswith("stopped on request") and meta["state"] == "IDLE"
         assert meta["log"]["complete"] is True
+
+
+_NATIVE = """
+import hashlib, sys
+from pc_host.cli import _signals
+_signals.install("spm test")
+_signals._state.compiling = int(sys.argv[1])      # as inside a numba compile, or not
+print("ready", flush=True)
+hashlib.pbkdf2_hmac("sha256", b"x", b"y", int(sys.argv[2]))   # native: no bytecode for long
+print("the native call returned", flush=True)
+"""
+
+
+@pytest.mark.parametrize("compiling", [1, 0])
+def test_a_signal_inside_a_long_native_compile_ends_the_process_only_while_compiling(compiling):
+    """The main thread in native code (an LLVM pass) runs no Python handler: while a kernel
+    compiles, the wake-up thread ends the process after GRACE_S, exit 130; outside a
+    compile it leaves the signal to the handler (which runs when the call returns)."""
+    from pc_host.cli._signals import GRACE_S
+
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    rounds = 1_000_000 if compiling == 0 else 300_000_000     # the compiling one never ends
+    p = subprocess.Popen([sys.executable, "-c", _NATIVE, str(compiling), str(rounds)],
+                         cwd=REPO, env=env, text=True, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE)
+    try:
+        assert p.stdout.readline().strip() == "ready"
+        sent = time.monotonic()
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=START_S)
+        took = time.monotonic() - sent
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait(10)
+    if compiling:
+        assert p.returncode == 130 and "ending the kernel compile" in err, err
+        assert "the native call returned" not in out
+        assert took < GRACE_S + ACK_S
+    else:
+        assert "ending the kernel compile" not in err
+        assert "KeyboardInterrupt" in err        # the handler's, once the call returned
