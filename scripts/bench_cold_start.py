@@ -2,8 +2,8 @@
 the time from ``spm run`` to its first tick, then a Ctrl-C and the time to exit.
 
 Prints each line of the run with its time since the start, then the figures: the first
-"compiling kernels" line (the first run must not be silent), "DSP ready", the first RUNNING
-telemetry line (the first tick of the PC's run), the exit after SIGINT and what was left
+"compiling kernels" line (the first run must not be silent), "DSP ready", the run's "running
+TRAJ: ticks ..." line (its first tick), the exit after SIGINT and what was left
 (processes of the run, /dev/shm entries of its instance). Target (issue 17): first tick
 <= 30 s on a cold checkout. ``--interrupt-s S``: SIGINT S seconds after the start instead
 (Ctrl-C during the cold start: exit within 2 s, nothing left). The machine's load average
@@ -103,10 +103,10 @@ def main() -> int:
                 for word, mark in (("compiling kernels", "first 'compiling kernels'"),
                                    ("starting the DSP", "DSP started"),
                                    ("DSP ready", "DSP ready"),
-                                   ("RUNNING tick", "first tick (RUNNING)")):
+                                   ("running ", "first tick (the run starts)")):
                     if word in line and mark not in marks:
                         marks[mark] = t
-                        if word == "RUNNING tick" and args.interrupt_s is None:
+                        if word == "running " and args.interrupt_s is None:
                             marks["SIGINT sent"] = t
                             p.send_signal(signal.SIGINT)
             code = p.wait(_EXIT_S)

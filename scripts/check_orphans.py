@@ -10,6 +10,11 @@ figures: orphans (a process alive after ``--limit-s``), the slowest end, what wa
 orphan or a leftover. Survivors are killed by PID and their segment reaped at the end.
 
     .venv/bin/python scripts/check_orphans.py [--kills 20] [--window-s S] [--limit-s 2]
+        [--target launcher|dsp|both] [--after 'running ptp']
+
+``--target dsp --after 'running ptp' --window-s 2``: the DSP killed mid-run (spm run must
+exit 1 and reap its segment); ``--target both``: the segment is left for the next start to
+reap (counted as left: that case's figure, not a failure of the launcher's).
 """
 
 from __future__ import annotations
@@ -44,6 +49,7 @@ class Trial:
     gone_s: float = 0.0              # the slowest descendant's end after the kill
     survivors: list[int] = field(default_factory=list)
     shm_left: list[str] = field(default_factory=list)
+    exit_code: int | None = None     # the launcher's (-9: killed)
 
 
 def _alive(pid: int) -> bool:
@@ -64,8 +70,18 @@ def _descendants(pid: int) -> list:
         return []
 
 
-def kill_once(delay_s: float, folder: Path, instance: str) -> Trial:
-    """One trial: ``spm run`` killed ``delay_s`` after it starts its DSP; what was left."""
+def _cmdline(process) -> list[str]:
+    try:
+        return process.cmdline()
+    except Exception:          # gone meanwhile
+        return []
+
+
+def kill_once(delay_s: float, folder: Path, instance: str, after: str = "starting the DSP",
+              target: str = "launcher") -> Trial:
+    """One trial: ``target`` (the launcher ``spm run``, its DSP, or both) killed ``delay_s``
+    after the run printed ``after``; what was left, and when (``gone_s``: every process of
+    the tree ended, the launcher included)."""
     env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
     p = subprocess.Popen([sys.executable, "-m", "pc_host.cli", "run", "--trajectory",
                           "ptp:z=5mm,T=5", "--no-telemetry", "--out", str(folder),
@@ -77,23 +93,28 @@ def kill_once(delay_s: float, folder: Path, instance: str) -> Trial:
         end = time.monotonic() + _START_S
         while time.monotonic() < end and p.poll() is None:
             line = p.stdout.readline()
-            if "starting the DSP process" in line:
+            trial.ready |= "DSP ready" in line
+            if after in line:
                 break
         kill_at = time.monotonic() + delay_s
         while time.monotonic() < kill_at and p.poll() is None:
             for c in _descendants(p.pid):
                 seen.add(c.pid)
-                try:
-                    trial.dsp_seen |= "dsp_node" in " ".join(c.cmdline())
-                except Exception:
-                    pass
+                trial.dsp_seen |= "dsp_node" in " ".join(_cmdline(c))
             if select.select([p.stdout], [], [], 0.01)[0]:
                 trial.ready |= "DSP ready" in p.stdout.readline()
-        seen.update(c.pid for c in _descendants(p.pid))
+        children = _descendants(p.pid)
+        seen.update(c.pid for c in children)
         trial.tree = sorted(seen)
+        dsps = [c for c in children if "dsp_node" in " ".join(_cmdline(c))]
         killed = time.monotonic()
-        p.kill()
-        p.wait(10)
+        if target in ("dsp", "both"):
+            for c in dsps:
+                c.kill()
+        if target in ("launcher", "both"):
+            p.kill()
+        trial.exit_code = p.wait(_START_S if target == "dsp" else _WATCH_S)   # its report
+        seen.add(p.pid)
         watch_end = killed + _WATCH_S
         while any(_alive(pid) for pid in seen) and time.monotonic() < watch_end:
             time.sleep(0.01)
@@ -122,6 +143,10 @@ def main() -> int:
                     help="kill within this long after the DSP starts (default: measured)")
     ap.add_argument("--limit-s", type=float, default=2.0, help="each DSP gone within this")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--target", choices=("launcher", "dsp", "both"), default="launcher",
+                    help="what is killed (default: the launcher, spm run)")
+    ap.add_argument("--after", default="starting the DSP",
+                    help="the run's line the delay counts from (e.g. 'running ptp': mid-run)")
     args = ap.parse_args()
     rng = random.Random(args.seed)
     print(f"load average {os.getloadavg()}", flush=True)
@@ -134,11 +159,13 @@ def main() -> int:
             print(f"window {window:.2f} s (measured in {time.monotonic() - t0:.1f} s)")
         for n in range(args.kills):
             delay = rng.uniform(0.0, window)
-            t = kill_once(delay, Path(tmp) / f"run{n}", f"orph-{os.getpid()}-{n}")
+            t = kill_once(delay, Path(tmp) / f"run{n}", f"orph-{os.getpid()}-{n}",
+                          args.after, args.target)
             trials.append(t)
             print(f"kill {n + 1:2d} at {delay:6.2f} s: tree {len(t.tree)} (dsp "
                   f"{'yes' if t.dsp_seen else 'no '}, ready {'yes' if t.ready else 'no '}), "
-                  f"all gone in {t.gone_s:5.2f} s, survivors {t.survivors}, shm {t.shm_left}",
+                  f"all gone in {t.gone_s:5.2f} s, launcher exit {t.exit_code}, "
+                  f"survivors {t.survivors}, shm {t.shm_left}",
                   flush=True)
     orphans = sum(1 for t in trials if t.survivors or t.gone_s > args.limit_s)
     left = sum(1 for t in trials if t.shm_left)
