@@ -156,7 +156,10 @@ def warm_kernels(argv) -> int:
     for sig in STOP_SIGNALS:
         signal.signal(sig, stop.handle)
     try:
-        if lifeline.bind_to_launcher(args.launcher_pid):
+        # SIGKILL at the launcher's death: this process holds nothing to clean up (numba
+        # renames its cache files into place), and a handler would wait for the LLVM pass
+        # under way to return (2-3 s on a loaded machine).
+        if lifeline.bind_to_launcher(args.launcher_pid, signal.SIGKILL):
             return 1
         import dsp_node._kernels  # noqa: F401
         import hal._kernels  # noqa: F401
