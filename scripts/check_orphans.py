@@ -50,6 +50,7 @@ class Trial:
     survivors: list[int] = field(default_factory=list)
     shm_left: list[str] = field(default_factory=list)
     exit_code: int | None = None     # the launcher's (-9: killed)
+    serving: bool = False            # at the kill, the DSP was ready and not stopping
 
 
 def _alive(pid: int) -> bool:
@@ -107,6 +108,11 @@ def kill_once(delay_s: float, folder: Path, instance: str, after: str = "startin
         seen.update(c.pid for c in children)
         trial.tree = sorted(seen)
         dsps = [c for c in children if "dsp_node" in " ".join(_cmdline(c))]
+        try:        # a run that already ends (a refusal, a fault) is no mid-run trial
+            log = (folder / "dsp.log").read_text()
+            trial.serving = "ready" in log and "stopping" not in log
+        except OSError:
+            pass
         killed = time.monotonic()
         if target in ("dsp", "both"):
             for c in dsps:
@@ -163,7 +169,8 @@ def main() -> int:
                           args.after, args.target)
             trials.append(t)
             print(f"kill {n + 1:2d} at {delay:6.2f} s: tree {len(t.tree)} (dsp "
-                  f"{'yes' if t.dsp_seen else 'no '}, ready {'yes' if t.ready else 'no '}), "
+                  f"{'yes' if t.dsp_seen else 'no '}, ready {'yes' if t.ready else 'no '}, "
+                  f"serving {'yes' if t.serving else 'no '}), "
                   f"all gone in {t.gone_s:5.2f} s, launcher exit {t.exit_code}, "
                   f"survivors {t.survivors}, shm {t.shm_left}",
                   flush=True)
@@ -171,7 +178,8 @@ def main() -> int:
     left = sum(1 for t in trials if t.shm_left)
     slowest = max((t.gone_s for t in trials), default=0.0)
     print(f"\n{len(trials)} kills ({sum(t.dsp_seen for t in trials)} with a DSP started, "
-          f"{sum(t.ready for t in trials)} ready): {orphans} not gone within "
+          f"{sum(t.ready for t in trials)} ready, {sum(t.serving for t in trials)} serving): "
+          f"{orphans} not gone within "
           f"{args.limit_s} s, slowest {slowest:.2f} s, {left} with /dev/shm left; "
           f"load average {os.getloadavg()}")
     return 1 if orphans or left else 0
