@@ -35,7 +35,8 @@ class Cli:
     """``spm ARGS`` as a child, its output lines read by threads (with arrival times) and
     every process of its tree recorded while it runs."""
 
-    def __init__(self, *args: str):
+    def __init__(self, *args: str, instance: str = ""):
+        self.instance = instance
         env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
         self.p = subprocess.Popen([sys.executable, "-m", "pc_host.cli", *args], cwd=REPO,
                                   env=env, text=True, stdout=subprocess.PIPE,
@@ -97,14 +98,24 @@ class Cli:
         try:
             code = self.p.wait(timeout_s)
         finally:
-            self.kill()
+            self._kill_tree()
         for t in self._threads:
             t.join(5)
         return code
 
     def kill(self) -> None:
-        """Kill what is left of the tree (a failed test's): the child, then its recorded
-        descendants (this test's own, by PID)."""
+        """A test's last act: kill what is left of the tree (a failed test's), then remove
+        what a killed DSP of the test's instance left (after the checks: they must see it)."""
+        self._kill_tree()
+        if self.instance:
+            from shared.dpram import reap
+            from shared.instance_lock import reap_lock
+
+            reap(self.instance, 0)
+            reap_lock(self.instance)
+
+    def _kill_tree(self) -> None:
+        """The child, then its recorded descendants (this test's own, by PID)."""
         if self.p.poll() is None:
             self.p.kill()
             self.p.wait(10)
@@ -171,7 +182,7 @@ START_CASES = [(c, STOP_SIGNALS[i % 3]) for i, c in enumerate(
                          ids=[f"{c}-{s.name}" for c, s in START_CASES])
 def test_a_stop_signal_during_the_start_up_exits_130_leaving_nothing(tmp_path, command, sig):
     instance = f"t-sig-{os.getpid()}-{command}"
-    cli = Cli(*_command(command, tmp_path, instance))
+    cli = Cli(*_command(command, tmp_path, instance), instance=instance)
     try:
         cli.wait_caught(START_S)
         _stop_and_check(cli, sig, instance, 130, tmp_path)
@@ -193,7 +204,7 @@ MID_CASES = [("run", signal.SIGHUP, "running ptp", 130),
 def test_a_stop_signal_mid_run_is_one_controlled_stop_leaving_nothing(tmp_path, command, sig,
                                                                       line, code):
     instance = f"t-sig-{os.getpid()}-{command}"
-    cli = Cli(*_command(command, tmp_path, instance))
+    cli = Cli(*_command(command, tmp_path, instance), instance=instance)
     try:
         cli.wait_line(line, RUN_S)
         _stop_and_check(cli, sig, instance, code, tmp_path)
