@@ -267,6 +267,25 @@ class _FirstCompile(event.Listener):
         pass
 
 
+class _EveryCompile(event.Listener):
+    """Calls ``hook()`` at the start of every compilation it sees."""
+
+    def __init__(self, hook):
+        self.hook = hook
+
+    def on_start(self, ev) -> None:
+        self.hook()
+
+    def on_end(self, ev) -> None:
+        pass
+
+
+def on_every_compile(hook) -> None:
+    """Call ``hook()`` (no arguments) whenever numba starts compiling a function in this
+    process (a cache miss, as ``on_first_compile``); register it once a process."""
+    event.register("numba:compile", _EveryCompile(hook))
+
+
 def on_first_compile(announce) -> None:
     """Call ``announce()`` (no arguments) once, when numba first compiles a function in this
     process. numba emits its "numba:compile" event only on a cache miss (a kernel loaded

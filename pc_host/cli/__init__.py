@@ -60,12 +60,35 @@ def _command_word(argv: Sequence[str]) -> str | None:
     return next((a for a in argv if not a.startswith("-")), None)
 
 
-def _announce_compile(command: str | None):
-    def announce() -> None:
-        print(f"spm{' ' + command if command else ''}: compiling kernels (once per "
-              "checkout, about a minute; spm warm-up does it ahead)", file=sys.stderr,
-              flush=True)
-    return announce
+class _CompileNotice:
+    """"compiling kernels" on stderr at the first numba compile of a command (a new checkout,
+    an edited kernel source), naming the command. One numba listener a process, armed by
+    ``main`` for its own call only: a program or a test that calls ``main`` many times in one
+    process registers nothing more, and a compile outside ``main`` says nothing."""
+
+    command: str | None = None      # the running main's "spm <command>"; None: not armed
+    said = False
+    registered = False
+
+    @classmethod
+    def arm(cls, command: str) -> None:
+        cls.command, cls.said = command, False
+        if not cls.registered:
+            from shared.numba_cache import on_every_compile
+
+            on_every_compile(cls._compiling)
+            cls.registered = True
+
+    @classmethod
+    def disarm(cls) -> None:
+        cls.command = None
+
+    @classmethod
+    def _compiling(cls) -> None:
+        if cls.command is not None and not cls.said:
+            cls.said = True
+            print(f"{cls.command}: compiling kernels (once per checkout, about a minute; "
+                  "spm warm-up does it ahead)", file=sys.stderr, flush=True)
 
 
 def _misplaced(argv: Sequence[str], commands: Sequence[str]) -> str | None:
@@ -88,9 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         try:
             previous = _signals.install(f"spm {word}" if word else "spm")
-            from shared.numba_cache import on_first_compile
-
-            on_first_compile(_announce_compile(word))
+            _CompileNotice.arm(f"spm {word}" if word else "spm")
             _signals.track_compiles(_warm.kill)
             _warm.start(word)              # the DSP's kernels compile beside the PC's
             code = _main(argv)
@@ -100,6 +121,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             code = exc.code if isinstance(exc.code, int) else 2
         return _signals.EXIT_INTERRUPTED if _signals.received() is not None else code
     finally:
+        _CompileNotice.disarm()
         _warm.end()
         _signals.restore(previous)
 

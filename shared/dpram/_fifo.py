@@ -100,8 +100,10 @@ class FifoProducer(_Ring):
         in RUNNING and on the tick that takes a RUN: e.g. in HOLD with no RUN posted), or a
         pop in between could pass a withdrawn entry."""
         tail = self._tail[0]
-        n = self._head[0] - tail
-        self._head[0] = tail
+        n = self.head - tail
+        if not 0 <= n <= self.capacity:     # the consumer's counter out of range: keep all
+            return 0
+        self._head[0] = self.head = tail    # the local copy too: the next push goes there
         return n
 
 
