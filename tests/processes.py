@@ -10,6 +10,7 @@ import sys
 import time
 
 from shared.dpram import reap
+from shared.instance_lock import reap_lock
 from tests.conftest import REPO
 
 
@@ -69,6 +70,7 @@ def kill_dsp(p: subprocess.Popen | None, instance: str) -> None:
     kill(p)
     if running:
         reap(instance, 0)
+        reap_lock(instance)         # its instance lock's file (never a held one)
 
 
 def free_port() -> int:
