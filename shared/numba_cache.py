@@ -314,10 +314,13 @@ def is_cached(rel: str) -> bool:
     """Whether the kernels of the kernel source ``rel`` (a path of KERNEL_SOURCES) are in
     numba's on-disk cache for the present sources, read from the cache's index files as
     numba reads them (numba's version, then the source stamp this module's locator gives):
-    for every function of the module the newest index must be fresh. Imports no kernel. A
-    module whose function was removed or moved keeps an old index and reads as not cached
-    (a needless warm-up, never a missed one)."""
+    for every function the module defines now the newest index must be fresh. Imports no
+    kernel. The index of a function that was removed or moved to another module stays in the
+    cache folder (numba never deletes one): it is not one of the module's now and is passed
+    over, or a checkout that moved a kernel would read as never cached (a warm-up at every
+    start)."""
     import pickle
+    import re
 
     import numba
 
@@ -325,9 +328,12 @@ def is_cached(rel: str) -> bool:
     where = _cache_dir(path)
     if where is None:
         return False
+    defined = set(re.findall(r"^\s*def\s+(\w+)\s*\(", path.read_text(), re.M))
     newest: dict[str, Path] = {}
     for index in where.glob(f"{path.stem}.*.nbi"):
         function = index.name.rsplit("-", 1)[0]
+        if function.split(".")[-1] not in defined:
+            continue
         if function not in newest or index.stat().st_mtime > newest[function].stat().st_mtime:
             newest[function] = index
     stamp = source_stamp(path)

@@ -14,6 +14,20 @@ REPO = Path(__file__).resolve().parents[1]
 pytest_plugins = ["pytester"]
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _no_compile_notice_in_process():
+    """spm's "compiling kernels" line goes to stderr at a command's first numba compile: on
+    a new checkout that is whichever in-process test first needs a kernel's new signature,
+    and its stderr is compared line by line. Silenced for the calls of ``main`` in this
+    process; the commands the tests start as processes still say it (tests/pc_host/
+    test_signals.py, scripts/bench_cold_start.py look for it)."""
+    from pc_host.cli import _CompileNotice
+
+    _CompileNotice.quiet = True
+    yield
+    _CompileNotice.quiet = False
+
+
 @pytest.fixture(scope="session")
 def repo_root() -> Path:
     """The checkout's top folder (configs/, scripts/, README.md)."""

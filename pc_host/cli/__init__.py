@@ -69,6 +69,7 @@ class _CompileNotice:
     command: str | None = None      # the running main's "spm <command>"; None: not armed
     said = False
     registered = False
+    quiet = False                   # the test suite's in-process calls compare stderr
 
     @classmethod
     def arm(cls, command: str) -> None:
@@ -85,7 +86,7 @@ class _CompileNotice:
 
     @classmethod
     def _compiling(cls) -> None:
-        if cls.command is not None and not cls.said:
+        if cls.command is not None and not cls.said and not cls.quiet:
             cls.said = True
             print(f"{cls.command}: compiling kernels (once per checkout, about a minute; "
                   "spm warm-up does it ahead)", file=sys.stderr, flush=True)

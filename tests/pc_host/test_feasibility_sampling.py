@@ -30,7 +30,9 @@ from pc_host.trajectory._ptp import PEAK_TAUS
 from shared.config import load_config
 
 # A slow servo (100 ms) needs a watchdog of at least two periods to load.
-SLOW_SERVO = ["dsp.period_ns=100000000", "hal.watchdog.timeout_s=0.2"]
+# 0.1 s periods, with gains the discrete loop holds at that period (shared.config's gain rule)
+SLOW_SERVO = ["dsp.period_ns=100000000", "hal.watchdog.timeout_s=0.2",
+              "control.lambda_rad_s=1", "control.k_n_per_kg=0.05"]
 
 
 def by_quantity(report) -> dict:

@@ -38,3 +38,17 @@ def test_the_dsp_compile_starts_only_for_commands_that_load_its_kernels(monkeypa
         assert started[0][-2:] == ["--launcher-pid", str(os.getpid())]
     finally:
         _warm._child = None
+
+
+def test_the_index_of_a_kernel_since_removed_does_not_read_as_not_cached():
+    """numba never deletes an index: a kernel moved to another module (hal's loopback kernels
+    did) leaves one behind, which must not make the module read as never cached."""
+    assert main(["warm-up"]) == 0
+    rel = "hal/_kernels.py"
+    where = shared.numba_cache._cache_dir(shared.numba_cache._ROOT / rel)
+    stale = where / "_kernels.a_kernel_moved_away-1.py311.nbi"
+    stale.write_bytes(b"not an index")     # read, it would say "not cached"
+    try:
+        assert shared.numba_cache.is_cached(rel)
+    finally:
+        stale.unlink()

@@ -215,6 +215,7 @@ UNITLESS = {
     "kinematics.fk_max_iterations": "count: Newton steps",
     "kinematics.fk_condition_limit": "dimensionless: a ratio of matrix norms",
     "hal.board": "enum: a backend's name",
+    "host.rt_priority": "index: a SCHED_FIFO priority level, 1..99 (0: the ordinary scheduling)",
     "dpram.instance": "text: the instance's name, part of the segment's name",
     "dpram.checksum": "enum: auto | on | off",
     "hal.address": "text: a device path or host:port, the backend's to read",

@@ -14,6 +14,11 @@ import shared.config._boards as boards_table
 from shared.config import COUNTS_PER_PERIOD_MAX, ENTRY_POINT_GROUP, load_config
 from shared.errors import ConfigError
 
+# 0.1 s servo periods: a watchdog longer than a period, and gains the discrete loop holds at
+# that period (lambda T and k / s_o T well inside the stable range: shared.config's gain rule)
+SLOW_SERVO = ["dsp.period_ns=100000000", "hal.watchdog.timeout_s=0.5",
+              "control.lambda_rad_s=1", "control.k_n_per_kg=0.05"]
+
 DAC_KEYS = "hal.scaling.force_per_volt_n_per_v, actuator.force_peak_n"
 ENCODER_KEYS = ("actuator.speed_max_mps, hal.encoder.max_speed_mps, dsp.period_ns, "
                 "actuator.lead_m, actuator.encoder_counts_per_rev")
@@ -88,7 +93,7 @@ def test_the_faster_of_the_two_speeds_counts():
 
 
 def test_a_longer_period_counts_more():
-    slow = ["dsp.period_ns=100000000", "hal.watchdog.timeout_s=0.5"]    # 0.1 s periods
+    slow = SLOW_SERVO
     (problem,) = problems(*slow, "actuator.encoder_counts_per_rev=200000")
     assert problem.key == ENCODER_KEYS and "1.2e+06 counts" in problem.found
     assert load_config(None, [*slow, "actuator.encoder_counts_per_rev=170000"]
@@ -153,7 +158,7 @@ def test_an_integer_beyond_int64_is_reported_as_overflow(key, fits, beyond):
     section, _, name = key.rpartition(".")
     context = {"actuator.encoder_counts_per_rev": [     # fewer counts per period
         "actuator.lead_m=1.0", "hal.encoder.max_speed_mps=0.001", "actuator.speed_max_mps=0.001"],
-        "dsp.period_ns": ["hal.watchdog.timeout_s=0.5"]}.get(key, [])
+        "dsp.period_ns": SLOW_SERVO[1:]}.get(key, [])
     config = load_config(None, [f"{key}={fits}", *context])
     node = config
     for part in section.split("."):
@@ -208,7 +213,7 @@ def test_the_plant_substep_is_at_least_a_microsecond():
 
 
 def test_the_catch_up_covers_a_whole_period():
-    slow = ["dsp.period_ns=100000000", "hal.watchdog.timeout_s=0.5"]    # 0.1 s periods
+    slow = SLOW_SERVO
     assert load_config(None, [*slow, "hal.sim.max_catchup_s=0.1"]).hal.sim.max_catchup_s == 0.1
     (problem,) = problems(*slow, "hal.sim.max_catchup_s=0.0999")
     assert problem.key == "hal.sim.max_catchup_s, dsp.period_ns"
