@@ -4,17 +4,14 @@ controlled stop, the overrun policy, a shell error latched instead of raised."""
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 
 from dsp_node._loop import ServoLoop
 from hal import Status as BoardStatus
-from hal import create_board
 from shared.clock import VirtualClock
 from shared.config import load_config
-from shared.dpram import Command, CommandResult, Dpram, Side, Status, unpack_command
+from shared.dpram import Command, CommandResult, Status, unpack_command
 from shared.records import SERVO_FEEDBACK, SETPOINT, TELEMETRY
 from shared.servo_states import Fault, ServoState, fault_names
 from tests.dsp_node.gaps import GapClock, ride
@@ -22,29 +19,13 @@ from tests.dsp_node.gaps import GapClock, ride
 PERIOD_NS = 1_000_000
 
 
-@pytest.fixture()
-def rig():
-    config = load_config(overrides=[f'dpram.instance="t-loop-{os.getpid()}"'])
-    board = create_board(config, "loopback")
-    dsp = Dpram.create(config.dpram, Side.DSP)
-    pc = Dpram.attach(config.dpram, Side.PC)
-    try:
-        board.configure(0)
-        board.activate()
-        yield config, board, dsp, pc
-    finally:
-        board.close()
-        pc.close()
-        dsp.close()
-
-
 def _answer(pc, serial):
     got, _, result = unpack_command(pc.peer_command())
     return result if got == serial else None
 
 
-def test_commands_setpoints_feedback_and_stop(rig):
-    config, board, dsp, pc = rig
+def test_commands_setpoints_feedback_and_stop(loop_rig):
+    config, board, dsp, pc = loop_rig
     loop = ServoLoop(config, board, dsp, clock=VirtualClock(), liveness_ticks=1)
     pc.beat(0)
     loop.serve(3)
@@ -77,10 +58,10 @@ def test_commands_setpoints_feedback_and_stop(rig):
     assert pc.peer_state() == ServoState.IDLE
 
 
-def test_the_tick_adds_the_write_status_and_its_time_to_the_telemetry(rig):
+def test_the_tick_adds_the_write_status_and_its_time_to_the_telemetry(loop_rig):
     """The board write's status bits go into the telemetry's board_status with the read's;
     exec_ns is the tick's time from its start to after the write."""
-    config, board, dsp, pc = rig
+    config, board, dsp, pc = loop_rig
     clock = VirtualClock()
     loop = ServoLoop(config, board, dsp, clock=clock)
     board.deactivate(0)                # the read as before, the write refused: NOT_ACTIVE
@@ -92,8 +73,8 @@ def test_the_tick_adds_the_write_status_and_its_time_to_the_telemetry(rig):
     assert batch[0]["status"]["exec_ns"] == 1234
 
 
-def test_missed_deadlines_are_skipped_and_counted(rig):
-    config, board, dsp, pc = rig
+def test_missed_deadlines_are_skipped_and_counted(loop_rig):
+    config, board, dsp, pc = loop_rig
     missed = config.supervisor.overrun_allowance + 1
     clock = GapClock(at=5, gap_ns=missed * PERIOD_NS + 10)
     loop = ServoLoop(config, board, dsp, clock=clock)
@@ -114,8 +95,8 @@ def _armed(config, board, dsp, pc, clock) -> ServoLoop:
     return loop
 
 
-def test_an_overrun_with_the_amplifiers_on_is_latched_as_a_warning(rig):
-    config, board, dsp, pc = rig
+def test_an_overrun_with_the_amplifiers_on_is_latched_as_a_warning(loop_rig):
+    config, board, dsp, pc = loop_rig
     allowance = config.supervisor.overrun_allowance
     clock = GapClock(at=8, gap_ns=allowance * PERIOD_NS + 10)      # within the allowance
     loop = _armed(config, board, dsp, pc, clock)
@@ -127,8 +108,8 @@ def test_an_overrun_with_the_amplifiers_on_is_latched_as_a_warning(rig):
     assert loop.core.faults == Fault.OVERRUN and loop.core.state == ServoState.ARMED
 
 
-def test_a_watchdog_bite_in_idle_is_counted_and_the_board_rearmed(rig):
-    config, board, dsp, pc = rig
+def test_a_watchdog_bite_in_idle_is_counted_and_the_board_rearmed(loop_rig):
+    config, board, dsp, pc = loop_rig
     timeout_ns = round(config.hal.watchdog.timeout_s * 1e9)
     loop = ServoLoop(config, board, dsp, clock=GapClock(at=5, gap_ns=2 * timeout_ns))
     loop.serve(10)
@@ -143,8 +124,8 @@ def test_a_watchdog_bite_in_idle_is_counted_and_the_board_rearmed(rig):
     assert loop.core.state == ServoState.ARMED
 
 
-def test_a_watchdog_bite_with_the_amplifiers_on_is_a_fault(rig):
-    config, board, dsp, pc = rig
+def test_a_watchdog_bite_with_the_amplifiers_on_is_a_fault(loop_rig):
+    config, board, dsp, pc = loop_rig
     timeout_ns = round(config.hal.watchdog.timeout_s * 1e9)
     clock = GapClock(at=8, gap_ns=timeout_ns + PERIOD_NS)
     loop = _armed(config, board, dsp, pc, clock)
@@ -166,11 +147,11 @@ def test_a_watchdog_bite_with_the_amplifiers_on_is_a_fault(rig):
     assert loop.core.state == ServoState.ARMED
 
 
-def test_a_shell_error_latches_internal_once_and_ends_the_loop(rig, monkeypatch, capsys):
+def test_a_shell_error_latches_internal_once_and_ends_the_loop(loop_rig, monkeypatch, capsys):
     """The shell's own exception: INTERNAL, its traceback once on stderr, a controlled stop
     (ARMED -> STOPPING), serve ends "internal"; the stop's ticks failing too switch the
     amplifiers off at once (FAULT), not an endless loop of errors."""
-    config, board, dsp, pc = rig
+    config, board, dsp, pc = loop_rig
     loop = _armed(config, board, dsp, pc, VirtualClock())
 
     class Broken:
@@ -187,8 +168,8 @@ def test_a_shell_error_latches_internal_once_and_ends_the_loop(rig, monkeypatch,
     assert err.count("Traceback") == 1 and "a bug in the shell" in err
 
 
-def test_a_pc_that_arms_at_once_is_seen_alive(rig):
-    config, board, dsp, pc = rig
+def test_a_pc_that_arms_at_once_is_seen_alive(loop_rig):
+    config, board, dsp, pc = loop_rig
     loop = ServoLoop(config, board, dsp, clock=VirtualClock(), liveness_ticks=100)
     loop.serve(2)                                      # no liveness check yet
     pc.beat(loop.clock.now_ns())
@@ -198,10 +179,10 @@ def test_a_pc_that_arms_at_once_is_seen_alive(rig):
     assert loop.core.state == ServoState.ARMED and not loop.core.faults & Fault.PC_LOST
 
 
-def test_a_controlled_stop_keeps_the_loops_schedule(rig):
+def test_a_controlled_stop_keeps_the_loops_schedule(loop_rig):
     """stop() serves a tick at a time: each must wake on the same 1 ms grid as the ticks
     before it, not a period after the previous tick's work ended."""
-    config, board, dsp, pc = rig
+    config, board, dsp, pc = loop_rig
     clock = VirtualClock()
     loop = ServoLoop(config, board, dsp, clock=clock)
     woke, tick = [], loop.tick
@@ -258,8 +239,8 @@ def test_a_gap_in_idle_longer_than_the_watchdog_does_not_latch():
     assert r["state"] == ServoState.RUNNING and r["faults"] == 0   # armed and ran afterwards
 
 
-def _orphan_rig(rig, arm: bool):
-    config, board, dsp, pc = rig
+def _orphan_rig(loop_rig, arm: bool):
+    config, board, dsp, pc = loop_rig
     config = load_config(overrides=[f'dpram.instance="{config.dpram.instance}"',
                                     "supervisor.orphan_timeout_s=0.05"])
     clock = VirtualClock()
@@ -275,13 +256,13 @@ def _orphan_rig(rig, arm: bool):
     return loop, loop.serve(ticks)
 
 
-def test_a_pc_gone_from_idle_does_not_orphan_the_dsp(rig):
+def test_a_pc_gone_from_idle_does_not_orphan_the_dsp(loop_rig):
     """Its run over, the servo IDLE: the launcher still lives, so the DSP waits for the
     next PC (five spm pc runs in a row against one spm dsp)."""
-    loop, why = _orphan_rig(rig, arm=False)
+    loop, why = _orphan_rig(loop_rig, arm=False)
     assert why == "ticks" and loop.pc_seen and not loop.pc_lost_active
 
 
-def test_a_pc_lost_mid_run_orphans_the_dsp(rig):
-    loop, why = _orphan_rig(rig, arm=True)
+def test_a_pc_lost_mid_run_orphans_the_dsp(loop_rig):
+    loop, why = _orphan_rig(loop_rig, arm=True)
     assert why == "orphaned" and loop.pc_lost_active

@@ -5,8 +5,6 @@ observer's clock standing still, a disabled drive's torque)."""
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 
@@ -15,11 +13,9 @@ from dsp_node._estimator import TrackingObserver
 from dsp_node._loop import ServoLoop
 from dsp_node._supervisor import Supervisor, SupervisorLimits
 from hal import Status as BoardStatus
-from hal import create_board
 from hal.sim._devices import Amplifiers
 from shared.clock import VirtualClock
-from shared.config import load_config
-from shared.dpram import Command, CommandResult, Dpram, Side, Status
+from shared.dpram import Command, CommandResult, Status
 from shared.records import SETPOINT
 from shared.servo_states import Fault, ServoState, fault_names
 from tests.dsp_node.test_supervisor import PERIOD_NS, Rig
@@ -194,21 +190,6 @@ def test_a_pc_lost_while_armed_or_running_ends_with_the_amplifiers_off(config, s
 
 
 # ---- the shell: what the supervisor relies on --------------------------------------------------
-
-@pytest.fixture()
-def loop_rig():
-    config = load_config(overrides=[f'dpram.instance="t-suptab-{os.getpid()}"'])
-    board = create_board(config, "loopback")
-    dsp = Dpram.create(config.dpram, Side.DSP)
-    pc = Dpram.attach(config.dpram, Side.PC)
-    try:
-        board.configure(0)
-        board.activate()
-        yield config, board, dsp, pc
-    finally:
-        board.close()
-        pc.close()
-        dsp.close()
 
 
 def test_the_fifo_is_kept_in_every_state_but_running(loop_rig):

@@ -7,20 +7,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from shared import numba_cache
+from tests.import_graph import closure
 
 REPO = Path(__file__).resolve().parents[2]
 _HAL_KERNELS = REPO / "hal" / "_kernels.py"
-
-
-def _closure(path: Path) -> set[Path]:
-    """Every project module ``path`` imports, transitively, lazy imports included."""
-    seen, todo = set(), list(numba_cache.imported_sources(path))
-    while todo:
-        p = todo.pop()
-        if p not in seen:
-            seen.add(p)
-            todo.extend(numba_cache.imported_sources(p))
-    return seen
 
 
 def _users(target: Path) -> set[Path]:
@@ -37,7 +27,7 @@ def _rel(paths) -> set[str]:
 def test_hal_kernels_import_none_of_their_users():
     users = _users(_HAL_KERNELS)
     assert {"hal/_scaling.py", "dsp_node/_process.py"} <= _rel(users), "the reader is broken"
-    imported = _closure(_HAL_KERNELS)
+    imported = closure(_HAL_KERNELS)
     assert not users & imported, _rel(users & imported)
     # Below it only the declarations it compiles in (and the guard that stamps it).
     assert _rel(imported) == {"hal/_port.py", "hal/_types.py", "shared/records.py",
@@ -47,9 +37,9 @@ def test_hal_kernels_import_none_of_their_users():
 def test_the_loopback_hardware_is_its_own_kernel_module():
     loopback = REPO / "hal" / "_loopback_kernels.py"
     assert "loopback" not in _HAL_KERNELS.read_text().split('"""', 2)[2]
-    assert _HAL_KERNELS not in _closure(loopback)       # it needs none of the device logic
+    assert _HAL_KERNELS not in closure(loopback)       # it needs none of the device logic
     assert REPO / "hal" / "loopback_hardware.py" in _users(loopback)
-    assert not _users(loopback) & _closure(loopback)
+    assert not _users(loopback) & closure(loopback)
 
 
 def test_no_hal_kernel_source_reaches_a_module_that_calls_kernels():
@@ -57,4 +47,4 @@ def test_no_hal_kernel_source_reaches_a_module_that_calls_kernels():
     callers = set().union(*(_users(k) for k in kernels))
     for source in numba_cache.kernel_paths():
         if source.parent.name == "hal":
-            assert not callers & (_closure(source) | {source}), source.name
+            assert not callers & (closure(source) | {source}), source.name

@@ -17,6 +17,7 @@ from numba.core import caching
 from numba.core.dispatcher import Dispatcher
 
 from shared import numba_cache
+from tests.import_graph import closure
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -179,22 +180,11 @@ def test_a_new_import_between_kernel_sources_enters_the_key(tree_copy):
     assert _stamps(tree_copy)["shared/servo_states.py"] != stamp
 
 
-def _closure(path: Path) -> set[Path]:
-    """Every project module ``path`` imports, transitively (itself only through a cycle)."""
-    seen, todo = set(), list(numba_cache.imported_sources(path))
-    while todo:
-        p = todo.pop()
-        if p not in seen:
-            seen.add(p)
-            todo.extend(numba_cache.imported_sources(p))
-    return seen
-
-
 def test_no_kernel_source_imports_itself_through_any_module():
     # No cycle among the kernel sources, nor through a wrapper: a cycle would put every
     # module on it into every other's key (the docstring of a wrapper recompiling kernels).
     for path in numba_cache.kernel_paths():
-        assert path not in _closure(path), path.relative_to(REPO)
+        assert path not in closure(path), path.relative_to(REPO)
 
 
 def test_the_reader_finds_every_form_of_import(tmp_path, monkeypatch):
