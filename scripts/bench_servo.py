@@ -25,6 +25,7 @@ floor's. A hot figure (the tick alone, back to back) is printed for reference.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import gc
 import os
 import time
@@ -98,6 +99,7 @@ class _BenchLoop(ServoLoop):
         self.pc, self.l0 = pc, l0
         self.entry = np.zeros((), SETPOINT)
         self.k = 0
+        self.feeding = False        # set with the RUN (a pre-fill in IDLE would be stale)
         # The PC's model: the start model, re-stamped every 3 ticks (its content is not
         # what is measured here; its age is, and it must stay fresh)
         self.model = np.zeros((), DYNAMICS)
@@ -110,11 +112,14 @@ class _BenchLoop(ServoLoop):
             pc.beat(t_ns)
         w = 2 * np.pi * 0.5
         t = self.k * 1e-3
-        e["tick"] = self.k
         e["l_d_m"] = self.l0 + 0.002 * np.sin(w * t)
         e["l_dot_d_mps"] = 0.002 * w * np.cos(w * t)
         e["l_dd_d_mps2"] = -0.002 * w * w * np.sin(w * t)
-        if pc.setpoints.level() < 8:
+        level = pc.setpoints.level()
+        if self.feeding and level < 8:
+            # Stamped for the tick that pops it (one a tick, after those waiting), from the
+            # RUN on, as a PC feeds: the DSP refuses a setpoint stamped for a tick it served.
+            e["tick"] = self.core.tick + level
             pc.setpoints.push(e)
         if self.k % 3 == 0:
             self.model["tick"] = self.core.tick
@@ -138,7 +143,13 @@ class Phase:
 
 
 def servo(config, board_name: str, seconds: float, stages: bool = False) -> Phase:
-    """The servo RUNNING for ``seconds`` on ``board_name`` in real time."""
+    """The servo RUNNING for ``seconds`` on ``board_name`` in real time. The loopback board
+    is a velocity-mode drive with no physics: a force law does not track on it, so its phase
+    runs with the following-error limit at its widest (1 m), or the motion supervision would
+    stop it (FOLLOWING_ERROR) within a second; what it measures is the tick's cost."""
+    if board_name == "loopback":
+        config = dataclasses.replace(config, supervisor=dataclasses.replace(
+            config.supervisor, ferror_m=1.0, min_ferror_m=1.0))
     board = create_board(config, board_name, timing="realtime")
     dsp = Dpram.create(config.dpram, Side.DSP)
     pc = Dpram.attach(config.dpram, Side.PC)
@@ -160,6 +171,7 @@ def servo(config, board_name: str, seconds: float, stages: bool = False) -> Phas
         loop.serve(200)                      # IDLE, liveness seen
         pc.post_command(Command.ARM)
         loop.serve(50)
+        loop.feeding = True
         pc.post_command(Command.RUN)
         loop.serve(50)
         loop.timing = LoopTiming()
