@@ -4,13 +4,12 @@ DSP's start-up, and after it; every process of its tree ends and nothing is left
 
 from __future__ import annotations
 
-import importlib.util
 import os
-import sys
 
 import pytest
 
 from shared.config import load_config
+from tests.scripts.conftest import script_module
 
 # A DSP told of its launcher's death stops at once; one that misses it stops as an orphan
 # (the PC's heartbeat timeout, then [supervisor] orphan_timeout_s): the bound is that path's,
@@ -21,15 +20,8 @@ _BOUND_S = 10 * (_CFG.dpram.heartbeat_timeout_s + _CFG.supervisor.orphan_timeout
 
 @pytest.fixture(scope="module")
 def orphans(repo_root):
-    spec = importlib.util.spec_from_file_location("check_orphans",
-                                                  repo_root / "scripts" / "check_orphans.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module         # its dataclass looks itself up there
-    try:
-        spec.loader.exec_module(module)
+    with script_module(repo_root / "scripts" / "check_orphans.py") as module:
         yield module
-    finally:
-        del sys.modules[spec.name]
 
 
 @pytest.mark.slow

@@ -3,26 +3,17 @@ one short lock-step run whose error signal is the report's."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-
 import numpy as np
 import pytest
 
 from shared.config import config_to_toml, load_config, nominal_plant
+from tests.scripts.conftest import script_module
 
 
 @pytest.fixture(scope="module")
 def eb(repo_root):
-    spec = importlib.util.spec_from_file_location("error_budget",
-                                                  repo_root / "scripts" / "error_budget.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module         # its dataclass looks itself up there
-    try:
-        spec.loader.exec_module(module)
+    with script_module(repo_root / "scripts" / "error_budget.py") as module:
         yield module
-    finally:
-        del sys.modules[spec.name]
 
 
 def _plant_toml(config) -> str:
