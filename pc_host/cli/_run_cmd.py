@@ -110,6 +110,8 @@ def _finish(out, err, result, config) -> int:
         meta = _run_json(result.folder)
         whole = meta.get("duration_s") is None and not meta.get("step")
         out.print(render_summary(result.report, result, config, meta.get("faults", []), whole))
+    elif result.no_report:
+        err.print(result.no_report)
     else:
         err.print(f"the report could not be written: {result.report_error}")
     line = f"run folder: {result.folder}"

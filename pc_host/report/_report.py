@@ -43,6 +43,14 @@ def tracking_mask(run: Run) -> tuple[np.ndarray, str]:
     return sp_tick >= 0, "every tick with a setpoint (run.json has no 'track' phase)"
 
 
+def motion_ticks(run: Run) -> int:
+    """The rows logged in any phase of run.json (with a setpoint, if it names none): 0 for a
+    run stopped before any motion, which has nothing to report."""
+    sp_tick = run.telemetry["setpoint"]["tick"]
+    spans = list((run.meta.get("phases") or {}).values())
+    return int(_in(sp_tick, spans).sum()) if spans else int((sp_tick >= 0).sum())
+
+
 def _steps(run: Run, track: np.ndarray) -> list[list[int]]:
     """[first, last] setpoint ticks of each step's settling window within ``track``."""
     sp = run.telemetry["setpoint"]

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pc_host.host import PcHost, Publisher
+from pc_host.report import NothingToReport
 from pc_host.run._dsp_process import DspProcess
 from pc_host.run._meta import run_meta
 from pc_host.run._tee import Tee
@@ -31,13 +32,15 @@ from shared.realtime import RealtimeOptions
 class RunResult:
     """What a run (real time or lock-step) left: its folder, exit code (0: completed without
     a fault), outcome in words, the report (None if it could not be written: ``report_error``
-    says why). The PC's own RunReport is in run.json (``pc``, ``timing``)."""
+    says why; or if there was nothing to report, a run stopped before any motion:
+    ``no_report`` says so). The PC's own RunReport is in run.json (``pc``, ``timing``)."""
 
     folder: Path | None
     exit_code: int
     outcome: str
     report: dict | None = None
     report_error: str = ""
+    no_report: str = ""
 
     def add_report(self, write_report) -> RunResult:
         """``write_report(folder)`` into ``report``, or why it failed into ``report_error``
@@ -45,6 +48,8 @@ class RunResult:
         if write_report is not None and self.folder is not None:
             try:
                 self.report = write_report(self.folder)
+            except NothingToReport as exc:
+                self.no_report = str(exc)
             except Exception as exc:
                 self.report_error = f"{type(exc).__name__}: {exc}"
         return self

@@ -8,8 +8,16 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
-from pc_host.report import FIGURES, REPORT_FILE, compute_report, write_figures, write_report
+from pc_host.report import (
+    FIGURES,
+    REPORT_FILE,
+    NothingToReport,
+    compute_report,
+    write_figures,
+    write_report,
+)
 from pc_host.runlog import RunLog, load_run
 from tests.pc_host.report.synthetic import synthetic_run
 
@@ -62,3 +70,19 @@ def test_importing_the_report_leaves_matplotlib_out(repo_root):
                           cwd=repo_root, env={**os.environ, "PYTHONPATH": str(repo_root)},
                           timeout=120)
     assert done.stdout.strip() == "False", done.stderr
+
+
+def test_a_run_stopped_before_any_motion_gets_no_report_and_says_so(tmp_path, config):
+    """Stopped between "DSP ready" and the motion: its IDLE ticks are of no phase. Nothing
+    is written (no report of dashes), the folder keeps its log; one tick of a phase is a
+    report (the boundary)."""
+    phases = {"approach": [10_000, 10_099], "track": [10_100, 11_000]}
+    folder = logged(tmp_path, config, n=50, meta={"phases": phases})
+    with pytest.raises(NothingToReport, match=r"stopped before any motion \(50 ticks logged, "
+                                              r"none of a phase\)"):
+        write_report(folder)
+    assert sorted(p.name for p in folder.iterdir()) == ["config.toml", "dynamics.npy",
+                                                         "run.json", "telemetry.npy"]
+    phases["approach"][0] = 49                 # the last tick logged is the approach's first
+    (folder / "run.json").write_text(json.dumps({**load_run(folder).meta, "phases": phases}))
+    assert write_report(folder, figures=False)["phases"]["approach"]["ticks"] == 1

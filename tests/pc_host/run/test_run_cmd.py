@@ -90,6 +90,33 @@ def test_ctrl_c_in_the_middle_of_a_run_stops_at_rest_and_leaves_nothing(tmp_path
     assert not os.path.exists(segment_path(instance))
 
 
+def test_ctrl_c_between_dsp_ready_and_the_motion_writes_no_empty_report(tmp_path):
+    """Stopped as soon as the DSP is ready: the folder keeps the log up to the stop and the
+    stop in run.json, and no report of dashes is written: either none, said on stderr, or
+    (if the approach had begun when the signal landed) one of the ticks that moved."""
+    instance, folder = f"run-rdy-{os.getpid()}", tmp_path / "rt"
+    p = spawn_cli("run", "--trajectory", "ptp:z=5mm,T=20", "--out", str(folder),
+                  *_sets(instance))
+    try:
+        wait_for_line(p.stdout, "DSP ready", RUN_TIMEOUT_S)
+        p.send_signal(signal.SIGINT)
+        code, out, err = finished(p, 60.0)
+    finally:
+        kill(p)
+    assert code == 130, out + err
+    meta = json.loads((folder / "run.json").read_text())
+    assert meta["outcome"].startswith("stopped on request") and meta["log"]["complete"]
+    assert (folder / "telemetry.npy").exists()
+    if (folder / "report.json").exists():
+        report = json.loads((folder / "report.json").read_text())
+        assert report["ticks"] or any(v["ticks"] for v in report["phases"].values())
+    else:
+        assert "no report: the run stopped before any motion" in " ".join(err.split())
+        assert "could not be written" not in err and "pose error" not in out
+        assert not any((folder / name).exists() for name in FIGURES)
+    assert not os.path.exists(segment_path(instance))
+
+
 def test_an_infeasible_trajectory_starts_nothing_and_writes_no_folder(tmp_path):
     folder = tmp_path / "never"
     p = spawn_cli("run", "--trajectory", "ptp:z=500mm,T=1", "--out", str(folder),
