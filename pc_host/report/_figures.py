@@ -36,9 +36,20 @@ _MARGINS_IN = {"left": 0.85, "right": 0.15, "top": 0.75, "bottom": 0.5}
 _GAP_IN = {"h": 0.3, "w": 1.05}
 
 
+# Ticks (with their grid lines) per axis at most: each tick is three lines and two labels
+# that matplotlib builds at every save (its marker deep-copied), the largest fixed cost of
+# the figures (the 20 axes' default 7-11 each were 40 % of the save).
+_X_TICKS, _Y_TICKS = 8, 4
+# zlib level of the PNGs: level 1 encodes the figures (flat colours, thin lines) ~4 x faster
+# than the default 6 for files ~1.3 x larger.
+_PNG = {"compress_level": 1}
+
+
 def _figure(rows: int, cols: int = 1, height: float = 2.0, width: float = 9.0,
             sharex: bool = True):
+    """(figure, axes (rows, cols), the pixel width of one axis: the envelopes' buckets)."""
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
     h_in = 0.8 + height * rows
     fig = Figure(figsize=(width, h_in))
@@ -52,7 +63,10 @@ def _figure(rows: int, cols: int = 1, height: float = 2.0, width: float = 9.0,
     axes = fig.subplots(rows, cols, sharex=sharex, squeeze=False)
     for ax in axes.flat:
         ax.grid(True, alpha=0.3)
-    return fig, axes
+        ax.xaxis.set_major_locator(MaxNLocator(_X_TICKS // cols, steps=[1, 2, 2.5, 5, 10]))
+        ax.yaxis.set_major_locator(MaxNLocator(_Y_TICKS, steps=[1, 2, 2.5, 5, 10]))
+    pixels = int((axes_w - _GAP_IN["w"] * (cols - 1) / cols) * _DPI)
+    return fig, axes, pixels
 
 
 def _time(run: Run, rows: np.ndarray) -> tuple[np.ndarray, str]:
@@ -73,11 +87,11 @@ def _typical_leg(report: dict) -> int:
 def _fig3(run, off, rows, t, xlabel):
     _, series = perturbation(run.telemetry, off, rows)
     at = np.searchsorted(np.flatnonzero(rows), series["row"])
-    fig, axes = _figure(3)
+    fig, axes, px = _figure(3)
     labels = ("M: row norm ||dM_j|| / ||M_j||", "V: |dV_j| / RMS total force of leg j",
               "G: |dG_j| / max_k |G_k|")
     for ax, key, label in zip(axes[:, 0], ("m", "v", "g"), labels):
-        te, ye = envelope(t[at], series[key])
+        te, ye = envelope(t[at], series[key], px)
         for j in range(6):
             ax.plot(te, ye[:, j], lw=0.6, label=_LEGS[j])
         ax.set_ylabel("perturbation (%)")
@@ -96,10 +110,10 @@ def _fig4(run, off, rows, t, xlabel):
     truth = (tel["truth_valid"][rows] == 1)
     true_err = np.where(truth[:, None], tel["true_pose_m_rad"][rows] - cmd, np.nan)
     enc_err = off.pose_enc[rows] - cmd
-    fig, axes = _figure(6, 2, height=1.5, width=11)
-    tc, cmd_e = envelope(t, cmd)
-    te, true_e = envelope(t, true_err)
-    _, enc_e = envelope(t, enc_err)
+    fig, axes, px = _figure(6, 2, height=1.5, width=11)
+    tc, cmd_e = envelope(t, cmd, px)
+    te, true_e = envelope(t, true_err, px)
+    _, enc_e = envelope(t, enc_err, px)
     for i, axis in enumerate(POSE_AXES):
         (kc, uc), (ke, ue) = POSE_DISPLAY[i], POSE_ERROR_DISPLAY[i]
         axes[i, 0].plot(tc, kc * cmd_e[:, i], lw=0.8, color="k")
@@ -123,12 +137,12 @@ def _fig5(run, report, rows, t, xlabel):
     j = _typical_leg(report)
     s = run.telemetry["feedback"]["s_mps"][rows, j]
     s_o = run.config.control.s_o_mps
-    fig, axes = _figure(1, height=3.5)
+    fig, axes, px = _figure(1, height=3.5)
     ax = axes[0, 0]
     ax.axhspan(-s_o, s_o, color="tab:green", alpha=0.12, label=f"boundary layer +-{s_o:g} m/s")
     ax.axhline(s_o, color="tab:green", lw=0.8, ls="--")
     ax.axhline(-s_o, color="tab:green", lw=0.8, ls="--")
-    ax.plot(*envelope(t, s), lw=0.6, color="tab:blue",
+    ax.plot(*envelope(t, s, px), lw=0.6, color="tab:blue",
             label=f"s = e_dot + lambda e, {_LEGS[j]}")
     ax.set_ylabel("sliding function s (m/s)")
     ax.set_xlabel(xlabel)
@@ -143,10 +157,10 @@ def _fig5(run, report, rows, t, xlabel):
 def _fig6(run, off, report, rows, t, xlabel):
     j = _typical_leg(report)
     u = run.telemetry["feedback"]["u_n"][rows, j]
-    fig, axes = _figure(1, height=3.5)
+    fig, axes, px = _figure(1, height=3.5)
     ax = axes[0, 0]
-    ax.plot(*envelope(t, u), lw=0.7, label="control force u (after the limit)")
-    ax.plot(*envelope(t, off.feedforward_n[rows, j]), lw=0.7, ls="--",
+    ax.plot(*envelope(t, u, px), lw=0.7, label="control force u (after the limit)")
+    ax.plot(*envelope(t, off.feedforward_n[rows, j], px), lw=0.7, ls="--",
             label="nominal feed-forward M l_dd_d + V + G (model used)")
     ax.set_ylabel(f"force of {_LEGS[j]} (N)")
     ax.set_xlabel(xlabel)
@@ -161,7 +175,7 @@ def _timing(run):
     from matplotlib.ticker import MaxNLocator
 
     st = run.telemetry["status"]
-    fig, axes = _figure(1, 3, height=3.0, width=12, sharex=False)
+    fig, axes, _ = _figure(1, 3, height=3.0, width=12, sharex=False)
     for ax, key, what in ((axes[0, 0], "lateness_ns", "tick lateness"),
                           (axes[0, 1], "exec_ns", "DSP compute (read -> write)")):
         # stepfilled: one polygon, where the default bars draw 100 patches
@@ -194,6 +208,6 @@ def write_figures(run: Run, report: dict, folder: str | Path,
     paths = []
     for name, fig in zip(FIGURES, figures):
         path = folder / name
-        fig.savefig(path, dpi=_DPI)
+        fig.savefig(path, dpi=_DPI, pil_kwargs=_PNG)
         paths.append(path)
     return paths
