@@ -119,7 +119,7 @@ def run_variant(variant: Variant, trajectory_name: str, extra: list[str],
         run = load_run(folder)
         tel = np.array(run.telemetry)       # off the memory map before the folder goes
         off = recompute(run.config, tel)
-        report = compute_report(run, off)
+        report = compute_report(run)
     window = report["phases"][WINDOW]
     first, last = window["tick_range"]
     sp_tick, fb_tick = tel["setpoint"]["tick"], tel["feedback"]["tick"]

@@ -4,7 +4,9 @@ matplotlib is imported here only, when figures are written (the CLI starts witho
 through ``matplotlib.figure.Figure`` (the Agg canvas, no pyplot state, no display).
 Figures show the tracking phase (steps included) against the trajectory's time where it
 is known (eq. 10's clock for ``paper`` / ``paper-smooth``), else the time since tracking
-began; lengths in mm and um, angles in deg and mdeg (users' units).
+began; lengths in mm and um, angles in deg and mdeg (users' units). They are drawn from
+what the report's pass over the run gathered (``pc_host.report._series.FigureSeries``:
+envelopes of every line, the timing histograms), never from a whole run's rows.
 """
 
 from __future__ import annotations
@@ -13,13 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pc_host.report._envelope import envelope
-from pc_host.report._metrics import perturbation
-from pc_host.report._offline import Offline, recompute
-from pc_host.report._report import tracking_mask, trajectory_time_offset
-from pc_host.runlog import Run
+from pc_host.report._timing import hdr_counts
 from shared.names import POSE_AXES, POSE_DISPLAY, POSE_ERROR_DISPLAY, leg_names
-from shared.servo_states import pc_model_rows
 
 FIGURES = ("fig3_perturbation.png", "fig4_tracking.png", "fig5_sliding.png",
            "fig6_force.png", "timing.png")
@@ -27,6 +24,8 @@ _DPI = 110
 _LEGS = leg_names("leg ")
 # m or rad: a command axis whose values stay below this is zero (FK round-off is ~1e-11).
 _ZERO_COMMAND = 1e-7
+# inches: the figures' widths (their envelopes are sized to their axes' pixels).
+FIG_WIDTHS = {"fig3": 9.0, "fig4": 11.0, "fig5": 9.0, "fig6": 9.0, "timing": 12.0}
 
 
 # inches: fixed margins (left for the tick labels and the y label, top for a two-line
@@ -47,7 +46,7 @@ _PNG = {"compress_level": 1}
 
 def _figure(rows: int, cols: int = 1, height: float = 2.0, width: float = 9.0,
             sharex: bool = True):
-    """(figure, axes (rows, cols), the pixel width of one axis: the envelopes' buckets)."""
+    """(figure, axes (rows, cols)) with fixed margins."""
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
@@ -65,17 +64,14 @@ def _figure(rows: int, cols: int = 1, height: float = 2.0, width: float = 9.0,
         ax.grid(True, alpha=0.3)
         ax.xaxis.set_major_locator(MaxNLocator(_X_TICKS // cols, steps=[1, 2, 2.5, 5, 10]))
         ax.yaxis.set_major_locator(MaxNLocator(_Y_TICKS, steps=[1, 2, 2.5, 5, 10]))
-    pixels = int((axes_w - _GAP_IN["w"] * (cols - 1) / cols) * _DPI)
-    return fig, axes, pixels
+    return fig, axes
 
 
-def _time(run: Run, rows: np.ndarray) -> tuple[np.ndarray, str]:
-    ticks = run.telemetry["setpoint"]["tick"][rows]
-    t = (ticks - (ticks[0] if len(ticks) else 0)) * (run.config.dsp.period_ns * 1e-9)
-    offset = trajectory_time_offset(run.meta)
-    if offset is None:
-        return t, "time since tracking began (s)"
-    return t + offset, "trajectory time (s)"
+def axis_pixels(cols: int, width: float) -> int:
+    """The width in pixels of one axis of a figure ``width`` inches wide with ``cols``
+    columns (``_figure``'s layout): an envelope's buckets."""
+    axes_w = (width - _MARGINS_IN["left"] - _MARGINS_IN["right"]) / cols
+    return int((axes_w - _GAP_IN["w"] * (cols - 1) / cols) * _DPI)
 
 
 def _typical_leg(report: dict) -> int:
@@ -84,43 +80,37 @@ def _typical_leg(report: dict) -> int:
     return int(np.argmax(s)) if s else 0
 
 
-def _fig3(run, off, rows, t, xlabel):
-    _, series = perturbation(run.telemetry, off, rows)
-    at = np.searchsorted(np.flatnonzero(rows), series["row"])
-    fig, axes, px = _figure(3)
+def _fig3(series):
+    lines = series.fig3_lines()
+    fig, axes = _figure(3, width=FIG_WIDTHS["fig3"])
     labels = ("M: row norm ||dM_j|| / ||M_j||", "V: |dV_j| / RMS total force of leg j",
               "G: |dG_j| / max_k |G_k|")
     for ax, key, label in zip(axes[:, 0], ("m", "v", "g"), labels):
-        te, ye = envelope(t[at], series[key], px)
+        te, ye = lines[key]
         for j in range(6):
             ax.plot(te, ye[:, j], lw=0.6, label=_LEGS[j])
         ax.set_ylabel("perturbation (%)")
         ax.set_title(label, fontsize=9, loc="left")
     axes[0, 0].legend(ncol=6, fontsize=7, loc="upper right")
-    axes[-1, 0].set_xlabel(xlabel)
+    axes[-1, 0].set_xlabel(series.xlabel)
     fig.suptitle("Fig. 3: perturbation of the nominal M, V, G caused by time-delayed data\n"
                  "(the model used against the model at the tick's own feedback; V relative "
                  "to the leg's total force, as V itself passes near zero)", fontsize=9)
     return fig
 
 
-def _fig4(run, off, rows, t, xlabel):
-    tel = run.telemetry
-    cmd = off.pose_cmd[rows]
-    truth = (tel["truth_valid"][rows] == 1)
-    true_err = np.where(truth[:, None], tel["true_pose_m_rad"][rows] - cmd, np.nan)
-    enc_err = off.pose_enc[rows] - cmd
-    fig, axes, px = _figure(6, 2, height=1.5, width=11)
-    tc, cmd_e = envelope(t, cmd, px)
-    te, true_e = envelope(t, true_err, px)
-    _, enc_e = envelope(t, enc_err, px)
+def _fig4(series):
+    fig, axes = _figure(6, 2, height=1.5, width=FIG_WIDTHS["fig4"])
+    tc, cmd_e = series.fig4["cmd"].result()
+    te, true_e = series.fig4["true"].result()
+    _, enc_e = series.fig4["enc"].result()
     for i, axis in enumerate(POSE_AXES):
         (kc, uc), (ke, ue) = POSE_DISPLAY[i], POSE_ERROR_DISPLAY[i]
         axes[i, 0].plot(tc, kc * cmd_e[:, i], lw=0.8, color="k")
-        if not np.nanmax(np.abs(cmd[:, i]), initial=0.0) > _ZERO_COMMAND:
+        if not series.cmd_max[i] > _ZERO_COMMAND:
             axes[i, 0].set_ylim(-1.0, 1.0)     # a zero command, not its FK round-off
         axes[i, 0].set_ylabel(f"{axis} ({uc})")
-        if truth.any():
+        if series.truth:
             axes[i, 1].plot(te, ke * true_e[:, i], lw=0.6, label="true pose")
         axes[i, 1].plot(te, ke * enc_e[:, i], lw=0.6, ls="--", label="FK of encoders")
         axes[i, 1].set_ylabel(f"error {axis} ({ue})")
@@ -128,24 +118,24 @@ def _fig4(run, off, rows, t, xlabel):
     axes[0, 1].set_title("tracking error (pose - command)", fontsize=9)
     axes[0, 1].legend(fontsize=7, loc="upper right")
     for ax in axes[-1]:
-        ax.set_xlabel(xlabel)
+        ax.set_xlabel(series.xlabel)
     fig.suptitle("Fig. 4: command displacements and tracking errors", fontsize=10)
     return fig
 
 
-def _fig5(run, report, rows, t, xlabel):
+def _fig5(run, report, series):
     j = _typical_leg(report)
-    s = run.telemetry["feedback"]["s_mps"][rows, j]
+    t, s = series.s.result()
     s_o = run.config.control.s_o_mps
-    fig, axes, px = _figure(1, height=3.5)
+    fig, axes = _figure(1, height=3.5, width=FIG_WIDTHS["fig5"])
     ax = axes[0, 0]
     ax.axhspan(-s_o, s_o, color="tab:green", alpha=0.12, label=f"boundary layer +-{s_o:g} m/s")
     ax.axhline(s_o, color="tab:green", lw=0.8, ls="--")
     ax.axhline(-s_o, color="tab:green", lw=0.8, ls="--")
-    ax.plot(*envelope(t, s, px), lw=0.6, color="tab:blue",
+    ax.plot(t, s[:, j], lw=0.6, color="tab:blue",
             label=f"s = e_dot + lambda e, {_LEGS[j]}")
     ax.set_ylabel("sliding function s (m/s)")
-    ax.set_xlabel(xlabel)
+    ax.set_xlabel(series.xlabel)
     ax.legend(fontsize=8, loc="upper right")
     share = report.get("sliding_inside_boundary_fraction") or [None] * 6
     inside = "" if share[j] is None else f": {100 * share[j]:.2f} % of ticks inside"
@@ -154,16 +144,17 @@ def _fig5(run, report, rows, t, xlabel):
     return fig
 
 
-def _fig6(run, off, report, rows, t, xlabel):
+def _fig6(run, report, series):
     j = _typical_leg(report)
-    u = run.telemetry["feedback"]["u_n"][rows, j]
-    fig, axes, px = _figure(1, height=3.5)
+    t, u = series.u.result()
+    t_ff, ff = series.ff.result()
+    fig, axes = _figure(1, height=3.5, width=FIG_WIDTHS["fig6"])
     ax = axes[0, 0]
-    ax.plot(*envelope(t, u, px), lw=0.7, label="control force u (after the limit)")
-    ax.plot(*envelope(t, off.feedforward_n[rows, j], px), lw=0.7, ls="--",
+    ax.plot(t, u[:, j], lw=0.7, label="control force u (after the limit)")
+    ax.plot(t_ff, ff[:, j], lw=0.7, ls="--",
             label="nominal feed-forward M l_dd_d + V + G (model used)")
     ax.set_ylabel(f"force of {_LEGS[j]} (N)")
-    ax.set_xlabel(xlabel)
+    ax.set_xlabel(series.xlabel)
     ax.legend(fontsize=8, loc="upper right")
     peak = run.config.actuator.force_peak_n
     fig.suptitle(f"Fig. 6: control force of {_LEGS[j]} against the nominal feed-forward "
@@ -171,19 +162,20 @@ def _fig6(run, off, report, rows, t, xlabel):
     return fig
 
 
-def _timing(run):
+def _timing(run, timing):
+    """The histograms of the report's pass (HdrHistogram bins, 3 significant digits, drawn
+    in 100 bins between their extremes as a histogram of every tick would be)."""
     from matplotlib.ticker import MaxNLocator
 
-    st = run.telemetry["status"]
-    fig, axes, _ = _figure(1, 3, height=3.0, width=12, sharex=False)
+    fig, axes = _figure(1, 3, height=3.0, width=FIG_WIDTHS["timing"], sharex=False)
     for ax, key, what in ((axes[0, 0], "lateness_ns", "tick lateness"),
                           (axes[0, 1], "exec_ns", "DSP compute (read -> write)")):
+        values, counts = hdr_counts(timing.hist[key])
         # stepfilled: one polygon, where the default bars draw 100 patches
-        ax.hist(st[key] * 1e-3, bins=100, log=True, histtype="stepfilled")
+        ax.hist(values * 1e-3, bins=100, weights=counts, log=True, histtype="stepfilled")
         ax.set_xlabel(f"{what} (us)")
         ax.set_ylabel("ticks")
-    ages, counts = np.unique(st["model_age_ticks"][pc_model_rows(run.telemetry)],
-                             return_counts=True)
+    ages, counts = hdr_counts(timing.hist["model_age_ticks"])
     axes[0, 2].bar(ages, counts)
     axes[0, 2].set_xlabel("model age at the DSP (ticks)")
     axes[0, 2].set_ylabel("ticks (RUNNING)")
@@ -195,16 +187,12 @@ def _timing(run):
     return fig
 
 
-def write_figures(run: Run, report: dict, folder: str | Path,
-                  offline: Offline | None = None) -> list[Path]:
-    """Write ``FIGURES`` into ``folder`` (PNG); the paths written, in that order."""
+def draw_figures(run, report: dict, series, timing, folder: str | Path) -> list[Path]:
+    """Write ``FIGURES`` into ``folder`` (PNG) from the pass's ``series`` (FigureSeries) and
+    ``timing`` (Timing); the paths written, in that order."""
     folder = Path(folder)
-    off = offline if offline is not None else recompute(run.config, run.telemetry)
-    rows, _ = tracking_mask(run)
-    t, xlabel = _time(run, rows)
-    figures = (_fig3(run, off, rows, t, xlabel), _fig4(run, off, rows, t, xlabel),
-               _fig5(run, report, rows, t, xlabel), _fig6(run, off, report, rows, t, xlabel),
-               _timing(run))
+    figures = (_fig3(series), _fig4(series), _fig5(run, report, series),
+               _fig6(run, report, series), _timing(run, timing))
     paths = []
     for name, fig in zip(FIGURES, figures):
         path = folder / name

@@ -1,25 +1,37 @@
-"""report.json: the figures of one run (docs/run-folder.md lists every key).
+"""report.json: the figures of one run (docs/run-folder.md lists every key), computed in
+chunks of rows in bounded memory.
 
 The headline figures (the issue's names at the top level) are over the tracking phase:
 the ticks that tracked the setpoints of run.json's ``track`` phase (``setpoint.tick`` in
 its range), without the settling after any step of the setpoint (a jump of l_d faster
 than the actuator's rated speed: eq. (10) as printed steps at 0.2 s and 12 s), which is
 reported apart (``phases.step``) like the approach, the settle and the finish.
+
+Two passes over the log, a chunk of rows at a time (``pc_host.runlog.row_chunks``): the
+first reads the ticks (the one whole column kept: 8 B a tick, to find each model's row),
+the steps, the tracking's first tick and counts; the second recomputes the offline arrays
+of each chunk (``OfflineStream``) and adds it to every figure's accumulator
+(``_metrics``, ``_timing``) and to the figures' envelopes (``_series``). Nothing else
+grows with the run; any chunk size gives the same figures (tests/pc_host/report/
+test_chunks.py).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from pc_host.report._metrics import (
     TRANSIENT_S,
-    inside_fraction_after_transient,
-    perturbation,
-    selection_figures,
+    AfterTransient,
+    Perturbation,
+    Selection,
 )
-from pc_host.report._offline import Offline, recompute
-from pc_host.report._timing import timing_block
-from pc_host.runlog import Run, json_safe
+from pc_host.report._offline import OfflineStream, model_rows
+from pc_host.report._series import FigureSeries, SeriesSpec
+from pc_host.report._timing import Timing
+from pc_host.runlog import REPORT_CHUNK_ROWS, Run, json_safe, row_chunks
 from pc_host.trajectory import PaperSmoothTrajectory, PaperTrajectory
 from pc_host.trajectory._paper import WINDOW_START_S
 from shared.clock import seconds_to_ticks
@@ -33,34 +45,15 @@ PAPER_WINDOW_S = (1.0, 12.0)
 _PAPER = (PaperTrajectory.name, PaperSmoothTrajectory.name)
 
 
-def tracking_mask(run: Run) -> tuple[np.ndarray, str]:
-    """The rows that tracked the track phase's setpoints (all with a setpoint if run.json
-    names no phases), and where that came from."""
-    sp_tick = run.telemetry["setpoint"]["tick"]
-    span = (run.meta.get("phases") or {}).get("track")
-    if span:
-        return (sp_tick >= span[0]) & (sp_tick <= span[1]), "phase 'track' of run.json"
-    return sp_tick >= 0, "every tick with a setpoint (run.json has no 'track' phase)"
-
-
-def motion_ticks(run: Run) -> int:
+def motion_ticks(run: Run, chunk_rows: int = REPORT_CHUNK_ROWS) -> int:
     """The rows logged in any phase of run.json (with a setpoint, if it names none): 0 for a
     run stopped before any motion, which has nothing to report."""
-    sp_tick = run.telemetry["setpoint"]["tick"]
     spans = list((run.meta.get("phases") or {}).values())
-    return int(_in(sp_tick, spans).sum()) if spans else int((sp_tick >= 0).sum())
-
-
-def _steps(run: Run, track: np.ndarray) -> list[list[int]]:
-    """[first, last] setpoint ticks of each step's settling window within ``track``."""
-    sp = run.telemetry["setpoint"]
-    ticks, l_d = sp["tick"], sp["l_d_m"]
-    period_ns = run.config.dsp.period_ns
-    limit = run.config.actuator.speed_max_mps * period_ns * 1e-9
-    pair = track[1:] & track[:-1] & (np.diff(ticks) == 1)
-    jump = pair & (np.abs(np.diff(l_d, axis=0)).max(axis=1) > limit)
-    settle = seconds_to_ticks(STEP_SETTLE_S, period_ns)
-    return [[int(t), int(t) + settle] for t in ticks[1:][jump]]
+    count = 0
+    for _, rows in row_chunks(run.telemetry, chunk_rows):
+        sp_tick = rows["setpoint"]["tick"]
+        count += int(_in(sp_tick, spans).sum()) if spans else int((sp_tick >= 0).sum())
+    return count
 
 
 def _in(ticks: np.ndarray, spans) -> np.ndarray:
@@ -79,21 +72,78 @@ def trajectory_time_offset(meta: dict) -> float | None:
     return 0.0 if meta.get("step") or name == PaperSmoothTrajectory.name else WINDOW_START_S
 
 
-def _selections(run: Run, track: np.ndarray) -> tuple[np.ndarray, dict, list]:
-    """(the headline mask, {name: mask} of every phase reported apart, the steps)."""
-    sp_tick = run.telemetry["setpoint"]["tick"]
-    steps = _steps(run, track)
-    stepping = track & _in(sp_tick, steps)
-    out = {name: _in(sp_tick, [span]) for name, span in (run.meta.get("phases") or {}).items()}
-    if steps:
-        out["step"] = stepping
+@dataclass
+class Plan:
+    """What the first pass found: the run's feedback ticks (n,), the steps' settling
+    windows [first, last] setpoint ticks, the tracking's first setpoint tick and its row
+    counts, the largest row - model row (the offline stream's lookback)."""
+
+    ticks: np.ndarray
+    track_span: list | None
+    steps: list
+    first_track: int | None
+    tracked: int
+    tracked_modelled: int
+    lookback: int
+    window: tuple | None = None        # [a, b] setpoint ticks of the paper's 1-12 s
+
+    def track(self, sp_tick: np.ndarray) -> np.ndarray:
+        """The rows that tracked the track phase's setpoints (all with a setpoint if
+        run.json names no phases)."""
+        if self.track_span:
+            return (sp_tick >= self.track_span[0]) & (sp_tick <= self.track_span[1])
+        return sp_tick >= 0
+
+    def masks(self, sp_tick: np.ndarray, phases: dict) -> tuple:
+        """(the tracking, the headline mask, {name: mask} of every phase reported apart)."""
+        track = self.track(sp_tick)
+        stepping = track & _in(sp_tick, self.steps)
+        out = {name: _in(sp_tick, [span]) for name, span in phases.items()}
+        if self.steps:
+            out["step"] = stepping
+        if self.window is not None:
+            a, b = self.window
+            out["track_1_12s"] = track & ~stepping & (sp_tick >= a) & (sp_tick <= b)
+        return track, track & ~stepping, out
+
+
+def _plan(run: Run, chunk_rows: int) -> Plan:
+    """The first pass (module docstring)."""
+    n = len(run.telemetry)
+    ticks = np.empty(n, np.int64)
+    period_ns = run.config.dsp.period_ns
+    limit = run.config.actuator.speed_max_mps * period_ns * 1e-9
+    plan = Plan(ticks=ticks, track_span=(run.meta.get("phases") or {}).get("track"),
+                steps=[], first_track=None, tracked=0, tracked_modelled=0, lookback=0)
+    prev = None                      # the last row's (track, setpoint tick, l_d)
+    for a, rows in row_chunks(run.telemetry, chunk_rows):
+        b = a + len(rows)
+        ticks[a:b] = rows["feedback"]["tick"]
+        sp = rows["setpoint"]
+        sp_tick, l_d = np.asarray(sp["tick"], np.int64), np.asarray(sp["l_d_m"])
+        track = plan.track(sp_tick)
+        k = model_rows(ticks[:b], np.asarray(rows["status"]["model_tick"]))
+        used = k >= 0
+        if used.any():
+            plan.lookback = max(plan.lookback, int((np.flatnonzero(used) + a - k[used]).max()))
+        plan.tracked += int(track.sum())
+        plan.tracked_modelled += int((track & used).sum())
+        if plan.first_track is None and track.any():
+            plan.first_track = int(sp_tick[track][0])
+        if prev is not None:
+            track, sp_tick = np.concatenate([[prev[0]], track]), np.concatenate([[prev[1]],
+                                                                                 sp_tick])
+            l_d = np.concatenate([prev[2][None], l_d])
+        pair = track[1:] & track[:-1] & (np.diff(sp_tick) == 1)
+        jump = pair & (np.abs(np.diff(l_d, axis=0)).max(axis=1) > limit)
+        settle = seconds_to_ticks(STEP_SETTLE_S, period_ns)
+        plan.steps += [[int(t), int(t) + settle] for t in sp_tick[1:][jump]]
+        prev = (track[-1], sp_tick[-1], l_d[-1].copy())
     offset = trajectory_time_offset(run.meta)
-    if offset is not None and track.any():
-        first = int(sp_tick[track][0])
-        period_ns = run.config.dsp.period_ns
-        a, b = (first + seconds_to_ticks(t - offset, period_ns) for t in PAPER_WINDOW_S)
-        out["track_1_12s"] = track & ~stepping & (sp_tick >= a) & (sp_tick <= b)
-    return track & ~stepping, out, steps
+    if offset is not None and plan.tracked:
+        plan.window = tuple(plan.first_track + seconds_to_ticks(t - offset, period_ns)
+                            for t in PAPER_WINDOW_S)
+    return plan
 
 
 def _definitions(run: Run) -> dict:
@@ -120,37 +170,61 @@ def _definitions(run: Run) -> dict:
     }
 
 
-def compute_report(run: Run, offline: Offline | None = None) -> dict:
-    """The contents of report.json for ``run`` (JSON-safe: floats, lists, None where there
-    is nothing to measure). ``offline``: ``recompute(run.config, run.telemetry)`` if done."""
-    tel, config = run.telemetry, run.config
-    off = offline if offline is not None else recompute(config, tel)
-    track, source = tracking_mask(run)
-    headline, phases, steps = _selections(run, track)
-    figures = selection_figures(config, tel, off, headline)
-    fb = tel["feedback"]
-    after, ends = inside_fraction_after_transient(fb["s_mps"][headline],
-                                                  fb["t_ns"][headline] * 1e-9,
-                                                  config.control.s_o_mps)
-    delay, _ = perturbation(tel, off, headline)
-    meta = run.meta
-    return json_safe({
+def report_pass(run: Run, figures: bool = True, chunk_rows: int = REPORT_CHUNK_ROWS):
+    """(report.json's contents, the figures' series or None, the Timing) of ``run`` in two
+    passes of ``chunk_rows`` rows (module docstring)."""
+    config, meta = run.config, run.meta
+    plan = _plan(run, chunk_rows)
+    source = ("phase 'track' of run.json" if plan.track_span else
+              "every tick with a setpoint (run.json has no 'track' phase)")
+    phases = meta.get("phases") or {}
+    stream = OfflineStream(config, plan.ticks, plan.lookback)
+    head = Selection(config)
+    apart: dict[str, Selection] = {}
+    after = AfterTransient(config.control.s_o_mps)
+    delay, timing = Perturbation(), Timing()
+    series = FigureSeries(SeriesSpec(
+        tracked=plan.tracked, tracked_modelled=plan.tracked_modelled,
+        first_tick=plan.first_track or 0, period_ns=config.dsp.period_ns,
+        offset_s=trajectory_time_offset(meta))) if figures else None
+    for a, rows in row_chunks(run.telemetry, chunk_rows):
+        off = stream.chunk(a, rows)
+        track, headline, masks = plan.masks(rows["setpoint"]["tick"], phases)
+        head.add(rows, off, headline)
+        for name, mask in masks.items():
+            apart.setdefault(name, Selection(config)).add(rows, off, mask)
+        fb = rows["feedback"]
+        after.add(fb["s_mps"][headline], fb["t_ns"][headline] * 1e-9)
+        delay.add(rows, off, headline)
+        timing.add(rows)
+        if series is not None:
+            series.add(rows, off, track)
+    for _, rows in row_chunks(run.dynamics, chunk_rows):
+        timing.add_models(rows)
+    fractions, ends = after.result()
+    report = json_safe({
         "report_version": REPORT_VERSION,
         "run": {"trajectory": meta.get("trajectory"), "mode": meta.get("mode"),
                 "plant": meta.get("plant"), "outcome": meta.get("outcome"),
                 "exit_code": meta.get("exit_code"), "complete": run.complete,
-                "ticks": int(len(tel)), "period_ns": config.dsp.period_ns,
+                "ticks": int(len(run.telemetry)), "period_ns": config.dsp.period_ns,
                 "s_o_mps": config.control.s_o_mps,
                 "force_peak_limit_n": config.actuator.force_peak_n},
-        "tracking": {"source": source, "steps_excluded": steps},
-        **figures,
-        "sliding_inside_boundary_fraction_after_transient": after,
+        "tracking": {"source": source, "steps_excluded": plan.steps},
+        **head.result(),
+        "sliding_inside_boundary_fraction_after_transient": fractions,
         "sliding_transient_end_s": ends,
-        "delay_perturbation": delay,
-        "phases": {name: selection_figures(config, tel, off, mask)
-                   for name, mask in phases.items() if mask.any()},
-        "timing": timing_block(tel, run.dynamics, meta),
+        "delay_perturbation": delay.result(),
+        "phases": {name: sel.result() for name, sel in apart.items() if sel.ticks},
+        "timing": timing.result(meta),
         "units": {"pose": dict(zip(POSE_AXES, POSE_UNITS)), "leg": "m", "force": "N",
                   "sliding": "m/s", "percent": "%", "time": "ns unless named"},
         "definitions": _definitions(run),
     }, "report")
+    return report, series, timing
+
+
+def compute_report(run: Run, chunk_rows: int = REPORT_CHUNK_ROWS) -> dict:
+    """The contents of report.json for ``run`` (JSON-safe: floats, lists, None where there
+    is nothing to measure), in chunks of ``chunk_rows`` rows."""
+    return report_pass(run, figures=False, chunk_rows=chunk_rows)[0]

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from pc_host.report._envelope import envelope
+from pc_host.report._envelope import Envelope, envelope
 
 _VALUES = st.one_of(st.floats(-1e6, 1e6), st.just(float("nan")))
 
@@ -50,3 +50,20 @@ def test_a_one_tick_spike_in_an_hour_survives_the_decimation():
     te, ye = envelope(np.arange(n) * 1e-3, y)
     assert len(ye) <= 3000 and ye.max() == 5.0 and ye.min() == -7.0
     assert abs(te[np.argmax(ye)] - 1234.567) < n * 1e-3 / 1500     # within its bucket
+
+
+@settings(max_examples=200, deadline=None)
+@given(n=st.integers(1, 400), buckets=st.integers(1, 40), data=st.data())
+def test_added_in_chunks_anywhere_the_envelope_is_the_same_bit_for_bit(n, buckets, data):
+    """Chunk boundaries at awkward places (inside a run, on its first or last sample, runs
+    of one sample, empty chunks) change nothing."""
+    y = data.draw(arrays(float, (n, 2), elements=_VALUES))
+    t = np.arange(n) * 1e-3
+    cuts = sorted(data.draw(st.lists(st.integers(0, n), max_size=12)))
+    env = Envelope(n, buckets, (2,))
+    for a, b in zip([0, *cuts], [*cuts, n]):
+        env.add(t[a:b], y[a:b])
+    te, ye = env.result()
+    t1, y1 = envelope(t, y, buckets=buckets)
+    np.testing.assert_array_equal(te, t1)
+    np.testing.assert_array_equal(ye, y1)

@@ -12,7 +12,14 @@ import numpy as np
 import pytest
 
 from pc_host import runlog
-from pc_host.runlog import RunFolderError, RunFolderExists, RunLog, flat_columns, load_run
+from pc_host.runlog import (
+    RunFolderError,
+    RunFolderExists,
+    RunLog,
+    flat_columns,
+    load_run,
+    row_chunks,
+)
 from pc_host.runlog._npy_stream import _header
 from shared.config import config_to_toml, load_config
 from shared.records import DYNAMICS, TELEMETRY
@@ -202,3 +209,18 @@ def test_flat_columns_name_legs_axes_and_matrix_entries():
     assert all(c.shape == (4,) for c in (*cols.values(), *m.values()))
     scalars = sum(int(np.prod(DYNAMICS[n].shape)) for n in DYNAMICS.names)
     assert len(m) == scalars
+
+
+@pytest.mark.parametrize("chunk", [1, 3, 64, 999, 1000, 5000])
+def test_row_chunks_give_every_row_once_in_order_from_a_map_or_an_array(tmp_path, chunk):
+    rows = np.zeros(1000, TELEMETRY)
+    rows["feedback"]["tick"] = np.arange(1000)
+    np.save(tmp_path / "t.npy", rows)
+    mapped = np.load(tmp_path / "t.npy", mmap_mode="r")
+    for source in (mapped, rows):
+        parts = list(row_chunks(source, chunk))
+        assert [a for a, _ in parts] == list(range(0, 1000, chunk))
+        assert all(type(p) is np.ndarray for _, p in parts)      # copies, not the map
+        np.testing.assert_array_equal(np.concatenate([p for _, p in parts]), rows)
+    with pytest.raises(ValueError, match="chunk_rows: found 0, expected at least 1"):
+        next(row_chunks(rows, 0))
