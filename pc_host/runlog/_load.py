@@ -15,8 +15,10 @@ from shared.names import POSE_AXES
 from shared.records import DYNAMICS, TELEMETRY
 
 # Files larger than this are memory-mapped (read-only) instead of read: a soak run of hours
-# is gigabytes, and a report reads each field once.
-MMAP_BYTES = 64 * 2**20
+# is gigabytes, and a report reads each field once, a chunk of rows at a time (row_chunks
+# releases the pages it read). 1 MiB: at 64 MiB a minute's log (69 MB) was read whole, the
+# report's peak 316 MiB against 252 MiB for 5 minutes mapped.
+MMAP_BYTES = 2**20
 
 
 class RunFolderError(SpmError, ValueError):
