@@ -4,7 +4,8 @@ From one recorded run folder (``--from``, e.g. ``spm sim --trajectory paper --ou
 it makes synthetic runs of ``--seconds`` each (the telemetry and models tiled end to end,
 ticks and times renumbered, the track phase spanning them all: the tiles' joins are steps,
 which the report excludes as it does any), then writes each one's report in a child process
-and prints its wall and CPU time, the figures' share, and the child's peak resident memory
+and prints its wall and CPU time, the figures' share (matplotlib's import apart), and the
+child's peak resident memory
 (``ru_maxrss`` of the child, which counts the memory-mapped log's pages it touched), with
 the per-second growth and the 1 h extrapolation it implies. ``--before REV``: the same runs
 also with ``pc_host/report`` as it was at git revision REV (the rest of the tree as it is),
@@ -46,18 +47,27 @@ sys.path.insert(0, {repo!r})
 import pc_host
 if {before!r}:
     pc_host.__path__.insert(0, {before!r})     # pc_host.report from there, the rest from here
-from pc_host.report import compute_report, recompute, write_figures
+import pc_host.report._report as R
 from pc_host.runlog import load_run
 t0, c0 = time.perf_counter(), time.process_time()
 run = load_run({folder!r})
-off = recompute(run.config, run.telemetry)
-report = compute_report(run, offline=off)
+if hasattr(R, "report_pass"):                  # one pass of chunks: report and series
+    from pc_host.report._figures import draw_figures
+    report, series, timing = R.report_pass(run)
+    draw = lambda: draw_figures(run, report, series, timing, {folder!r})
+else:                                          # before: whole-run arrays
+    from pc_host.report import recompute, write_figures
+    off = recompute(run.config, run.telemetry)
+    report = R.compute_report(run, offline=off)
+    draw = lambda: write_figures(run, report, {folder!r}, offline=off)
 t1, c1 = time.perf_counter(), time.process_time()
-write_figures(run, report, {folder!r}, offline=off)
+from matplotlib.figure import Figure            # its import apart: a fixed cost of ~0.7 s
+ci = time.process_time()
+draw()
 t2, c2 = time.perf_counter(), time.process_time()
 peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 print(json.dumps({{"report_s": t1 - t0, "figures_s": t2 - t1, "report_cpu_s": c1 - c0,
-                  "figures_cpu_s": c2 - c1, "peak_mib": peak_kib / 1024,
+                  "import_cpu_s": ci - c1, "figures_cpu_s": c2 - ci, "peak_mib": peak_kib / 1024,
                   "ticks": len(run.telemetry)}}))
 """
 
@@ -125,8 +135,8 @@ def old_report(rev: str, root: Path) -> Path:
 
 def _line(label: str, m: dict) -> str:
     return (f"{label}: report {m['report_s']:.2f} s (CPU {m['report_cpu_s']:.2f} s), figures "
-            f"{m['figures_s']:.2f} s (CPU {m['figures_cpu_s']:.2f} s), peak RSS "
-            f"{m['peak_mib']:.0f} MiB")
+            f"{m['figures_s']:.2f} s (CPU {m['figures_cpu_s']:.2f} s, and matplotlib's import "
+            f"{m['import_cpu_s']:.2f} s), peak RSS {m['peak_mib']:.0f} MiB")
 
 
 def main() -> None:
@@ -173,10 +183,13 @@ def main() -> None:
             shutil.rmtree(old, ignore_errors=True)
     for label, _ in versions:
         if len(rows[label]) >= 2:
-            (s0, m0), (s1, m1) = rows[label][0], rows[label][-1]
+            # From the two longest runs: a shorter run's log may be read whole (below
+            # MMAP_BYTES) where a longer one's is mapped, a step that is not a growth.
+            (s0, m0), (s1, m1) = rows[label][-2], rows[label][-1]
             per_s = (m1["peak_mib"] - m0["peak_mib"]) / (s1 - s0)
-            print(f"{label}: peak RSS grows {per_s:.2f} MiB a second of run: 1 h -> about "
-                  f"{m1['peak_mib'] + per_s * (3600 - s1):.0f} MiB (target <= 600 MB)")
+            print(f"{label}: peak RSS grows {per_s:.2f} MiB a second of run from {s0:g} to "
+                  f"{s1:g} s: 1 h -> about {m1['peak_mib'] + max(per_s, 0) * (3600 - s1):.0f}"
+                  " MiB (target <= 600 MB)")
 
 
 if __name__ == "__main__":
