@@ -91,9 +91,11 @@ def test_ctrl_c_in_the_middle_of_a_run_stops_at_rest_and_leaves_nothing(tmp_path
 
 
 def test_ctrl_c_between_dsp_ready_and_the_motion_writes_no_empty_report(tmp_path):
-    """Stopped as soon as the DSP is ready: the folder keeps the log up to the stop and the
-    stop in run.json, and no report of dashes is written: either none, said on stderr, or
-    (if the approach had begun when the signal landed) one of the ticks that moved."""
+    """Stopped as soon as the DSP is ready, no report of dashes is ever written: where the
+    signal lands decides which of three ends it is - before the motion was started (no
+    folder kept, said), after it was started but before a tick of a phase (the folder keeps
+    the log and the stop in run.json, no report, said), or in the approach (a report of the
+    ticks that moved)."""
     instance, folder = f"run-rdy-{os.getpid()}", tmp_path / "rt"
     p = spawn_cli("run", "--trajectory", "ptp:z=5mm,T=20", "--out", str(folder),
                   *_sets(instance))
@@ -104,6 +106,12 @@ def test_ctrl_c_between_dsp_ready_and_the_motion_writes_no_empty_report(tmp_path
     finally:
         kill(p)
     assert code == 130, out + err
+    flat = " ".join(err.split())
+    assert not os.path.exists(segment_path(instance))
+    if not folder.exists():
+        assert "stopped on request before the motion; nothing was recorded: no run folder " \
+               "kept" in flat
+        return
     meta = json.loads((folder / "run.json").read_text())
     assert meta["outcome"].startswith("stopped on request") and meta["log"]["complete"]
     assert (folder / "telemetry.npy").exists()
@@ -111,10 +119,9 @@ def test_ctrl_c_between_dsp_ready_and_the_motion_writes_no_empty_report(tmp_path
         report = json.loads((folder / "report.json").read_text())
         assert report["ticks"] or any(v["ticks"] for v in report["phases"].values())
     else:
-        assert "no report: the run stopped before any motion" in " ".join(err.split())
+        assert "no report: the run stopped before any motion" in flat
         assert "could not be written" not in err and "pose error" not in out
         assert not any((folder / name).exists() for name in FIGURES)
-    assert not os.path.exists(segment_path(instance))
 
 
 def test_an_infeasible_trajectory_starts_nothing_and_writes_no_folder(tmp_path):
