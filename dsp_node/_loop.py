@@ -17,6 +17,17 @@ FAULT, and a wake-up that missed more than ``[supervisor] overrun_allowance`` de
 latches OVERRUN (a warning); in IDLE (amplifiers off, brakes on) both are only counted - the
 overruns here, the bites in ``Supervisor.idle_rearms`` - and the board is re-armed.
 
+Host pauses (an emulated board only: a port that runs on the caller's time, not
+``needs_wall_clock``, and ``[hal] pause_on_steal``): a
+wake-up more than ``_PAUSE_MIN_NS`` late asks how much of the gap the VM's host stole from the
+loop's CPUs (``shared.host_steal``); that part, in whole periods, did not pass for the emulated
+machine - its plant, watchdog and trajectory are in the DSP's process and were frozen with it -
+so it is added to ``paused_ns`` (the board's and the core's time run that much behind the wall
+clock, the schedule moves on by it, no setpoint is dropped for it). A stall without steal (the
+DSP stopped, a slow tick of ours) is simulated as it was, the watchdog biting. The wall-clock
+lateness is what ``timing`` records (the loop's own timing, beside the machine's floor) and the
+telemetry's ``lateness_ns`` shows, with the paused part in ``host_paused_ns``.
+
 Liveness: ``Dpram.peer_alive`` (a system call) is asked every ``liveness_ticks`` ticks, and
 at once on a tick that brings a new command (a PC that arms right after attaching is alive).
 
@@ -53,6 +64,7 @@ from hal import Command as BoardCommand
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
 from shared.dpram import MAGIC, PID_MAX, Command, Refusal, Status, command_word_problem
 from shared.dpram._map import COMMAND, HEARTBEAT_NS, PID, SESSION
+from shared.host_steal import STEAL_RESOLUTION_NS, StealMeter
 from shared.lifeline import launcher_gone
 from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_word, record_words
 from shared.servo_states import Fault, ServoState
@@ -63,7 +75,11 @@ _F_PEER, _F_INTERNAL = int(Fault.PEER_CORRUPT), int(Fault.INTERNAL)
 _PC_STATE_MAX = 255             # the PC's state word: its own, not a servo state
 # The status words the shell writes into the core's telemetry (by index: a field read and
 # write of the record costs ~0.7 us a tick).
-_T_BSTAT, _T_EXEC = (field_word(TELEMETRY, "status", f) for f in ("board_status", "exec_ns"))
+_T_BSTAT, _T_EXEC, _T_LATE, _T_PAUSE = (field_word(TELEMETRY, "status", f) for f in (
+    "board_status", "exec_ns", "lateness_ns", "host_paused_ns"))
+# A gap shorter than this is not asked about: /proc/stat counts steal in 10 ms ticks, so a
+# shorter one cannot be told from a slow tick, and the watchdog rides through it anyway.
+_PAUSE_MIN_NS = 2 * STEAL_RESOLUTION_NS
 
 
 class ServoLoop:
@@ -73,10 +89,13 @@ class ServoLoop:
     that latched PEER_CORRUPT or an INTERNAL error of the shell's, and returns why it ended;
     ``stop`` brings the servo to a controlled stop. ``corrupt``: what was found corrupt
     (None: nothing); ``stale_setpoints``: setpoints refused as stamped for a past tick, every
-    session; ``refused_runs``: RUNs refused for their first setpoint's distance."""
+    session; ``refused_runs``: RUNs refused for their first setpoint's distance;
+    ``host_pauses``, ``paused_ns``, ``longest_pause_ns``: the host pauses (see the module)
+    and the emulated time they took; ``steal``: a ``StealMeter`` to use (None: one of the
+    machine's where the board is emulated and ``[hal] pause_on_steal``, else none)."""
 
     def __init__(self, config, board, dpram, core: ServoCore | None = None, clock=None,
-                 liveness_ticks: int = 100, launcher_pid: int | None = None):
+                 liveness_ticks: int = 100, launcher_pid: int | None = None, steal=None):
         self.config = config
         self.board, self.dpram = board, dpram
         self.core = core or ServoCore(config)
@@ -115,11 +134,26 @@ class ServoLoop:
         self._alone_since_ns: int | None = None
         self._deadline_ns: int | None = None     # the last tick's deadline, kept across serve()
         self._next_deadline: int | None = None
+        # An emulated board: its port runs on the caller's t_ns (not needs_wall_clock).
+        emulated = not getattr(getattr(board, "port", None), "needs_wall_clock", True)
+        if (steal is None and emulated and config.hal.pause_on_steal
+                and isinstance(self.clock, WallClock)):     # lock-step time has no host
+            steal = StealMeter()
+        self._steal = steal if steal is not None and steal.available else None
+        self.steal_measured = self._steal is not None
+        self.host_pauses = 0
+        self.paused_ns = 0              # emulated time behind the wall clock: the pauses' sum
+        self.longest_pause_ns = 0
 
     # ---- one tick ---------------------------------------------------------------------
-    def tick(self, t_ns: int, lateness_ns: int) -> None:
+    def tick(self, t_ns: int, lateness_ns: int, paused_ns: int = 0) -> None:
+        """One tick at wall time ``t_ns``, ``lateness_ns`` after its deadline (wall), of
+        which ``paused_ns`` was a host pause (already in ``paused_ns`` of the loop): the
+        board and the core see the emulated time, ``t_ns - self.paused_ns``."""
         core, board, dp, period = self.core, self.board, self.dpram, self.period_ns
-        fb = board.read(t_ns, period)
+        offset = self.paused_ns
+        late = lateness_ns - paused_ns          # as the emulated machine saw it
+        fb = board.read(t_ns - offset, period)
         sp = dyn = None
         level = 0
         if self._trusted:
@@ -138,7 +172,7 @@ class ServoLoop:
                     self._corrupted(f"FIFO head {level}: level out of 0..{dp.setpoints.capacity}")
                     level = 0
                 else:
-                    due = core.setpoints_due(self._word_in, lateness_ns)
+                    due = core.setpoints_due(self._word_in, late)
                     if due:
                         sp = self._take_setpoint(core.tick, due)
                 if self._word_in != self._word and self._trusted:
@@ -151,15 +185,17 @@ class ServoLoop:
                         dyn = self._dyn
             if not self._trusted:
                 sp = dyn = None
-        core.step(fb.record, sp, dyn, self._word, self._pc_alive, t_ns, lateness_ns,
+        core.step(fb.record, sp, dyn, self._word, self._pc_alive, t_ns - offset, late,
                   self.timing.overruns, level)
-        status = board.write(self.clock.now_ns(), period, self._cmd)
+        status = board.write(self.clock.now_ns() - offset, period, self._cmd)
         done_ns = self.clock.now_ns()
         if core.ack_word is not None:
             dp.acknowledge(core.ack_word, core.ack_result)
         tel, words = core.telemetry, self._tel_words
         words[_T_BSTAT] |= status
         words[_T_EXEC] = done_ns - t_ns
+        words[_T_LATE] = lateness_ns
+        words[_T_PAUSE] = paused_ns
         if board.truth_valid:
             core.true_l_m[:] = board.truth_l_m
             core.true_pose_m_rad[:] = board.truth_pose_m_rad
@@ -172,7 +208,7 @@ class ServoLoop:
         dp.set_faults(core.faults)
         if core.supervisor.reset_board:        # FAULT -> IDLE, or a bite in IDLE: re-arm
             core.supervisor.reset_board = False
-            self._reset_board(done_ns)
+            self._reset_board(done_ns - offset)
         self.timing.record(lateness_ns, done_ns - t_ns)
 
     # ---- the PC's words ---------------------------------------------------------------
@@ -280,7 +316,7 @@ class ServoLoop:
             return
         self.core.fault_internal()       # no force, amplifiers off: in the board command too
         try:
-            self.board.write(self.clock.now_ns(), self.period_ns, self._cmd)
+            self.board.write(self.clock.now_ns() - self.paused_ns, self.period_ns, self._cmd)
             self.dpram.set_state(FAULT)
             self.dpram.set_faults(self.core.faults)
         except Exception:
@@ -316,13 +352,16 @@ class ServoLoop:
         while n_ticks is None or served < n_ticks:
             deadline += period
             lateness = clock.sleep_until_ns(deadline)
+            paused = 0
             if lateness >= period:             # skip what was missed; do not catch up
                 missed = lateness // period
                 timing.overruns += missed
                 deadline += missed * period
+                if lateness >= _PAUSE_MIN_NS and self._steal is not None:
+                    paused = self._host_pause(lateness)
             self._next_deadline = deadline
             try:
-                self.tick(clock.now_ns(), lateness)
+                self.tick(clock.now_ns(), lateness, paused)
             except Exception:              # a bug of the shell's: latch it, stop in control
                 self._internal_error()
             served += 1
@@ -333,11 +372,24 @@ class ServoLoop:
             if self._served % self.liveness_ticks == 0:
                 now = clock.now_ns()
                 self._check_peer(now)
+                if self._steal is not None:    # a fresh baseline: a gap's steal is its own
+                    self._steal.stolen_ns()
                 if self.orphaned(now):
                     return "orphaned"
                 if should_stop is not None and should_stop():
                     return "stopped"
         return "ticks"
+
+    def _host_pause(self, lateness_ns: int) -> int:
+        """The part of a late wake-up's gap the host stole (whole periods, at most the
+        gap's): added to ``paused_ns``; 0 where the host stole nothing."""
+        period = self.period_ns
+        paused = min(self._steal.stolen_ns(), lateness_ns) // period * period
+        if paused > 0:
+            self.host_pauses += 1
+            self.paused_ns += paused
+            self.longest_pause_ns = max(self.longest_pause_ns, paused)
+        return paused
 
     def _check_peer(self, now_ns: int) -> None:
         if not self._trusted:
@@ -377,9 +429,19 @@ class ServoLoop:
                  f"setpoints: {self.stale_setpoints} refused as stamped for a past tick; "
                  f"{self.refused_runs} RUNs refused (first setpoint beyond "
                  f"start_tolerance_m = {self.limits.start_tolerance_m:g} m)"]
+        if self.steal_measured:
+            lines.append(self.pause_line())
         if self.corrupt is not None:
             lines.append(f"PEER_CORRUPT: {self.corrupt}")
         return "\n".join(lines)
+
+    def pause_line(self) -> str:
+        """The host pauses in one line (an emulated board whose steal is measured)."""
+        if not self.host_pauses:
+            return "host pauses: none (the VM's host stole no gap of the DSP's CPU)"
+        return (f"host pauses: {self.host_pauses} ({self.paused_ns / 1e6:.0f} ms in all, the "
+                f"longest {self.longest_pause_ns / 1e6:.0f} ms): the VM's host stole the DSP's "
+                "CPU; the emulated machine paused with it")
 
     def stop(self, timeout_s: float | None = None) -> bool:
         """A controlled stop: STOP to the supervisor, ticks served until the servo is IDLE

@@ -116,6 +116,9 @@ def write_timing_json(path: str, loop, floor, rt: realtime.Applied) -> None:
 
     t = loop.timing
     doc = {"ticks": t.ticks, "overruns": t.overruns,
+           "host_pauses": {"count": loop.host_pauses, "paused_ns": loop.paused_ns,
+                           "longest_ns": loop.longest_pause_ns,
+                           "measured": loop.steal_measured},
            "lateness_ns": Quantiles.of(t.lateness).as_dict(),
            "compute_ns": Quantiles.of(t.compute).as_dict(),
            "idle_watchdog_rearms": loop.core.supervisor.idle_rearms,

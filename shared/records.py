@@ -34,7 +34,7 @@ ADC_BITS = 12
 FULL_SCALE_V = 10.0
 TIMER_BITS = 18
 
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2      # 2: SERVO_STATUS.host_paused_ns
 
 _I8, _I4, _U8, _F8 = np.int64, np.int32, np.uint64, np.float64
 _LEGS = (N_LEGS,)
@@ -107,7 +107,7 @@ SERVO_FEEDBACK = _record([
 # The servo's and supervisor's own status of one tick, beside its SERVO_FEEDBACK (which holds
 # the tick, its time, the state and the faults): timing and what the tick worked from.
 SERVO_STATUS = _record([
-    ("lateness_ns", _I8),               # wake-up minus the tick's deadline
+    ("lateness_ns", _I8),               # wake-up minus the tick's deadline (wall clock)
     ("exec_ns", _I8),                   # read -> write time of the tick
     ("overruns", _I8),                  # ticks so far whose work missed the next deadline
     ("board_status", _I8),              # hal.Status of the tick's read | write
@@ -115,6 +115,7 @@ SERVO_STATUS = _record([
     ("model_age_ticks", _I8),           # tick - model_tick
     ("setpoint_tick", _I8),             # tick of the setpoint used (-1: none, holding)
     ("fifo_level", _I4),                # setpoints waiting in the FIFO after this tick
+    ("host_paused_ns", _I8),            # of the lateness: a host pause (dsp_node._loop)
 ])
 
 # One tick of telemetry, DSP -> PC through the telemetry ring (and on to zenoh, traces).

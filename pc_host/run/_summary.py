@@ -213,6 +213,12 @@ def _timing(report: dict, run: dict) -> list:
             f"{dsp['ticks']} ticks; a bare loop {floor['overruns']} in {floor['ticks']} ticks "
             f"just before it ({floor['gaps_over_1ms']} wake-ups >= 1 ms late, worst "
             f"{_q(floor.get('lateness_ns'), 'max', 1e-6, 2)} ms)"))
+    pauses = dsp.get("host_pauses") or {}
+    if pauses.get("count"):
+        parts.append(Text(
+            f"host pauses: {pauses['count']} ({pauses['paused_ns'] / 1e6:.0f} ms in all, the "
+            f"longest {pauses['longest_ns'] / 1e6:.0f} ms): the VM's host stole the DSP's CPU "
+            "and the emulated machine paused with it ([hal] pause_on_steal)", style="yellow"))
     refused = (dsp.get("realtime") or {}).get("refused")
     if refused:
         parts.append(Text("the DSP ran without these real-time settings (not permitted "

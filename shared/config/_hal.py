@@ -106,6 +106,11 @@ class HalConfig:
     encoder: EncoderConfig = section(EncoderConfig, "encoder plausibility")
     homing: HomingConfig = section(HomingConfig, "zero offsets of the counters")
     sim: SimConfig = section(SimConfig, "simulated board (numerics)")
+    pause_on_steal: bool = param(True, "", "an emulated board (sim, loopback): the part of "
+                                 "a DSP gap that the VM's host stole from its CPU does not "
+                                 "pass for the emulated machine (no watchdog bite, no plant "
+                                 "motion, no setpoint dropped; counted as a host pause); a "
+                                 "real board never pauses")
 
     @property
     def sim_power_up_pose(self) -> np.ndarray:

@@ -27,17 +27,34 @@ PERIOD_NS = 1_000_000
 
 
 class GapClock(VirtualClock):
-    """Virtual time whose wake-up number ``at`` comes ``gap_ns`` late (one host stall)."""
+    """Virtual time whose wake-up number ``at`` comes ``gap_ns`` late (one host stall), of
+    which the host is seen to have stolen ``stolen_ns`` (``steal``, a meter for ServoLoop)."""
 
-    def __init__(self, at: int, gap_ns: int):
+    def __init__(self, at: int, gap_ns: int, stolen_ns: int = 0):
         super().__init__()
         self.at, self.gap_ns, self.n = at, gap_ns, 0
+        self.steal = FakeSteal()
+        self.stolen_ns = stolen_ns
 
     def sleep_until_ns(self, deadline_ns: int) -> int:
         self.n += 1
         if self.n == self.at:
             self.advance(max(0, deadline_ns - self.t_ns) + self.gap_ns)
+            self.steal.pending += self.stolen_ns
         return super().sleep_until_ns(deadline_ns)
+
+
+class FakeSteal:
+    """A StealMeter whose steal is what a test adds to ``pending``."""
+
+    available = True
+
+    def __init__(self) -> None:
+        self.pending = 0
+
+    def stolen_ns(self) -> int:
+        stolen, self.pending = self.pending, 0
+        return stolen
 
 
 class FedLoop(ServoLoop):
@@ -46,7 +63,8 @@ class FedLoop(ServoLoop):
     tick."""
 
     def __init__(self, config, board, dsp, pc, sps, clock):
-        super().__init__(config, board, dsp, clock=clock, liveness_ticks=10)
+        super().__init__(config, board, dsp, clock=clock, liveness_ticks=10,
+                         steal=getattr(clock, "steal", None))
         self.pc, self.sps, self.next_sp = pc, sps, 0
         # As the PC's: [host] lookahead_s of setpoints ahead (a gap's missed ones are dropped).
         self.lookahead = round(config.host.lookahead_s * 1e9 / config.dsp.period_ns)
@@ -54,7 +72,7 @@ class FedLoop(ServoLoop):
         self.model = PcCycle.new_record()
         self.entry = np.zeros((), sps.dtype)
 
-    def tick(self, t_ns: int, lateness_ns: int) -> None:
+    def tick(self, t_ns: int, lateness_ns: int, paused_ns: int = 0) -> None:
         pc = self.pc
         pc.beat(t_ns)
         while self.next_sp < len(self.sps) and pc.setpoints.level() < self.lookahead:
@@ -64,18 +82,22 @@ class FedLoop(ServoLoop):
         f = self.core.feedback
         self.cycle.step_into(f["l_m"], f["l_dot_mps"], self.model, self.core.tick)
         pc.dynamics.write(self.model)
-        super().tick(t_ns, lateness_ns)
+        super().tick(t_ns, lateness_ns, paused_ns)
 
 
 def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = None,
-         move_s: float = 1.0, z_m: float = 0.010, after_s: float = 0.1) -> dict:
+         move_s: float = 1.0, z_m: float = 0.010, after_s: float = 0.1,
+         stolen_ms: float = 0.0) -> dict:
     """A ``move_s`` min-jerk move of ``z_m`` up, RUNNING on the sim board in real time, with
-    one host gap of ``gap_ms`` at ``at_s`` into the move (None: while IDLE, before ARM).
+    one host gap of ``gap_ms`` at ``at_s`` into the move (None: while IDLE, before ARM), of
+    which ``stolen_ms`` the host is seen to have stolen (steal time).
 
     Returns: ``state``, ``faults`` at the end; ``drift_m``, how far the true pose moved
     (translation) during the gap; ``error_m``, the largest |l - l_d| of a leg from the gap to
     ``after_s`` past it; ``du_n``, the largest force change a tick over the same ticks, and
-    ``track_du_n`` that of the 100 ticks before the gap; ``idle_rearms``; ``board_faults`` (the board's sticky bits)."""
+    ``track_du_n`` that of the 100 ticks before the gap; ``idle_rearms``; ``board_faults`` (the board's sticky bits);
+    ``host_pauses``, ``paused_ns``; ``skipped``: setpoints dropped for missed deadlines;
+    ``lateness_ns``, ``host_paused_ns``: the telemetry's of the tick that woke after it."""
     over = [f'dpram.instance="t-gap-{os.getpid()}"']
     if watchdog_s is not None:
         over.append(f"hal.watchdog.timeout_s={watchdog_s}")
@@ -90,7 +112,7 @@ def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = Non
         at = idle_ticks // 2
     else:
         at = idle_ticks + arm_ticks + round(at_s * 1e9 / PERIOD_NS)
-    clock = GapClock(at, round(gap_ms * 1e6))
+    clock = GapClock(at, round(gap_ms * 1e6), round(stolen_ms * 1e6))
     board = create_board(config, "sim", timing="realtime")
     dsp = Dpram.create(config.dpram, Side.DSP)
     pc = Dpram.attach(config.dpram, Side.PC)
@@ -117,6 +139,7 @@ def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = Non
             u_before[:] = loop.core.force_n
             before[:] = board.truth_pose_m_rad
         loop.serve(1)                           # the tick that wakes after the gap
+        woke = loop.core.telemetry["status"].copy()
         drift = float(np.linalg.norm(board.truth_pose_m_rad[:3] - before[:3]))
         error = du = 0.0
         for _ in range(round(after_s * 1e9 / PERIOD_NS)):
@@ -126,7 +149,10 @@ def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = Non
             loop.serve(1)
         return {"state": loop.core.state, "faults": loop.core.faults, "drift_m": drift,
                 "error_m": error, "du_n": du, "track_du_n": track_du, "idle_rearms": loop.core.supervisor.idle_rearms,
-                "board_faults": board.faults}
+                "board_faults": board.faults, "host_pauses": loop.host_pauses,
+                "paused_ns": loop.paused_ns, "skipped": loop.core.setpoints_skipped,
+                "lateness_ns": int(woke["lateness_ns"]),
+                "host_paused_ns": int(woke["host_paused_ns"])}
     finally:
         board.close()
         pc.close()

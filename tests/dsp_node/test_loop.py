@@ -187,9 +187,9 @@ def test_a_controlled_stop_keeps_the_loops_schedule(loop_rig):
     loop = ServoLoop(config, board, dsp, clock=clock)
     woke, tick = [], loop.tick
 
-    def working_tick(t_ns, lateness_ns):
+    def working_tick(t_ns, lateness_ns, paused_ns=0):
         woke.append(t_ns)
-        tick(t_ns, lateness_ns)
+        tick(t_ns, lateness_ns, paused_ns)
         clock.advance(300_000)                         # the tick's own work: 0.3 ms
     loop.tick = working_tick
     pc.beat(0)
@@ -237,6 +237,64 @@ def test_a_gap_in_idle_longer_than_the_watchdog_does_not_latch():
     r = ride(60, at_s=None, watchdog_s=0.05)
     assert r["idle_rearms"] == 1 and r["board_faults"] == 0
     assert r["state"] == ServoState.RUNNING and r["faults"] == 0   # armed and ran afterwards
+
+
+# ---- host pauses: the part of a gap the VM's host stole (steal time) -------------------------
+def test_a_gap_the_host_stole_is_a_pause_of_the_emulated_machine():
+    """The shared VM's 100 ms vCPU steals: with the whole gap stolen, the emulated machine
+    was frozen with the DSP: no watchdog bite (50 ms), no setpoint dropped, no OVERRUN - the
+    run is the one without the gap, to the bit; the pause counted and in the telemetry
+    beside the wall lateness."""
+    r = ride(100, stolen_ms=100, watchdog_s=0.05)
+    assert r["state"] == ServoState.RUNNING, fault_names(r["faults"])
+    assert r["faults"] == 0 and r["skipped"] == 0
+    assert r["host_pauses"] == 1 and r["paused_ns"] == 100 * PERIOD_NS
+    assert r["lateness_ns"] >= 100 * PERIOD_NS and r["host_paused_ns"] == 100 * PERIOD_NS
+    calm = ride(0, watchdog_s=0.05)
+    for key in ("drift_m", "error_m", "du_n", "track_du_n"):
+        assert r[key] == calm[key], key
+
+
+def test_a_gap_the_host_did_not_steal_bites_the_watchdog_as_before():
+    """A stall of the DSP itself (SIGSTOP, a slow tick): no steal, simulated in full."""
+    r = ride(100, stolen_ms=0, watchdog_s=0.05)
+    assert r["state"] == ServoState.FAULT and r["faults"] & Fault.BOARD_WATCHDOG
+    assert r["host_pauses"] == 0 and r["host_paused_ns"] == 0
+
+
+def test_only_the_stolen_part_of_a_gap_pauses():
+    """100 ms late, 30 ms of it stolen: the other 70 ms passed for the machine (> the 50 ms
+    watchdog); 30 ms of a 40 ms gap leaves 10 ms, ridden through with the missed setpoints
+    dropped as for any gap."""
+    r = ride(100, stolen_ms=30, watchdog_s=0.05)
+    assert r["state"] == ServoState.FAULT and r["faults"] & Fault.BOARD_WATCHDOG
+    assert r["paused_ns"] == 30 * PERIOD_NS
+    r = ride(40, stolen_ms=30, watchdog_s=0.05)
+    assert r["state"] == ServoState.RUNNING, fault_names(r["faults"])
+    assert r["paused_ns"] == 30 * PERIOD_NS and 9 <= r["skipped"] <= 11
+
+
+def test_steal_beyond_the_gap_pauses_no_more_than_the_gap():
+    """Steal of the other CPU (the meter sums the CPUs an unpinned loop may use) cannot make
+    the machine pause longer than the loop was late."""
+    r = ride(40, stolen_ms=200, watchdog_s=0.05)
+    assert r["state"] == ServoState.RUNNING, fault_names(r["faults"])
+    assert r["paused_ns"] == 40 * PERIOD_NS and r["skipped"] == 0
+
+
+def test_a_real_board_and_lockstep_time_never_pause(loop_rig, monkeypatch):
+    """No meter unless the port runs on the caller's time (not needs_wall_clock), the clock
+    is the wall clock, and [hal] pause_on_steal."""
+    from shared.clock import WallClock
+
+    config, board, dsp, _ = loop_rig
+    assert ServoLoop(config, board, dsp, clock=VirtualClock())._steal is None
+    assert ServoLoop(config, board, dsp, clock=WallClock())._steal is not None
+    off = load_config(overrides=[f'dpram.instance="{config.dpram.instance}"',
+                                 "hal.pause_on_steal=false"])
+    assert ServoLoop(off, board, dsp, clock=WallClock())._steal is None
+    monkeypatch.setattr(type(board.port), "needs_wall_clock", True)
+    assert ServoLoop(config, board, dsp, clock=WallClock())._steal is None
 
 
 def _orphan_rig(loop_rig, arm: bool):

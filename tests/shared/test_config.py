@@ -236,6 +236,7 @@ UNITLESS = {
     "plant.faults.amplifier.leg": "index: leg 1..6",
     "host.approach_margin": "dimensionless: a share of the actuator's limits",
     "telemetry.enabled": "flag",
+    "hal.pause_on_steal": "flag",
     "telemetry.port": "index: a tcp port number",
     "telemetry.role": "enum: listen | connect",
 }

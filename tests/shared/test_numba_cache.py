@@ -216,6 +216,7 @@ print(repr(g.tolist()))
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)    # two cold compiles of the kinematics: 71 s quiet, > 120 s at load 4
 def test_an_edited_kinematics_kernel_reaches_the_dynamics_through_numba_cache_dir(tmp_path):
     # A copy of the packages with its own NUMBA_CACHE_DIR: run, edit legs_into (called by the
     # dynamics' kernels from another module), run again from the warm cache.
@@ -260,6 +261,7 @@ print(before, bool(fired), is_cached("hal/_loopback_kernels.py"))
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)    # a cold compile, stretched by the machine's load
 def test_is_cached_and_the_first_compile_follow_the_key_of_the_module(tmp_path):
     # The real cache (start's is_cached, on_first_compile): the loopback's kernels (four
     # small ones) compiled once; an edit of a wrapper leaves them cached, an edit of a

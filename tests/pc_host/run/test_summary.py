@@ -155,3 +155,16 @@ def test_a_figure_exactly_at_its_limit_is_not_over(config, tmp_path):
     run = synthetic_run(config, u_n=u, meta={"mode": "lockstep", "timing": {"wall_s": 1}})
     text = _text(compute_report(run), RunResult(tmp_path, 0, "done"), config)
     assert "on leg 3 240 N, leg 4 720 N" in text
+
+
+def test_host_pauses_are_said_and_a_run_without_any_says_nothing_of_them(config, tmp_path):
+    dsp = {"ticks": 5000, "overruns": 107, "floor": None,
+           "host_pauses": {"count": 2, "paused_ns": 200_000_000, "longest_ns": 101_000_000,
+                           "measured": True}}
+    run = synthetic_run(config, meta={"mode": "realtime", "timing": {"dsp": dsp}})
+    text = " ".join(_text(compute_report(run), RunResult(tmp_path, 0, "done")).split())
+    assert ("host pauses: 2 (200 ms in all, the longest 101 ms): the VM's host stole the "
+            "DSP's CPU and the emulated machine paused with it") in text
+    dsp["host_pauses"] = {"count": 0, "paused_ns": 0, "longest_ns": 0, "measured": True}
+    text = _text(compute_report(run), RunResult(tmp_path, 0, "done"))
+    assert "host pauses" not in text

@@ -176,7 +176,9 @@ def patch_header(cfg, field: str, value, fix_crc: bool) -> None:
      f"another layout version: records_version {records.LAYOUT_VERSION + 1}, expected "
      f"{records.LAYOUT_VERSION}"),
     ("map_version", 99, True, f"another layout version: map_version 99, expected {MAP_VERSION}"),
-    ("telemetry_bytes", 648, True, "another layout version: telemetry_bytes 648, expected 640"),
+    ("telemetry_bytes", records.TELEMETRY.itemsize + 8, True,
+     f"another layout version: telemetry_bytes {records.TELEMETRY.itemsize + 8}, expected "
+     f"{records.TELEMETRY.itemsize}"),
     ("fifo_capacity", 12, True, "header corrupted: fifo_capacity 12, expected a power of two"),
     ("fifo_capacity", 16, True, "header corrupted: segment_bytes"),
 ])
