@@ -149,7 +149,9 @@ class ServoLoop:
     def tick(self, t_ns: int, lateness_ns: int, paused_ns: int = 0) -> None:
         """One tick at wall time ``t_ns``, ``lateness_ns`` after its deadline (wall), of
         which ``paused_ns`` was a host pause (already in ``paused_ns`` of the loop): the
-        board and the core see the emulated time, ``t_ns - self.paused_ns``."""
+        board and the core see the emulated time, ``t_ns - self.paused_ns``; a pause
+        between the read and the write is found here (the telemetry's ``host_paused_ns``
+        holds both)."""
         core, board, dp, period = self.core, self.board, self.dpram, self.period_ns
         offset = self.paused_ns
         late = lateness_ns - paused_ns          # as the emulated machine saw it
@@ -187,7 +189,13 @@ class ServoLoop:
                 sp = dyn = None
         core.step(fb.record, sp, dyn, self._word, self._pc_alive, t_ns - offset, late,
                   self.timing.overruns, level)
-        status = board.write(self.clock.now_ns() - offset, period, self._cmd)
+        now = self.clock.now_ns()
+        if now - t_ns >= _PAUSE_MIN_NS and self._steal is not None:
+            # The host took the CPU between the read and the write: without this, the write
+            # would come a whole steal after the last and bite the watchdog.
+            paused_ns += self._host_pause(now - t_ns)
+            offset = self.paused_ns
+        status = board.write(now - offset, period, self._cmd)
         done_ns = self.clock.now_ns()
         if core.ack_word is not None:
             dp.acknowledge(core.ack_word, core.ack_result)

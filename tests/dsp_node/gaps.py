@@ -28,20 +28,38 @@ PERIOD_NS = 1_000_000
 
 class GapClock(VirtualClock):
     """Virtual time whose wake-up number ``at`` comes ``gap_ns`` late (one host stall), of
-    which the host is seen to have stolen ``stolen_ns`` (``steal``, a meter for ServoLoop)."""
+    which the host is seen to have stolen ``stolen_ns`` (``steal``, a meter for ServoLoop).
+    ``in_tick``: the gap falls inside that tick instead, between the board's read and its
+    write (the second reading of the clock after the wake-up: the loop reads it for the
+    tick's time, then for the write)."""
 
-    def __init__(self, at: int, gap_ns: int, stolen_ns: int = 0):
+    def __init__(self, at: int, gap_ns: int, stolen_ns: int = 0, in_tick: bool = False):
         super().__init__()
         self.at, self.gap_ns, self.n = at, gap_ns, 0
         self.steal = FakeSteal()
         self.stolen_ns = stolen_ns
+        self.in_tick, self._reads = in_tick, 0
+
+    def _gap(self) -> None:
+        self.advance(self.gap_ns)
+        self.steal.pending += self.stolen_ns
 
     def sleep_until_ns(self, deadline_ns: int) -> int:
         self.n += 1
         if self.n == self.at:
-            self.advance(max(0, deadline_ns - self.t_ns) + self.gap_ns)
-            self.steal.pending += self.stolen_ns
+            if self.in_tick:
+                self._reads = 2
+            else:
+                self.advance(max(0, deadline_ns - self.t_ns))
+                self._gap()
         return super().sleep_until_ns(deadline_ns)
+
+    def now_ns(self) -> int:
+        if self._reads:
+            self._reads -= 1
+            if self._reads == 0:
+                self._gap()
+        return self.t_ns
 
 
 class FakeSteal:
@@ -87,10 +105,11 @@ class FedLoop(ServoLoop):
 
 def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = None,
          move_s: float = 1.0, z_m: float = 0.010, after_s: float = 0.1,
-         stolen_ms: float = 0.0) -> dict:
+         stolen_ms: float = 0.0, in_tick: bool = False) -> dict:
     """A ``move_s`` min-jerk move of ``z_m`` up, RUNNING on the sim board in real time, with
     one host gap of ``gap_ms`` at ``at_s`` into the move (None: while IDLE, before ARM), of
-    which ``stolen_ms`` the host is seen to have stolen (steal time).
+    which ``stolen_ms`` the host is seen to have stolen (steal time); ``in_tick``: the gap
+    between the tick's read and write (GapClock).
 
     Returns: ``state``, ``faults`` at the end; ``drift_m``, how far the true pose moved
     (translation) during the gap; ``error_m``, the largest |l - l_d| of a leg from the gap to
@@ -112,7 +131,7 @@ def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = Non
         at = idle_ticks // 2
     else:
         at = idle_ticks + arm_ticks + round(at_s * 1e9 / PERIOD_NS)
-    clock = GapClock(at, round(gap_ms * 1e6), round(stolen_ms * 1e6))
+    clock = GapClock(at, round(gap_ms * 1e6), round(stolen_ms * 1e6), in_tick)
     board = create_board(config, "sim", timing="realtime")
     dsp = Dpram.create(config.dpram, Side.DSP)
     pc = Dpram.attach(config.dpram, Side.PC)

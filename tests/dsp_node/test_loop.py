@@ -255,6 +255,17 @@ def test_a_gap_the_host_stole_is_a_pause_of_the_emulated_machine():
         assert r[key] == calm[key], key
 
 
+def test_a_steal_between_the_read_and_the_write_is_a_pause_too():
+    """The host can take the CPU inside a tick: the write would come 100 ms after the last
+    one and bite; the pause is found before the write. Without steal it bites."""
+    r = ride(100, stolen_ms=100, watchdog_s=0.05, in_tick=True)
+    assert r["state"] == ServoState.RUNNING, fault_names(r["faults"])
+    assert r["host_pauses"] == 1 and r["paused_ns"] == 100 * PERIOD_NS
+    assert r["host_paused_ns"] == 100 * PERIOD_NS
+    r = ride(100, stolen_ms=0, watchdog_s=0.05, in_tick=True)
+    assert r["state"] == ServoState.FAULT and r["faults"] & Fault.BOARD_WATCHDOG
+
+
 def test_a_gap_the_host_did_not_steal_bites_the_watchdog_as_before():
     """A stall of the DSP itself (SIGSTOP, a slow tick): no steal, simulated in full."""
     r = ride(100, stolen_ms=0, watchdog_s=0.05)
