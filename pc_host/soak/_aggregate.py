@@ -38,7 +38,7 @@ STALL_NS = 1_000_000
 EVENT = np.dtype([("row", np.int64), ("tick", np.int64), ("t_s", np.float64),
                   ("lateness_ns", np.int64), ("missed", np.int64), ("state", np.int32),
                   ("repetition", np.int32), ("error_before_m", np.float64),
-                  ("error_after_m", np.float64)])
+                  ("error_after_m", np.float64), ("host_paused_ns", np.int64)])
 HISTOGRAMS = ("lateness_ns", "lateness_raw_ns", "exec_ns", "model_age_ticks", "pc_compute_ns")
 _RUNNING = int(ServoState.RUNNING)
 
@@ -255,6 +255,7 @@ class SoakAggregate:
         e["t_s"] = (int(row["feedback"]["t_ns"]) - self.t0_ns) * 1e-9
         e["lateness_ns"], e["missed"] = late, late // self.period_ns
         e["state"] = int(row["feedback"]["state"])
+        e["host_paused_ns"] = int(row["status"]["host_paused_ns"])
         e["repetition"] = -1 if self._rep is None else self._rep["index"]
         self._pending.append(self.n_events)
         self.n_events += 1

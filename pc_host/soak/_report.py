@@ -200,13 +200,15 @@ def markdown(summary: dict) -> str:
     lines += ["", "## Stalls > 1 ms", "",
               f"{ev.get('count', 0)} events ({ev.get('dropped', 0)} beyond the cap, counted "
               f"only); cost: worst tracking error in the {ev.get('cost_window_s', 0):g} s after"
-              " minus before.", "",
-              "| t (s) | repetition | state | stall (ms) | missed | cost (um) |",
-              "|---|---|---|---|---|---|"]
+              " minus before; host pause: the part the VM's host stole from the DSP's CPU, "
+              "during which the emulated machine paused with it ([hal] pause_on_steal).", "",
+              "| t (s) | repetition | state | stall (ms) | host pause (ms) | missed | cost (um) |",
+              "|---|---|---|---|---|---|---|"]
     worst = sorted(ev.get("list", []), key=lambda e: -e["stall_ms"])[:30]
     for e in sorted(worst, key=lambda e: e["t_s"]):
         lines.append(f"| {e['t_s']:.1f} | {e['repetition']} | {e['state']} | "
-                     f"{e['stall_ms']:.2f} | {e['missed']} | {_num(e['cost_um'], '{:.1f}')} |")
+                     f"{e['stall_ms']:.2f} | {e.get('host_pause_ms', 0):.0f} | {e['missed']} | "
+                     f"{_num(e['cost_um'], '{:.1f}')} |")
     if len(ev.get("list", [])) > len(worst):
         lines.append(f"\n(the {len(worst)} longest shown; soak.json lists all kept)")
     lines += ["", "## Over time", "", "![intervals](soak_intervals.png)", "",

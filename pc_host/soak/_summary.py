@@ -130,6 +130,7 @@ def _events(aggregate) -> dict:
     period = aggregate.period_ns
     items = [{"t_s": float(e["t_s"]), "tick": int(e["tick"]),
               "stall_ms": float(e["lateness_ns"]) / 1e6, "missed": int(e["missed"]),
+              "host_pause_ms": float(e["host_paused_ns"]) / 1e6,
               "state": ServoState(int(e["state"])).name, "repetition": int(e["repetition"]),
               "error_before_um": float(e["error_before_m"]) * 1e6,
               "error_after_um": float(e["error_after_m"]) * 1e6,

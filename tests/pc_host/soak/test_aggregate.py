@@ -67,6 +67,22 @@ def test_a_stall_is_an_event_with_its_state_and_its_cost_in_tracking_error():
     assert e["error_after_m"] - e["error_before_m"] == pytest.approx(49e-6)
 
 
+def test_a_host_pause_is_said_in_its_event_and_the_report():
+    """A 100 ms wake-up of which the host stole 100 ms: the event carries the pause, the
+    report's table a column for it."""
+    from pc_host.soak._summary import _events
+
+    a = aggregate()
+    r = rows(range(200), late={100: 100_400_000})
+    r["status"]["host_paused_ns"][100] = 100_000_000
+    a.telemetry(r)
+    a.close(200 * P)
+    (e,) = a.stall_events()
+    assert e["host_paused_ns"] == 100_000_000 and e["lateness_ns"] == 100_400_000
+    (item,) = _events(a)["list"]
+    assert item["host_pause_ms"] == 100.0 and item["stall_ms"] == pytest.approx(100.4)
+
+
 def test_rows_a_new_pc_reads_again_from_the_ring_count_once():
     a = aggregate()
     a.telemetry(rows(range(0, 500)))
