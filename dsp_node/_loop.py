@@ -18,15 +18,16 @@ latches OVERRUN (a warning); in IDLE (amplifiers off, brakes on) both are only c
 overruns here, the bites in ``Supervisor.idle_rearms`` - and the board is re-armed.
 
 Host pauses (an emulated board only: a port that runs on the caller's time, not
-``needs_wall_clock``, and ``[hal] pause_on_steal``): a
-wake-up more than ``_PAUSE_MIN_NS`` late asks how much of the gap the VM's host stole from the
-loop's CPUs (``shared.host_steal``); that part, in whole periods, did not pass for the emulated
-machine - its plant, watchdog and trajectory are in the DSP's process and were frozen with it -
-so it is added to ``paused_ns`` (the board's and the core's time run that much behind the wall
-clock, the schedule moves on by it, no setpoint is dropped for it). A stall without steal (the
+``needs_wall_clock``, and ``[hal] pause_on_steal``): a tick more than ``_PAUSE_MIN_NS`` late
+(its time, read after the wake-up, minus its deadline), or whose write comes that long after
+its read (the host may take the CPU anywhere in the tick), asks how much of the gap the VM's
+host stole from the loop's CPUs (``shared.host_steal``). That part, in whole periods, did not
+pass for the emulated machine - its plant, watchdog and trajectory live in the DSP's process
+and were frozen with it - so it is added to ``paused_ns``: the board's and the core's time run
+that much behind the wall clock, and no setpoint is dropped for it. A stall without steal (the
 DSP stopped, a slow tick of ours) is simulated as it was, the watchdog biting. The wall-clock
-lateness is what ``timing`` records (the loop's own timing, beside the machine's floor) and the
-telemetry's ``lateness_ns`` shows, with the paused part in ``host_paused_ns``.
+lateness is what ``timing`` records (the loop's own timing, beside the machine's floor) and
+the telemetry's ``lateness_ns`` shows, with the paused part in ``host_paused_ns``.
 
 Liveness: ``Dpram.peer_alive`` (a system call) is asked every ``liveness_ticks`` ticks, and
 at once on a tick that brings a new command (a PC that arms right after attaching is alive).
@@ -146,15 +147,16 @@ class ServoLoop:
         self.longest_pause_ns = 0
 
     # ---- one tick ---------------------------------------------------------------------
-    def tick(self, t_ns: int, lateness_ns: int, paused_ns: int = 0) -> None:
-        """One tick at wall time ``t_ns``, ``lateness_ns`` after its deadline (wall), of
-        which ``paused_ns`` was a host pause (already in ``paused_ns`` of the loop): the
-        board and the core see the emulated time, ``t_ns - self.paused_ns``; a pause
-        between the read and the write is found here (the telemetry's ``host_paused_ns``
-        holds both)."""
+    def tick(self, t_ns: int, lateness_ns: int) -> None:
+        """One tick at wall time ``t_ns``, ``lateness_ns`` after its deadline (wall); the
+        board and the core see the emulated time, ``t_ns - self.paused_ns`` (host pauses:
+        the module's docstring)."""
         core, board, dp, period = self.core, self.board, self.dpram, self.period_ns
+        paused_ns = 0
+        if lateness_ns >= _PAUSE_MIN_NS and self._steal is not None:
+            paused_ns = self._host_pause(lateness_ns)
         offset = self.paused_ns
-        late = lateness_ns - paused_ns          # as the emulated machine saw it
+        late = max(lateness_ns - paused_ns, 0)  # as the emulated machine saw it
         fb = board.read(t_ns - offset, period)
         sp = dyn = None
         level = 0
@@ -359,17 +361,16 @@ class ServoLoop:
         served = 0
         while n_ticks is None or served < n_ticks:
             deadline += period
+            scheduled = deadline
             lateness = clock.sleep_until_ns(deadline)
-            paused = 0
             if lateness >= period:             # skip what was missed; do not catch up
                 missed = lateness // period
                 timing.overruns += missed
                 deadline += missed * period
-                if lateness >= _PAUSE_MIN_NS and self._steal is not None:
-                    paused = self._host_pause(lateness)
             self._next_deadline = deadline
             try:
-                self.tick(clock.now_ns(), lateness, paused)
+                t_ns = clock.now_ns()      # the host may take the CPU after the wake-up too
+                self.tick(t_ns, max(lateness, t_ns - scheduled))
             except Exception:              # a bug of the shell's: latch it, stop in control
                 self._internal_error()
             served += 1
@@ -388,11 +389,12 @@ class ServoLoop:
                     return "stopped"
         return "ticks"
 
-    def _host_pause(self, lateness_ns: int) -> int:
-        """The part of a late wake-up's gap the host stole (whole periods, at most the
-        gap's): added to ``paused_ns``; 0 where the host stole nothing."""
+    def _host_pause(self, gap_ns: int) -> int:
+        """The part of a gap (``gap_ns``: a tick's lateness, or its read-to-write time) that
+        the host stole: whole periods, at most ``gap_ns``; added to ``paused_ns``; 0 where
+        the host stole nothing."""
         period = self.period_ns
-        paused = min(self._steal.stolen_ns(), lateness_ns) // period * period
+        paused = min(self._steal.stolen_ns(), gap_ns) // period * period
         if paused > 0:
             self.host_pauses += 1
             self.paused_ns += paused

@@ -106,7 +106,7 @@ class _BenchLoop(ServoLoop):
         self.model["m_kg"], self.model["v_n"], self.model["g_n"] = start_model(config)
         self.model["valid"] = 1
 
-    def tick(self, t_ns, lateness_ns, paused_ns=0):
+    def tick(self, t_ns, lateness_ns):
         pc, e = self.pc, self.entry
         if self.k % 50 == 0:
             pc.beat(t_ns)
@@ -127,7 +127,7 @@ class _BenchLoop(ServoLoop):
         self.k += 1
         # The PC is another process on the machine: its work here is not the servo's, so the
         # tick (and its compute, read -> write) starts after it.
-        super().tick(self.clock.now_ns(), lateness_ns, paused_ns)
+        super().tick(self.clock.now_ns(), lateness_ns)
 
 
 @dataclass

@@ -29,11 +29,11 @@ PERIOD_NS = 1_000_000
 class GapClock(VirtualClock):
     """Virtual time whose wake-up number ``at`` comes ``gap_ns`` late (one host stall), of
     which the host is seen to have stolen ``stolen_ns`` (``steal``, a meter for ServoLoop).
-    ``in_tick``: the gap falls inside that tick instead, between the board's read and its
-    write (the second reading of the clock after the wake-up: the loop reads it for the
-    tick's time, then for the write)."""
+    ``in_tick``: the gap falls after that wake-up instead, before the ``in_tick``-th reading
+    of the clock (the loop reads it for the tick's time, 1, then for the write, 2: between
+    the board's read and write)."""
 
-    def __init__(self, at: int, gap_ns: int, stolen_ns: int = 0, in_tick: bool = False):
+    def __init__(self, at: int, gap_ns: int, stolen_ns: int = 0, in_tick: int = 0):
         super().__init__()
         self.at, self.gap_ns, self.n = at, gap_ns, 0
         self.steal = FakeSteal()
@@ -48,7 +48,7 @@ class GapClock(VirtualClock):
         self.n += 1
         if self.n == self.at:
             if self.in_tick:
-                self._reads = 2
+                self._reads = self.in_tick
             else:
                 self.advance(max(0, deadline_ns - self.t_ns))
                 self._gap()
@@ -90,7 +90,7 @@ class FedLoop(ServoLoop):
         self.model = PcCycle.new_record()
         self.entry = np.zeros((), sps.dtype)
 
-    def tick(self, t_ns: int, lateness_ns: int, paused_ns: int = 0) -> None:
+    def tick(self, t_ns: int, lateness_ns: int) -> None:
         pc = self.pc
         pc.beat(t_ns)
         while self.next_sp < len(self.sps) and pc.setpoints.level() < self.lookahead:
@@ -100,16 +100,16 @@ class FedLoop(ServoLoop):
         f = self.core.feedback
         self.cycle.step_into(f["l_m"], f["l_dot_mps"], self.model, self.core.tick)
         pc.dynamics.write(self.model)
-        super().tick(t_ns, lateness_ns, paused_ns)
+        super().tick(t_ns, lateness_ns)
 
 
 def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = None,
          move_s: float = 1.0, z_m: float = 0.010, after_s: float = 0.1,
-         stolen_ms: float = 0.0, in_tick: bool = False) -> dict:
+         stolen_ms: float = 0.0, in_tick: int = 0) -> dict:
     """A ``move_s`` min-jerk move of ``z_m`` up, RUNNING on the sim board in real time, with
     one host gap of ``gap_ms`` at ``at_s`` into the move (None: while IDLE, before ARM), of
     which ``stolen_ms`` the host is seen to have stolen (steal time); ``in_tick``: the gap
-    between the tick's read and write (GapClock).
+    after the wake-up (GapClock).
 
     Returns: ``state``, ``faults`` at the end; ``drift_m``, how far the true pose moved
     (translation) during the gap; ``error_m``, the largest |l - l_d| of a leg from the gap to

@@ -187,9 +187,9 @@ def test_a_controlled_stop_keeps_the_loops_schedule(loop_rig):
     loop = ServoLoop(config, board, dsp, clock=clock)
     woke, tick = [], loop.tick
 
-    def working_tick(t_ns, lateness_ns, paused_ns=0):
+    def working_tick(t_ns, lateness_ns):
         woke.append(t_ns)
-        tick(t_ns, lateness_ns, paused_ns)
+        tick(t_ns, lateness_ns)
         clock.advance(300_000)                         # the tick's own work: 0.3 ms
     loop.tick = working_tick
     pc.beat(0)
@@ -255,14 +255,16 @@ def test_a_gap_the_host_stole_is_a_pause_of_the_emulated_machine():
         assert r[key] == calm[key], key
 
 
-def test_a_steal_between_the_read_and_the_write_is_a_pause_too():
-    """The host can take the CPU inside a tick: the write would come 100 ms after the last
-    one and bite; the pause is found before the write. Without steal it bites."""
-    r = ride(100, stolen_ms=100, watchdog_s=0.05, in_tick=True)
+@pytest.mark.parametrize("in_tick", [1, 2], ids=["after-the-wake-up", "between-read-and-write"])
+def test_a_steal_inside_the_tick_is_a_pause_too(in_tick):
+    """The host can take the CPU after the wake-up, or between the board's read and write:
+    the read or the write would come 100 ms after the last write and bite; the pause is
+    found before it. Without steal it bites."""
+    r = ride(100, stolen_ms=100, watchdog_s=0.05, in_tick=in_tick)
     assert r["state"] == ServoState.RUNNING, fault_names(r["faults"])
     assert r["host_pauses"] == 1 and r["paused_ns"] == 100 * PERIOD_NS
-    assert r["host_paused_ns"] == 100 * PERIOD_NS
-    r = ride(100, stolen_ms=0, watchdog_s=0.05, in_tick=True)
+    assert r["host_paused_ns"] == 100 * PERIOD_NS and r["skipped"] == 0
+    r = ride(100, stolen_ms=0, watchdog_s=0.05, in_tick=in_tick)
     assert r["state"] == ServoState.FAULT and r["faults"] & Fault.BOARD_WATCHDOG
 
 
