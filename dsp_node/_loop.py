@@ -45,8 +45,9 @@ session takes it over (``Dpram.take_session``: the FIFO emptied, the acknowledge
 the mailbox's last read forgotten), and does the same when the PC is seen gone. A setpoint
 stamped for a tick already served is refused and counted (``stale_setpoints``, and the DSP
 side's ``stale`` word for the PC); a RUN whose first setpoint is farther than
-``[supervisor] start_tolerance_m`` from a leg's measured length is REFUSED
-(``Refusal.START_DISTANCE``) and the FIFO emptied.
+``[supervisor] start_tolerance_m`` from a leg's measured length, or that asks a leg faster than
+``start_speed_mps``, is REFUSED (``Refusal.START_DISTANCE``, ``START_SPEED``) and the FIFO
+emptied.
 """
 
 from __future__ import annotations
@@ -285,14 +286,20 @@ class ServoLoop:
     def _hand_over(self, sp, fb) -> None:
         """A new command this tick (``_word_in``) for the core; a RUN only if its state
         refuses it anyway or its first setpoint ``sp`` is within start_tolerance_m of the
-        legs of ``fb`` (else REFUSED here, START_DISTANCE, and the FIFO emptied)."""
+        legs of ``fb`` and asks no leg faster than start_speed_mps (a run starts from rest;
+        else REFUSED here, START_DISTANCE or START_SPEED, and the FIFO emptied)."""
         word = self._word_in
         if (word & 0xFF == _RUN and sp is not None
                 and self.core.state in (int(ServoState.ARMED), int(ServoState.HOLD))):
-            d = self.limits.start_distance_m(fb["leg_length_m"])
-            if d > self.limits.start_tolerance_m:
+            lim = self.limits
+            d = lim.start_distance_m(fb["leg_length_m"])
+            v = lim.start_speed_mps()
+            if d > lim.start_tolerance_m or v > lim.start_speed_max_mps:
                 self.refused_runs += 1
-                self.dpram.refuse(word, Refusal.START_DISTANCE, round(d * 1e6))
+                if d > lim.start_tolerance_m:
+                    self.dpram.refuse(word, Refusal.START_DISTANCE, round(d * 1e6))
+                else:
+                    self.dpram.refuse(word, Refusal.START_SPEED, round(v * 1e6))
                 self.dpram.setpoints.discard()
                 self._word_in = self._word
                 return

@@ -52,6 +52,7 @@ class PeerLimits:
         self.m_max_kg = MODEL_FACTOR * float(np.abs(m_start_kg).max())
         self.force_max_n = MODEL_FACTOR * act.force_peak_n
         self.start_tolerance_m = config.supervisor.start_tolerance_m
+        self.start_speed_max_mps = config.supervisor.start_speed_mps
         self.fifo_capacity = config.dpram.fifo_capacity
         self._sp_all = _doubles(sp, SETPOINT, "l_d_m", "l_dd_d_mps2")
         n = N_LEGS
@@ -113,3 +114,7 @@ class PeerLimits:
     def start_distance_m(self, leg_length_m: np.ndarray) -> float:
         """The largest distance of the setpoint's leg lengths from the measured ones, m."""
         return max(abs(a - b) for a, b in zip(self._sp_l, leg_length_m.tolist()))
+
+    def start_speed_mps(self) -> float:
+        """The fastest leg rate the setpoint asks, m/s."""
+        return max(max(self._sp_v), -min(self._sp_v))

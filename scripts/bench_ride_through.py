@@ -1,13 +1,14 @@
 """Does the PC ride through its host? ``spm run`` of a trajectory several times in a row, as a
 user starts it (both processes, real time, zenoh on), optionally with the PC process stopped
 (SIGSTOP) for a while mid-track; per run: exit code, outcome, the HOLDs resumed and their
-causes, the PC's loop gaps (stalls > 20 ms, the longest) from run.json; then how many
+causes, the PC's loop gaps (stalls > 20 ms, the longest) and the DSP's host pauses from run.json; then how many
 completed and the load average before and after. Targets (issue 18): 20 of 20 runs of the
 paper complete at the VM's usual load; a 200 ms SIGSTOP mid-track: the run completes, the
 stall reported.
 
     PYTHONPATH=$PWD .venv/bin/python scripts/bench_ride_through.py [--runs 20]
         [--trajectory paper] [--stall-ms 200 --stall-at-s 5] [--set host.max_resumes=0 ...]
+        [--keep DIR]
 """
 
 from __future__ import annotations
@@ -85,6 +86,7 @@ def one_run(i: int, args, root: Path) -> dict:
             "stall_count": pc.get("stall_count"), "longest_gap_s": pc.get("longest_gap_s"),
             "stalls": pc.get("stalls", [])[:5], "priority": pc.get("feeding_priority"),
             "dropped": pc.get("offload_dropped"), "sigstop_s": stalled_s,
+            "host_pauses": ((meta.get("timing") or {}).get("dsp") or {}).get("host_pauses"),
             "wall_s": meta.get("wall_s"), "load": _load()}
 
 
@@ -96,14 +98,18 @@ def main(argv=None) -> int:
     ap.add_argument("--stall-at-s", type=float, default=5.0,
                     help="... this long after its 'running' line (paper: into the track)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--keep", type=Path, default=None, metavar="DIR",
+                    help="keep the run folders in DIR (made; default: a temporary folder)")
     args = ap.parse_args(argv)
     print(f"{args.runs} x spm run --trajectory {args.trajectory}"
           + (f", SIGSTOP {args.stall_ms:g} ms at {args.stall_at_s:g} s" if args.stall_ms else "")
           + f"; load average {_load()}", flush=True)
     done = 0
     with tempfile.TemporaryDirectory(prefix="spm-ride-") as tmp:
+        root = Path(tmp) if args.keep is None else args.keep
+        root.mkdir(parents=True, exist_ok=True)
         for i in range(args.runs):
-            r = one_run(i, args, Path(tmp))
+            r = one_run(i, args, root)
             done += r["exit"] == 0
             print(json.dumps(r), flush=True)
     print(f"completed {done} of {args.runs}; load average {_load()}", flush=True)

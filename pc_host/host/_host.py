@@ -36,7 +36,8 @@ from pc_host.host._offload import Offload, SinkShell
 from pc_host.host._plan import Phase, RunPlan
 from pc_host.host._priority import FeedingPriority
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
-from shared.dpram import Command, CommandResult, Dpram, Side, Status, segment_path, unpack_command
+from shared.dpram import (Command, CommandResult, Dpram, Refusal, Side, Status, segment_path,
+                          unpack_command)
 from shared.dynamics import PcCycle
 from shared.errors import OperationError, SpmError, SpmTimeoutError, StartupError
 from shared.kinematics import Kinematics
@@ -68,6 +69,9 @@ _STALL_S = 0.02
 # most half the look-ahead): inside the final settle at rest, before the FIFO runs dry.
 _END_TICKS = 25
 _STALLS_KEPT = 50
+# A rejoin after HOLD whose RUN the DSP refuses for starting mid-move (the PC lost its CPU
+# between its reading of the DSP's tick and the RUN) is planned again, up to this many times.
+_RUN_TRIES = 3
 
 
 class Infeasible(SpmError, ValueError):
@@ -306,10 +310,8 @@ class PcHost:
             # The start model's age counts from tick -1: RUN before a model would hold at once
             # (MODEL_TOO_OLD) on a DSP up for longer than supervisor.model_max_age_s.
             self._wait("take a first model", lambda: cycle.written > 0)
-            fb = np.zeros((), SERVO_FEEDBACK)
             # From this read to the RUN: as little as may be (see START_LEAD_TICKS).
-            if dp.feedback.read(fb) in (Status.OK, Status.SAME):
-                tick = int(fb["tick"])      # the ARM took ticks: start after the DSP's latest
+            tick = self._latest_tick(tick)  # the ARM took ticks: start after the DSP's latest
             feeder = self._feeder(plan, tick)
             self._note_phases(feeder)
             feeder.top_up(tick)
@@ -328,6 +330,13 @@ class PcHost:
             self._finish()      # never leave the platform armed behind an error
             raise
         return rep
+
+    def _latest_tick(self, tick: int) -> int:
+        """The DSP's latest tick from its feedback mailbox (``tick`` if none is there)."""
+        fb = np.zeros((), SERVO_FEEDBACK)
+        if self.dpram.feedback.read(fb) in (Status.OK, Status.SAME):
+            return int(fb["tick"])
+        return tick
 
     def _feeder(self, plan: RunPlan, tick: int) -> Feeder:
         """A feeder of ``plan`` from the tick after ``tick`` (the DSP's latest)."""
@@ -506,16 +515,31 @@ class PcHost:
         taken = feeder.pushed - withdrawn       # setpoints the DSP consumed
         plan_s = max(0, taken - 1) * self.period_ns * 1e-9
         pose, tick = self._pose_of(cycle.pc, cycle.feedback)    # the latest feedback read
-        try:
-            plan = feeder.plan.rejoined(pose, plan_s, self.config, self.kin)
-            require_feasible(self.config, plan, "the rejoin after HOLD", whole_run=False)
-        except Infeasible as e:
-            self._ended(f"the DSP went to HOLD ({', '.join(cause)}); {e}", 1)
-            return False
         self._pushed += taken
-        fresh = self._feeder(plan, tick)
-        fresh.top_up(tick)
-        self.command(Command.RUN)
+        for attempt in range(1, _RUN_TRIES + 1):
+            try:
+                plan = feeder.plan.rejoined(pose, plan_s, self.config, self.kin)
+                require_feasible(self.config, plan, "the rejoin after HOLD", whole_run=False)
+            except Infeasible as e:
+                self._ended(f"the DSP went to HOLD ({', '.join(cause)}); {e}", 1)
+                return False
+            # The plan took time, and the PC may have lost its CPU since the feedback read:
+            # the rejoin starts after the DSP's tick of now, not of then.
+            tick = self._latest_tick(tick)
+            fresh = self._feeder(plan, tick)
+            fresh.top_up(tick)
+            try:
+                self.command(Command.RUN)
+                break
+            except OperationError:
+                # Posted too late all the same (a stall between the read and the RUN): the
+                # DSP refused to start mid-move and emptied the FIFO; plan again from now.
+                if (attempt == _RUN_TRIES or dp.peer_refusal_reason()
+                        not in (Refusal.START_SPEED, Refusal.START_DISTANCE)):
+                    raise
+                self.log(f"the DSP refused the rejoin ({dp.peer_refusal()}): planning it "
+                         f"again ({attempt + 1} of {_RUN_TRIES})")
+                pose, tick = self.present_pose(cycle.pc)
         self._feeding, self.plan = fresh, plan
         self._faults_seen = dp.peer_faults()
         self._note_phases(fresh)

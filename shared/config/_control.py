@@ -176,6 +176,11 @@ class SupervisorConfig:
     start_tolerance_m: float = param(0.002, "m", "RUN is refused (REFUSED, START_DISTANCE) "
                                      "when its first setpoint is farther than this from a "
                                      "leg's measured length", gt=0, le=1.0)
+    start_speed_mps: float = param(0.005, "m/s", "RUN is refused (REFUSED, START_SPEED) "
+                                   "when its first setpoint asks a leg to move faster than "
+                                   "this: a run starts from rest (a PC that posts RUN late "
+                                   "would start the DSP in the middle of its move)", gt=0,
+                                   le=10.0)
 
     def _check(self) -> list[Problem]:
         problems = []

@@ -84,6 +84,8 @@ class Refusal(enum.IntEnum):
     START_DISTANCE = 2  # RUN: the first setpoint is farther from the legs than
                         # [supervisor] start_tolerance_m (value: the largest leg's distance)
     PEER_CORRUPT = 3    # the DSP no longer trusts the segment
+    START_SPEED = 4     # RUN: the first setpoint moves a leg faster than [supervisor]
+                        # start_speed_mps (value: the fastest leg's speed, um/s)
 
 
 _REFUSED = int(CommandResult.REFUSED)
@@ -252,6 +254,11 @@ class Dpram:
         own[COMMAND] = pack_command(serial, Command.NONE)
         self.dynamics.reset()
 
+    def peer_refusal_reason(self) -> int:
+        """PC: the ``Refusal`` code of the last command the DSP refused (an int: the word
+        is the peer's, not trusted to be one of ours)."""
+        return self._peer[REFUSAL] & 0xFF
+
     def peer_refusal(self) -> str:
         """PC: why the DSP refused the last command it refused, in words."""
         word = self._peer[REFUSAL]
@@ -259,6 +266,9 @@ class Dpram:
         if reason == Refusal.START_DISTANCE:
             return (f"its first setpoint is {value_um / 1000:.3f} mm from a leg's measured "
                     f"length, beyond [supervisor] start_tolerance_m")
+        if reason == Refusal.START_SPEED:
+            return (f"its first setpoint moves a leg at {value_um / 1000:.3f} mm/s, beyond "
+                    "[supervisor] start_speed_mps (a run starts from rest)")
         if reason == Refusal.PEER_CORRUPT:
             return "the DSP no longer trusts the segment (PEER_CORRUPT)"
         return "not allowed in its present state"

@@ -89,10 +89,12 @@ class Rig:
                 break
         return why
 
-    def feed(self, n: int, first: int | None = None, offset_m: float = 0.0) -> None:
-        """Push ``n`` setpoints at the held legs (+ ``offset_m``) from tick ``first``
-        (default: the next tick the DSP serves)."""
+    def feed(self, n: int, first: int | None = None, offset_m: float = 0.0,
+             rate_mps: float = 0.0) -> None:
+        """Push ``n`` setpoints at the held legs (+ ``offset_m``, each leg's rate
+        ``rate_mps``) from tick ``first`` (default: the next tick the DSP serves)."""
         self.entry["l_d_m"] = self.loop.core.hold_l_m + offset_m
+        self.entry["l_dot_d_mps"] = rate_mps
         k = self.loop.core.tick if first is None else first
         for i in range(n):
             self.entry["tick"] = k + i
@@ -292,6 +294,29 @@ def test_a_run_whose_first_setpoint_is_far_from_the_legs_is_refused():
         r.feed(20, offset_m=0.5 * tol)
         assert r.command(Command.RUN) == CommandResult.ACCEPTED
         assert r.loop.core.state == ServoState.RUNNING
+    finally:
+        r.close()
+
+
+@pytest.mark.parametrize("factor, accepted", [(0.5, True), (1.0, True), (1.01, False),
+                                               (-1.01, False), (20.0, False)])
+def test_a_run_whose_first_setpoint_is_not_at_rest_is_refused(factor, accepted):
+    """A run starts from rest: a first setpoint that moves a leg faster than
+    start_speed_mps (a PC that posted its RUN late, the DSP starting mid-move) is refused,
+    START_SPEED with the speed; at exactly the limit it is taken."""
+    r = Rig(running=False)
+    try:
+        v = factor * r.config.supervisor.start_speed_mps
+        r.feed(20, rate_mps=v)
+        result = r.command(Command.RUN)
+        if accepted:
+            assert result == CommandResult.ACCEPTED and r.loop.refused_runs == 0
+            return
+        assert result == CommandResult.REFUSED
+        assert r.loop.core.state == ServoState.ARMED and r.loop.refused_runs == 1
+        assert r.pc.peer[REFUSAL] & 0xFF == Refusal.START_SPEED
+        assert f"moves a leg at {abs(v) * 1e3:.3f} mm/s" in r.pc.peer_refusal()
+        assert r.loop.dpram.setpoints.level() == 0
     finally:
         r.close()
 

@@ -195,6 +195,41 @@ def test_a_hold_is_resumed_from_where_the_platform_stands_and_the_run_completes(
     assert np.abs(popped[-1]["l_d_m"] - l_end).max() < 1e-9
 
 
+def test_a_rejoin_the_dsp_refuses_for_starting_mid_move_is_planned_again(kin, monkeypatch):
+    """The PC lost its CPU between its reading of the DSP's tick and its RUN: the DSP would
+    start in the middle of the rejoin and refuses it (START_SPEED, the FIFO emptied); the PC
+    plans the rejoin again from a fresh reading and the run completes."""
+    from shared.dpram import Dpram, Refusal
+    from shared.errors import OperationError
+
+    config = _config("refused-rejoin")
+    with FakeDsp(config, start_pose=START, fault_at_run_tick=300, go_to=ServoState.HOLD,
+                 fault_word=int(Fault.FIFO_UNDERFLOW)) as dsp:
+        host = PcHost(config, load_trajectory("ptp:x=5mm,T=0.6"))
+        command, runs, lines = host.command, [], []
+
+        def refuse_the_first_rejoin(cmd):
+            if cmd == Command.RUN:
+                runs.append(1)
+                if len(runs) == 2:                 # the rejoin's first RUN: as the DSP would
+                    host.dpram.setpoints.withdraw()
+                    raise OperationError("DSP refused RUN in state HOLD: its first setpoint "
+                                         "moves a leg at 27.000 mm/s")
+            return command(cmd)
+        monkeypatch.setattr(host, "command", refuse_the_first_rejoin)
+        monkeypatch.setattr(Dpram, "peer_refusal_reason", lambda self: int(Refusal.START_SPEED))
+        log = host.log
+        monkeypatch.setattr(host, "log", lambda text: (lines.append(text), log(text)))
+        report = host.run()
+    assert dsp.error is None
+    assert report.exit_code == 0 and len(report.resumes) == 1, report
+    assert len(runs) == 3 and dsp.commands == [Command.ARM, Command.RUN, Command.RUN,
+                                               Command.STOP]
+    assert any("planning it again (2 of 3)" in line for line in lines), lines
+    after = np.array(dsp.popped)[299:]
+    assert np.abs(after[0]["l_dot_d_mps"]).max() < 1e-6         # from rest
+
+
 def test_holds_beyond_max_resumes_end_the_run_non_zero_after_resuming_that_many():
     config = _config("resumes", "host.max_resumes=2")
     with FakeDsp(config, fault_at_run_tick=(100, 200, 300), go_to=ServoState.HOLD,
