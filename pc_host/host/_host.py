@@ -299,8 +299,11 @@ class PcHost:
         pc = PcCycle(self.config.machine, self.config.kinematics)
         pose, tick = self.present_pose(pc)
         first_tick = tick
+        # One model a feedback, a feedback a tick at most: the queue holds a delay's worth
+        # (with 64 slots, a delay of 100 ticks overwrote each model before its release).
+        slots = max(64, seconds_to_ticks(host.model_delay_s, self.period_ns) + 16)
         self._cycle = cycle = ModelCycle(dp, pc, seconds_to_ns(host.model_delay_s),
-                                         clock=self.clock,
+                                         slots=slots, clock=self.clock,
                                          sink=self._out if self.sink is not None else None)
         self.plan = plan = RunPlan(self.trajectory, pose, self.config, self.kin,
                                    step=self.step, duration_s=self.duration_s)

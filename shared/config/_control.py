@@ -127,7 +127,7 @@ class SupervisorConfig:
                                      le=60)
     model_stale_s: float = param(0.01, "s", "a dynamics model older than this is flagged "
                                  "MODEL_STALE (and kept)", gt=0, le=60)
-    model_max_age_s: float = param(0.1, "s", "... older than this: MODEL_TOO_OLD, HOLD",
+    model_max_age_s: float = param(0.25, "s", "... older than this: MODEL_TOO_OLD, HOLD",
                                    gt=0, le=600)
     pc_lost_stop_s: float = param(0.5, "s", "PC heartbeat lost: HOLD, and after this long "
                                   "in HOLD a controlled stop", ge=0, le=600)

@@ -12,7 +12,7 @@ from shared.errors import Problem
 class HostConfig:
     """The PC's feeding of setpoints, its model cycle and its approach move (docs/pc-host.md)."""
 
-    lookahead_s: float = param(0.15, "s", "setpoints kept in the FIFO ahead of the DSP's tick "
+    lookahead_s: float = param(0.2, "s", "setpoints kept in the FIFO ahead of the DSP's tick "
                                "(fewer if the FIFO is smaller): a PC stall shorter than this "
                                "does not run the FIFO dry", gt=0, le=10)
     settle_s: float = param(0.3, "s", "hold at rest after the approach move, before tracking "

@@ -181,13 +181,22 @@ def test_an_infeasible_trajectory_is_refused_before_anything_exists():
 
 def test_a_model_delay_beyond_the_models_maximum_age_is_refused_before_anything_exists():
     sink = Recorder()
-    config = load_config(None, ["lockstep.model_delay_ticks=101"])     # loads: a slow servo's
-    with pytest.raises(ConfigError) as info:                          # config may never run
+    limit = round(load_config().supervisor.model_max_age_s * 1000)    # ticks of 1 ms
+    config = load_config(None, [f"lockstep.model_delay_ticks={limit + 1}"])   # loads: a slow
+    with pytest.raises(ConfigError) as info:                  # servo's config may never run
         run_lockstep(config, load_trajectory(SPEC), sink=sink)       # in lock-step
     assert "lock-step: 1 problem" in str(info.value)
-    assert "lockstep.model_delay_ticks: found 101" in str(info.value)
-    assert "<= 100" in str(info.value) and sink.tel == []
-    assert lockstep_problems(load_config(None, ["lockstep.model_delay_ticks=100"])) == []
+    assert f"lockstep.model_delay_ticks: found {limit + 1}" in str(info.value)
+    assert f"<= {limit}" in str(info.value) and sink.tel == []
+    assert lockstep_problems(load_config(None, [f"lockstep.model_delay_ticks={limit}"])) == []
+
+
+def test_a_model_delay_longer_than_the_cycles_default_queue_reaches_the_dsp():
+    """A delay of 100 ticks (the queue held 64 models and overwrote each before its release:
+    no model ever reached the DSP, the run refused after 2 s)."""
+    config = load_config(None, ["lockstep.model_delay_ticks=100"])
+    result = run_lockstep(config, load_trajectory(SPEC), duration_s=0.3)
+    assert result.exit_code == 0, result
 
 
 def test_the_segments_of_a_killed_harness_are_reaped_and_live_ones_left(tmp_path):
