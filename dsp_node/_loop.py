@@ -17,6 +17,18 @@ FAULT, and a wake-up that missed more than ``[supervisor] overrun_allowance`` de
 latches OVERRUN (a warning); in IDLE (amplifiers off, brakes on) both are only counted - the
 overruns here, the bites in ``Supervisor.idle_rearms`` - and the board is re-armed.
 
+Host pauses (an emulated board only: a port that runs on the caller's time, not
+``needs_wall_clock``, and ``[hal] pause_on_steal``): a tick more than ``_PAUSE_MIN_NS`` late
+(its time, read after the wake-up, minus its deadline), or whose write comes that long after
+its read (the host may take the CPU anywhere in the tick), asks how much of the gap the VM's
+host stole from the loop's CPUs (``shared.host_steal``). That part, in whole periods, did not
+pass for the emulated machine - its plant, watchdog and trajectory live in the DSP's process
+and were frozen with it - so it is added to ``paused_ns``: the board's and the core's time run
+that much behind the wall clock, and no setpoint is dropped for it. A stall without steal (the
+DSP stopped, a slow tick of ours) is simulated as it was, the watchdog biting. The wall-clock
+lateness is what ``timing`` records (the loop's own timing, beside the machine's floor) and
+the telemetry's ``lateness_ns`` shows, with the paused part in ``host_paused_ns``.
+
 Liveness: ``Dpram.peer_alive`` (a system call) is asked every ``liveness_ticks`` ticks, and
 at once on a tick that brings a new command (a PC that arms right after attaching is alive).
 
@@ -33,8 +45,9 @@ session takes it over (``Dpram.take_session``: the FIFO emptied, the acknowledge
 the mailbox's last read forgotten), and does the same when the PC is seen gone. A setpoint
 stamped for a tick already served is refused and counted (``stale_setpoints``, and the DSP
 side's ``stale`` word for the PC); a RUN whose first setpoint is farther than
-``[supervisor] start_tolerance_m`` from a leg's measured length is REFUSED
-(``Refusal.START_DISTANCE``) and the FIFO emptied.
+``[supervisor] start_tolerance_m`` from a leg's measured length, or that asks a leg faster than
+``start_speed_mps``, is REFUSED (``Refusal.START_DISTANCE``, ``START_SPEED``) and the FIFO
+emptied.
 """
 
 from __future__ import annotations
@@ -53,6 +66,7 @@ from hal import Command as BoardCommand
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
 from shared.dpram import MAGIC, PID_MAX, Command, Refusal, Status, command_word_problem
 from shared.dpram._map import COMMAND, HEARTBEAT_NS, PID, SESSION
+from shared.host_steal import STEAL_RESOLUTION_NS, StealMeter
 from shared.lifeline import launcher_gone
 from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_word, record_words
 from shared.servo_states import Fault, ServoState
@@ -63,7 +77,11 @@ _F_PEER, _F_INTERNAL = int(Fault.PEER_CORRUPT), int(Fault.INTERNAL)
 _PC_STATE_MAX = 255             # the PC's state word: its own, not a servo state
 # The status words the shell writes into the core's telemetry (by index: a field read and
 # write of the record costs ~0.7 us a tick).
-_T_BSTAT, _T_EXEC = (field_word(TELEMETRY, "status", f) for f in ("board_status", "exec_ns"))
+_T_BSTAT, _T_EXEC, _T_LATE, _T_PAUSE = (field_word(TELEMETRY, "status", f) for f in (
+    "board_status", "exec_ns", "lateness_ns", "host_paused_ns"))
+# A gap shorter than this is not asked about: /proc/stat counts steal in 10 ms ticks, so a
+# shorter one cannot be told from a slow tick, and the watchdog rides through it anyway.
+_PAUSE_MIN_NS = 2 * STEAL_RESOLUTION_NS
 
 
 class ServoLoop:
@@ -73,10 +91,13 @@ class ServoLoop:
     that latched PEER_CORRUPT or an INTERNAL error of the shell's, and returns why it ended;
     ``stop`` brings the servo to a controlled stop. ``corrupt``: what was found corrupt
     (None: nothing); ``stale_setpoints``: setpoints refused as stamped for a past tick, every
-    session; ``refused_runs``: RUNs refused for their first setpoint's distance."""
+    session; ``refused_runs``: RUNs refused for their first setpoint's distance;
+    ``host_pauses``, ``paused_ns``, ``longest_pause_ns``: the host pauses (see the module)
+    and the emulated time they took; ``steal``: a ``StealMeter`` to use (None: one of the
+    machine's where the board is emulated and ``[hal] pause_on_steal``, else none)."""
 
     def __init__(self, config, board, dpram, core: ServoCore | None = None, clock=None,
-                 liveness_ticks: int = 100, launcher_pid: int | None = None):
+                 liveness_ticks: int = 100, launcher_pid: int | None = None, steal=None):
         self.config = config
         self.board, self.dpram = board, dpram
         self.core = core or ServoCore(config)
@@ -115,11 +136,29 @@ class ServoLoop:
         self._alone_since_ns: int | None = None
         self._deadline_ns: int | None = None     # the last tick's deadline, kept across serve()
         self._next_deadline: int | None = None
+        # An emulated board: its port runs on the caller's t_ns (not needs_wall_clock).
+        emulated = not getattr(getattr(board, "port", None), "needs_wall_clock", True)
+        if (steal is None and emulated and config.hal.pause_on_steal
+                and isinstance(self.clock, WallClock)):     # lock-step time has no host
+            steal = StealMeter()
+        self._steal = steal if steal is not None and steal.available else None
+        self.steal_measured = self._steal is not None
+        self.host_pauses = 0
+        self.paused_ns = 0              # emulated time behind the wall clock: the pauses' sum
+        self.longest_pause_ns = 0
 
     # ---- one tick ---------------------------------------------------------------------
     def tick(self, t_ns: int, lateness_ns: int) -> None:
+        """One tick at wall time ``t_ns``, ``lateness_ns`` after its deadline (wall); the
+        board and the core see the emulated time, ``t_ns - self.paused_ns`` (host pauses:
+        the module's docstring)."""
         core, board, dp, period = self.core, self.board, self.dpram, self.period_ns
-        fb = board.read(t_ns, period)
+        paused_ns = 0
+        if lateness_ns >= _PAUSE_MIN_NS and self._steal is not None:
+            paused_ns = self._host_pause(lateness_ns)
+        offset = self.paused_ns
+        late = max(lateness_ns - paused_ns, 0)  # as the emulated machine saw it
+        fb = board.read(t_ns - offset, period)
         sp = dyn = None
         level = 0
         if self._trusted:
@@ -138,7 +177,7 @@ class ServoLoop:
                     self._corrupted(f"FIFO head {level}: level out of 0..{dp.setpoints.capacity}")
                     level = 0
                 else:
-                    due = core.setpoints_due(self._word_in, lateness_ns)
+                    due = core.setpoints_due(self._word_in, late)
                     if due:
                         sp = self._take_setpoint(core.tick, due)
                 if self._word_in != self._word and self._trusted:
@@ -151,15 +190,23 @@ class ServoLoop:
                         dyn = self._dyn
             if not self._trusted:
                 sp = dyn = None
-        core.step(fb.record, sp, dyn, self._word, self._pc_alive, t_ns, lateness_ns,
+        core.step(fb.record, sp, dyn, self._word, self._pc_alive, t_ns - offset, late,
                   self.timing.overruns, level)
-        status = board.write(self.clock.now_ns(), period, self._cmd)
+        now = self.clock.now_ns()
+        if now - t_ns >= _PAUSE_MIN_NS and self._steal is not None:
+            # The host took the CPU between the read and the write: without this, the write
+            # would come a whole steal after the last and bite the watchdog.
+            paused_ns += self._host_pause(now - t_ns)
+            offset = self.paused_ns
+        status = board.write(now - offset, period, self._cmd)
         done_ns = self.clock.now_ns()
         if core.ack_word is not None:
             dp.acknowledge(core.ack_word, core.ack_result)
         tel, words = core.telemetry, self._tel_words
         words[_T_BSTAT] |= status
         words[_T_EXEC] = done_ns - t_ns
+        words[_T_LATE] = lateness_ns
+        words[_T_PAUSE] = paused_ns
         if board.truth_valid:
             core.true_l_m[:] = board.truth_l_m
             core.true_pose_m_rad[:] = board.truth_pose_m_rad
@@ -172,7 +219,7 @@ class ServoLoop:
         dp.set_faults(core.faults)
         if core.supervisor.reset_board:        # FAULT -> IDLE, or a bite in IDLE: re-arm
             core.supervisor.reset_board = False
-            self._reset_board(done_ns)
+            self._reset_board(done_ns - offset)
         self.timing.record(lateness_ns, done_ns - t_ns)
 
     # ---- the PC's words ---------------------------------------------------------------
@@ -239,14 +286,20 @@ class ServoLoop:
     def _hand_over(self, sp, fb) -> None:
         """A new command this tick (``_word_in``) for the core; a RUN only if its state
         refuses it anyway or its first setpoint ``sp`` is within start_tolerance_m of the
-        legs of ``fb`` (else REFUSED here, START_DISTANCE, and the FIFO emptied)."""
+        legs of ``fb`` and asks no leg faster than start_speed_mps (a run starts from rest;
+        else REFUSED here, START_DISTANCE or START_SPEED, and the FIFO emptied)."""
         word = self._word_in
         if (word & 0xFF == _RUN and sp is not None
                 and self.core.state in (int(ServoState.ARMED), int(ServoState.HOLD))):
-            d = self.limits.start_distance_m(fb["leg_length_m"])
-            if d > self.limits.start_tolerance_m:
+            lim = self.limits
+            d = lim.start_distance_m(fb["leg_length_m"])
+            v = lim.start_speed_mps()
+            if d > lim.start_tolerance_m or v > lim.start_speed_max_mps:
                 self.refused_runs += 1
-                self.dpram.refuse(word, Refusal.START_DISTANCE, round(d * 1e6))
+                if d > lim.start_tolerance_m:
+                    self.dpram.refuse(word, Refusal.START_DISTANCE, round(d * 1e6))
+                else:
+                    self.dpram.refuse(word, Refusal.START_SPEED, round(v * 1e6))
                 self.dpram.setpoints.discard()
                 self._word_in = self._word
                 return
@@ -280,7 +333,7 @@ class ServoLoop:
             return
         self.core.fault_internal()       # no force, amplifiers off: in the board command too
         try:
-            self.board.write(self.clock.now_ns(), self.period_ns, self._cmd)
+            self.board.write(self.clock.now_ns() - self.paused_ns, self.period_ns, self._cmd)
             self.dpram.set_state(FAULT)
             self.dpram.set_faults(self.core.faults)
         except Exception:
@@ -315,6 +368,7 @@ class ServoLoop:
         served = 0
         while n_ticks is None or served < n_ticks:
             deadline += period
+            scheduled = deadline
             lateness = clock.sleep_until_ns(deadline)
             if lateness >= period:             # skip what was missed; do not catch up
                 missed = lateness // period
@@ -322,7 +376,8 @@ class ServoLoop:
                 deadline += missed * period
             self._next_deadline = deadline
             try:
-                self.tick(clock.now_ns(), lateness)
+                t_ns = clock.now_ns()      # the host may take the CPU after the wake-up too
+                self.tick(t_ns, max(lateness, t_ns - scheduled))
             except Exception:              # a bug of the shell's: latch it, stop in control
                 self._internal_error()
             served += 1
@@ -333,11 +388,25 @@ class ServoLoop:
             if self._served % self.liveness_ticks == 0:
                 now = clock.now_ns()
                 self._check_peer(now)
+                if self._steal is not None:    # a fresh baseline: a gap's steal is its own
+                    self._steal.stolen_ns()
                 if self.orphaned(now):
                     return "orphaned"
                 if should_stop is not None and should_stop():
                     return "stopped"
         return "ticks"
+
+    def _host_pause(self, gap_ns: int) -> int:
+        """The part of a gap (``gap_ns``: a tick's lateness, or its read-to-write time) that
+        the host stole: whole periods, at most ``gap_ns``; added to ``paused_ns``; 0 where
+        the host stole nothing."""
+        period = self.period_ns
+        paused = min(self._steal.stolen_ns(), gap_ns) // period * period
+        if paused > 0:
+            self.host_pauses += 1
+            self.paused_ns += paused
+            self.longest_pause_ns = max(self.longest_pause_ns, paused)
+        return paused
 
     def _check_peer(self, now_ns: int) -> None:
         if not self._trusted:
@@ -377,9 +446,19 @@ class ServoLoop:
                  f"setpoints: {self.stale_setpoints} refused as stamped for a past tick; "
                  f"{self.refused_runs} RUNs refused (first setpoint beyond "
                  f"start_tolerance_m = {self.limits.start_tolerance_m:g} m)"]
+        if self.steal_measured:
+            lines.append(self.pause_line())
         if self.corrupt is not None:
             lines.append(f"PEER_CORRUPT: {self.corrupt}")
         return "\n".join(lines)
+
+    def pause_line(self) -> str:
+        """The host pauses in one line (an emulated board whose steal is measured)."""
+        if not self.host_pauses:
+            return "host pauses: none (the VM's host stole no gap of the DSP's CPU)"
+        return (f"host pauses: {self.host_pauses} ({self.paused_ns / 1e6:.0f} ms in all, the "
+                f"longest {self.longest_pause_ns / 1e6:.0f} ms): the VM's host stole the DSP's "
+                "CPU; the emulated machine paused with it")
 
     def stop(self, timeout_s: float | None = None) -> bool:
         """A controlled stop: STOP to the supervisor, ticks served until the servo is IDLE

@@ -127,7 +127,7 @@ class SupervisorConfig:
                                      le=60)
     model_stale_s: float = param(0.01, "s", "a dynamics model older than this is flagged "
                                  "MODEL_STALE (and kept)", gt=0, le=60)
-    model_max_age_s: float = param(0.1, "s", "... older than this: MODEL_TOO_OLD, HOLD",
+    model_max_age_s: float = param(0.25, "s", "... older than this: MODEL_TOO_OLD, HOLD",
                                    gt=0, le=600)
     pc_lost_stop_s: float = param(0.5, "s", "PC heartbeat lost: HOLD, and after this long "
                                   "in HOLD a controlled stop", ge=0, le=600)
@@ -176,6 +176,11 @@ class SupervisorConfig:
     start_tolerance_m: float = param(0.002, "m", "RUN is refused (REFUSED, START_DISTANCE) "
                                      "when its first setpoint is farther than this from a "
                                      "leg's measured length", gt=0, le=1.0)
+    start_speed_mps: float = param(0.005, "m/s", "RUN is refused (REFUSED, START_SPEED) "
+                                   "when its first setpoint asks a leg to move faster than "
+                                   "this: a run starts from rest (a PC that posts RUN late "
+                                   "would start the DSP in the middle of its move)", gt=0,
+                                   le=10.0)
 
     def _check(self) -> list[Problem]:
         problems = []
