@@ -31,7 +31,7 @@ UNITLESS = {"counts", "raw_counts", "tick", "status", "state", "faults", "amp_en
 # The layout version and the layouts it stands for. A change of any record must bump
 # LAYOUT_VERSION (two processes built from different sources then refuse each other) and
 # enter its fingerprint here.
-FINGERPRINTS = {1: "929ffc8ddb874fa7"}
+FINGERPRINTS = {1: "929ffc8ddb874fa7", 2: "31edec49601b2e5f"}   # 2: host_paused_ns
 
 
 def _fingerprint() -> str:

@@ -16,6 +16,7 @@ from pc_host.dashboard import DashboardState
 from pc_host.dashboard._monitor import Monitor
 from pc_host.host import Publisher
 from pc_host.host._zenoh import loopback_config, router_config
+from shared.records import LAYOUT_VERSION
 from shared.errors import StartupError
 from shared.servo_states import Fault, ServoState
 from shared.telemetry_codec import encode_batch, encode_status
@@ -106,8 +107,10 @@ def test_a_batch_of_another_layout_is_refused_and_counted_not_fatal(config):
                 mon.poll(state)
                 time.sleep(0.02)
             assert mon.alive, "the Publisher's token never arrived"
-            bad = bytearray(encode_batch(rows(np.arange(3))))
-            pub.telemetry(bytes(bad).replace(b"\xa1v\x01", b"\xa1v\x63"))   # version 99
+            good = encode_batch(rows(np.arange(3)))
+            version = b"\xa1v" + bytes([LAYOUT_VERSION])         # msgpack "v": the version
+            assert good.count(version) == 1 and LAYOUT_VERSION < 99
+            pub.telemetry(good.replace(version, b"\xa1v\x63"))       # version 99
             pub.telemetry(encode_batch(rows(np.arange(3, 6))))
             while mon.counts.batches < 1 and time.monotonic() < deadline:
                 mon.poll(state)
