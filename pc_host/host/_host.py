@@ -306,10 +306,7 @@ class PcHost:
             # The start model's age counts from tick -1: RUN before a model would hold at once
             # (MODEL_TOO_OLD) on a DSP up for longer than supervisor.model_max_age_s.
             self._wait("take a first model", lambda: cycle.written > 0)
-            fb = np.zeros((), SERVO_FEEDBACK)
-            # From this read to the RUN: as little as may be (see START_LEAD_TICKS).
-            if dp.feedback.read(fb) in (Status.OK, Status.SAME):
-                tick = int(fb["tick"])      # the ARM took ticks: start after the DSP's latest
+            tick = self._latest_tick(tick)  # the ARM took ticks: start after the DSP's latest
             feeder = self._feeder(plan, tick)
             self._note_phases(feeder)
             feeder.top_up(tick)
@@ -328,6 +325,16 @@ class PcHost:
             self._finish()      # never leave the platform armed behind an error
             raise
         return rep
+
+    def _latest_tick(self, tick: int) -> int:
+        """The DSP's latest tick, read from the feedback mailbox now (``tick`` if it holds
+        none later): a feeder's start, read as close to its RUN as may be, after any planning
+        (see START_LEAD_TICKS: each tick served between this read and the RUN enters the
+        plan one setpoint later)."""
+        fb = np.zeros((), SERVO_FEEDBACK)
+        if self.dpram.feedback.read(fb) in (Status.OK, Status.SAME):
+            return max(tick, int(fb["tick"]))
+        return tick
 
     def _feeder(self, plan: RunPlan, tick: int) -> Feeder:
         """A feeder of ``plan`` from the tick after ``tick`` (the DSP's latest)."""
@@ -513,6 +520,10 @@ class PcHost:
             self._ended(f"the DSP went to HOLD ({', '.join(cause)}); {e}", 1)
             return False
         self._pushed += taken
+        # From the DSP's tick after the planning, not the feedback's the plan started from:
+        # the rejoin leaves rest with its acceleration, and a plan that took 30 ms (a loaded
+        # machine) had the DSP enter it 30 ms in, at 40 mm/s: a 250-580 N force step.
+        tick = self._latest_tick(tick)
         fresh = self._feeder(plan, tick)
         fresh.top_up(tick)
         self.command(Command.RUN)
