@@ -34,6 +34,7 @@ corrupted live segment, twenty runs on one DSP), ``spm sim`` (the board's own fa
 
     PYTHONPATH=$PWD .venv/bin/python scripts/fault_suite.py [--only pc-stall-200,dsp-killed]
         [--trajectory paper] [--at-s 2] [--attempts 3] [--set KEY=VALUE ...] [--json]
+        [--keep DIR]
 
 Exit 0 when every scenario ran (whatever its figures; a scenario that never got RUNNING is
 said and counts as not run: exit 1).
@@ -330,6 +331,13 @@ def live(name: str, args, work: Path) -> Row:
             reap(instance, 0)
             reap_lock(instance)
         row.load = _load()
+        keep = getattr(args, "keep", None)
+        if keep is not None and chunks:        # the ticks and logs, to look into a run
+            stem = Path(keep) / f"{name}-{time.strftime('%H%M%S')}"
+            np.save(f"{stem}.npy", np.concatenate(chunks))
+            for log in (dlog, plog):
+                if log.exists():
+                    Path(f"{stem}-{log.name}").write_text(log.read_text())
 
 
 def attempts(name: str, args, work: Path) -> Row:
@@ -550,6 +558,8 @@ def main(argv=None) -> int:
     ap.add_argument("--at-s", type=float, default=2.0)
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
     ap.add_argument("--json", action="store_true", help="one JSON object a scenario too")
+    ap.add_argument("--keep", type=Path, default=None, metavar="DIR",
+                    help="save each run's telemetry (.npy) and both logs there")
     ap.add_argument("--attempts", type=int, default=3,
                     help="runs a scenario may take to reach its act still RUNNING")
     args = ap.parse_args(argv)
