@@ -147,6 +147,7 @@ class Row:
     alive: list = field(default_factory=list)
     traceback: bool = False
     said: str = ""                       # the line a process said of it
+    outcome: str = ""                    # spm pc's last word: "done ..." or "spm pc: ..."
     pose_mm: float | None = None         # board faults: the true pose's move from the act
     pose_deg: float | None = None
     off_step_n: float | None = None      # the drives' last force (to 0 at the off: the brakes')
@@ -308,6 +309,9 @@ def live(name: str, args, work: Path) -> Row:
                                          "gone", "stopped"))]
         if said and not row.said:
             row.said = " | ".join(dict.fromkeys(said))[:400]
+        ends = [ln.strip() for ln in plog.read_text().splitlines()
+                if ln.startswith("spm pc:") or ln.startswith("done")]
+        row.outcome = ends[-1][:300] if ends else ""
         rows = np.concatenate(chunks) if chunks else np.zeros(0, TELEMETRY)
         # A stall's own effects: up to WINDOW_S after it (what the loaded VM does to the rest
         # of the run is in the exit code and the states); a kill's: to the end.
@@ -548,7 +552,8 @@ def line(r: Row) -> str:
             f"{_f(r.dsp_end_ms, '{:.0f}')} ms; pc exit {r.pc_rc} at "
             f"{_f(r.pc_end_ms, '{:.0f}')} ms; left {r.left or 'none'};"
             f" alive at its bound {r.alive or 'none'}; traceback {r.traceback}; lost rows "
-            f"{r.lost_rows}; states {r.states}; said: {r.said or '-'};{r.note} load {r.load}")
+            f"{r.lost_rows}; states {r.states}; spm pc: {r.outcome or '-'}; said: {r.said or '-'};"
+            f"{r.note} load {r.load}")
 
 
 def main(argv=None) -> int:
