@@ -335,10 +335,13 @@ class PcHost:
         return rep
 
     def _latest_tick(self, tick: int) -> int:
-        """The DSP's latest tick from its feedback mailbox (``tick`` if none is there)."""
+        """The DSP's latest tick, read from the feedback mailbox now (``tick`` if it holds
+        none later): a feeder's start, read as close to its RUN as may be, after any planning
+        (see START_LEAD_TICKS: each tick served between this read and the RUN enters the
+        plan one setpoint later)."""
         fb = np.zeros((), SERVO_FEEDBACK)
         if self.dpram.feedback.read(fb) in (Status.OK, Status.SAME):
-            return int(fb["tick"])
+            return max(tick, int(fb["tick"]))
         return tick
 
     def _feeder(self, plan: RunPlan, tick: int) -> Feeder:
