@@ -79,6 +79,10 @@ WINDOW_S = 0.5           # a stall's figures: this long after its end (a HOLD re
 # tests/pc_host/host/test_two_processes.py has it): this VM loses both vCPUs for ~100 ms at a
 # time, past the default 50 ms, and the run would end on BOARD_WATCHDOG, not on the act.
 WIDE_WATCHDOG = ["hal.watchdog.timeout_s=1.0"]
+# A DSP stall is the DSP's alone: the host's steal that may fall in it is not to excuse it
+# (docs/servo.md, "Host pauses": else a 60 ms SIGSTOP with a 100 ms steal beside it rides
+# through as a pause, the watchdog never bites).
+DSP_STALL = ["hal.pause_on_steal=false"]
 STALLS = {"pc-stall-50": ("pc", 0.05), "pc-stall-200": ("pc", 0.2),
           "pc-stall-1000": ("pc", 1.0), "dsp-stall-20": ("dsp", 0.02),
           "dsp-stall-60": ("dsp", 0.06), "dsp-stall-200": ("dsp", 0.2)}
@@ -213,7 +217,7 @@ def live(name: str, args, work: Path) -> Row:
     row = Row(name)
     instance = f"fsuite-{os.getpid()}-{name}"
     dlog, plog = work / f"{name}-dsp.log", work / f"{name}-pc.log"
-    extra = ([] if name.startswith("dsp-stall") else WIDE_WATCHDOG) + list(args.set)
+    extra = (DSP_STALL if name.startswith("dsp-stall") else WIDE_WATCHDOG) + list(args.set)
     row.note = f" --set {' '.join(extra)};" if extra else ""
     dsp = pc = nxt = None
     chunks: list[np.ndarray] = []
