@@ -158,6 +158,18 @@ def _quantile_rows(timing: dict) -> list[str]:
     return out
 
 
+def _pauses(t: dict) -> str:
+    """The DSP's host pauses (docs/servo.md), as a sentence after the timing's first line."""
+    p = (t.get("dsp") or {}).get("host_pauses") or {}
+    if not p.get("measured"):
+        return ""
+    if not p.get("count"):
+        return " Host pauses: none (the VM's host stole no gap of the DSP's CPU)."
+    return (f" Host pauses: {p['count']:,} ({p['paused_ns'] / 1e9:.2f} s in all, the longest "
+            f"{p['longest_ns'] / 1e6:.0f} ms): the VM's host stole the DSP's CPU and the "
+            "emulated machine paused with it.")
+
+
 def markdown(summary: dict) -> str:
     """report.md's text from soak.json's dict."""
     s, t, f, v = summary["soak"], summary["timing"], summary["floor"], summary["versus_floor"]
@@ -179,7 +191,7 @@ def markdown(summary: dict) -> str:
     lines += ["", "## Timing of the DSP loop", "",
               f"{t['ticks']:,} ticks logged; {t['missed_deadlines']:,} deadlines missed; "
               f"{t['stalls_over_1ms']:,} stalls >= 1 ms, {t['stalls_over_10ms']:,} >= 10 ms; "
-              f"FIFO minimum fill {t['fifo_level_min']}.", "", *_quantile_rows(t), "",
+              f"FIFO minimum fill {t['fifo_level_min']}.{_pauses(t)}", "", *_quantile_rows(t), "",
               "![timing](soak_timing.png)", "", "## Beside the machine's floor", ""]
     if f.get("note"):
         lines += [f"Note: {f['note']}.", ""]

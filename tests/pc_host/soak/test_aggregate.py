@@ -161,3 +161,19 @@ def test_a_fault_found_between_repetitions_is_listed_and_makes_the_soak_not_clea
 
     text = markdown(s)
     assert "found in FAULT after the floor (12 s)" in text and "Floor: " in text
+
+
+def test_the_report_says_the_dsps_host_pauses_and_nothing_where_none_was_measured():
+    from pc_host.soak._report import markdown
+
+    a = aggregate()
+    a.telemetry(rows(range(100)))
+    a.close(100 * P)
+    s = _summary(a)
+    assert "Host pauses" not in markdown(s)                   # no DSP timing: nothing said
+    s["timing"]["dsp"] = {"host_pauses": {"count": 3, "paused_ns": 300_000_000,
+                                          "longest_ns": 100_000_000, "measured": True}}
+    assert ("Host pauses: 3 (0.30 s in all, the longest 100 ms): the VM's host stole the "
+            "DSP's CPU") in markdown(s)
+    s["timing"]["dsp"]["host_pauses"].update(count=0, paused_ns=0, longest_ns=0)
+    assert "Host pauses: none" in markdown(s)
