@@ -146,6 +146,9 @@ class ServoLoop:
         self.host_pauses = 0
         self.paused_ns = 0              # emulated time behind the wall clock: the pauses' sum
         self.longest_pause_ns = 0
+        # A pause found before a write delays the next wake-up by as much: that lateness is
+        # the same stolen time (the meter has told it already), not to be simulated again.
+        self._pause_carry_ns = 0
 
     # ---- one tick ---------------------------------------------------------------------
     def tick(self, t_ns: int, lateness_ns: int) -> None:
@@ -157,7 +160,8 @@ class ServoLoop:
         if lateness_ns >= _PAUSE_MIN_NS and self._steal is not None:
             paused_ns = self._host_pause(lateness_ns)
         offset = self.paused_ns
-        late = max(lateness_ns - paused_ns, 0)  # as the emulated machine saw it
+        late = max(lateness_ns - paused_ns - self._pause_carry_ns, 0)   # as the machine saw it
+        self._pause_carry_ns = 0
         fb = board.read(t_ns - offset, period)
         sp = dyn = None
         level = 0
@@ -196,7 +200,9 @@ class ServoLoop:
         if now - t_ns >= _PAUSE_MIN_NS and self._steal is not None:
             # The host took the CPU between the read and the write: without this, the write
             # would come a whole steal after the last and bite the watchdog.
-            paused_ns += self._host_pause(now - t_ns)
+            inside = self._host_pause(now - t_ns)
+            paused_ns += inside
+            self._pause_carry_ns = inside
             offset = self.paused_ns
         status = board.write(now - offset, period, self._cmd)
         done_ns = self.clock.now_ns()
@@ -370,14 +376,15 @@ class ServoLoop:
             deadline += period
             scheduled = deadline
             lateness = clock.sleep_until_ns(deadline)
-            if lateness >= period:             # skip what was missed; do not catch up
-                missed = lateness // period
+            t_ns = clock.now_ns()
+            lateness = max(lateness, t_ns - scheduled)  # the host may take the CPU after
+            if lateness >= period:             # the wake-up too; skip what was missed, do
+                missed = lateness // period    # not catch up
                 timing.overruns += missed
                 deadline += missed * period
             self._next_deadline = deadline
             try:
-                t_ns = clock.now_ns()      # the host may take the CPU after the wake-up too
-                self.tick(t_ns, max(lateness, t_ns - scheduled))
+                self.tick(t_ns, lateness)
             except Exception:              # a bug of the shell's: latch it, stop in control
                 self._internal_error()
             served += 1

@@ -105,11 +105,14 @@ class FedLoop(ServoLoop):
 
 def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = None,
          move_s: float = 1.0, z_m: float = 0.010, after_s: float = 0.1,
-         stolen_ms: float = 0.0, in_tick: int = 0) -> dict:
+         stolen_ms: float = 0.0, in_tick: int = 0, one_call: bool = False) -> dict:
     """A ``move_s`` min-jerk move of ``z_m`` up, RUNNING on the sim board in real time, with
     one host gap of ``gap_ms`` at ``at_s`` into the move (None: while IDLE, before ARM), of
     which ``stolen_ms`` the host is seen to have stolen (steal time); ``in_tick``: the gap
-    after the wake-up (GapClock).
+    after the wake-up (GapClock); ``one_call``: the ticks from 100 before the gap to
+    ``after_s`` past it served by one ``serve`` call, as the product's loop serves them (one
+    call a tick starts a new schedule after a gap: the next wake-up is not late), and only
+    the end's figures returned (state, faults, pauses, skipped).
 
     Returns: ``state``, ``faults`` at the end; ``drift_m``, how far the true pose moved
     (translation) during the gap; ``error_m``, the largest |l - l_d| of a leg from the gap to
@@ -150,6 +153,11 @@ def ride(gap_ms: float, at_s: float | None = 0.5, watchdog_s: float | None = Non
             loop.serve(1)
             served += 1
             before[:] = board.truth_pose_m_rad
+        if one_call:
+            loop.serve(101 + round(after_s * 1e9 / PERIOD_NS))
+            return {"state": loop.core.state, "faults": loop.core.faults,
+                    "host_pauses": loop.host_pauses, "paused_ns": loop.paused_ns,
+                    "skipped": loop.core.setpoints_skipped}
         u_before = loop.core.force_n.copy()
         track_du = 0.0                          # the tracking's own, the last 100 ticks
         for _ in range(100):

@@ -268,6 +268,19 @@ def test_a_steal_inside_the_tick_is_a_pause_too(in_tick):
     assert r["state"] == ServoState.FAULT and r["faults"] & Fault.BOARD_WATCHDOG
 
 
+@pytest.mark.parametrize("in_tick", [0, 1, 2])
+def test_the_wake_up_after_a_pause_is_not_a_gap_again(in_tick):
+    """Served as the product serves them (one call): a pause found inside a tick makes the
+    next wake-up late by the same stolen time; that lateness is not simulated again (it was:
+    99 setpoints dropped, the target 100 ms ahead of a plant that had not moved, then
+    FOLLOWING_ERROR - 2 of 8 spm runs at load 3)."""
+    r = ride(100, stolen_ms=100, watchdog_s=0.05, in_tick=in_tick, one_call=True)
+    assert r["state"] == ServoState.RUNNING, fault_names(r["faults"])
+    assert r["faults"] == 0 and r["skipped"] == 0 and r["paused_ns"] == 100 * PERIOD_NS
+    r = ride(100, stolen_ms=0, watchdog_s=0.05, in_tick=in_tick, one_call=True)
+    assert r["state"] == ServoState.FAULT and r["faults"] & Fault.BOARD_WATCHDOG
+
+
 def test_a_gap_the_host_did_not_steal_bites_the_watchdog_as_before():
     """A stall of the DSP itself (SIGSTOP, a slow tick): no steal, simulated in full."""
     r = ride(100, stolen_ms=0, watchdog_s=0.05)
