@@ -419,6 +419,82 @@ def servo_finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req,
                    active, running, pc_alive, has_sp, tick, t_ns, lateness_ns, cmd)
 
 
+# What the DSP finds wrong with a record of the PC's (``_peer`` words the message): the
+# first finding, in the order the checks are made; 0: usable.
+SP_AHEAD, SP_NOT_FINITE, SP_STROKE, SP_RATE, SP_ACCEL = 1, 2, 3, 4, 5
+DYN_VALID, DYN_TICK, DYN_NOT_FINITE, DYN_M, DYN_VG = 1, 2, 3, 4, 5
+# Its bounds ``lim`` (float64): the stroke, the rate and acceleration, the model's entries and
+# forces; a sum of the floats beyond FINITE (or NaN) has a non-finite or absurd term.
+L_LO, L_HI, L_RATE, L_ACCEL, L_M, L_FORCE, L_N = range(7)
+FINITE = 1e300
+SP_L, SP_LD, SP_LDD = (field_word(_SP, f) for f in ("l_d_m", "l_dot_d_mps", "l_dd_d_mps2"))
+D_POSE = field_word(_DYN, "pose_m_rad")
+
+
+@njit(types.boolean(_F, _I, _I), cache=True, nogil=True)
+def sum_finite(f, lo, hi):                                          # pragma: no cover
+    """Whether the sum of ``f[lo:hi]``, added in order, is within +-FINITE (not NaN)."""
+    s = 0.0
+    for i in range(lo, hi):
+        s += f[i]
+    return -FINITE < s < FINITE
+
+
+@njit(types.boolean(_F, _I, _I, types.float64), cache=True, nogil=True)
+def beyond(f, lo, hi, bound):                                      # pragma: no cover
+    """Whether a value of ``f[lo:hi]`` is beyond +-``bound``."""
+    for i in range(lo, hi):
+        if f[i] > bound or f[i] < -bound:
+            return True
+    return False
+
+
+@njit(_I(_W, _I, _I, _F), cache=True, nogil=True)
+def setpoint_check(sp, tick, capacity, lim):                        # pragma: no cover
+    """The first finding of the setpoint ``sp`` (words) popped for ``tick`` (0: usable): its
+    tick beyond ``tick + capacity``, a value not finite, a length outside the stroke, a rate
+    or an acceleration beyond its bound (its tick in the past is the caller's: refused)."""
+    if sp[SP_TICK] > tick + capacity:
+        return SP_AHEAD
+    f = sp.view(np.float64)
+    if not sum_finite(f, SP_L, SP_LDD + 6):
+        return SP_NOT_FINITE
+    for j in range(6):
+        if f[SP_L + j] < lim[L_LO] or f[SP_L + j] > lim[L_HI]:
+            return SP_STROKE
+    if beyond(f, SP_LD, SP_LD + 6, lim[L_RATE]):
+        return SP_RATE
+    if beyond(f, SP_LDD, SP_LDD + 6, lim[L_ACCEL]):
+        return SP_ACCEL
+    return 0
+
+
+@njit(_I(_W, _I, _F), cache=True, nogil=True)
+def dynamics_check(dyn, tick, lim):                                 # pragma: no cover
+    """The first finding of the dynamics record ``dyn`` (words) read at ``tick`` (0: usable;
+    an invalid one, ``valid`` 0, is: the servo ignores it): ``valid`` neither 0 nor 1, its tick
+    outside -1..tick, a value not finite, M's diagonal not positive or an entry beyond its
+    bound, V or G beyond theirs."""
+    valid = dyn.view(np.uint8)[D_VALID]
+    if valid == 0:
+        return 0
+    if valid != 1:
+        return DYN_VALID
+    if not -1 <= dyn[D_TICK] <= tick:
+        return DYN_TICK
+    f = dyn.view(np.float64)
+    if not sum_finite(f, D_POSE, D_G + 6):
+        return DYN_NOT_FINITE
+    for j in range(6):
+        if f[D_M + 7 * j] <= 0.0:
+            return DYN_M
+    if beyond(f, D_M, D_M + 36, lim[L_M]):
+        return DYN_M
+    if beyond(f, D_V, D_G + 6, lim[L_FORCE]):
+        return DYN_VG
+    return 0
+
+
 def warm() -> None:
     """Run each kernel once (a fresh process compiles or loads them here, not in a tick)."""
     z, m = np.zeros(6), np.eye(6)
@@ -437,3 +513,5 @@ def warm() -> None:
     servo_prepare(tel, fb, sp, True, dyn, True, block, ints, KEEP, par)
     servo_finish(tel, fb, sp, True, block, ints, par, z, z, z, z, z, False, True, True, True,
                  True, 1, 1, 0, cmd)
+    setpoint_check(sp, 0, 1, np.ones(L_N))
+    dynamics_check(dyn, 0, np.ones(L_N))

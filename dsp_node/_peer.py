@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from shared.records import DYNAMICS, N_LEGS, SETPOINT
+from dsp_node import _kernels as K
+from shared.records import N_LEGS, SETPOINT, record_words
 
 RATE_FACTOR = 4.0           # x actuator.speed_max_mps: beyond any feasible plan's rate
 ACCEL_MAX_MPS2 = 1000.0     # ~100 g at a leg: no plan of this machine comes near
 MODEL_FACTOR = 100.0        # x the start model's largest |M| entry, x the peak force (V, G)
-_FINITE = 1e300             # a sum beyond this (or NaN) has a non-finite or absurd term
 
 
 def _doubles(rec: np.ndarray, dtype: np.dtype, first: str, last: str) -> memoryview:
@@ -34,15 +34,12 @@ def _doubles(rec: np.ndarray, dtype: np.dtype, first: str, last: str) -> memoryv
     return memoryview(rec.reshape(1).view(np.uint8))[lo:hi].cast("d")
 
 
-def _finite(values: memoryview) -> bool:
-    s = sum(values)     # NaN, or beyond _FINITE, if any term is non-finite (or absurd)
-    return -_FINITE < s < _FINITE
-
-
 class PeerLimits:
     """The bounds of the PC's values for ``config`` (``start_model``: the servo's M, V, G
     at the homing pose). ``setpoint_problem`` and ``dynamics_problem`` check the records
-    ``sp`` and ``dyn`` given here (the loop's own, popped or read into)."""
+    ``sp`` and ``dyn`` given here (the loop's own, popped or read into): a compiled check
+    a tick (``_kernels.setpoint_check``, ``dynamics_check``, ~1 us; the same checks in
+    Python cost 5-7 us), the message worded only for a finding."""
 
     def __init__(self, config, m_start_kg: np.ndarray, sp: np.ndarray, dyn: np.ndarray):
         geo, act = config.geometry, config.actuator
@@ -53,62 +50,63 @@ class PeerLimits:
         self.force_max_n = MODEL_FACTOR * act.force_peak_n
         self.start_tolerance_m = config.supervisor.start_tolerance_m
         self.fifo_capacity = config.dpram.fifo_capacity
+        lim = np.zeros(K.L_N)
+        lim[[K.L_LO, K.L_HI, K.L_RATE, K.L_ACCEL, K.L_M, K.L_FORCE]] = (
+            self.stroke_lo_m, self.stroke_hi_m, self.rate_max_mps, self.accel_max_mps2,
+            self.m_max_kg, self.force_max_n)
+        self._lim = lim
+        self._sp, self._dyn = sp, dyn
+        self._sp_words, self._dyn_words = record_words(sp), record_words(dyn)
         self._sp_all = _doubles(sp, SETPOINT, "l_d_m", "l_dd_d_mps2")
         n = N_LEGS
         self._sp_l, self._sp_v, self._sp_a = (self._sp_all[i * n:(i + 1) * n] for i in range(3))
-        self._sp = sp
-        self._dyn = dyn
-        self._dyn_all = _doubles(dyn, DYNAMICS, "pose_m_rad", "g_n")
-        m_at = (DYNAMICS.fields["m_kg"][1] - DYNAMICS.fields["pose_m_rad"][1]) // 8
-        self._dyn_m = self._dyn_all[m_at:m_at + n * n]
-        self._dyn_vg = self._dyn_all[m_at + n * n:]
 
     def setpoint_problem(self, tick: int) -> str | None:
         """What is wrong with the setpoint record for the tick ``tick`` (None: usable).
         Its own tick is checked by the caller (past: refused; this one far ahead: here)."""
-        sp = self._sp
-        k = int(sp["tick"])
-        if k > tick + self.fifo_capacity:
+        code = K.setpoint_check(self._sp_words, tick, self.fifo_capacity, self._lim)
+        return None if code == 0 else self._setpoint_message(code, tick)
+
+    def _setpoint_message(self, code: int, tick: int) -> str:
+        k = int(self._sp["tick"])
+        if code == K.SP_AHEAD:
             return (f"setpoint tick {k}, expected at most {tick + self.fifo_capacity} (tick "
                     f"{tick} + the FIFO's capacity)")
-        if not _finite(self._sp_all):
+        if code == K.SP_NOT_FINITE:
             return f"setpoint of tick {k}: a value not finite, {self._sp_all.tolist()}"
-        lengths = self._sp_l
-        if min(lengths) < self.stroke_lo_m or max(lengths) > self.stroke_hi_m:
-            return (f"setpoint of tick {k}: l_d_m {[round(x, 6) for x in lengths]}, expected "
-                    f"within the stroke {self.stroke_lo_m:g}..{self.stroke_hi_m:g} m")
-        for name, values, bound, unit in (("l_dot_d_mps", self._sp_v, self.rate_max_mps, "m/s"),
-                                          ("l_dd_d_mps2", self._sp_a, self.accel_max_mps2,
-                                           "m/s^2")):
-            if max(values) > bound or min(values) < -bound:
-                return (f"setpoint of tick {k}: {name} {[round(x, 6) for x in values]}, "
-                        f"expected within +-{bound:g} {unit}")
-        return None
+        if code == K.SP_STROKE:
+            return (f"setpoint of tick {k}: l_d_m {[round(x, 6) for x in self._sp_l]}, "
+                    f"expected within the stroke {self.stroke_lo_m:g}..{self.stroke_hi_m:g} m")
+        name, values, bound, unit = (
+            ("l_dot_d_mps", self._sp_v, self.rate_max_mps, "m/s") if code == K.SP_RATE else
+            ("l_dd_d_mps2", self._sp_a, self.accel_max_mps2, "m/s^2"))
+        return (f"setpoint of tick {k}: {name} {[round(x, 6) for x in values]}, "
+                f"expected within +-{bound:g} {unit}")
 
     def dynamics_problem(self, tick: int) -> str | None:
         """What is wrong with the dynamics record read at tick ``tick`` (None: usable; an
         invalid one, ``valid`` 0, is usable: the servo ignores it)."""
+        code = K.dynamics_check(self._dyn_words, tick, self._lim)
+        return None if code == 0 else self._dynamics_message(code, tick)
+
+    def _dynamics_message(self, code: int, tick: int) -> str:
         dyn = self._dyn
-        valid = int(dyn["valid"])
-        if valid == 0:
-            return None
-        if valid != 1:
-            return f"dynamics valid {valid}, expected 0 or 1"
         k = int(dyn["tick"])
-        if not -1 <= k <= tick:
+        if code == K.DYN_VALID:
+            return f"dynamics valid {int(dyn['valid'])}, expected 0 or 1"
+        if code == K.DYN_TICK:
             return f"dynamics tick {k}, expected -1..{tick} (a tick already served)"
-        if not _finite(self._dyn_all):
+        if code == K.DYN_NOT_FINITE:
             return f"dynamics of tick {k}: a value not finite"
-        m = self._dyn_m
-        if min(m[::N_LEGS + 1]) <= 0.0 or max(m) > self.m_max_kg or min(m) < -self.m_max_kg:
-            return (f"dynamics of tick {k}: m_kg diagonal {[round(x, 3) for x in m[::7]]}, "
-                    f"largest |entry| {max(max(m), -min(m)):.4g}, expected a positive "
+        if code == K.DYN_M:
+            m = dyn["m_kg"]
+            diagonal = [round(x, 3) for x in m.diagonal().tolist()]
+            return (f"dynamics of tick {k}: m_kg diagonal {diagonal}, largest |entry| "
+                    f"{np.abs(m).max():.4g}, expected a positive "
                     f"diagonal and entries within +-{self.m_max_kg:.4g} kg")
-        vg = self._dyn_vg
-        if max(vg) > self.force_max_n or min(vg) < -self.force_max_n:
-            return (f"dynamics of tick {k}: v_n, g_n {[round(x, 1) for x in vg]}, expected "
-                    f"within +-{self.force_max_n:.4g} N")
-        return None
+        vg = [*dyn["v_n"].tolist(), *dyn["g_n"].tolist()]
+        return (f"dynamics of tick {k}: v_n, g_n {[round(x, 1) for x in vg]}, expected "
+                f"within +-{self.force_max_n:.4g} N")
 
     def start_distance_m(self, leg_length_m: np.ndarray) -> float:
         """The largest distance of the setpoint's leg lengths from the measured ones, m."""
