@@ -55,11 +55,12 @@ from shared.dpram import MAGIC, PID_MAX, Command, Refusal, Status, command_word_
 from shared.dpram._map import COMMAND, HEARTBEAT_NS, PID, SESSION
 from shared.lifeline import launcher_gone
 from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_word, record_words
-from shared.servo_states import Fault, ServoState
+from shared.servo_states import Fault, ServoState, split_names
 
 _OK, _CORRUPT = Status.OK, Status.CORRUPT
 _STOP, _RUN, _NONE = int(Command.STOP), int(Command.RUN), int(Command.NONE)
 _F_PEER, _F_INTERNAL = int(Fault.PEER_CORRUPT), int(Fault.INTERNAL)
+_WARNINGS = Fault.warnings()
 _PC_STATE_MAX = 255             # the PC's state word: its own, not a servo state
 # The status words the shell writes into the core's telemetry (by index: a field read and
 # write of the record costs ~0.7 us a tick).
@@ -103,6 +104,13 @@ class ServoLoop:
         self._served = 0
         self._session_stale = 0
         self.refused_runs = 0
+        # Every bit of the fault word over the loop's life (across serve() calls; the
+        # supervisor clears the word at an ARM and a reset), and the sessions that faulted.
+        self.faults_seen = 0
+        self._faults_word = 0           # the word as the last tick left it
+        self.sessions = 0               # PC sessions taken over
+        self.faulted_sessions = 0       # ... in which a fault was latched (warnings aside)
+        self._session_faulted = False
         # The launcher as it told its PID (dsp_command's --launcher-pid), read before any
         # reparenting; without one, the parent at construction (a shell's spm dsp).
         self._launcher = launcher_pid if launcher_pid is not None else os.getppid()
@@ -170,6 +178,8 @@ class ServoLoop:
         dp.beat(done_ns)
         dp.set_state(core.state)
         dp.set_faults(core.faults)
+        if core.faults != self._faults_word:
+            self._faults_changed(core.faults)
         if core.supervisor.reset_board:        # FAULT -> IDLE, or a bite in IDLE: re-arm
             core.supervisor.reset_board = False
             self._reset_board(done_ns)
@@ -187,6 +197,8 @@ class ServoLoop:
             self._corrupted(f"pc side: session {session}, expected {self._session}.."
                             f"{(1 << 47) - 1} (sessions only grow)")
             return
+        self.sessions += 1
+        self._session_faulted = False
         self._session = session
         self._session_stale = 0
         self.dpram.take_session(session)
@@ -277,8 +289,10 @@ class ServoLoop:
             sup.latch(_F_INTERNAL, STOPPING if sup.state in ACTIVE else None)
             if self.end is None:
                 self.end = "internal"
+            self._faults_changed(sup.faults)     # the raise skipped the tick's own look
             return
         self.core.fault_internal()       # no force, amplifiers off: in the board command too
+        self._faults_changed(self.core.faults)
         try:
             self.board.write(self.clock.now_ns(), self.period_ns, self._cmd)
             self.dpram.set_state(FAULT)
@@ -368,10 +382,32 @@ class ServoLoop:
             return False
         return self.pc_lost_active or launcher_gone(self._launcher)
 
+    def _faults_changed(self, word: int) -> None:
+        """The fault word moved (a tick latched or cleared bits): the bits that rose are
+        kept for the life, and a fault's marks the session as one that faulted."""
+        rising = word & ~self._faults_word
+        self._faults_word = word
+        self.faults_seen |= rising
+        if rising & ~_WARNINGS and self._session and not self._session_faulted:
+            self._session_faulted = True
+            self.faulted_sessions += 1
+
+    def fault_lines(self) -> list[str]:
+        """The faults and, apart, the warnings latched at any time of the loop's life (the
+        wording of ``spm run``'s summary; "none" when none), with the PC sessions in which a
+        fault was latched."""
+        faults, warnings = split_names(self.faults_seen | self.core.faults)
+        where = f" (in {self.faulted_sessions} of {self.sessions} PC sessions)" if (
+            faults and self.sessions) else ""
+        return [f"faults: {', '.join(faults) + where if faults else 'none'}",
+                "warnings" + (f" (latched, the servo went on): {', '.join(warnings)}"
+                              if warnings else ": none")]
+
     def summary(self) -> str:
-        """The lines ``spm dsp`` prints when it stops: the timing, the watchdog bites in IDLE
-        that were re-armed, the setpoints and RUNs refused, what was found corrupt."""
-        lines = [self.timing.summary(),
+        """The lines ``spm dsp`` prints when it stops: the faults and warnings of its life,
+        the timing, the watchdog bites in IDLE that were re-armed, the setpoints and RUNs
+        refused, what was found corrupt."""
+        lines = [*self.fault_lines(), self.timing.summary(),
                  f"board watchdog: {self.core.supervisor.idle_rearms} bites in IDLE "
                  "(re-armed, amplifiers were off)",
                  f"setpoints: {self.stale_setpoints} refused as stamped for a past tick; "

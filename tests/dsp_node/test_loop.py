@@ -4,6 +4,8 @@ controlled stop, the overrun policy, a shell error latched instead of raised."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -106,6 +108,73 @@ def test_an_overrun_with_the_amplifiers_on_is_latched_as_a_warning(loop_rig):
     pc.beat(clock.now_ns() + (allowance + 5) * PERIOD_NS)          # fresh after the gap
     loop.serve(5)
     assert loop.core.faults == Fault.OVERRUN and loop.core.state == ServoState.ARMED
+
+
+def _wide_ferror(config):
+    """The loopback board is a velocity-mode drive without physics: a force law does not
+    track on it and its stop trips the following error; with the limit at its widest a life
+    on it can be clean."""
+    return dataclasses.replace(config, supervisor=dataclasses.replace(
+        config.supervisor, ferror_m=1.0, min_ferror_m=1.0))
+
+
+def _summary_lines(loop: ServoLoop) -> tuple[str, str]:
+    lines = loop.summary().splitlines()
+    faults = [x for x in lines if x.startswith("faults")]
+    warnings = [x for x in lines if x.startswith("warnings")]
+    assert len(faults) == len(warnings) == 1, lines
+    return faults[0], warnings[0]
+
+
+def test_the_summary_of_a_clean_life_says_none_on_both_lines(loop_rig):
+    config, board, dsp, pc = loop_rig
+    config = _wide_ferror(config)
+    loop = _armed(config, board, dsp, pc, VirtualClock())
+    assert loop.stop()
+    assert _summary_lines(loop) == ("faults: none", "warnings: none")
+
+
+def test_the_summary_lists_a_warning_apart_from_the_faults(loop_rig):
+    config, board, dsp, pc = loop_rig
+    config = _wide_ferror(config)
+    allowance = config.supervisor.overrun_allowance
+    clock = GapClock(at=8, gap_ns=(allowance + 1) * PERIOD_NS)
+    loop = _armed(config, board, dsp, pc, clock)
+    pc.beat(clock.now_ns() + (allowance + 10) * PERIOD_NS)         # fresh after the gap
+    loop.serve(5)
+    assert loop.core.faults == Fault.OVERRUN
+    assert loop.stop()
+    assert _summary_lines(loop) == (
+        "faults: none", "warnings (latched, the servo went on): OVERRUN")
+
+
+def test_the_summary_keeps_every_fault_of_the_life_after_the_word_is_cleared(loop_rig):
+    """A fault latched in one PC session and cleared by the reset and the next ARM (the
+    word the supervisor holds forgets it) is still in the summary, with the sessions in
+    which one was latched; serve() calls in between change nothing."""
+    config, board, dsp, pc = loop_rig
+    config = _wide_ferror(config)
+    clock = VirtualClock()
+    loop = ServoLoop(config, board, dsp, clock=clock, liveness_ticks=1)
+    for session in range(3):
+        pc.open_session()
+        pc.beat(clock.now_ns())
+        loop.serve(2)
+        assert loop.sessions == session + 1
+        pc.post_command(Command.ARM)
+        loop.serve(2)
+        assert loop.core.state == ServoState.ARMED and loop.core.faults == 0
+        if session == 1:
+            pc.post_command(Command.EMERGENCY_STOP)
+            loop.serve(2)
+            assert loop.core.state == ServoState.FAULT
+        pc.beat(clock.now_ns())
+        pc.post_command(Command.STOP)                  # FAULT -> IDLE: the word reset
+        loop.serve(2)
+        assert loop.stop()
+    assert loop.core.faults == 0
+    assert _summary_lines(loop) == (
+        "faults: EMERGENCY_STOP (in 1 of 3 PC sessions)", "warnings: none")
 
 
 def test_a_watchdog_bite_in_idle_is_counted_and_the_board_rearmed(loop_rig):
