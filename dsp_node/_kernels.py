@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit, types
 
 from shared import numba_cache
+from shared.dpram._kernels import G_CAPACITY, G_N, POP_CORRUPT, POP_OK, S_N, fifo_pop
 from shared.records import (
     BOARD_COMMAND,
     BOARD_FEEDBACK,
@@ -495,6 +496,36 @@ def dynamics_check(dyn, tick, lim):                                 # pragma: no
     return 0
 
 
+# take_setpoint's outcome (the low byte; the setpoints refused as stamped for a past tick
+# above it): the setpoint taken; none (the FIFO empty, or a torn slot: the next pop retries);
+# the FIFO's head out of range; TAKE_BAD + the setpoint's finding (SP_*).
+TAKEN, TAKE_NONE, TAKE_CORRUPT, TAKE_BAD = 0, 1, 2, 2
+
+
+@njit(_I(_W, _W, _W, _W, _I, _I, _I, _F), cache=True, nogil=True)
+def take_setpoint(seg, geo, st, sp, tick, due, capacity, lim):      # pragma: no cover
+    """Pop into ``sp`` (words) the ``due``-th setpoint of the FIFO (``seg``, ``geo``, ``st``:
+    shared.dpram._kernels.fifo_pop's) stamped for ``tick`` or later, checked
+    (setpoint_check); those stamped before are refused and counted, the ``due - 1`` before it
+    dropped (a gap's missed periods). Returns ``refused << 8 | outcome``: 0 when it was
+    taken and none refused."""
+    refused = 0
+    for _ in range(geo[G_CAPACITY]):                # one pass over the FIFO at most
+        code = fifo_pop(seg, geo, st, sp)
+        if code != POP_OK:
+            return refused << 8 | (TAKE_CORRUPT if code == POP_CORRUPT else TAKE_NONE)
+        if sp[SP_TICK] >= tick:
+            finding = setpoint_check(sp, tick, capacity, lim)
+            if finding:
+                return refused << 8 | (TAKE_BAD + finding)
+            due -= 1
+            if due <= 0:
+                return refused << 8 | TAKEN
+        else:
+            refused += 1
+    return refused << 8 | TAKE_NONE
+
+
 def warm() -> None:
     """Run each kernel once (a fresh process compiles or loads them here, not in a tick)."""
     z, m = np.zeros(6), np.eye(6)
@@ -515,3 +546,5 @@ def warm() -> None:
                  True, 1, 1, 0, cmd)
     setpoint_check(sp, 0, 1, np.ones(L_N))
     dynamics_check(dyn, 0, np.ones(L_N))
+    take_setpoint(np.zeros(64, np.int64), np.zeros(G_N, np.int64), np.zeros(S_N, np.int64),
+                  sp, 0, 1, 1, np.ones(L_N))

@@ -45,6 +45,10 @@ import traceback
 
 import numpy as np
 
+from dsp_node._kernels import TAKE_BAD as _TAKE_BAD
+from dsp_node._kernels import TAKE_CORRUPT as _TAKE_CORRUPT
+from dsp_node._kernels import TAKEN as _TAKEN
+from dsp_node._kernels import take_setpoint as _take
 from dsp_node._peer import PeerLimits
 from dsp_node._servo import ServoCore
 from dsp_node._supervisor import ACTIVE, FAULT, IDLE, STOPPING
@@ -57,7 +61,7 @@ from shared.lifeline import launcher_gone
 from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_word, record_words
 from shared.servo_states import Fault, ServoState, split_names
 
-_OK, _CORRUPT = Status.OK, Status.CORRUPT
+_OK = Status.OK
 _STOP, _RUN, _NONE = int(Command.STOP), int(Command.RUN), int(Command.NONE)
 _F_PEER, _F_INTERNAL = int(Fault.PEER_CORRUPT), int(Fault.INTERNAL)
 _WARNINGS = Fault.warnings()
@@ -90,8 +94,11 @@ class ServoLoop:
         self._tel_words = record_words(self.core.telemetry)
         self._sp = np.zeros((), SETPOINT)
         self._dyn = np.zeros((), DYNAMICS)
-        self._sp_tick = record_words(self._sp)          # word 0: the setpoint's tick
+        self._sp_words = record_words(self._sp)
         self.limits = PeerLimits(config, self.core.m_kg, self._sp, self._dyn)
+        fifo = dpram.setpoints
+        self._take_args = (fifo.seg, fifo.geometry, fifo.counters, self._sp_words)
+        self._capacity, self._bounds = fifo.capacity, self.limits.bounds
         self._peer = dpram.peer
         self._magic = dpram.segment.buf[0:8].cast("Q")
         self._trusted = True
@@ -226,26 +233,23 @@ class ServoLoop:
         """The ``due``-th setpoint of the FIFO stamped for ``tick`` or later (those before are
         refused and counted; the ``due - 1`` before it are a gap's missed periods, dropped,
         ``ServoCore.setpoints_due``); None: not so many (EMPTY, TORN) or a corrupt one
-        (latched)."""
-        fifo, sp, stamp = self.dpram.setpoints, self._sp, self._sp_tick
-        for _ in range(fifo.capacity):
-            status = fifo.pop(sp)
-            if status is not _OK:
-                if status is _CORRUPT:
-                    self._corrupted(f"FIFO head out of 0..{fifo.capacity} ahead of its tail")
-                return None
-            if stamp[0] >= tick:
-                problem = self.limits.setpoint_problem(tick)
-                if problem:
-                    self._corrupted(problem)
-                    return None
-                due -= 1
-                if due <= 0:
-                    return sp
-                continue
-            self.stale_setpoints += 1
-            self._session_stale += 1
+        (latched). One compiled call (``_kernels.take_setpoint``: the pops and the checks)."""
+        code = _take(*self._take_args, tick, due, self._capacity, self._bounds)
+        return self._sp if code == 0 else self._taken(code, tick)
+
+    def _taken(self, code: int, tick: int):
+        """What ``take_setpoint`` said but "taken, none refused" (see _take_setpoint)."""
+        refused, outcome = code >> 8, code & 0xFF
+        if refused:
+            self.stale_setpoints += refused
+            self._session_stale += refused
             self.dpram.set_stale(self._session_stale)
+        if outcome == _TAKEN:
+            return self._sp
+        if outcome == _TAKE_CORRUPT:
+            self._corrupted(f"FIFO head out of 0..{self._capacity} ahead of its tail")
+        elif outcome > _TAKE_BAD:
+            self._corrupted(self.limits.setpoint_message(outcome - _TAKE_BAD, tick))
         return None
 
     def _hand_over(self, sp, fb) -> None:

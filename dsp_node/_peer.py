@@ -54,7 +54,7 @@ class PeerLimits:
         lim[[K.L_LO, K.L_HI, K.L_RATE, K.L_ACCEL, K.L_M, K.L_FORCE]] = (
             self.stroke_lo_m, self.stroke_hi_m, self.rate_max_mps, self.accel_max_mps2,
             self.m_max_kg, self.force_max_n)
-        self._lim = lim
+        self.bounds = lim               # the kernels' L_* vector
         self._sp, self._dyn = sp, dyn
         self._sp_words, self._dyn_words = record_words(sp), record_words(dyn)
         self._sp_all = _doubles(sp, SETPOINT, "l_d_m", "l_dd_d_mps2")
@@ -64,10 +64,11 @@ class PeerLimits:
     def setpoint_problem(self, tick: int) -> str | None:
         """What is wrong with the setpoint record for the tick ``tick`` (None: usable).
         Its own tick is checked by the caller (past: refused; this one far ahead: here)."""
-        code = K.setpoint_check(self._sp_words, tick, self.fifo_capacity, self._lim)
-        return None if code == 0 else self._setpoint_message(code, tick)
+        code = K.setpoint_check(self._sp_words, tick, self.fifo_capacity, self.bounds)
+        return None if code == 0 else self.setpoint_message(code, tick)
 
-    def _setpoint_message(self, code: int, tick: int) -> str:
+    def setpoint_message(self, code: int, tick: int) -> str:
+        """The words of the finding ``code`` (K.SP_*) of the setpoint record for ``tick``."""
         k = int(self._sp["tick"])
         if code == K.SP_AHEAD:
             return (f"setpoint tick {k}, expected at most {tick + self.fifo_capacity} (tick "
@@ -86,7 +87,7 @@ class PeerLimits:
     def dynamics_problem(self, tick: int) -> str | None:
         """What is wrong with the dynamics record read at tick ``tick`` (None: usable; an
         invalid one, ``valid`` 0, is usable: the servo ignores it)."""
-        code = K.dynamics_check(self._dyn_words, tick, self._lim)
+        code = K.dynamics_check(self._dyn_words, tick, self.bounds)
         return None if code == 0 else self._dynamics_message(code, tick)
 
     def _dynamics_message(self, code: int, tick: int) -> str:

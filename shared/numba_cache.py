@@ -43,6 +43,7 @@ KERNEL_SOURCES = (
     "shared/records.py",          # the dynamics record's layout is compiled into the cycle
     "shared/servo_states.py",     # the board fault bits, compiled into the servo tick
     "shared/_hdr_kernels.py",     # the loops' latency recorder (HdrHistogram's layout)
+    "shared/dpram/_kernels.py",   # the setpoint FIFO's pop and its crc32
     "shared/kinematics/kernels.py",
     "shared/kinematics/_tuples.py",
     "shared/dynamics/_params.py",

@@ -24,6 +24,7 @@ import zlib
 
 import numpy as np
 
+from shared.dpram import _kernels as _k
 from shared.dpram._map import FIFO_CONTROL_BYTES
 from shared.dpram._seqlock import (
     _BAD_RECORD,
@@ -38,6 +39,8 @@ from shared.dpram._seqlock import (
 )
 
 _crc32 = zlib.crc32
+_POPPED = (_OK, _EMPTY, _TORN, _CORRUPT)      # by the kernel's POP_* code
+assert (_k.POP_OK, _k.POP_EMPTY, _k.POP_TORN, _k.POP_CORRUPT) == (0, 1, 2, 3)
 
 
 class _Ring:
@@ -108,17 +111,40 @@ class FifoProducer(_Ring):
 
 
 class FifoConsumer(_Ring):
-    """The DSP's end: ``pop``. ``underflows``: pops that found it empty; ``torn``: pops that
-    found a slot whose crc did not match its bytes (not popped)."""
+    """The DSP's end: ``pop`` (compiled: ``shared.dpram._kernels.fifo_pop``, which the servo
+    tick calls too). ``underflows``: pops that found it empty; ``torn``: pops that found a
+    slot whose crc did not match its bytes (not popped); ``tail``: entries popped. The
+    counters live in the int64 vector ``counters`` (the kernel's ``st``)."""
 
-    __slots__ = ("_dst", "underflows", "torn", "tail")
+    __slots__ = ("_dst", "_out", "seg", "geometry", "counters")
 
-    def __init__(self, *args):
-        super().__init__(*args)
-        self._dst = RecordBytes(args[-2], writable=True)
-        self.underflows = 0
-        self.torn = 0
-        self.tail = self._tail[0]
+    def __init__(self, buf: memoryview, head: int, tail: int, slots: int, slot_bytes: int,
+                 capacity: int, dtype: np.dtype, checksum: bool):
+        super().__init__(buf, head, tail, slots, slot_bytes, capacity, dtype, checksum)
+        if (head | tail | slots | slot_bytes | dtype.itemsize) % 8:
+            raise ValueError(f"FIFO at bytes {head}, {tail}, {slots} (slots of {slot_bytes}, "
+                             f"entries of {dtype.itemsize}): expected whole words")
+        self._dst = RecordBytes(dtype, writable=True)
+        self._out = (None, None)
+        self.seg = np.frombuffer(buf, np.int64, len(buf) // 8)
+        geo = np.zeros(_k.G_N, np.int64)
+        geo[[_k.G_HEAD, _k.G_TAIL, _k.G_SLOTS, _k.G_SLOT_WORDS, _k.G_CAPACITY, _k.G_CRC]] = (
+            head // 8, tail // 8, slots // 8, slot_bytes // 8, capacity, int(checksum))
+        self.geometry = geo
+        self.counters = np.zeros(_k.S_N, np.int64)
+        self.counters[_k.S_TAIL] = self._tail[0]
+
+    @property
+    def tail(self) -> int:
+        return int(self.counters[_k.S_TAIL])
+
+    @property
+    def underflows(self) -> int:
+        return int(self.counters[_k.S_UNDERFLOWS])
+
+    @property
+    def torn(self) -> int:
+        return int(self.counters[_k.S_TORN])
 
     def level(self) -> int:
         """Entries waiting, 0..capacity; -1 when the producer's ``head`` is out of range (a
@@ -131,29 +157,24 @@ class FifoConsumer(_Ring):
         entries dropped (-1, nothing dropped, when ``head`` is out of range)."""
         level = self.level()
         if level > 0:
-            self.tail += level
-            self._tail[0] = self.tail
+            tail = self.tail + level
+            self.counters[_k.S_TAIL] = tail
+            self._tail[0] = tail
         return level
 
     def pop(self, out) -> Status:
         """Take the oldest entry into ``out``: OK, EMPTY (underflow; ``out`` untouched),
         TORN (not taken; ``out`` unspecified) or CORRUPT (``head`` out of range; not taken,
         ``out`` untouched). Never waits."""
-        b = self._dst
-        dst = b.view if out is b.rec else b.get(out)
-        if dst is None:
+        words = self._out[1] if out is self._out[0] else self._words(out)
+        if words is None:
             return _BAD_RECORD
-        tail = self.tail
-        level = self._head[0] - tail
-        if level <= 0 or level > self.capacity:
-            if level:
-                return _CORRUPT
-            self.underflows += 1
-            return _EMPTY
-        crc, data = self._slots[tail & self._mask]
-        dst[:] = data
-        if self._crc and _crc32(dst) != crc[0]:
-            self.torn += 1
-            return _TORN
-        self._tail[0] = self.tail = tail + 1
-        return _OK
+        return _POPPED[_k.fifo_pop(self.seg, self.geometry, self.counters, words)]
+
+    def _words(self, out):
+        """The int64 view of the record ``out`` (None: not one writable record of the FIFO's
+        dtype), kept while the caller passes the same record."""
+        if self._dst.get(out) is None:
+            return None
+        self._out = (out, out.reshape(1).view(np.int64))
+        return self._out[1]

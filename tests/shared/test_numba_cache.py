@@ -99,7 +99,9 @@ _DEPENDS = {
     "shared/kinematics/_tuples.py": set(),
     "shared/kinematics/kernels.py": {"shared/kinematics/_tuples.py"},
     "shared/dynamics/_params.py": {"shared/records.py"},    # through shared.config
-    "dsp_node/_kernels.py": {"shared/records.py", "shared/servo_states.py"},
+    "shared/dpram/_kernels.py": set(),
+    "dsp_node/_kernels.py": {"shared/records.py", "shared/servo_states.py",
+                             "shared/dpram/_kernels.py"},
     "hal/_port.py": {"shared/records.py"},
     "hal/_types.py": {"shared/records.py"},
     "hal/_kernels.py": {"shared/records.py", "hal/_port.py", "hal/_types.py"},

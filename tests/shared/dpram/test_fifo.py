@@ -91,6 +91,26 @@ def test_a_slot_whose_crc_fails_is_not_popped(fifo):
     assert cons.pop(out) == Status.OK and out["tick"] == 3
 
 
+@given(st.binary(max_size=400))
+@settings(max_examples=80, deadline=None)
+def test_the_compiled_crc32_is_zlibs(data):
+    """The DSP's pop checks the crc32 the PC's push wrote with zlib."""
+    import zlib
+
+    from shared.dpram._kernels import crc32
+    assert crc32(np.frombuffer(bytearray(data), np.uint8)) == zlib.crc32(data)
+
+
+def test_a_pop_into_something_not_a_writable_setpoint_is_bad_record(fifo):
+    prod, cons = fifo
+    prod.push(setpoint(1))
+    out = np.zeros((), records.SETPOINT)
+    out.flags.writeable = False
+    for wrong in (out, np.zeros((), records.DYNAMICS), np.zeros(2, records.SETPOINT), None):
+        assert cons.pop(wrong) == Status.BAD_RECORD
+    assert cons.level() == 1                      # nothing taken
+
+
 # Each example creates and removes its own segment under the fixture's name.
 @settings(max_examples=60, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
