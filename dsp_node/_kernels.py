@@ -20,7 +20,16 @@ import numpy as np
 from numba import njit, types
 
 from shared import numba_cache
-from shared.dpram._kernels import G_CAPACITY, G_N, POP_CORRUPT, POP_OK, S_N, fifo_pop
+from shared.dpram._kernels import (
+    G_CAPACITY,
+    G_HEAD,
+    G_N,
+    POP_CORRUPT,
+    POP_OK,
+    S_N,
+    S_TAIL,
+    fifo_pop,
+)
 from shared.records import (
     BOARD_COMMAND,
     BOARD_FEEDBACK,
@@ -526,6 +535,26 @@ def take_setpoint(seg, geo, st, sp, tick, due, capacity, lim):      # pragma: no
     return refused << 8 | TAKE_NONE
 
 
+# peer_scan's vector ``at`` (int64): the segment's word indices of the PC's PID, heartbeat
+# stamp, session and command words and of the header's magic; the magic; PID_MAX.
+A_PID, A_STAMP, A_SESSION, A_COMMAND, A_MAGIC, A_MAGIC_VALUE, A_PID_MAX, A_N = range(8)
+
+
+@njit(_I(_W, _W, _W, _W, _I, _I), cache=True, nogil=True)
+def peer_scan(seg, at, geo, st, session, last_word):                # pragma: no cover
+    """The FIFO's level (0..capacity) when the PC's words are as the last tick left them:
+    its PID in 0..PID_MAX, its stamp >= 0, the header's magic, the ``session`` taken and
+    the ``last_word`` seen; -1 when any is not, or the level is out of range (the shell then
+    looks at each in Python: a new session or command, or a word to name)."""
+    pid = seg[at[A_PID]]
+    if (pid < 0 or pid > at[A_PID_MAX] or seg[at[A_STAMP]] < 0
+            or seg[at[A_MAGIC]] != at[A_MAGIC_VALUE] or seg[at[A_SESSION]] != session
+            or seg[at[A_COMMAND]] != last_word):
+        return -1
+    level = seg[geo[G_HEAD]] - st[S_TAIL]
+    return level if 0 <= level <= geo[G_CAPACITY] else -1
+
+
 def warm() -> None:
     """Run each kernel once (a fresh process compiles or loads them here, not in a tick)."""
     z, m = np.zeros(6), np.eye(6)
@@ -548,3 +577,5 @@ def warm() -> None:
     dynamics_check(dyn, 0, np.ones(L_N))
     take_setpoint(np.zeros(64, np.int64), np.zeros(G_N, np.int64), np.zeros(S_N, np.int64),
                   sp, 0, 1, 1, np.ones(L_N))
+    peer_scan(np.zeros(64, np.int64), np.zeros(A_N, np.int64), np.zeros(G_N, np.int64),
+              np.zeros(S_N, np.int64), 0, 0)

@@ -45,9 +45,11 @@ import traceback
 
 import numpy as np
 
+from dsp_node import _kernels as _K
 from dsp_node._kernels import TAKE_BAD as _TAKE_BAD
 from dsp_node._kernels import TAKE_CORRUPT as _TAKE_CORRUPT
 from dsp_node._kernels import TAKEN as _TAKEN
+from dsp_node._kernels import peer_scan as _scan
 from dsp_node._kernels import take_setpoint as _take
 from dsp_node._peer import PeerLimits
 from dsp_node._servo import ServoCore
@@ -55,7 +57,7 @@ from dsp_node._supervisor import ACTIVE, FAULT, IDLE, STOPPING
 from dsp_node._timing import LoopTiming
 from hal import Command as BoardCommand
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
-from shared.dpram import MAGIC, PID_MAX, Command, Refusal, Status, command_word_problem
+from shared.dpram import MAGIC, PID_MAX, Command, Refusal, Side, Status, command_word_problem
 from shared.dpram._map import COMMAND, HEARTBEAT_NS, PID, SESSION
 from shared.lifeline import launcher_gone
 from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_word, record_words
@@ -99,6 +101,12 @@ class ServoLoop:
         fifo = dpram.setpoints
         self._take_args = (fifo.seg, fifo.geometry, fifo.counters, self._sp_words)
         self._capacity, self._bounds = fifo.capacity, self.limits.bounds
+        at = np.zeros(_K.A_N, np.int64)
+        pc_side = dpram.segment.map.sides[Side.PC] // 8
+        at[[_K.A_PID, _K.A_STAMP, _K.A_SESSION, _K.A_COMMAND, _K.A_MAGIC, _K.A_MAGIC_VALUE,
+            _K.A_PID_MAX]] = (pc_side + PID, pc_side + HEARTBEAT_NS, pc_side + SESSION,
+                              pc_side + COMMAND, 0, MAGIC, PID_MAX)
+        self._scan_args = (fifo.seg, at, fifo.geometry, fifo.counters)
         self._peer = dpram.peer
         self._magic = dpram.segment.buf[0:8].cast("Q")
         self._trusted = True
@@ -138,24 +146,15 @@ class ServoLoop:
         sp = dyn = None
         level = 0
         if self._trusted:
-            w = self._peer
-            pid, stamp = w[PID], w[HEARTBEAT_NS]
-            if not (0 <= pid <= PID_MAX and stamp >= 0 and self._magic[0] == MAGIC):
-                self._corrupted(self._words_problem())
-            else:
-                if w[SESSION] != self._session:
-                    self._take_session(w[SESSION])
-                word = w[COMMAND]
-                if word != self._last_word:        # a command: ask now whether its PC is alive
-                    self._new_word(word, t_ns)
-                level = dp.setpoints.level()
-                if level < 0:
-                    self._corrupted(f"FIFO head {level}: level out of 0..{dp.setpoints.capacity}")
-                    level = 0
-                else:
-                    due = core.setpoints_due(self._word_in, lateness_ns)
-                    if due:
-                        sp = self._take_setpoint(core.tick, due)
+            # One compiled look at the PC's words as the last tick left them (and the FIFO's
+            # level); anything else (a new session or command, a bad word) in Python.
+            level = _scan(*self._scan_args, self._session, self._last_word)
+            if level < 0:
+                level = self._words_moved(t_ns)
+            if level >= 0:
+                due = core.setpoints_due(self._word_in, lateness_ns)
+                if due:
+                    sp = self._take_setpoint(core.tick, due)
                 if self._word_in != self._word and self._trusted:
                     self._hand_over(sp, fb.record)
                 if self._trusted and dp.dynamics.read_new(self._dyn) == _OK:
@@ -164,6 +163,8 @@ class ServoLoop:
                         self._corrupted(problem)
                     else:
                         dyn = self._dyn
+            else:
+                level = 0
             if not self._trusted:
                 sp = dyn = None
         core.step(fb.record, sp, dyn, self._word, self._pc_alive, t_ns, lateness_ns,
@@ -193,6 +194,24 @@ class ServoLoop:
         self.timing.record(lateness_ns, done_ns - t_ns)
 
     # ---- the PC's words ---------------------------------------------------------------
+    def _words_moved(self, t_ns: int) -> int:
+        """The PC's words are not as the last tick left them (``peer_scan``): a bad one is
+        named and latched (-1: the PC is not read again), a new session taken over, a new
+        command word taken; the FIFO's level (0..capacity), or -1 once corrupt."""
+        w = self._peer
+        if not (0 <= w[PID] <= PID_MAX and w[HEARTBEAT_NS] >= 0 and self._magic[0] == MAGIC):
+            self._corrupted(self._words_problem())
+            return -1
+        if w[SESSION] != self._session:
+            self._take_session(w[SESSION])
+        word = w[COMMAND]
+        if word != self._last_word and self._trusted:   # a command: is its PC alive?
+            self._new_word(word, t_ns)
+        level = self.dpram.setpoints.level()
+        if level < 0:
+            self._corrupted(f"FIFO head {level}: level out of 0..{self._capacity}")
+        return level if self._trusted else -1
+
     def _words_problem(self) -> str:
         if self._magic[0] != MAGIC:
             return f"header magic {self._magic[0]:#018x}, expected {MAGIC:#018x}"
