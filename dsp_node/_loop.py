@@ -60,7 +60,7 @@ from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
 from shared.dpram import MAGIC, PID_MAX, Command, Refusal, Side, Status, command_word_problem
 from shared.dpram._map import COMMAND, HEARTBEAT_NS, PID, SESSION
 from shared.lifeline import launcher_gone
-from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_word, record_words
+from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_offset, field_word, record_words
 from shared.servo_states import Fault, ServoState, split_names
 
 _OK = Status.OK
@@ -71,6 +71,8 @@ _PC_STATE_MAX = 255             # the PC's state word: its own, not a servo stat
 # The status words the shell writes into the core's telemetry (by index: a field read and
 # write of the record costs ~0.7 us a tick).
 _T_BSTAT, _T_EXEC = (field_word(TELEMETRY, "status", f) for f in ("board_status", "exec_ns"))
+_T_TRUTH = field_offset(TELEMETRY, "truth_valid")       # a byte
+_copyto = np.copyto
 
 
 class ServoLoop:
@@ -94,6 +96,7 @@ class ServoLoop:
         self.orphan_ns = seconds_to_ns(config.supervisor.orphan_timeout_s)
         self._cmd = BoardCommand(self.core.command)    # the core writes it every tick
         self._tel_words = record_words(self.core.telemetry)
+        self._tel_bytes = self.core.telemetry.reshape(1).view(np.uint8)
         self._sp = np.zeros((), SETPOINT)
         self._dyn = np.zeros((), DYNAMICS)
         self._sp_words = record_words(self._sp)
@@ -177,9 +180,11 @@ class ServoLoop:
         words[_T_BSTAT] |= status
         words[_T_EXEC] = done_ns - t_ns
         if board.truth_valid:
-            core.true_l_m[:] = board.truth_l_m
-            core.true_pose_m_rad[:] = board.truth_pose_m_rad
-        tel["truth_valid"] = board.truth_valid
+            _copyto(core.true_l_m, board.truth_l_m)     # no view made, as a[:] = b would
+            _copyto(core.true_pose_m_rad, board.truth_pose_m_rad)
+            self._tel_bytes[_T_TRUTH] = 1
+        else:
+            self._tel_bytes[_T_TRUTH] = 0                # tel["truth_valid"]: a field view a tick
         dp.feedback.write(core.feedback)
         dp.telemetry.write(tel)
         dp.bell.ring()

@@ -75,6 +75,72 @@ def test_the_tick_adds_the_write_status_and_its_time_to_the_telemetry(loop_rig):
     assert batch[0]["status"]["exec_ns"] == 1234
 
 
+def test_the_boards_truth_goes_into_the_telemetry_only_on_the_ticks_it_is_valid(loop_rig):
+    config, board, dsp, pc = loop_rig
+    loop = ServoLoop(config, board, dsp, clock=VirtualClock())
+    read, truth = board.read, {"valid": True}
+
+    def read_with_truth(t_ns, period_ns):        # as the sim board's read does
+        fb = read(t_ns, period_ns)
+        board.truth_valid = truth["valid"]
+        board.truth_l_m[:] = np.arange(6) + 0.5
+        board.truth_pose_m_rad[:] = -np.arange(6)
+        return fb
+
+    board.read = read_with_truth
+    loop.tick(0, 0)
+    truth["valid"] = False
+    loop.tick(PERIOD_NS, 0)
+    batch = np.zeros(4, TELEMETRY)
+    assert pc.telemetry.drain(batch) == 2
+    assert list(batch["truth_valid"][:2]) == [1, 0]
+    assert np.array_equal(batch[0]["true_l_m"], np.arange(6) + 0.5)
+    assert np.array_equal(batch[0]["true_pose_m_rad"], -np.arange(6))
+
+
+def test_the_shells_tick_keeps_no_memory_running(loop_rig):
+    """RUNNING with a setpoint popped and checked a tick and a new model every third: the
+    shell's tick (the PC's words, the take, the publish) keeps nothing it allocates."""
+    import tracemalloc
+
+    from dsp_node import start_model
+    from shared.records import DYNAMICS
+
+    config, board, dsp, pc = loop_rig
+    config = _wide_ferror(config)
+    clock = VirtualClock()
+    loop = _armed(config, board, dsp, pc, clock)
+    entry = np.zeros((), SETPOINT)
+    entry["l_d_m"] = loop.core.hold_l_m
+    model = np.zeros((), DYNAMICS)
+    model["m_kg"], model["v_n"], model["g_n"] = start_model(config)
+    model["valid"] = 1
+
+    def ticks(n):
+        for k in range(n):
+            level = pc.setpoints.level()
+            entry["tick"] = loop.core.tick + level
+            pc.setpoints.push(entry)
+            if k % 3 == 0:
+                model["tick"] = loop.core.tick
+                pc.dynamics.write(model)
+            pc.beat(clock.now_ns())
+            loop.serve(1)
+
+    ticks(2)
+    pc.post_command(Command.RUN)
+    ticks(300)
+    assert loop.core.state == ServoState.RUNNING, fault_names(loop.core.faults)
+    tracemalloc.start()
+    ticks(300)                      # numpy's and the interpreter's caches fill here, once
+    first, _ = tracemalloc.get_traced_memory()
+    ticks(2000)
+    kept, _ = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert loop.core.state == ServoState.RUNNING and loop.corrupt is None
+    assert kept - first < 1024, kept - first
+
+
 def test_missed_deadlines_are_skipped_and_counted(loop_rig):
     config, board, dsp, pc = loop_rig
     missed = config.supervisor.overrun_allowance + 1
