@@ -23,8 +23,11 @@ at once on a tick that brings a new command (a PC that arms right after attachin
 Trust no word of the PC (``_peer``): every tick the PC's PID, heartbeat stamp, session and
 FIFO level are range-checked, and the segment's magic; a new command word, every setpoint
 popped and every new dynamics record before use; the PC's other words at each liveness
-check. A bad one latches PEER_CORRUPT (a controlled stop where the amplifiers are on), the
-PC is not read again, and ``serve`` returns "peer_corrupt". An exception of the shell's own
+check. The per-tick part is compiled (``_kernels.peer_scan``: the words as the last tick
+left them, in one call; ``take_setpoint``: the pops and the setpoint's checks in one call;
+``dynamics_check``); what is new or wrong is looked at, and worded, in Python. A bad one
+latches PEER_CORRUPT (a controlled stop where the amplifiers are on), the PC is not read
+again, and ``serve`` returns "peer_corrupt". An exception of the shell's own
 latches INTERNAL (a controlled stop; the traceback printed once, to stderr) and ``serve``
 returns "internal"; one more (the stop's ticks fail too) switches the amplifiers off at once.
 
@@ -82,7 +85,10 @@ class ServoLoop:
     that latched PEER_CORRUPT or an INTERNAL error of the shell's, and returns why it ended;
     ``stop`` brings the servo to a controlled stop. ``corrupt``: what was found corrupt
     (None: nothing); ``stale_setpoints``: setpoints refused as stamped for a past tick, every
-    session; ``refused_runs``: RUNs refused for their first setpoint's distance."""
+    session; ``refused_runs``: RUNs refused for their first setpoint's distance;
+    ``faults_seen``: every fault bit latched in the loop's life (``fault_lines``);
+    ``sessions``, ``faulted_sessions``: the PC sessions taken over, and those in which a
+    fault (not a warning) was latched."""
 
     def __init__(self, config, board, dpram, core: ServoCore | None = None, clock=None,
                  liveness_ticks: int = 100, launcher_pid: int | None = None):
