@@ -209,6 +209,20 @@ def test_a_bad_word_of_the_pc_is_named(rig, name, value, says):
     assert says in rig.loop.corrupt
 
 
+@pytest.mark.parametrize(("name", "value"), [
+    ("command", 0x2_0102), ("session", -3), ("pid", -5), ("heartbeat_ns", -1)])
+def test_no_setpoint_is_popped_from_the_tick_a_word_is_found_bad(rig, name, value):
+    """The PC is not read again: from the tick that latched PEER_CORRUPT on, the FIFO is
+    left as it was (its setpoints waiting, none taken, none refused as past)."""
+    rig.feed(10, first=rig.loop.core.tick + 1)
+    waiting, tail = rig.pc.setpoints.level(), rig.dsp.setpoints.tail
+    _set_word(rig, name, value)
+    assert rig.serve(1, beat=False) == "peer_corrupt"
+    rig.serve(5, beat=False)
+    assert (rig.pc.setpoints.level(), rig.dsp.setpoints.tail) == (waiting, tail)
+    assert rig.loop.stale_setpoints == 0
+
+
 def test_a_command_serial_going_back_is_corrupt(rig):
     rig.pc._own[5] = (1 << 16) | int(Command.HOLD)     # serial 1, below the ones seen
     _ends_in_a_controlled_stop(rig)
