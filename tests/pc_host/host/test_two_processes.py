@@ -70,6 +70,10 @@ def test_spm_dsp_and_spm_pc_run_a_trajectory_to_the_end_and_leave_nothing():
         dsp_out, dsp_err = dsp.communicate(timeout=20)
         assert dsp.returncode == 0, dsp_out + dsp_err
         assert "ticks served" in dsp_out
+        # Its life's faults and, apart, its warnings, each on a line (none, or by name).
+        assert re.search(r"^faults: (none$|[A-Z_]+)", dsp_out, re.M), dsp_out
+        assert re.search(r"^warnings(: none| \(latched, the servo went on\): [A-Z_, ]+)$",
+                         dsp_out, re.M), dsp_out
     finally:
         kill(pc)
         kill_dsp(dsp, instance)
