@@ -555,6 +555,22 @@ def peer_scan(seg, at, geo, st, session, last_word):                # pragma: no
     return level if 0 <= level <= geo[G_CAPACITY] else -1
 
 
+LEVEL_BITS = 20             # intake's answer: the level below (a FIFO holds at most 2^16)
+
+
+@njit(_I(_W, _W, _W, _W, _W, _I, _I, _I, _I, _I, _F), cache=True, nogil=True)
+def intake(seg, at, geo, st, sp, session, last_word, tick, due, capacity,
+           lim):                                                    # pragma: no cover
+    """The tick's look at the PC in one call: peer_scan, then (the words as the last tick
+    left them) take_setpoint when ``due``. -1: the words moved (nothing popped); else
+    ``take << LEVEL_BITS | level``, the level before the take and take_setpoint's answer
+    (0: taken and none refused, or nothing due)."""
+    level = peer_scan(seg, at, geo, st, session, last_word)
+    if level < 0 or due == 0:
+        return level
+    return take_setpoint(seg, geo, st, sp, tick, due, capacity, lim) << LEVEL_BITS | level
+
+
 def warm() -> None:
     """Run each kernel once (a fresh process compiles or loads them here, not in a tick)."""
     z, m = np.zeros(6), np.eye(6)
@@ -579,3 +595,5 @@ def warm() -> None:
                   sp, 0, 1, 1, np.ones(L_N))
     peer_scan(np.zeros(64, np.int64), np.zeros(A_N, np.int64), np.zeros(G_N, np.int64),
               np.zeros(S_N, np.int64), 0, 0)
+    intake(np.zeros(64, np.int64), np.zeros(A_N, np.int64), np.zeros(G_N, np.int64),
+           np.zeros(S_N, np.int64), sp, 0, 0, 0, 1, 1, np.ones(L_N))

@@ -52,7 +52,7 @@ from dsp_node import _kernels as _K
 from dsp_node._kernels import TAKE_BAD as _TAKE_BAD
 from dsp_node._kernels import TAKE_CORRUPT as _TAKE_CORRUPT
 from dsp_node._kernels import TAKEN as _TAKEN
-from dsp_node._kernels import peer_scan as _scan
+from dsp_node._kernels import intake as _intake
 from dsp_node._kernels import take_setpoint as _take
 from dsp_node._peer import PeerLimits
 from dsp_node._servo import ServoCore
@@ -67,6 +67,9 @@ from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_offset, field_wo
 from shared.servo_states import Fault, ServoState, split_names
 
 _OK = Status.OK
+_LEVEL_BITS = _K.LEVEL_BITS
+_LEVEL_MASK = (1 << _LEVEL_BITS) - 1
+_RUNNING = int(ServoState.RUNNING)
 _STOP, _RUN, _NONE = int(Command.STOP), int(Command.RUN), int(Command.NONE)
 _F_PEER, _F_INTERNAL = int(Fault.PEER_CORRUPT), int(Fault.INTERNAL)
 _WARNINGS = Fault.warnings()
@@ -115,7 +118,8 @@ class ServoLoop:
         at[[_K.A_PID, _K.A_STAMP, _K.A_SESSION, _K.A_COMMAND, _K.A_MAGIC, _K.A_MAGIC_VALUE,
             _K.A_PID_MAX]] = (pc_side + PID, pc_side + HEARTBEAT_NS, pc_side + SESSION,
                               pc_side + COMMAND, 0, MAGIC, PID_MAX)
-        self._scan_args = (fifo.seg, at, fifo.geometry, fifo.counters)
+        self._seg, self._at, self._geo = fifo.seg, at, fifo.geometry
+        self._fifo_counters = fifo.counters
         self._peer = dpram.peer
         self._magic = dpram.segment.buf[0:8].cast("Q")
         self._trusted = True
@@ -155,15 +159,26 @@ class ServoLoop:
         sp = dyn = None
         level = 0
         if self._trusted:
-            # One compiled look at the PC's words as the last tick left them (and the FIFO's
-            # level); anything else (a new session or command, a bad word) in Python.
-            level = _scan(*self._scan_args, self._session, self._last_word)
-            if level < 0:
-                level = self._words_moved(t_ns)
-            if level >= 0:
-                due = core.setpoints_due(self._word_in, lateness_ns)
+            # One compiled look at the PC's words as the last tick left them, the FIFO's
+            # level and the setpoint due (popped, checked); anything else (a new session or
+            # command, a bad word) in Python.
+            due = core.setpoints_due(self._word_in, lateness_ns)
+            code = _intake(self._seg, self._at, self._geo, self._fifo_counters,
+                           self._sp_words, self._session, self._last_word, core.tick, due,
+                           self._capacity, self._bounds)
+            if code >= 0:
+                level = code & _LEVEL_MASK
                 if due:
-                    sp = self._take_setpoint(core.tick, due)
+                    sp = self._sp if code == level else self._taken(code >> _LEVEL_BITS,
+                                                                    core.tick)
+            else:
+                level = self._words_moved(t_ns)
+                if level >= 0:
+                    if core.state != _RUNNING:      # a new command may change what is due
+                        due = core.setpoints_due(self._word_in, lateness_ns)
+                    if due:
+                        sp = self._take_setpoint(core.tick, due)
+            if level >= 0:
                 if self._word_in != self._word and self._trusted:
                     self._hand_over(sp, fb.record)
                 if self._trusted and dp.dynamics.read_new(self._dyn) == _OK:
