@@ -23,9 +23,9 @@ at once on a tick that brings a new command (a PC that arms right after attachin
 Trust no word of the PC (``_peer``): every tick the PC's PID, heartbeat stamp, session and
 FIFO level are range-checked, and the segment's magic; a new command word, every setpoint
 popped and every new dynamics record before use; the PC's other words at each liveness
-check. The per-tick part is compiled (``_kernels.peer_scan``: the words as the last tick
-left them, in one call; ``take_setpoint``: the pops and the setpoint's checks in one call;
-``dynamics_check``); what is new or wrong is looked at, and worded, in Python. A bad one
+check. The per-tick part is compiled (``_kernels.intake``: the words as the last tick left
+them, then the pops and the setpoint's checks, in one call; ``dynamics_check``); what is
+new or wrong is looked at, and worded, in Python. A bad one
 latches PEER_CORRUPT (a controlled stop where the amplifiers are on), the PC is not read
 again, and ``serve`` returns "peer_corrupt". An exception of the shell's own
 latches INTERNAL (a controlled stop; the traceback printed once, to stderr) and ``serve``
