@@ -20,6 +20,16 @@ import numpy as np
 from numba import njit, types
 
 from shared import numba_cache
+from shared.dpram._kernels import (
+    G_CAPACITY,
+    G_HEAD,
+    G_N,
+    POP_CORRUPT,
+    POP_OK,
+    S_N,
+    S_TAIL,
+    fifo_pop,
+)
 from shared.records import (
     BOARD_COMMAND,
     BOARD_FEEDBACK,
@@ -419,6 +429,148 @@ def servo_finish(tel, fb, sp, tracking, block, ints, par, l_dot, u, s, e, u_req,
                    active, running, pc_alive, has_sp, tick, t_ns, lateness_ns, cmd)
 
 
+# What the DSP finds wrong with a record of the PC's (``_peer`` words the message): the
+# first finding, in the order the checks are made; 0: usable.
+SP_AHEAD, SP_NOT_FINITE, SP_STROKE, SP_RATE, SP_ACCEL = 1, 2, 3, 4, 5
+DYN_VALID, DYN_TICK, DYN_NOT_FINITE, DYN_M, DYN_VG = 1, 2, 3, 4, 5
+# Its bounds ``lim`` (float64): the stroke, the rate and acceleration, the model's entries and
+# forces; a sum of the floats beyond FINITE (or NaN) has a non-finite or absurd term.
+L_LO, L_HI, L_RATE, L_ACCEL, L_M, L_FORCE, L_N = range(7)
+FINITE = 1e300
+SP_L, SP_LD, SP_LDD = (field_word(_SP, f) for f in ("l_d_m", "l_dot_d_mps", "l_dd_d_mps2"))
+D_POSE = field_word(_DYN, "pose_m_rad")
+
+
+@njit(types.boolean(_F, _I, _I), cache=True, nogil=True)
+def sum_finite(f, lo, hi):                                          # pragma: no cover
+    """Whether the sum of ``f[lo:hi]``, added in order, is within +-FINITE (not NaN)."""
+    s = 0.0
+    for i in range(lo, hi):
+        s += f[i]
+    return -FINITE < s < FINITE
+
+
+@njit(types.boolean(_F, _I, _I, types.float64), cache=True, nogil=True)
+def beyond(f, lo, hi, bound):                                      # pragma: no cover
+    """Whether a value of ``f[lo:hi]`` is beyond +-``bound``."""
+    for i in range(lo, hi):
+        if f[i] > bound or f[i] < -bound:
+            return True
+    return False
+
+
+@njit(_I(_W, _I, _I, _F), cache=True, nogil=True)
+def setpoint_check(sp, tick, capacity, lim):                        # pragma: no cover
+    """The first finding of the setpoint ``sp`` (words) popped for ``tick`` (0: usable): its
+    tick beyond ``tick + capacity``, a value not finite, a length outside the stroke, a rate
+    or an acceleration beyond its bound (its tick in the past is the caller's: refused)."""
+    if sp[SP_TICK] > tick + capacity:
+        return SP_AHEAD
+    f = sp.view(np.float64)
+    if not sum_finite(f, SP_L, SP_LDD + 6):
+        return SP_NOT_FINITE
+    for j in range(6):
+        if f[SP_L + j] < lim[L_LO] or f[SP_L + j] > lim[L_HI]:
+            return SP_STROKE
+    if beyond(f, SP_LD, SP_LD + 6, lim[L_RATE]):
+        return SP_RATE
+    if beyond(f, SP_LDD, SP_LDD + 6, lim[L_ACCEL]):
+        return SP_ACCEL
+    return 0
+
+
+@njit(_I(_W, _I, _F), cache=True, nogil=True)
+def dynamics_check(dyn, tick, lim):                                 # pragma: no cover
+    """The first finding of the dynamics record ``dyn`` (words) read at ``tick`` (0: usable;
+    an invalid one, ``valid`` 0, is: the servo ignores it): ``valid`` neither 0 nor 1, its tick
+    outside -1..tick, a value not finite, M's diagonal not positive or an entry beyond its
+    bound, V or G beyond theirs."""
+    valid = dyn.view(np.uint8)[D_VALID]
+    if valid == 0:
+        return 0
+    if valid != 1:
+        return DYN_VALID
+    if not -1 <= dyn[D_TICK] <= tick:
+        return DYN_TICK
+    f = dyn.view(np.float64)
+    if not sum_finite(f, D_POSE, D_G + 6):
+        return DYN_NOT_FINITE
+    for j in range(6):
+        if f[D_M + 7 * j] <= 0.0:
+            return DYN_M
+    if beyond(f, D_M, D_M + 36, lim[L_M]):
+        return DYN_M
+    if beyond(f, D_V, D_G + 6, lim[L_FORCE]):
+        return DYN_VG
+    return 0
+
+
+# take_setpoint's outcome (the low byte; the setpoints refused as stamped for a past tick
+# above it): the setpoint taken; none (the FIFO empty, or a torn slot: the next pop retries);
+# the FIFO's head out of range; TAKE_BAD + the setpoint's finding (SP_*).
+TAKEN, TAKE_NONE, TAKE_CORRUPT, TAKE_BAD = 0, 1, 2, 2
+
+
+@njit(_I(_W, _W, _W, _W, _I, _I, _I, _F), cache=True, nogil=True)
+def take_setpoint(seg, geo, st, sp, tick, due, capacity, lim):      # pragma: no cover
+    """Pop into ``sp`` (words) the ``due``-th setpoint of the FIFO (``seg``, ``geo``, ``st``:
+    shared.dpram._kernels.fifo_pop's) stamped for ``tick`` or later, checked
+    (setpoint_check); those stamped before are refused and counted, the ``due - 1`` before it
+    dropped (a gap's missed periods). Returns ``refused << 8 | outcome``: 0 when it was
+    taken and none refused."""
+    refused = 0
+    for _ in range(geo[G_CAPACITY]):                # one pass over the FIFO at most
+        code = fifo_pop(seg, geo, st, sp)
+        if code != POP_OK:
+            return refused << 8 | (TAKE_CORRUPT if code == POP_CORRUPT else TAKE_NONE)
+        if sp[SP_TICK] >= tick:
+            finding = setpoint_check(sp, tick, capacity, lim)
+            if finding:
+                return refused << 8 | (TAKE_BAD + finding)
+            due -= 1
+            if due <= 0:
+                return refused << 8 | TAKEN
+        else:
+            refused += 1
+    return refused << 8 | TAKE_NONE
+
+
+# peer_scan's vector ``at`` (int64): the segment's word indices of the PC's PID, heartbeat
+# stamp, session and command words and of the header's magic; the magic; PID_MAX.
+A_PID, A_STAMP, A_SESSION, A_COMMAND, A_MAGIC, A_MAGIC_VALUE, A_PID_MAX, A_N = range(8)
+
+
+@njit(_I(_W, _W, _W, _W, _I, _I), cache=True, nogil=True)
+def peer_scan(seg, at, geo, st, session, last_word):                # pragma: no cover
+    """The FIFO's level (0..capacity) when the PC's words are as the last tick left them:
+    its PID in 0..PID_MAX, its stamp >= 0, the header's magic, the ``session`` taken and
+    the ``last_word`` seen; -1 when any is not, or the level is out of range (the shell then
+    looks at each in Python: a new session or command, or a word to name)."""
+    pid = seg[at[A_PID]]
+    if (pid < 0 or pid > at[A_PID_MAX] or seg[at[A_STAMP]] < 0
+            or seg[at[A_MAGIC]] != at[A_MAGIC_VALUE] or seg[at[A_SESSION]] != session
+            or seg[at[A_COMMAND]] != last_word):
+        return -1
+    level = seg[geo[G_HEAD]] - st[S_TAIL]
+    return level if 0 <= level <= geo[G_CAPACITY] else -1
+
+
+LEVEL_BITS = 20             # intake's answer: the level below (a FIFO holds at most 2^16)
+
+
+@njit(_I(_W, _W, _W, _W, _W, _I, _I, _I, _I, _I, _F), cache=True, nogil=True)
+def intake(seg, at, geo, st, sp, session, last_word, tick, due, capacity,
+           lim):                                                    # pragma: no cover
+    """The tick's look at the PC in one call: peer_scan, then (the words as the last tick
+    left them) take_setpoint when ``due``. -1: the words moved (nothing popped); else
+    ``take << LEVEL_BITS | level``, the level before the take and take_setpoint's answer
+    (0: taken and none refused, or nothing due)."""
+    level = peer_scan(seg, at, geo, st, session, last_word)
+    if level < 0 or due == 0:
+        return level
+    return take_setpoint(seg, geo, st, sp, tick, due, capacity, lim) << LEVEL_BITS | level
+
+
 def warm() -> None:
     """Run each kernel once (a fresh process compiles or loads them here, not in a tick)."""
     z, m = np.zeros(6), np.eye(6)
@@ -437,3 +589,11 @@ def warm() -> None:
     servo_prepare(tel, fb, sp, True, dyn, True, block, ints, KEEP, par)
     servo_finish(tel, fb, sp, True, block, ints, par, z, z, z, z, z, False, True, True, True,
                  True, 1, 1, 0, cmd)
+    setpoint_check(sp, 0, 1, np.ones(L_N))
+    dynamics_check(dyn, 0, np.ones(L_N))
+    take_setpoint(np.zeros(64, np.int64), np.zeros(G_N, np.int64), np.zeros(S_N, np.int64),
+                  sp, 0, 1, 1, np.ones(L_N))
+    peer_scan(np.zeros(64, np.int64), np.zeros(A_N, np.int64), np.zeros(G_N, np.int64),
+              np.zeros(S_N, np.int64), 0, 0)
+    intake(np.zeros(64, np.int64), np.zeros(A_N, np.int64), np.zeros(G_N, np.int64),
+           np.zeros(S_N, np.int64), sp, 0, 0, 0, 1, 1, np.ones(L_N))

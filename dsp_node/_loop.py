@@ -35,8 +35,11 @@ at once on a tick that brings a new command (a PC that arms right after attachin
 Trust no word of the PC (``_peer``): every tick the PC's PID, heartbeat stamp, session and
 FIFO level are range-checked, and the segment's magic; a new command word, every setpoint
 popped and every new dynamics record before use; the PC's other words at each liveness
-check. A bad one latches PEER_CORRUPT (a controlled stop where the amplifiers are on), the
-PC is not read again, and ``serve`` returns "peer_corrupt". An exception of the shell's own
+check. The per-tick part is compiled (``_kernels.intake``: the words as the last tick left
+them, then the pops and the setpoint's checks, in one call; ``dynamics_check``); what is
+new or wrong is looked at, and worded, in Python. A bad one
+latches PEER_CORRUPT (a controlled stop where the amplifiers are on), the PC is not read
+again, and ``serve`` returns "peer_corrupt". An exception of the shell's own
 latches INTERNAL (a controlled stop; the traceback printed once, to stderr) and ``serve``
 returns "internal"; one more (the stop's ticks fail too) switches the amplifiers off at once.
 
@@ -58,22 +61,32 @@ import traceback
 
 import numpy as np
 
+from dsp_node import _kernels as _K
+from dsp_node._kernels import TAKE_BAD as _TAKE_BAD
+from dsp_node._kernels import TAKE_CORRUPT as _TAKE_CORRUPT
+from dsp_node._kernels import TAKEN as _TAKEN
+from dsp_node._kernels import intake as _intake
+from dsp_node._kernels import take_setpoint as _take
 from dsp_node._peer import PeerLimits
 from dsp_node._servo import ServoCore
 from dsp_node._supervisor import ACTIVE, FAULT, IDLE, STOPPING
 from dsp_node._timing import LoopTiming
 from hal import Command as BoardCommand
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
-from shared.dpram import MAGIC, PID_MAX, Command, Refusal, Status, command_word_problem
+from shared.dpram import MAGIC, PID_MAX, Command, Refusal, Side, Status, command_word_problem
 from shared.dpram._map import COMMAND, HEARTBEAT_NS, PID, SESSION
 from shared.host_steal import STEAL_RESOLUTION_NS, StealMeter
 from shared.lifeline import launcher_gone
-from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_word, record_words
-from shared.servo_states import Fault, ServoState
+from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_offset, field_word, record_words
+from shared.servo_states import Fault, ServoState, split_names
 
-_OK, _CORRUPT = Status.OK, Status.CORRUPT
+_OK = Status.OK
+_LEVEL_BITS = _K.LEVEL_BITS
+_LEVEL_MASK = (1 << _LEVEL_BITS) - 1
+_RUNNING = int(ServoState.RUNNING)
 _STOP, _RUN, _NONE = int(Command.STOP), int(Command.RUN), int(Command.NONE)
 _F_PEER, _F_INTERNAL = int(Fault.PEER_CORRUPT), int(Fault.INTERNAL)
+_WARNINGS = Fault.warnings()
 _PC_STATE_MAX = 255             # the PC's state word: its own, not a servo state
 # The status words the shell writes into the core's telemetry (by index: a field read and
 # write of the record costs ~0.7 us a tick).
@@ -82,6 +95,8 @@ _T_BSTAT, _T_EXEC, _T_LATE, _T_PAUSE = (field_word(TELEMETRY, "status", f) for f
 # A gap shorter than this is not asked about: /proc/stat counts steal in 10 ms ticks, so a
 # shorter one cannot be told from a slow tick, and the watchdog rides through it anyway.
 _PAUSE_MIN_NS = 2 * STEAL_RESOLUTION_NS
+_T_TRUTH = field_offset(TELEMETRY, "truth_valid")       # a byte
+_copyto = np.copyto
 
 
 class ServoLoop:
@@ -94,7 +109,10 @@ class ServoLoop:
     session; ``refused_runs``: RUNs refused for their first setpoint's distance;
     ``host_pauses``, ``paused_ns``, ``longest_pause_ns``: the host pauses (see the module)
     and the emulated time they took; ``steal``: a ``StealMeter`` to use (None: one of the
-    machine's where the board is emulated and ``[hal] pause_on_steal``, else none)."""
+    machine's where the board is emulated and ``[hal] pause_on_steal``, else none);
+    ``faults_seen``: every fault bit latched in the loop's life (``fault_lines``);
+    ``sessions``, ``faulted_sessions``: the PC sessions taken over, and those in which a
+    fault (not a warning) was latched."""
 
     def __init__(self, config, board, dpram, core: ServoCore | None = None, clock=None,
                  liveness_ticks: int = 100, launcher_pid: int | None = None, steal=None):
@@ -108,10 +126,21 @@ class ServoLoop:
         self.orphan_ns = seconds_to_ns(config.supervisor.orphan_timeout_s)
         self._cmd = BoardCommand(self.core.command)    # the core writes it every tick
         self._tel_words = record_words(self.core.telemetry)
+        self._tel_bytes = self.core.telemetry.reshape(1).view(np.uint8)
         self._sp = np.zeros((), SETPOINT)
         self._dyn = np.zeros((), DYNAMICS)
-        self._sp_tick = record_words(self._sp)          # word 0: the setpoint's tick
+        self._sp_words = record_words(self._sp)
         self.limits = PeerLimits(config, self.core.m_kg, self._sp, self._dyn)
+        fifo = dpram.setpoints
+        self._take_args = (fifo.seg, fifo.geometry, fifo.counters, self._sp_words)
+        self._capacity, self._bounds = fifo.capacity, self.limits.bounds
+        at = np.zeros(_K.A_N, np.int64)
+        pc_side = dpram.segment.map.sides[Side.PC] // 8
+        at[[_K.A_PID, _K.A_STAMP, _K.A_SESSION, _K.A_COMMAND, _K.A_MAGIC, _K.A_MAGIC_VALUE,
+            _K.A_PID_MAX]] = (pc_side + PID, pc_side + HEARTBEAT_NS, pc_side + SESSION,
+                              pc_side + COMMAND, 0, MAGIC, PID_MAX)
+        self._seg, self._at, self._geo = fifo.seg, at, fifo.geometry
+        self._fifo_counters = fifo.counters
         self._peer = dpram.peer
         self._magic = dpram.segment.buf[0:8].cast("Q")
         self._trusted = True
@@ -124,6 +153,13 @@ class ServoLoop:
         self._served = 0
         self._session_stale = 0
         self.refused_runs = 0
+        # Every bit of the fault word over the loop's life (across serve() calls; the
+        # supervisor clears the word at an ARM and a reset), and the sessions that faulted.
+        self.faults_seen = 0
+        self._faults_word = 0           # the word as the last tick left it
+        self.sessions = 0               # PC sessions taken over
+        self.faulted_sessions = 0       # ... in which a fault was latched (warnings aside)
+        self._session_faulted = False
         # The launcher as it told its PID (dsp_command's --launcher-pid), read before any
         # reparenting; without one, the parent at construction (a shell's spm dsp).
         self._launcher = launcher_pid if launcher_pid is not None else os.getppid()
@@ -166,24 +202,26 @@ class ServoLoop:
         sp = dyn = None
         level = 0
         if self._trusted:
-            w = self._peer
-            pid, stamp = w[PID], w[HEARTBEAT_NS]
-            if not (0 <= pid <= PID_MAX and stamp >= 0 and self._magic[0] == MAGIC):
-                self._corrupted(self._words_problem())
+            # One compiled look at the PC's words as the last tick left them, the FIFO's
+            # level and the setpoint due (popped, checked); anything else (a new session or
+            # command, a bad word) in Python.
+            due = core.setpoints_due(self._word_in, late)
+            code = _intake(self._seg, self._at, self._geo, self._fifo_counters,
+                           self._sp_words, self._session, self._last_word, core.tick, due,
+                           self._capacity, self._bounds)
+            if code >= 0:
+                level = code & _LEVEL_MASK
+                if due:
+                    sp = self._sp if code == level else self._taken(code >> _LEVEL_BITS,
+                                                                    core.tick)
             else:
-                if w[SESSION] != self._session:
-                    self._take_session(w[SESSION])
-                word = w[COMMAND]
-                if word != self._last_word:        # a command: ask now whether its PC is alive
-                    self._new_word(word, t_ns)
-                level = dp.setpoints.level()
-                if level < 0:
-                    self._corrupted(f"FIFO head {level}: level out of 0..{dp.setpoints.capacity}")
-                    level = 0
-                else:
-                    due = core.setpoints_due(self._word_in, late)
+                level = self._words_moved(t_ns)
+                if level >= 0:
+                    if core.state != _RUNNING:      # a new command may change what is due
+                        due = core.setpoints_due(self._word_in, late)
                     if due:
                         sp = self._take_setpoint(core.tick, due)
+            if level >= 0:
                 if self._word_in != self._word and self._trusted:
                     self._hand_over(sp, fb.record)
                 if self._trusted and dp.dynamics.read_new(self._dyn) == _OK:
@@ -192,6 +230,8 @@ class ServoLoop:
                         self._corrupted(problem)
                     else:
                         dyn = self._dyn
+            else:
+                level = 0
             if not self._trusted:
                 sp = dyn = None
         core.step(fb.record, sp, dyn, self._word, self._pc_alive, t_ns - offset, late,
@@ -214,21 +254,43 @@ class ServoLoop:
         words[_T_LATE] = lateness_ns
         words[_T_PAUSE] = paused_ns
         if board.truth_valid:
-            core.true_l_m[:] = board.truth_l_m
-            core.true_pose_m_rad[:] = board.truth_pose_m_rad
-        tel["truth_valid"] = board.truth_valid
+            _copyto(core.true_l_m, board.truth_l_m)     # no view made, as a[:] = b would
+            _copyto(core.true_pose_m_rad, board.truth_pose_m_rad)
+            self._tel_bytes[_T_TRUTH] = 1
+        else:
+            self._tel_bytes[_T_TRUTH] = 0                # tel["truth_valid"]: a field view a tick
         dp.feedback.write(core.feedback)
         dp.telemetry.write(tel)
         dp.bell.ring()
         dp.beat(done_ns)
         dp.set_state(core.state)
         dp.set_faults(core.faults)
+        if core.faults != self._faults_word:
+            self._faults_changed(core.faults)
         if core.supervisor.reset_board:        # FAULT -> IDLE, or a bite in IDLE: re-arm
             core.supervisor.reset_board = False
             self._reset_board(done_ns - offset)
         self.timing.record(lateness_ns, done_ns - t_ns)
 
     # ---- the PC's words ---------------------------------------------------------------
+    def _words_moved(self, t_ns: int) -> int:
+        """The PC's words are not as the last tick left them (``peer_scan``): a bad one is
+        named and latched (-1: the PC is not read again), a new session taken over, a new
+        command word taken; the FIFO's level (0..capacity), or -1 once corrupt."""
+        w = self._peer
+        if not (0 <= w[PID] <= PID_MAX and w[HEARTBEAT_NS] >= 0 and self._magic[0] == MAGIC):
+            self._corrupted(self._words_problem())
+            return -1
+        if w[SESSION] != self._session:
+            self._take_session(w[SESSION])
+        word = w[COMMAND]
+        if word != self._last_word and self._trusted:   # a command: is its PC alive?
+            self._new_word(word, t_ns)
+        level = self.dpram.setpoints.level()
+        if level < 0:
+            self._corrupted(f"FIFO head {level}: level out of 0..{self._capacity}")
+        return level if self._trusted else -1
+
     def _words_problem(self) -> str:
         if self._magic[0] != MAGIC:
             return f"header magic {self._magic[0]:#018x}, expected {MAGIC:#018x}"
@@ -240,6 +302,8 @@ class ServoLoop:
             self._corrupted(f"pc side: session {session}, expected {self._session}.."
                             f"{(1 << 47) - 1} (sessions only grow)")
             return
+        self.sessions += 1
+        self._session_faulted = False
         self._session = session
         self._session_stale = 0
         self.dpram.take_session(session)
@@ -267,26 +331,23 @@ class ServoLoop:
         """The ``due``-th setpoint of the FIFO stamped for ``tick`` or later (those before are
         refused and counted; the ``due - 1`` before it are a gap's missed periods, dropped,
         ``ServoCore.setpoints_due``); None: not so many (EMPTY, TORN) or a corrupt one
-        (latched)."""
-        fifo, sp, stamp = self.dpram.setpoints, self._sp, self._sp_tick
-        for _ in range(fifo.capacity):
-            status = fifo.pop(sp)
-            if status is not _OK:
-                if status is _CORRUPT:
-                    self._corrupted(f"FIFO head out of 0..{fifo.capacity} ahead of its tail")
-                return None
-            if stamp[0] >= tick:
-                problem = self.limits.setpoint_problem(tick)
-                if problem:
-                    self._corrupted(problem)
-                    return None
-                due -= 1
-                if due <= 0:
-                    return sp
-                continue
-            self.stale_setpoints += 1
-            self._session_stale += 1
+        (latched). One compiled call (``_kernels.take_setpoint``: the pops and the checks)."""
+        code = _take(*self._take_args, tick, due, self._capacity, self._bounds)
+        return self._sp if code == 0 else self._taken(code, tick)
+
+    def _taken(self, code: int, tick: int):
+        """What ``take_setpoint`` said but "taken, none refused" (see _take_setpoint)."""
+        refused, outcome = code >> 8, code & 0xFF
+        if refused:
+            self.stale_setpoints += refused
+            self._session_stale += refused
             self.dpram.set_stale(self._session_stale)
+        if outcome == _TAKEN:
+            return self._sp
+        if outcome == _TAKE_CORRUPT:
+            self._corrupted(f"FIFO head out of 0..{self._capacity} ahead of its tail")
+        elif outcome > _TAKE_BAD:
+            self._corrupted(self.limits.setpoint_message(outcome - _TAKE_BAD, tick))
         return None
 
     def _hand_over(self, sp, fb) -> None:
@@ -336,8 +397,10 @@ class ServoLoop:
             sup.latch(_F_INTERNAL, STOPPING if sup.state in ACTIVE else None)
             if self.end is None:
                 self.end = "internal"
+            self._faults_changed(sup.faults)     # the raise skipped the tick's own look
             return
         self.core.fault_internal()       # no force, amplifiers off: in the board command too
+        self._faults_changed(self.core.faults)
         try:
             self.board.write(self.clock.now_ns() - self.paused_ns, self.period_ns, self._cmd)
             self.dpram.set_state(FAULT)
@@ -444,10 +507,32 @@ class ServoLoop:
             return False
         return self.pc_lost_active or launcher_gone(self._launcher)
 
+    def _faults_changed(self, word: int) -> None:
+        """The fault word moved (a tick latched or cleared bits): the bits that rose are
+        kept for the life, and a fault's marks the session as one that faulted."""
+        rising = word & ~self._faults_word
+        self._faults_word = word
+        self.faults_seen |= rising
+        if rising & ~_WARNINGS and self._session and not self._session_faulted:
+            self._session_faulted = True
+            self.faulted_sessions += 1
+
+    def fault_lines(self) -> list[str]:
+        """The faults and, apart, the warnings latched at any time of the loop's life (the
+        wording of ``spm run``'s summary; "none" when none), with the PC sessions in which a
+        fault was latched."""
+        faults, warnings = split_names(self.faults_seen | self.core.faults)
+        where = f" (in {self.faulted_sessions} of {self.sessions} PC sessions)" if (
+            faults and self.sessions) else ""
+        return [f"faults: {', '.join(faults) + where if faults else 'none'}",
+                "warnings" + (f" (latched, the servo went on): {', '.join(warnings)}"
+                              if warnings else ": none")]
+
     def summary(self) -> str:
-        """The lines ``spm dsp`` prints when it stops: the timing, the watchdog bites in IDLE
-        that were re-armed, the setpoints and RUNs refused, what was found corrupt."""
-        lines = [self.timing.summary(),
+        """The lines ``spm dsp`` prints when it stops: the faults and warnings of its life,
+        the timing, the watchdog bites in IDLE that were re-armed, the setpoints and RUNs
+        refused, what was found corrupt."""
+        lines = [*self.fault_lines(), self.timing.summary(),
                  f"board watchdog: {self.core.supervisor.idle_rearms} bites in IDLE "
                  "(re-armed, amplifiers were off)",
                  f"setpoints: {self.stale_setpoints} refused as stamped for a past tick; "

@@ -4,6 +4,8 @@ controlled stop, the overrun policy, a shell error latched instead of raised."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -73,6 +75,72 @@ def test_the_tick_adds_the_write_status_and_its_time_to_the_telemetry(loop_rig):
     assert batch[0]["status"]["exec_ns"] == 1234
 
 
+def test_the_boards_truth_goes_into_the_telemetry_only_on_the_ticks_it_is_valid(loop_rig):
+    config, board, dsp, pc = loop_rig
+    loop = ServoLoop(config, board, dsp, clock=VirtualClock())
+    read, truth = board.read, {"valid": True}
+
+    def read_with_truth(t_ns, period_ns):        # as the sim board's read does
+        fb = read(t_ns, period_ns)
+        board.truth_valid = truth["valid"]
+        board.truth_l_m[:] = np.arange(6) + 0.5
+        board.truth_pose_m_rad[:] = -np.arange(6)
+        return fb
+
+    board.read = read_with_truth
+    loop.tick(0, 0)
+    truth["valid"] = False
+    loop.tick(PERIOD_NS, 0)
+    batch = np.zeros(4, TELEMETRY)
+    assert pc.telemetry.drain(batch) == 2
+    assert list(batch["truth_valid"][:2]) == [1, 0]
+    assert np.array_equal(batch[0]["true_l_m"], np.arange(6) + 0.5)
+    assert np.array_equal(batch[0]["true_pose_m_rad"], -np.arange(6))
+
+
+def test_the_shells_tick_keeps_no_memory_running(loop_rig):
+    """RUNNING with a setpoint popped and checked a tick and a new model every third: the
+    shell's tick (the PC's words, the take, the publish) keeps nothing it allocates."""
+    import tracemalloc
+
+    from dsp_node import start_model
+    from shared.records import DYNAMICS
+
+    config, board, dsp, pc = loop_rig
+    config = _wide_ferror(config)
+    clock = VirtualClock()
+    loop = _armed(config, board, dsp, pc, clock)
+    entry = np.zeros((), SETPOINT)
+    entry["l_d_m"] = loop.core.hold_l_m
+    model = np.zeros((), DYNAMICS)
+    model["m_kg"], model["v_n"], model["g_n"] = start_model(config)
+    model["valid"] = 1
+
+    def ticks(n):
+        for k in range(n):
+            level = pc.setpoints.level()
+            entry["tick"] = loop.core.tick + level
+            pc.setpoints.push(entry)
+            if k % 3 == 0:
+                model["tick"] = loop.core.tick
+                pc.dynamics.write(model)
+            pc.beat(clock.now_ns())
+            loop.serve(1)
+
+    ticks(2)
+    pc.post_command(Command.RUN)
+    ticks(300)
+    assert loop.core.state == ServoState.RUNNING, fault_names(loop.core.faults)
+    tracemalloc.start()
+    ticks(300)                      # numpy's and the interpreter's caches fill here, once
+    first, _ = tracemalloc.get_traced_memory()
+    ticks(2000)
+    kept, _ = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert loop.core.state == ServoState.RUNNING and loop.corrupt is None
+    assert kept - first < 1024, kept - first
+
+
 def test_missed_deadlines_are_skipped_and_counted(loop_rig):
     config, board, dsp, pc = loop_rig
     missed = config.supervisor.overrun_allowance + 1
@@ -106,6 +174,73 @@ def test_an_overrun_with_the_amplifiers_on_is_latched_as_a_warning(loop_rig):
     pc.beat(clock.now_ns() + (allowance + 5) * PERIOD_NS)          # fresh after the gap
     loop.serve(5)
     assert loop.core.faults == Fault.OVERRUN and loop.core.state == ServoState.ARMED
+
+
+def _wide_ferror(config):
+    """The loopback board is a velocity-mode drive without physics: a force law does not
+    track on it and its stop trips the following error; with the limit at its widest a life
+    on it can be clean."""
+    return dataclasses.replace(config, supervisor=dataclasses.replace(
+        config.supervisor, ferror_m=1.0, min_ferror_m=1.0))
+
+
+def _summary_lines(loop: ServoLoop) -> tuple[str, str]:
+    lines = loop.summary().splitlines()
+    faults = [x for x in lines if x.startswith("faults")]
+    warnings = [x for x in lines if x.startswith("warnings")]
+    assert len(faults) == len(warnings) == 1, lines
+    return faults[0], warnings[0]
+
+
+def test_the_summary_of_a_clean_life_says_none_on_both_lines(loop_rig):
+    config, board, dsp, pc = loop_rig
+    config = _wide_ferror(config)
+    loop = _armed(config, board, dsp, pc, VirtualClock())
+    assert loop.stop()
+    assert _summary_lines(loop) == ("faults: none", "warnings: none")
+
+
+def test_the_summary_lists_a_warning_apart_from_the_faults(loop_rig):
+    config, board, dsp, pc = loop_rig
+    config = _wide_ferror(config)
+    allowance = config.supervisor.overrun_allowance
+    clock = GapClock(at=8, gap_ns=(allowance + 1) * PERIOD_NS)
+    loop = _armed(config, board, dsp, pc, clock)
+    pc.beat(clock.now_ns() + (allowance + 10) * PERIOD_NS)         # fresh after the gap
+    loop.serve(5)
+    assert loop.core.faults == Fault.OVERRUN
+    assert loop.stop()
+    assert _summary_lines(loop) == (
+        "faults: none", "warnings (latched, the servo went on): OVERRUN")
+
+
+def test_the_summary_keeps_every_fault_of_the_life_after_the_word_is_cleared(loop_rig):
+    """A fault latched in one PC session and cleared by the reset and the next ARM (the
+    word the supervisor holds forgets it) is still in the summary, with the sessions in
+    which one was latched; serve() calls in between change nothing."""
+    config, board, dsp, pc = loop_rig
+    config = _wide_ferror(config)
+    clock = VirtualClock()
+    loop = ServoLoop(config, board, dsp, clock=clock, liveness_ticks=1)
+    for session in range(3):
+        pc.open_session()
+        pc.beat(clock.now_ns())
+        loop.serve(2)
+        assert loop.sessions == session + 1
+        pc.post_command(Command.ARM)
+        loop.serve(2)
+        assert loop.core.state == ServoState.ARMED and loop.core.faults == 0
+        if session == 1:
+            pc.post_command(Command.EMERGENCY_STOP)
+            loop.serve(2)
+            assert loop.core.state == ServoState.FAULT
+        pc.beat(clock.now_ns())
+        pc.post_command(Command.STOP)                  # FAULT -> IDLE: the word reset
+        loop.serve(2)
+        assert loop.stop()
+    assert loop.core.faults == 0
+    assert _summary_lines(loop) == (
+        "faults: EMERGENCY_STOP (in 1 of 3 PC sessions)", "warnings: none")
 
 
 def test_a_watchdog_bite_in_idle_is_counted_and_the_board_rearmed(loop_rig):
