@@ -86,18 +86,16 @@ def parser() -> argparse.ArgumentParser:
 
 
 def warm_up(config, board) -> None:
-    """Compile and run every kernel and every path of the tick once, before "ready"."""
+    """Compile and run every kernel and every path of the tick once, before "ready". Of the
+    PC's kinematics and dynamics the DSP calls one entry point, its start model's (loaded by
+    ServoCore): loading the others would compile them here on a new checkout."""
     import numpy as np
 
     from dsp_node._kernels import warm
     from dsp_node._servo import ServoCore
     from hal._kernels import warm as board_warm
-    from shared.dynamics import warm_up as dyn_warm
-    from shared.kinematics import warm_up as kin_warm
     from shared.records import SETPOINT
 
-    kin_warm()
-    dyn_warm()
     warm()
     board_warm()         # loaded when the board was built; run once here like the others
     scratch = ServoCore(config)
@@ -147,8 +145,9 @@ def main(argv=None) -> int:
 
 
 def warm_kernels(argv) -> int:
-    """Load the DSP's own kernels (the servo tick's, the board's, the latency recorder's:
-    none calls a kernel of the PC's) and exit: 0 loaded, 130 interrupted, 1 launcher gone.
+    """Load the DSP's kernels (the servo tick's, the board's, the latency recorder's, and
+    the start model's M, V, G: pc_host.run._warm.DSP_KERNELS) and exit: 0 loaded, 130
+    interrupted, 1 launcher gone.
     ``argv``: ``[--launcher-pid PID]``."""
     p = argparse.ArgumentParser(prog="python -m dsp_node --warm-up")
     p.add_argument("--launcher-pid", type=int, default=None)
@@ -162,9 +161,17 @@ def warm_kernels(argv) -> int:
         # under way to return (2-3 s on a loaded machine).
         if lifeline.bind_to_launcher(args.launcher_pid, signal.SIGKILL):
             return 1
-        import dsp_node._kernels  # noqa: F401
-        import hal._kernels  # noqa: F401
         import shared._hdr_kernels  # noqa: F401
+        from dsp_node._kernels import warm
+        from hal._kernels import warm as board_warm
+        from shared.dynamics import _assemble
+        from shared.numba_cache import load
+
+        warm()                       # the calls from Python compile for their own types
+        board_warm()
+        # Last: by then the PC's cycle (compiled first beside this) has cached the kernels
+        # it shares with it (legs, inversion, wrench, inertia).
+        load(_assemble.call_mvg)
     except Interrupted:
         return 1 if stop.orphaned else EXIT_INTERRUPTED
     return 0

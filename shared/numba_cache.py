@@ -30,7 +30,9 @@ import hashlib
 import os
 import re
 from pathlib import Path
+from types import MethodType
 
+from numba import njit
 from numba.core import caching, event
 
 _ROOT = Path(__file__).resolve().parents[1]
@@ -235,6 +237,40 @@ def install() -> None:
     classes.insert(0, KernelSetLocator)
 
 
+def entry(signature, **options):
+    """Decorator of a kernel that Python calls (an entry point): ``njit(cache=True)``,
+    compiled (or loaded from numba's on-disk cache) for its one ``signature`` (a numba
+    signature with its return type) at its first call or at :func:`load`, and never for
+    another: a later call with other types is numba's TypeError ("No matching definition"),
+    never a compilation, exactly as an eager ``njit(signature)``. Unlike one, importing the
+    module compiles nothing: a process compiles only the entry points it calls (a cold
+    ``spm run``'s PC uses 4 of the 12 of the kinematics and dynamics; docs/running.md).
+    Not for a kernel that compiled code calls (it would type it for its own arguments)."""
+    def wrap(py_func):
+        dispatcher = njit(cache=True, **options)(py_func)
+        dispatcher.entry_signature = signature
+        # numba's dispatcher calls ``_compile_for_args`` when no compiled version matches
+        # the arguments and compiling is allowed, then calls what it returns with them:
+        # load the one signature, forbid any other, and dispatch again.
+        dispatcher._compile_for_args = MethodType(_compile_once, dispatcher)
+        return dispatcher
+    return wrap
+
+
+def _compile_once(dispatcher, *args, **kws):
+    load(dispatcher)
+    return dispatcher
+
+
+def load(*dispatchers) -> None:
+    """Compile (or load from the cache) each :func:`entry` for its signature now, if its
+    first call has not already (a process does it before its real-time part)."""
+    for dispatcher in dispatchers:
+        if dispatcher._can_compile:
+            dispatcher.compile(dispatcher.entry_signature)
+            dispatcher.disable_compile()
+
+
 def compiled_signatures() -> dict[str, int]:
     """``module.function -> number of compiled specialisations`` of every numba dispatcher in
     the kernel modules imported so far; a rise between two calls is a compilation."""
@@ -310,15 +346,16 @@ def _cache_dir(path: Path) -> Path | None:
     return None
 
 
-def is_cached(rel: str) -> bool:
+def is_cached(rel: str, functions: tuple[str, ...] = ()) -> bool:
     """Whether the kernels of the kernel source ``rel`` (a path of KERNEL_SOURCES) are in
     numba's on-disk cache for the present sources, read from the cache's index files as
     numba reads them (numba's version, then the source stamp this module's locator gives):
-    for every function the module defines now the newest index must be fresh. Imports no
-    kernel. The index of a function that was removed or moved to another module stays in the
-    cache folder (numba never deletes one): it is not one of the module's now and is passed
-    over, or a checkout that moved a kernel would read as never cached (a warm-up at every
-    start)."""
+    for every function the module defines now the newest index must be fresh, and each of
+    ``functions`` (entry points compiled at their first call, :func:`entry`, which a module
+    has no index of until then) must have one. Imports no kernel. The index of a function
+    that was removed or moved to another module stays in the cache folder (numba never
+    deletes one): it is not one of the module's now and is passed over, or a checkout that
+    moved a kernel would read as never cached (a warm-up at every start)."""
     import pickle
     import re
 
@@ -336,6 +373,8 @@ def is_cached(rel: str) -> bool:
             continue
         if function not in newest or index.stat().st_mtime > newest[function].stat().st_mtime:
             newest[function] = index
+    if not {f"{path.stem}.{name}" for name in functions} <= set(newest):
+        return False
     stamp = source_stamp(path)
     for index in newest.values():
         try:

@@ -115,6 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             _CompileNotice.arm(f"spm {word}" if word else "spm")
             _signals.track_compiles(_warm.kill)
             _warm.start(word)              # the DSP's kernels compile beside the PC's
+            _warm.load_pc(word)            # ... which the command will call: loaded now
             code = _main(argv)
         except KeyboardInterrupt:    # a stop signal (or Ctrl-C) outside a controlled stop
             code = _signals.EXIT_INTERRUPTED

@@ -1,10 +1,10 @@
 """``spm warm-up``: every kernel compiled into numba's on-disk cache ahead of the first run.
 
-The PC's kernels compile in this process when the command modules load (the CLI's entry
-already started the DSP's beside them: pc_host.run._warm); this waits for both, then checks
-that every kernel source reads as cached. A new checkout's first ``spm run`` does the same
-by itself; this is for an install step or a CI image. Exit 0 when all are cached, 1 if some
-are not (named).
+Every entry point of the PC's kernels compiles in this process (the CLI's entry already
+started the DSP's beside them: pc_host.run._warm); this waits for both, then checks that
+every kernel source and entry point reads as cached. A new checkout's first ``spm run``
+compiles what it calls by itself; this is for an install step or a CI image. Exit 0 when
+all are cached, 1 if some are not (named).
 """
 
 from __future__ import annotations
@@ -25,12 +25,13 @@ def add_parser(subparsers, parents) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import shared.dynamics  # noqa: F401  (loaded with the commands already: the PC's kernels)
-    import shared.kinematics  # noqa: F401
+    import shared.dynamics
     from shared.numba_cache import is_cached
 
+    shared.dynamics.warm_up()          # every entry point of the PC's (the kinematics' too)
     code = _warm.wait()
-    missing = [rel for rel in _warm.DSP_KERNELS + _warm.PC_KERNELS if not is_cached(rel)]
+    missing = [rel for rel, functions in _warm.DSP_KERNELS + _warm.PC_KERNELS
+               if not is_cached(rel, functions)]
     if missing:
         print(f"spm warm-up: not in numba's cache after the warm-up: {', '.join(missing)} "
               f"(the DSP's compile exited with code {code})", file=sys.stderr)

@@ -1,16 +1,20 @@
-"""The DSP's kernels compiled beside the PC's, on a new checkout.
+"""The kernels a command uses, compiled on both cores at once on a new checkout.
 
-numba compiles a module's kernels when it is imported (eager signatures), one after the
-other in one process: the PC's (kinematics, then the dynamics that call them) when the CLI
-loads its commands, the DSP's (the servo tick, the board, the latency recorder: none calls
-a kernel of the PC's) when the DSP process starts. ``start(command)``, called by the CLI's
-entry before anything is imported, starts ``python -m dsp_node --warm-up`` when the DSP's
-kernels are not in numba's cache (``shared.numba_cache.is_cached``) and the command will
-need them (``spm run``, ``sim``, ``dsp``, ``warm-up``): the two sets then compile on two
-cores at once. ``wait()`` (before the DSP-side kernels are loaded: the DSP started, the
-lock-step harness imported, spm dsp's exec) lets it finish; ``end()`` (the CLI's last act)
-stops one that still runs. The child knows its launcher (``--launcher-pid``: it dies with
-it) and prints nothing; if it fails, the DSP compiles its kernels itself, as before.
+numba compiles each entry point of the PC's kinematics and dynamics at its first call, for
+its one signature (``shared.numba_cache.entry``), and the DSP's kernels (the servo tick, the
+board, the latency recorder) when their modules are imported. ``start(command)``, called by
+the CLI's entry before anything is imported, starts ``python -m dsp_node --warm-up`` when
+the DSP's kernels (``DSP_KERNELS``, its start model's dynamics among them) are not in
+numba's cache (``shared.numba_cache.is_cached``) and the command will need them (``spm
+run``, ``sim``, ``dsp``, ``warm-up``); ``load_pc(command)``, right after it, loads (compiles,
+on a new checkout) the entry points the command's PC side calls (``PC_ENTRIES``) in this
+process meanwhile: the two sets then compile on two cores at once, and before the command
+creates anything (a compile ended by a stop signal leaves nothing behind:
+pc_host.cli._signals) or reaches a real-time part. ``wait()`` (before the DSP-side kernels
+are loaded: the DSP started, the lock-step harness imported, spm dsp's exec) lets the child
+finish; ``end()`` (the CLI's last act) stops one that still runs. The child knows its
+launcher (``--launcher-pid``: it dies with it) and prints nothing; if it fails, the DSP
+compiles its kernels itself, as before. Measured costs: docs/running.md.
 """
 
 from __future__ import annotations
@@ -19,10 +23,30 @@ import os
 import subprocess
 import sys
 
-DSP_KERNELS = ("dsp_node/_kernels.py", "hal/_kernels.py", "shared/_hdr_kernels.py")
-PC_KERNELS = ("shared/kinematics/kernels.py", "shared/dynamics/_kernels.py",
-              "shared/dynamics/_assemble.py", "shared/dynamics/_cycle_kernel.py")
+# The DSP process's kernels (source, entry points compiled at their first call): its own
+# modules' and its start model's (dsp_node._servo.start_model: M, V, G at the homing pose).
+DSP_KERNELS = (("dsp_node/_kernels.py", ()), ("hal/_kernels.py", ()),
+               ("shared/_hdr_kernels.py", ()), ("shared/dynamics/_assemble.py", ("call_mvg",)))
+# Every entry point of the PC's kernels (what spm warm-up loads and checks).
+PC_KERNELS = (
+    ("shared/kinematics/kernels.py", ("call_legs", "call_leg_motion", "call_leg_motion_batch",
+                                      "call_lengths_batch", "call_forward",
+                                      "call_forward_warm")),
+    ("shared/dynamics/_assemble.py", ("call_mvg", "call_forces", "call_forces_batch",
+                                      "call_mvg_batch")),
+    ("shared/dynamics/_cycle_kernel.py", ("call_cycle",)))
 COMMANDS = ("run", "sim", "dsp", "warm-up")     # the commands that load the DSP's kernels
+# What each command's PC side calls (module, entry point), loaded before it creates anything:
+# the checks (leg motion, forces), the plan (lengths), the cycle, the report's FK. The cycle
+# first: the kernels it calls (legs, inversion, wrench, inertia) are those the DSP's start
+# model calls too, which the child then finds cached. A command not listed compiles at the
+# first call (spm check, ik, dynamics: before they write anything).
+_RUN = (("shared.dynamics._cycle_kernel", "call_cycle"),
+        ("shared.kinematics.kernels", "call_leg_motion_batch"),
+        ("shared.kinematics.kernels", "call_lengths_batch"),
+        ("shared.dynamics._assemble", "call_forces_batch"),
+        ("shared.kinematics.kernels", "call_forward_warm"))
+PC_ENTRIES = {"run": _RUN, "sim": _RUN, "pc": _RUN, "soak": _RUN}
 # A compile stopped early is killed after this: numba writes its cache files beside and
 # renames them, so a killed compile leaves no half entry, and a Ctrl-C waits for no one.
 _END_TIMEOUT_S = 0.5
@@ -34,7 +58,17 @@ def needed() -> bool:
     """Whether some DSP kernel is not in numba's cache."""
     from shared.numba_cache import is_cached
 
-    return not all(is_cached(rel) for rel in DSP_KERNELS)
+    return not all(is_cached(rel, functions) for rel, functions in DSP_KERNELS)
+
+
+def load_pc(command: str | None) -> None:
+    """Load (compile, if they are not cached) the entry points ``command``'s PC side calls."""
+    import importlib
+
+    from shared.numba_cache import load
+
+    for module, name in PC_ENTRIES.get(command, ()):
+        load(getattr(importlib.import_module(module), name))
 
 
 def start(command: str | None) -> subprocess.Popen | None:

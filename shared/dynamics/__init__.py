@@ -16,8 +16,8 @@ leg-length coordinates. Derivation: docs/dynamics.md. Public face:
 - ``delay_perturbation(old, new)``: the percentages of the paper's Fig. 3;
 - ``summarise_forces``: peak and RMS force per leg against the drive's ratings
   (``ForceAccumulator`` gathers the same figures chunk by chunk);
-- ``warm_up()``: run every compiled kernel once (the import already compiled or loaded them
-  with eager signatures), for processes to call before they report ready.
+- ``warm_up()``: load and run every compiled entry point once (each compiles, or loads from
+  the cache, at its first call: ``shared.numba_cache.entry``), for ``spm warm-up`` and tests.
 
 The kernels' caches are guarded by ``shared.numba_cache`` (content of every kernel source).
 """

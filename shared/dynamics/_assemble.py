@@ -11,8 +11,8 @@ W is the wrench of _kernels.wrench_into. Every kernel reads the machine from a `
 and works in the caller's ``DynWork`` (``_tuples``), allocating nothing. ``mvg_at_state``
 starts from a leg state already in the work tuple (the PC cycle's, left by the forward
 kinematics); ``mvg_into`` computes that state from a pose first. The entry points have
-eager signatures (C-contiguous float64, see shared.kinematics.kernels): a wrong layout or
-dtype is a TypeError, never a compilation.
+one signature each, compiled at their first call (C-contiguous float64, see
+shared.kinematics.kernels): a wrong layout or dtype is a TypeError, never a compilation.
 """
 
 from __future__ import annotations
@@ -210,24 +210,24 @@ def forces_into(pose, rate, acc, model, wk, u_out):
     return True
 
 
-# -- entry points from Python: eager signatures, the plain model tuple, one work buffer -----
+# -- entry points from Python: one signature each, the plain model tuple, one work buffer --
 
 
-@njit(types.boolean(IN_VEC, IN_VEC, DYN_MODEL_TYPE, VEC, MAT, VEC, VEC), cache=True)
+@numba_cache.entry(types.boolean(IN_VEC, IN_VEC, DYN_MODEL_TYPE, VEC, MAT, VEC, VEC))
 def call_mvg(pose, rate, model, work, m_out, v_out, g_out):
     """mvg_into for Python callers (``model`` from dyn_model_args, ``work`` a dyn buffer)."""
     return mvg_into(pose, rate, dyn_model_from(model), dyn_work_from(work, DYN_NARROW_ROWS),
                     m_out, v_out, g_out)
 
 
-@njit(types.boolean(IN_VEC, IN_VEC, IN_VEC, DYN_MODEL_TYPE, VEC, VEC), cache=True)
+@numba_cache.entry(types.boolean(IN_VEC, IN_VEC, IN_VEC, DYN_MODEL_TYPE, VEC, VEC))
 def call_forces(pose, rate, acc, model, work, u_out):
     """forces_into for Python callers."""
     return forces_into(pose, rate, acc, dyn_model_from(model),
                        dyn_work_from(work, DYN_NARROW_ROWS), u_out)
 
 
-@njit(types.int64(IN_MAT, IN_MAT, IN_MAT, DYN_MODEL_TYPE, VEC, MAT), cache=True)
+@numba_cache.entry(types.int64(IN_MAT, IN_MAT, IN_MAT, DYN_MODEL_TYPE, VEC, MAT))
 def call_forces_batch(poses, rates, accs, model, work, u_out):
     """forces_into over N samples, (N,6) each; returns how many samples were singular."""
     m, wk = dyn_model_from(model), dyn_work_from(work, DYN_NARROW_ROWS)
@@ -238,7 +238,7 @@ def call_forces_batch(poses, rates, accs, model, work, u_out):
     return bad
 
 
-@njit(types.int64(IN_MAT, IN_MAT, DYN_MODEL_TYPE, VEC, MAT3, MAT, MAT), cache=True)
+@numba_cache.entry(types.int64(IN_MAT, IN_MAT, DYN_MODEL_TYPE, VEC, MAT3, MAT, MAT))
 def call_mvg_batch(poses, rates, model, work, m_out, v_out, g_out):
     """mvg_into over N samples: M (N,6,6), V, G (N,6); returns how many were singular."""
     m, wk = dyn_model_from(model), dyn_work_from(work, DYN_NARROW_ROWS)

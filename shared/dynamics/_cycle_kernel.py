@@ -102,8 +102,8 @@ def cycle_into(l_m, l_dot, tick, model, fk, wk, pose, diag, last, rec):
     return status
 
 
-@njit(types.int64(kk.IN_VEC, kk.IN_VEC, types.int64, DYN_MODEL_TYPE, kk.FK_SETTINGS_TYPE,
-                  kk.VEC, kk.VEC, RECORD_TYPE), cache=True)
+@numba_cache.entry(types.int64(kk.IN_VEC, kk.IN_VEC, types.int64, DYN_MODEL_TYPE,
+                               kk.FK_SETTINGS_TYPE, kk.VEC, kk.VEC, RECORD_TYPE))
 def call_cycle(l_m, l_dot, tick, model, fk, work, last, out):
     """cycle_into for Python callers: ``model`` from dyn_model_args, ``fk`` a plain
     FkSettings tuple, ``work`` (CYCLE_WORK_SIZE,), ``out`` a 0-d DYNAMICS array."""

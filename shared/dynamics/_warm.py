@@ -14,8 +14,8 @@ from shared.dynamics._tuples import dyn_model_args, dyn_model_of, dyn_work_buffe
 def warm_up() -> None:
     """Run each compiled entry point once on the default machine (the kinematics' too).
 
-    The eager signatures compiled or loaded the kernels at import; the run touches their
-    code and data pages, so the first cycle of a real-time loop pays for neither. Idempotent.
+    The first call compiles or loads each (``shared.numba_cache.entry``); the run touches
+    their code and data pages. For ``spm warm-up`` and tests. Idempotent.
     """
     shared.kinematics.warm_up()
     config = Config()

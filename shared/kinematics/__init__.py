@@ -4,10 +4,11 @@ Pose X = [x, y, z, alpha, beta, gamma] of O_u relative to neutral (m, rad), R = 
 Ry(beta) Rx(alpha); base frame at the centre of the base joints' plane, z up. The rotation,
 the Euler-rate map and the universal-joint frames are ``shared.geometry``'s (re-exported here).
 
-Importing the package compiles (or loads from numba's cache) every kernel with an eager
-signature; ``warm_up()`` also runs each once, for processes to call before they report
-ready. The kernels take the model tuples ``LegGeometry`` / ``FkSettings`` and a ``KinWork``
-(views of one flat work buffer); see ``_tuples`` for how they cross from Python.
+Each compiled entry point is compiled (or loaded from numba's cache) for its one signature
+at its first call (``shared.numba_cache.entry``); ``warm_up()`` loads and runs every one, for
+``spm warm-up`` and the tests (a real-time process loads only the ones it calls:
+pc_host.run._warm). The kernels take the model tuples ``LegGeometry`` / ``FkSettings`` and
+a ``KinWork`` (views of one flat work buffer); see ``_tuples`` for how they cross from Python.
 """
 
 from shared.geometry import euler_rate_matrix, rotation_matrix, universal_joint_frames

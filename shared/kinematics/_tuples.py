@@ -12,7 +12,7 @@ about 0.5 us more than a plain tuple): a model as the plain tuple of its fields
 shapes below (``*_SHAPES``, in field order, the one place they are stated). The compiled
 entry points rebuild the named tuples from these at no cost. The builders below are the
 only way the tuples are made: their array flags (C-contiguous float64, the model's
-read-only) are part of the entry points' eager numba signatures (``*_TYPE``).
+read-only) are part of the entry points' numba signatures (``*_TYPE``).
 """
 
 from __future__ import annotations

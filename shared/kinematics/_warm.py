@@ -17,8 +17,9 @@ from shared.kinematics._tuples import (
 def warm_up() -> None:
     """Run each compiled entry point once on the default geometry (well under 1 ms cached).
 
-    The eager signatures compiled or loaded them at import; the run also touches their code
-    and data pages, so the first cycle of a real-time loop pays for neither. Idempotent.
+    The first call compiles or loads each (``shared.numba_cache.entry``); the run also
+    touches their code and data pages. For ``spm warm-up`` and tests: a real-time process
+    loads only the entry points it calls (pc_host.run._warm). Idempotent.
     """
     geo = tuple(leg_geometry_of(Geometry()))
     fk = tuple(fk_settings_of(KinematicsSettings()))

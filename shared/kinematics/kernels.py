@@ -12,12 +12,14 @@ Every kernel writes its results into caller-owned arrays and allocates nothing: 
 the machine from a model tuple (``LegGeometry``, ``FkSettings``) and works in a ``KinWork``
 (see ``_tuples``). They are plain functions of their arguments (no state, no clock).
 
-The entry points that Python calls (``call_*``, ``rotation_into``, ``euler_rate_into``) have
-eager signatures: C-contiguous float64 arrays (inputs may be read-only), a model as the plain
-tuple of its fields, a work tuple as its one flat buffer (see ``_tuples`` for why; they
-rebuild the named tuples, and the kernels taking tuples are inlined). They are compiled (or
-loaded from the cache) at import and cannot compile again: a non-contiguous or float32
-array is a TypeError, never a compilation on the 1 ms path. The module is public so that
+The entry points that Python calls (``call_*``) have one signature each: C-contiguous float64
+arrays (inputs may be read-only), a model as the plain tuple of its fields, a work tuple as
+its one flat buffer (see ``_tuples`` for why; they rebuild the named tuples, and the kernels
+taking tuples are inlined). Each is compiled (or loaded from the cache) at its first call or
+``numba_cache.load``, not at import (``numba_cache.entry``: a process compiles only what it
+calls), and cannot compile again: a non-contiguous or float32 array is a TypeError, never a
+compilation on the 1 ms path. ``rotation_into`` and ``euler_rate_into``, which compiled
+code calls too, have eager signatures. The module is public so that
 other compiled code (the dynamics, the PC cycle) can call them from inside numba; Python
 callers use ``Kinematics`` and ``ForwardKinematics`` instead.
 """
@@ -293,22 +295,24 @@ def forward_warm_into(la, last, geo, fk, wk, pose, diag):
     return status
 
 
-# -- entry points from Python: eager signatures, plain model tuples, one work buffer --------
+# -- entry points from Python: one signature each, plain model tuples, one work buffer -----
 
 
-@njit(types.void(IN_VEC, LEG_GEOMETRY_TYPE, MAT, MAT, MAT, VEC), cache=True)
+@numba_cache.entry(types.void(IN_VEC, LEG_GEOMETRY_TYPE, MAT, MAT, MAT, VEC))
 def call_legs(pose, geo, rot, r, n, lengths):
     """legs_into for Python callers (``geo`` a plain LegGeometry tuple)."""
     legs_into(pose, LegGeometry(*geo), rot, r, n, lengths)
 
 
-@njit(types.void(IN_VEC, IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, VEC, VEC, VEC, VEC), cache=True)
+@numba_cache.entry(types.void(IN_VEC, IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, VEC, VEC, VEC,
+                               VEC))
 def call_leg_motion(pose, rate, acc, geo, work, l, ld, ldd):
     """leg_motion_into; J and J_dot are left in the work buffer's ``jac``, ``jdot``."""
     leg_motion_into(pose, rate, acc, LegGeometry(*geo), kin_work_from(work), l, ld, ldd)
 
 
-@njit(types.void(IN_MAT, IN_MAT, IN_MAT, LEG_GEOMETRY_TYPE, VEC, MAT, MAT, MAT), cache=True)
+@numba_cache.entry(types.void(IN_MAT, IN_MAT, IN_MAT, LEG_GEOMETRY_TYPE, VEC, MAT, MAT,
+                               MAT))
 def call_leg_motion_batch(poses, rates, accs, geo, work, l, ld, ldd):
     """leg_motion_into over N samples: poses, rates, accs (N,6) -> l, ld, ldd (N,6)."""
     g, wk = LegGeometry(*geo), kin_work_from(work)
@@ -316,7 +320,7 @@ def call_leg_motion_batch(poses, rates, accs, geo, work, l, ld, ldd):
         leg_motion_into(poses[s], rates[s], accs[s], g, wk, l[s], ld[s], ldd[s])
 
 
-@njit(types.void(IN_MAT, LEG_GEOMETRY_TYPE, VEC, MAT), cache=True)
+@numba_cache.entry(types.void(IN_MAT, LEG_GEOMETRY_TYPE, VEC, MAT))
 def call_lengths_batch(poses, geo, work, out):
     """Leg lengths (N,6) of poses (N,6)."""
     g, wk = LegGeometry(*geo), kin_work_from(work)
@@ -324,8 +328,8 @@ def call_lengths_batch(poses, geo, work, out):
         legs_into(poses[s], g, wk.rot, wk.r, wk.n, out[s])
 
 
-@njit(types.int64(IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, VEC, VEC, VEC),
-      cache=True)
+@numba_cache.entry(types.int64(IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, VEC, VEC,
+                                VEC))
 def call_forward(la, guess, geo, fk, work, pose, diag):
     """forward_into for Python callers; INVALID_INPUT if the work buffer is not its size."""
     if work.shape[0] != KIN_WORK_SIZE:
@@ -334,7 +338,8 @@ def call_forward(la, guess, geo, fk, work, pose, diag):
                         pose, diag)
 
 
-@njit(types.int64(IN_VEC, VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, VEC, VEC, VEC), cache=True)
+@numba_cache.entry(types.int64(IN_VEC, VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, VEC, VEC,
+                                VEC))
 def call_forward_warm(la, last, geo, fk, work, pose, diag):
     """forward_warm_into for Python callers (the ForwardKinematics hot path)."""
     if work.shape[0] != KIN_WORK_SIZE:

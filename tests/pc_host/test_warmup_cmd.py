@@ -18,7 +18,8 @@ def test_warm_up_exits_0_when_every_kernel_is_cached(capsys):
 def test_warm_up_exits_1_naming_a_kernel_still_not_cached(monkeypatch, capsys):
     real = shared.numba_cache.is_cached
     monkeypatch.setattr(shared.numba_cache, "is_cached",
-                        lambda rel: rel != "hal/_kernels.py" and real(rel))
+                        lambda rel, functions=(): rel != "hal/_kernels.py"
+                        and real(rel, functions))
     monkeypatch.setattr(_warm, "start", lambda command: None)   # no compile to start
     assert main(["warm-up"]) == 1
     err = capsys.readouterr().err

@@ -23,9 +23,15 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _has_cached_kernels(path: Path) -> bool:
-    """Whether ``path`` calls anything with ``cache=True`` (njit's, in code, not in prose)."""
-    return any(isinstance(node, ast.keyword) and node.arg == "cache"
-               and isinstance(node.value, ast.Constant) and node.value.value is True
+    """Whether ``path`` calls anything with ``cache=True`` (njit's, in code, not in prose)
+    or defines an entry point (``numba_cache.entry``, cached); the guard that defines that
+    decorator is none."""
+    if path == REPO / "shared" / "numba_cache.py":
+        return False
+    return any((isinstance(node, ast.keyword) and node.arg == "cache"
+                and isinstance(node.value, ast.Constant) and node.value.value is True)
+               or (isinstance(node, ast.Attribute) and node.attr == "entry"
+                   and isinstance(node.value, ast.Name) and node.value.id == "numba_cache")
                for node in ast.walk(ast.parse(path.read_text())))
 
 
@@ -281,3 +287,56 @@ def test_is_cached_and_the_first_compile_follow_the_key_of_the_module(tmp_path):
     assert probe() == ["True", "False", "True"]          # loaded, nothing compiled
     _edit(tmp_path / "hal" / "_watchdog.py", "\n_EDITED = 1\n")   # a source it imports
     assert probe() == ["False", "True", "True"]
+
+
+def test_an_entry_point_compiles_at_its_first_call_for_its_one_signature_only():
+    from numba import types
+
+    @numba_cache.entry(types.float64(types.Array(types.float64, 1, "C", readonly=True)))
+    def total(a):
+        return a.sum()
+
+    assert total.signatures == []                          # nothing at the definition
+    assert total(np.arange(3.0)) == 3.0                     # a writable array: converted
+    assert total.signatures == [(types.Array(types.float64, 1, "C", readonly=True),)]
+    with pytest.raises(TypeError, match="No matching definition"):
+        total(np.arange(3, dtype=np.float32))               # never a second compilation
+    with pytest.raises(TypeError, match="No matching definition"):
+        total(np.zeros((3, 2))[:, 0])                       # nor for another layout
+    numba_cache.load(total)                                 # loaded already: nothing more
+    assert len(total.signatures) == 1
+
+
+def test_a_first_call_of_the_wrong_types_compiles_the_signature_and_is_refused():
+    from numba import types
+
+    @numba_cache.entry(types.int64(types.int64))
+    def twice(x):
+        return 2 * x
+
+    with pytest.raises(TypeError, match="No matching definition"):
+        twice(np.zeros(2))
+    assert twice.signatures == [(types.int64,)] and twice(4) == 8
+
+
+_ENTRIES_PROBE = """
+import shared.dynamics, shared.kinematics
+from shared.numba_cache import compiled_signatures
+print(sorted(k for k, n in compiled_signatures().items() if ".call_" in k and n))
+"""
+
+
+def test_importing_the_kinematics_and_dynamics_compiles_no_entry_point():
+    done = subprocess.run([sys.executable, "-c", _ENTRIES_PROBE], cwd=REPO,
+                          capture_output=True, text=True, timeout=100)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
+
+
+def test_an_entry_point_never_compiled_reads_as_not_cached():
+    import shared.dynamics
+
+    shared.dynamics.warm_up()
+    rel = "shared/dynamics/_assemble.py"
+    assert numba_cache.is_cached(rel, ("call_mvg", "call_forces_batch"))
+    assert not numba_cache.is_cached(rel, ("call_mvg", "no_such_entry"))
