@@ -145,12 +145,14 @@ def main(argv=None) -> int:
 
 
 def warm_kernels(argv) -> int:
-    """Load the DSP's kernels (the servo tick's, the board's, the latency recorder's, and
-    the start model's M, V, G: pc_host.run._warm.DSP_KERNELS) and exit: 0 loaded, 130
+    """Load the DSP's own kernels (the servo tick's, the board's, the latency recorder's:
+    pc_host.run._warm.DSP_KERNELS), then the entry points ``--load`` names (MODULE:NAME, the
+    launcher's share of the PC's that this compiles beside it) and exit: 0 loaded, 130
     interrupted, 1 launcher gone.
-    ``argv``: ``[--launcher-pid PID]``."""
+    ``argv``: ``[--launcher-pid PID] [--load MODULE:NAME ...]``."""
     p = argparse.ArgumentParser(prog="python -m dsp_node --warm-up")
     p.add_argument("--launcher-pid", type=int, default=None)
+    p.add_argument("--load", nargs="*", default=[], metavar="MODULE:NAME")
     args = p.parse_args(argv)
     stop = _Stop(args.launcher_pid)
     for sig in STOP_SIGNALS:
@@ -161,17 +163,20 @@ def warm_kernels(argv) -> int:
         # under way to return (2-3 s on a loaded machine).
         if lifeline.bind_to_launcher(args.launcher_pid, signal.SIGKILL):
             return 1
+        import importlib
+
         import shared._hdr_kernels  # noqa: F401
         from dsp_node._kernels import warm
         from hal._kernels import warm as board_warm
-        from shared.dynamics import _assemble
         from shared.numba_cache import load
 
         warm()                       # the calls from Python compile for their own types
         board_warm()
-        # Last: by then the PC's cycle (compiled first beside this) has cached the kernels
-        # it shares with it (legs, inversion, wrench, inertia).
-        load(_assemble.call_mvg)
+        # Last: by then the launcher's own share (its cycle first) has cached the kernels
+        # these call too (legs, inversion, wrench).
+        for entry in args.load:
+            module, name = entry.split(":")
+            load(getattr(importlib.import_module(module), name))
     except Interrupted:
         return 1 if stop.orphaned else EXIT_INTERRUPTED
     return 0

@@ -61,10 +61,18 @@ _FOLLOW, _RETARGET, _KEEP = K.FOLLOW, K.RETARGET, K.KEEP
 
 def start_model(config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """M, V, G of the nominal machine at rest at the homing pose (the law's model until the
-    PC's first arrives)."""
-    from shared.dynamics import DynamicsModel
+    PC's first arrives). By the PC's own cycle (forward kinematics of the pose's leg lengths,
+    warm-started at the pose, where it converges at once; then M, V, G at it): the compiled
+    dynamics a run has already, not a second kernel (M, V, G of a pose) for a new checkout to
+    compile on the DSP's side (pc_host.run._warm; 5.6 s of CPU, docs/running.md)."""
+    from shared.dynamics import PcCycle
+    from shared.geometry import leg_lengths
 
-    return DynamicsModel(config.machine).mvg(config.hal.homing.reference_pose, np.zeros(6))
+    pose = np.asarray(config.hal.homing.reference_pose, dtype=float)
+    cycle = PcCycle(config.machine, config.kinematics, pose)
+    rec = cycle.new_record()
+    cycle.step_into(leg_lengths(config.geometry, pose), np.zeros(6), rec, 0)
+    return rec["m_kg"].copy(), rec["v_n"].copy(), rec["g_n"].copy()
 
 
 class ServoCore:

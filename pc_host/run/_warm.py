@@ -23,10 +23,10 @@ import os
 import subprocess
 import sys
 
-# The DSP process's kernels (source, entry points compiled at their first call): its own
-# modules' and its start model's (dsp_node._servo.start_model: M, V, G at the homing pose).
+# The DSP process's own kernels (source, entry points compiled at their first call); its
+# start model is the PC's cycle (dsp_node._servo.start_model), which the PC compiles.
 DSP_KERNELS = (("dsp_node/_kernels.py", ()), ("hal/_kernels.py", ()),
-               ("shared/_hdr_kernels.py", ()), ("shared/dynamics/_assemble.py", ("call_mvg",)))
+               ("shared/_hdr_kernels.py", ()))
 # Every entry point of the PC's kernels (what spm warm-up loads and checks).
 PC_KERNELS = (
     ("shared/kinematics/kernels.py", ("call_legs", "call_leg_motion", "call_leg_motion_batch",
@@ -37,16 +37,21 @@ PC_KERNELS = (
     ("shared/dynamics/_cycle_kernel.py", ("call_cycle",)))
 COMMANDS = ("run", "sim", "dsp", "warm-up")     # the commands that load the DSP's kernels
 # What each command's PC side calls (module, entry point), loaded before it creates anything:
-# the checks (leg motion, forces), the plan (lengths), the cycle, the report's FK. The cycle
-# first: the kernels it calls (legs, inversion, wrench, inertia) are those the DSP's start
-# model calls too, which the child then finds cached. A command not listed compiles at the
-# first call (spm check, ik, dynamics: before they write anything).
-_RUN = (("shared.dynamics._cycle_kernel", "call_cycle"),
-        ("shared.kinematics.kernels", "call_leg_motion_batch"),
-        ("shared.kinematics.kernels", "call_lengths_batch"),
-        ("shared.dynamics._assemble", "call_forces_batch"),
-        ("shared.kinematics.kernels", "call_forward_warm"))
+# the cycle (the DSP's start model too), the checks (leg motion, forces), the plan (lengths),
+# the report's FK. A command not listed compiles at the first call (spm check, ik,
+# dynamics: before they write anything).
+_CYCLE = ("shared.dynamics._cycle_kernel", "call_cycle")
+_FORCES = ("shared.dynamics._assemble", "call_forces_batch")
+_REPORT_FK = ("shared.kinematics.kernels", "call_forward_warm")
+_RUN = (_CYCLE, ("shared.kinematics.kernels", "call_leg_motion_batch"),
+        ("shared.kinematics.kernels", "call_lengths_batch"), _FORCES, _REPORT_FK)
 PC_ENTRIES = {"run": _RUN, "sim": _RUN, "pc": _RUN, "soak": _RUN}
+# Of those, what the child compiles after the DSP's own kernels, so that the two cores end
+# together (measured CPU: the PC's part 15 s, the DSP's kernels 11 s, these 6 s); the PC
+# loads them from the cache once the child is done. ``spm dsp`` has no PC to compile the
+# start model's cycle: the child does.
+CHILD_ENTRIES = {"run": (_FORCES, _REPORT_FK), "sim": (_FORCES, _REPORT_FK),
+                 "dsp": (_CYCLE,)}
 # A compile stopped early is killed after this: numba writes its cache files beside and
 # renames them, so a killed compile leaves no half entry, and a Ctrl-C waits for no one.
 _END_TIMEOUT_S = 0.5
@@ -62,13 +67,23 @@ def needed() -> bool:
 
 
 def load_pc(command: str | None) -> None:
-    """Load (compile, if they are not cached) the entry points ``command``'s PC side calls."""
+    """Load (compile, if they are not cached) the entry points ``command``'s PC side calls:
+    its own share, then, once the child that compiles the rest has ended, the rest (from the
+    cache; compiled here if the child failed)."""
     import importlib
 
     from shared.numba_cache import load
 
-    for module, name in PC_ENTRIES.get(command, ()):
-        load(getattr(importlib.import_module(module), name))
+    def load_all(chosen) -> None:
+        for module, name in chosen:
+            load(getattr(importlib.import_module(module), name))
+
+    entries = PC_ENTRIES.get(command, ())
+    theirs = [e for e in CHILD_ENTRIES.get(command, ()) if e in entries] if _child else []
+    load_all([e for e in entries if e not in theirs])
+    if theirs:
+        wait()
+        load_all(theirs)
 
 
 def start(command: str | None) -> subprocess.Popen | None:
@@ -76,8 +91,10 @@ def start(command: str | None) -> subprocess.Popen | None:
     global _child
     if command not in COMMANDS or _child is not None or not needed():
         return _child
+    loads = [f"{module}:{name}" for module, name in CHILD_ENTRIES.get(command, ())]
     _child = subprocess.Popen(
-        [sys.executable, "-m", "dsp_node", "--warm-up", "--launcher-pid", str(os.getpid())],
+        [sys.executable, "-m", "dsp_node", "--warm-up", "--launcher-pid", str(os.getpid()),
+         *(["--load", *loads] if loads else [])],
         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return _child
 

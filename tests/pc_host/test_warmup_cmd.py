@@ -36,7 +36,8 @@ def test_the_dsp_compile_starts_only_for_commands_that_load_its_kernels(monkeypa
     try:
         _warm.start("run")
         assert len(started) == 1 and started[0][1:4] == ["-m", "dsp_node", "--warm-up"]
-        assert started[0][-2:] == ["--launcher-pid", str(os.getpid())]
+        at = started[0].index("--launcher-pid")
+        assert started[0][at + 1] == str(os.getpid())
     finally:
         _warm._child = None
 

@@ -41,9 +41,7 @@ def test_a_run_loads_no_entry_point_of_the_pc_after_its_table(tmp_path):
     assert code == 0, done.stdout + done.stderr
     listed = {f"{module}.{name}" for module, name in _warm.PC_ENTRIES["sim"]}
     assert before == sorted(listed)
-    # After it only the DSP's start model (in-process in a lock-step run; spm run's DSP
-    # loads it in its own process, compiled by the warm-up child: DSP_KERNELS).
-    assert after in ([], ["shared.dynamics._assemble.call_mvg"])
+    assert after == []      # the DSP's start model too is the cycle (in-process here)
 
 
 def test_the_table_names_entry_points_that_exist_and_the_warm_up_checks_them():
@@ -55,4 +53,44 @@ def test_the_table_names_entry_points_that_exist_and_the_warm_up_checks_them():
         assert set(entries) <= every
     for module, name in every:
         assert hasattr(importlib.import_module(module), name), (module, name)
-    assert ("shared/dynamics/_assemble.py", ("call_mvg",)) in _warm.DSP_KERNELS
+    for command, entries in _warm.CHILD_ENTRIES.items():
+        assert command in _warm.COMMANDS and set(entries) <= every
+
+
+def test_the_child_is_told_its_share_and_the_pc_loads_it_after_the_child(monkeypatch):
+    calls = []
+
+    class Child:
+        def wait(self, timeout_s):
+            calls.append("wait")
+            return 0
+
+        def poll(self):
+            return 0
+
+    monkeypatch.setattr(_warm, "needed", lambda: True)
+    monkeypatch.setattr(_warm.subprocess, "Popen", lambda argv, **kw: calls.append(argv)
+                        or Child())
+    monkeypatch.setattr("shared.numba_cache.load", lambda d: calls.append(d.__name__))
+    try:
+        _warm.start("run")
+        _warm.load_pc("run")
+    finally:
+        _warm._child = None
+    argv = calls[0]
+    shares = [f"{m}:{n}" for m, n in _warm.CHILD_ENTRIES["run"]]
+    assert argv[argv.index("--load") + 1:] == shares
+    names = [n for _, n in _warm.PC_ENTRIES["run"]]
+    theirs = [n for _, n in _warm.CHILD_ENTRIES["run"]]
+    assert calls[1:] == [n for n in names if n not in theirs] + ["wait"] + theirs
+
+
+def test_with_no_child_the_pc_loads_its_whole_table_itself(monkeypatch):
+    loaded = []
+    monkeypatch.setattr("shared.numba_cache.load", lambda d: loaded.append(d.__name__))
+    assert _warm._child is None
+    _warm.load_pc("run")
+    assert loaded == [n for _, n in _warm.PC_ENTRIES["run"]]
+    loaded.clear()
+    _warm.load_pc("check")
+    assert loaded == []
