@@ -115,7 +115,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             _CompileNotice.arm(f"spm {word}" if word else "spm")
             _signals.track_compiles(_warm.kill)
             _warm.start(word)              # the DSP's kernels compile beside the PC's
-            _warm.load_pc(word)            # ... which the command will call: loaded now
+            try:
+                _warm.load_pc(word)        # ... which the command will call: loaded now
+            except KeyboardInterrupt:
+                # Nothing of the command exists yet: end now, as a compile ended by the
+                # signal thread does, not through the interpreter's finalization (its
+                # garbage collection after numba's compile took 1-1.5 s, loaded machine).
+                _warm.kill()
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(_signals.EXIT_INTERRUPTED)
             code = _main(argv)
         except KeyboardInterrupt:    # a stop signal (or Ctrl-C) outside a controlled stop
             code = _signals.EXIT_INTERRUPTED
