@@ -7,7 +7,8 @@ TRAJ: ticks ..." line (its first tick), the exit after SIGINT and what was left
 (processes of the run, /dev/shm entries of its instance). Target (issue 17): first tick
 <= 30 s on a cold checkout. ``--interrupt-s S``: SIGINT S seconds after the start instead
 (Ctrl-C during the cold start: exit within 2 s, nothing left). The machine's load average
-is printed beside: the compile is CPU-bound, a loaded machine stretches it.
+is printed beside: the compile is CPU-bound, a loaded machine stretches it; the CPU seconds
+of every process of the start up to the first tick are the figure to compare.
 
     .venv/bin/python scripts/bench_cold_start.py [--interrupt-s S] [--keep DIR]
 """
@@ -49,6 +50,22 @@ def descendants(pid: int) -> list[int]:
         return []
 
 
+def tree_cpu_s(pid: int) -> float:
+    """CPU seconds (user + system) of ``pid``, its live descendants and the children they
+    reaped (the warm-up compile, ended by the first tick): the compile's cost, which a
+    loaded machine does not stretch as it stretches the wall time."""
+    import psutil
+
+    total = 0.0
+    for q in [pid, *descendants(pid)]:
+        try:
+            t = psutil.Process(q).cpu_times()
+        except psutil.Error:
+            continue
+        total += t.user + t.system + t.children_user + t.children_system
+    return total
+
+
 def alive(pid: int) -> bool:
     """Whether ``pid`` runs (a zombie does not)."""
     import psutil
@@ -82,6 +99,7 @@ def main() -> int:
                              stderr=subprocess.STDOUT, text=True)
         marks: dict[str, float] = {}
         seen: set[int] = set()
+        cpu_first_tick = None
 
         def watch() -> None:          # the run's processes, to check none is left
             while p.poll() is None:
@@ -106,6 +124,8 @@ def main() -> int:
                                    ("running ", "first tick (the run starts)")):
                     if word in line and mark not in marks:
                         marks[mark] = t
+                        if word == "running ":
+                            cpu_first_tick = tree_cpu_s(p.pid)
                         if word == "running " and args.interrupt_s is None:
                             marks["SIGINT sent"] = t
                             p.send_signal(signal.SIGINT)
@@ -125,8 +145,11 @@ def main() -> int:
         if "SIGINT sent" in marks:
             print(f"  {'exit after the SIGINT':<28} {marks['exit'] - marks['SIGINT sent']:7.2f} s")
         cpu = resource.getrusage(resource.RUSAGE_CHILDREN)      # the run's tree, reaped
+        if cpu_first_tick is not None:
+            print(f"  CPU up to the first tick    {cpu_first_tick:7.2f} s (user + system of "
+                  "every process of the start: the compile's cost, which load stretches less)")
         print(f"  CPU of the run's processes  {cpu.ru_utime + cpu.ru_stime:7.2f} s "
-              "(user + system: what a loaded machine stretches)")
+              "(user + system, the stop and report included)")
         print(f"  exit code {code}; processes left {left}; /dev/shm left {shm}")
         return 0 if not left and not shm else 1
     finally:
