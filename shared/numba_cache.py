@@ -244,7 +244,7 @@ def entry(signature, **options):
     another: a later call with other types is numba's TypeError ("No matching definition"),
     never a compilation, exactly as an eager ``njit(signature)``. Unlike one, importing the
     module compiles nothing: a process compiles only the entry points it calls (a cold
-    ``spm run``'s PC uses 4 of the 12 of the kinematics and dynamics; docs/running.md).
+    ``spm run`` uses 5 of the 11 of the kinematics and dynamics; docs/running.md).
     Not for a kernel that compiled code calls (it would type it for its own arguments)."""
     def wrap(py_func):
         dispatcher = njit(cache=True, **options)(py_func)
