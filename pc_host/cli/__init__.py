@@ -88,8 +88,8 @@ class _CompileNotice:
     def _compiling(cls) -> None:
         if cls.command is not None and not cls.said and not cls.quiet:
             cls.said = True
-            print(f"{cls.command}: compiling kernels (once per checkout, about 45 s of CPU "
-                  "over two cores; spm warm-up does it ahead)", file=sys.stderr, flush=True)
+            print(f"{cls.command}: compiling kernels (once per checkout, about 25 s on two "
+                  "idle cores; spm warm-up does it ahead)", file=sys.stderr, flush=True)
 
 
 def _misplaced(argv: Sequence[str], commands: Sequence[str]) -> str | None:
