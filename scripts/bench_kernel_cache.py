@@ -1,9 +1,10 @@
 """Benchmark of the kernel cache's key: what an edit of one module recompiles, and how long.
 
 In a copy of the packages (``--tree``, default this checkout) with its own
-``NUMBA_CACHE_DIR``, a fresh process imports every module of ``KERNEL_SOURCES`` (every kernel
-loads, or compiles at import: eager signatures) and reports the seconds and the kernels
-compiled, by module (numba's "numba:compile" events). It does so cold, warm, then after each
+``NUMBA_CACHE_DIR``, a fresh process imports every module of ``KERNEL_SOURCES`` and loads
+every entry point (every kernel loads, or compiles: eager signatures at import, entry points
+at ``numba_cache.load``) and reports the seconds and the kernels compiled, by module
+(numba's "numba:compile" events). It does so cold, warm, then after each
 edit in turn (cumulative, each on the cache the previous run left):
 
     doc:PATH   a word added to PATH's module docstring (no line moves)
@@ -42,9 +43,13 @@ class Count(event.Listener):
     def on_end(self, ev):
         pass
 event.register("numba:compile", Count())
-from shared.numba_cache import KERNEL_SOURCES
+from numba.core.dispatcher import Dispatcher
+from shared.numba_cache import KERNEL_SOURCES, load
 for rel in KERNEL_SOURCES:
-    importlib.import_module(rel[:-3].replace("/", "."))
+    module = importlib.import_module(rel[:-3].replace("/", "."))
+    # Entry points compile at their first call, not at import: load each here.
+    load(*(d for d in vars(module).values()
+           if isinstance(d, Dispatcher) and hasattr(d, "entry_signature")))
 print(json.dumps({"s": time.perf_counter() - t0, "compiled": compiled}))
 """
 
