@@ -47,11 +47,11 @@ _RUN = (_CYCLE, ("shared.kinematics.kernels", "call_leg_motion_batch"),
         ("shared.kinematics.kernels", "call_lengths_batch"), _FORCES, _REPORT_FK)
 PC_ENTRIES = {"run": _RUN, "sim": _RUN, "pc": _RUN, "soak": _RUN}
 # Of those, what the child compiles after the DSP's own kernels, so that the two cores end
-# together (measured CPU: the PC's part 15 s, the DSP's kernels 11 s, these 6 s); the PC
-# loads them from the cache once the child is done. ``spm dsp`` has no PC to compile the
-# start model's cycle: the child does.
-CHILD_ENTRIES = {"run": (_FORCES, _REPORT_FK), "sim": (_FORCES, _REPORT_FK),
-                 "dsp": (_CYCLE,)}
+# together (measured at load 2, numba's compile events: the PC's share ended 21.3 s after
+# the start, the child 25.1 s with the report's FK too, 1.7 s of it: that one is the PC's
+# now); the PC loads them from the cache once the child is done. ``spm dsp`` has no PC to
+# compile the start model's cycle: the child does.
+CHILD_ENTRIES = {"run": (_FORCES,), "sim": (_FORCES,), "dsp": (_CYCLE,)}
 # A compile stopped early is killed after this: numba writes its cache files beside and
 # renames them, so a killed compile leaves no half entry, and a Ctrl-C waits for no one.
 _END_TIMEOUT_S = 0.5
