@@ -86,18 +86,16 @@ def parser() -> argparse.ArgumentParser:
 
 
 def warm_up(config, board) -> None:
-    """Compile and run every kernel and every path of the tick once, before "ready"."""
+    """Compile and run every kernel and every path of the tick once, before "ready". Of the
+    PC's kinematics and dynamics the DSP calls one entry point, its start model's (loaded by
+    ServoCore): loading the others would compile them here on a new checkout."""
     import numpy as np
 
     from dsp_node._kernels import warm
     from dsp_node._servo import ServoCore
     from hal._kernels import warm as board_warm
-    from shared.dynamics import warm_up as dyn_warm
-    from shared.kinematics import warm_up as kin_warm
     from shared.records import SETPOINT
 
-    kin_warm()
-    dyn_warm()
     warm()
     board_warm()         # loaded when the board was built; run once here like the others
     scratch = ServoCore(config)
@@ -151,10 +149,13 @@ def main(argv=None) -> int:
 
 def warm_kernels(argv) -> int:
     """Load the DSP's own kernels (the servo tick's, the board's, the latency recorder's:
-    none calls a kernel of the PC's) and exit: 0 loaded, 130 interrupted, 1 launcher gone.
-    ``argv``: ``[--launcher-pid PID]``."""
+    pc_host.run._warm.DSP_KERNELS), then the entry points ``--load`` names (MODULE:NAME, the
+    launcher's share of the PC's that this compiles beside it) and exit: 0 loaded, 130
+    interrupted, 1 launcher gone.
+    ``argv``: ``[--launcher-pid PID] [--load MODULE:NAME ...]``."""
     p = argparse.ArgumentParser(prog="python -m dsp_node --warm-up")
     p.add_argument("--launcher-pid", type=int, default=None)
+    p.add_argument("--load", nargs="*", default=[], metavar="MODULE:NAME")
     args = p.parse_args(argv)
     stop = _Stop(args.launcher_pid)
     for sig in STOP_SIGNALS:
@@ -165,9 +166,20 @@ def warm_kernels(argv) -> int:
         # under way to return (2-3 s on a loaded machine).
         if lifeline.bind_to_launcher(args.launcher_pid, signal.SIGKILL):
             return 1
-        import dsp_node._kernels  # noqa: F401
-        import hal._kernels  # noqa: F401
+        import importlib
+
         import shared._hdr_kernels  # noqa: F401
+        from dsp_node._kernels import warm
+        from hal._kernels import warm as board_warm
+        from shared.numba_cache import load
+
+        warm()                       # the calls from Python compile for their own types
+        board_warm()
+        # Last: by then the launcher's own share (its cycle first) has cached the kernels
+        # these call too (legs, inversion, wrench).
+        for entry in args.load:
+            module, name = entry.split(":")
+            load(getattr(importlib.import_module(module), name))
     except Interrupted:
         return 1 if stop.orphaned else EXIT_INTERRUPTED
     return 0
