@@ -35,8 +35,9 @@ def test_spm_sim_checks_the_trajectory_once_and_the_run_plan_once(tmp_path, monk
 
 def test_a_config_the_harness_refuses_leaves_no_run_folder(tmp_path):
     folder = tmp_path / "sim"
-    config = load_config(None, ["lockstep.model_delay_ticks=101"])
+    beyond = round(load_config().supervisor.model_max_age_s * 1000) + 1   # ticks of 1 ms
+    config = load_config(None, [f"lockstep.model_delay_ticks={beyond}"])
     with pytest.raises(ConfigError) as info:
         LockstepRun(config, load_trajectory("ptp:z=5mm,T=0.5"), folder).run()
-    assert "lockstep.model_delay_ticks: found 101" in str(info.value)
+    assert f"lockstep.model_delay_ticks: found {beyond}" in str(info.value)
     assert not folder.exists()
