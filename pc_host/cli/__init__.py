@@ -106,6 +106,11 @@ def _misplaced(argv: Sequence[str], commands: Sequence[str]) -> str | None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    # The process's own command line (the console script): the handlers stay to the end, so
+    # that a signal during the interpreter's shutdown (seconds of garbage collection after
+    # numba's compiles) is acknowledged, not a death by SIGINT (-2 instead of the code). In
+    # process (a test's ``main([...])``) they are given back.
+    own_process = argv is None
     argv = list(sys.argv[1:] if argv is None else argv)
     word = _command_word(argv)
     previous: dict = {}
@@ -134,7 +139,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         _CompileNotice.disarm()
         _warm.end()
-        _signals.restore(previous)
+        if own_process:
+            _signals.finished()
+        else:
+            _signals.restore(previous)
 
 
 def _main(argv: list[str]) -> int:

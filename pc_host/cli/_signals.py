@@ -49,6 +49,7 @@ class _State:
         self.stops: list = []              # controlled stops, innermost last
         self.compiling = 0                 # numba compiles under way (nested)
         self.on_exit: list = []            # called before the thread ends a compile
+        self.finished = False              # the command returned: only the exit is left
 
 
 _state = _State()
@@ -68,6 +69,9 @@ def _handle(signum, _frame) -> None:
         _state.signal = signum
     if _state.raised:
         _say(f"{name} received: already stopping")
+        return
+    if _state.finished:
+        _say(f"{name} received: the command has ended, exiting")
         return
     if _state.stops and _state.count == 1:
         _say(f"stopping: {name} received (a controlled stop; again to stop at once)")
@@ -138,6 +142,12 @@ def install(command: str = "spm") -> dict:
     if _waker is None:
         _waker = _Waker()          # first: a signal from here on raises (no thread half-made)
     return {s: signal.signal(s, _handle) for s in STOP_SIGNALS}
+
+
+def finished() -> None:
+    """The command returned: a stop signal from now on (the interpreter's shutdown) is
+    acknowledged and ignored, so the process exits with the command's code."""
+    _state.finished = True
 
 
 def restore(previous: dict) -> None:

@@ -258,3 +258,21 @@ def test_a_signal_inside_a_long_native_compile_ends_the_process_only_while_compi
     else:
         assert "ending the kernel compile" not in err
         assert "KeyboardInterrupt" in err        # the handler's, once the call returned
+
+
+def test_a_stop_signal_after_the_command_returned_is_not_a_death_by_sigint(tmp_path):
+    """The console script's process: a signal during the interpreter's shutdown (after main
+    returned; seconds of garbage collection after numba's compiles on a loaded machine) was
+    a KeyboardInterrupt there, or a death by SIGINT (-2) instead of the command's exit code."""
+    script = ("import os, signal, sys, time\n"
+              "from pc_host.cli import main\n"
+              "sys.argv = ['spm', 'config', 'describe', 'dsp']\n"
+              "code = main()\n"
+              "os.kill(os.getpid(), signal.SIGINT)\n"
+              "time.sleep(0.3)\n"
+              "sys.exit(code)\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120, cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr and "KeyboardInterrupt" not in done.stderr
+    assert "SIGINT received: the command has ended, exiting" in done.stderr
