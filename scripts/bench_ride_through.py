@@ -1,10 +1,10 @@
 """Does the PC ride through its host? ``spm run`` of a trajectory several times in a row, as a
 user starts it (both processes, real time, zenoh on), optionally with the PC process stopped
 (SIGSTOP) for a while mid-track; per run: exit code, outcome, the HOLDs resumed and their
-causes, the PC's loop gaps (stalls > 20 ms, the longest) and the DSP's host pauses from run.json; then how many
-completed and the load average before and after. Targets (issue 18): 20 of 20 runs of the
-paper complete at the VM's usual load; a 200 ms SIGSTOP mid-track: the run completes, the
-stall reported.
+causes, the PC's loop gaps (stalls > 20 ms, the longest) and the DSP's host pauses from
+run.json; then how many completed and the load average before and after. Targets (issue
+18): 20 of 20 runs of the paper complete at the VM's usual load; a 200 ms SIGSTOP
+mid-track: the run completes, the stall reported.
 
     PYTHONPATH=$PWD .venv/bin/python scripts/bench_ride_through.py [--runs 20]
         [--trajectory paper] [--stall-ms 200 --stall-at-s 5] [--set host.max_resumes=0 ...]

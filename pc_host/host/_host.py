@@ -36,8 +36,16 @@ from pc_host.host._offload import Offload, SinkShell
 from pc_host.host._plan import Phase, RunPlan
 from pc_host.host._priority import FeedingPriority
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
-from shared.dpram import (Command, CommandResult, Dpram, Refusal, Side, Status, segment_path,
-                          unpack_command)
+from shared.dpram import (
+    Command,
+    CommandResult,
+    Dpram,
+    Refusal,
+    Side,
+    Status,
+    segment_path,
+    unpack_command,
+)
 from shared.dynamics import PcCycle
 from shared.errors import OperationError, SpmError, SpmTimeoutError, StartupError
 from shared.kinematics import Kinematics

@@ -16,8 +16,8 @@ from pc_host.dashboard import DashboardState
 from pc_host.dashboard._monitor import Monitor
 from pc_host.host import Publisher
 from pc_host.host._zenoh import loopback_config, router_config
-from shared.records import LAYOUT_VERSION
 from shared.errors import StartupError
+from shared.records import LAYOUT_VERSION
 from shared.servo_states import Fault, ServoState
 from shared.telemetry_codec import encode_batch, encode_status
 from tests.pc_host.dashboard.telemetry_rows import rows

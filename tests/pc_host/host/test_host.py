@@ -79,7 +79,8 @@ def test_hold_or_fault_ends_the_run_non_zero_naming_the_fault(go_to):
     assert go_to.name in report.outcome and "ENCODER" in report.outcome
     assert report.faults == ["ENCODER", "STROKE_LIMIT"]
     pushed_then = report.pushed
-    assert pushed_then < 300      # stopped feeding (100 ticks run + the look-ahead)
+    lookahead = round(config.host.lookahead_s * 1e9 / config.dsp.period_ns)
+    assert pushed_then <= 100 + lookahead + 2    # stopped feeding (100 ticks + the look-ahead)
     # HOLD: brought to rest (STOP); FAULT: the amplifiers are off already.
     assert (Command.STOP in dsp.commands) == (go_to is ServoState.HOLD)
 

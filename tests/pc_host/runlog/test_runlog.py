@@ -22,7 +22,7 @@ from pc_host.runlog import (
 )
 from pc_host.runlog._npy_stream import _header
 from shared.config import config_to_toml, load_config
-from shared.records import DYNAMICS, TELEMETRY
+from shared.records import DYNAMICS, LAYOUT_VERSION, TELEMETRY
 
 
 def telemetry_rows(n: int, first: int = 0) -> np.ndarray:
@@ -56,7 +56,7 @@ def test_round_trip_in_chunks_of_any_size(tmp_path, config):
     assert run.meta["trajectory"] == "paper" and run.meta["phases"] == {"track": [10, 20]}
     assert run.meta["period_ns"] == 1_000_000 and run.meta["cycle_ns"] == {"p50": 1.5}
     assert run.meta["log"]["rows"] == {"telemetry": 1000, "dynamics": 40}
-    assert run.meta["log"]["records_layout_version"] == 1
+    assert run.meta["log"]["records_layout_version"] == LAYOUT_VERSION
     assert config_to_toml(run.config) == config_to_toml(config)
     assert np.load(tmp_path / "run" / "telemetry.npy").shape == (1000,)   # the one-liner
 
@@ -199,7 +199,7 @@ def test_the_header_has_room_for_any_count():
 def test_flat_columns_name_legs_axes_and_matrix_entries():
     tel, dyn = telemetry_rows(4), dynamics_rows(4)
     cols = flat_columns(tel)
-    assert len(cols) == 80     # feedback 34, status 8, setpoint 19, u_request, truth 19
+    assert len(cols) == 81     # feedback 34, status 9, setpoint 19, u_request, truth 19
     np.testing.assert_array_equal(cols["feedback.tick"], np.arange(4))
     np.testing.assert_array_equal(cols["feedback.l_m.3"], tel["feedback"]["l_m"][:, 2])
     np.testing.assert_array_equal(cols["true_pose_m_rad.gamma"], -np.arange(4))
