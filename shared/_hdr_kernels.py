@@ -45,3 +45,23 @@ def record_pair_into(rows, a, b):   # pragma: no cover (compiled)
     :func:`record_into` calls would: one call a servo tick (lateness and compute)."""
     record_into(rows[0], a)
     record_into(rows[1], b)
+
+
+@njit(types.none(types.int64[::1], types.int64[::1]), cache=True, nogil=True)
+def record_values_into(row, values):   # pragma: no cover (compiled)
+    """Record every one of ``values`` (int64, contiguous) into ``row``, as
+    :func:`record_into` would one by one: a batch of a soak's telemetry."""
+    for v in values:
+        record_into(row, v)
+
+
+@njit(types.none(types.int64[::1], types.int64[::1], types.int64), cache=True, nogil=True)
+def record_lateness_into(row, lateness_ns, period_ns):   # pragma: no cover (compiled)
+    """Record each lateness L, then L - k P for every deadline k = 1 .. L // P it skipped
+    (coordinated omission corrected, as HdrHistogram's ``record_corrected_value``)."""
+    for v in lateness_ns:
+        record_into(row, v)
+        missed = v - period_ns
+        while missed >= 0:
+            record_into(row, missed)
+            missed -= period_ns

@@ -31,7 +31,9 @@ from shared._hdr_kernels import (  # noqa: F401  (re-exported: the recorder's la
     SUB_BUCKET_BITS,
     TOTAL,
     record_into,
+    record_lateness_into,
     record_pair_into,
+    record_values_into,
 )
 from shared.clock import WallClock, seconds_to_ticks
 

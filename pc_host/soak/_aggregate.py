@@ -28,9 +28,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from pc_host.soak._hist import as_int64, empty_row, record_lateness_into, record_values_into
+from pc_host.soak._hist import as_int64, empty_row
 from pc_host.soak._series import IntervalSeries, empty_interval
-from shared.latency import COUNTS, MAX, MIN, TOTAL
+from shared.latency import COUNTS, MAX, MIN, TOTAL, record_lateness_into, record_values_into
 from shared.records import TELEMETRY
 from shared.servo_states import ServoState, pc_model_rows
 

@@ -23,8 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pc_host.soak._hist import as_int64, empty_row, quantiles_of, record_values_into
+from pc_host.soak._hist import as_int64, empty_row, quantiles_of
 from shared import realtime
+from shared.latency import record_values_into
 from shared.realtime import RealtimeOptions
 
 CYCLICTEST = "cyclictest"

@@ -13,27 +13,13 @@ quantiles count every period the stall covered.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
 
-from shared.latency import histogram_of, new_rows, record_into
+from shared.latency import histogram_of, new_rows, record_lateness_into, record_values_into
 
-
-@njit(types.none(types.int64[::1], types.int64[::1]), cache=False, nogil=True)
-def record_values_into(row, values):   # pragma: no cover (compiled)
-    """Record every one of ``values`` into ``row`` (clamped as record_into clamps)."""
-    for v in values:
-        record_into(row, v)
-
-
-@njit(types.none(types.int64[::1], types.int64[::1], types.int64), cache=False, nogil=True)
-def record_lateness_into(row, lateness_ns, period_ns):   # pragma: no cover (compiled)
-    """Record each lateness L, then L - k P for every deadline k = 1 .. L // P it skipped."""
-    for v in lateness_ns:
-        record_into(row, v)
-        missed = v - period_ns
-        while missed >= 0:
-            record_into(row, missed)
-            missed -= period_ns
+# The batch's compiled loops (record_values_into, record_lateness_into) live with the
+# recorder they fill (shared._hdr_kernels, a kernel source: cached on disk); here, with
+# cache=False, they compiled at every import of pc_host.soak, which every spm command's
+# parser makes ("compiling kernels" said at each start, 0.3-1.5 s).
 
 
 def empty_row() -> np.ndarray:

@@ -60,3 +60,18 @@ def test_every_kernel_module_is_loaded_by_the_packages_and_counted(warm):
     counted = {name.rsplit(".", 1)[0] for name in compiled_signatures()}
     assert counted >= {"shared.kinematics.kernels", "shared.dynamics._kernels",
                        "shared.dynamics._assemble", "shared.dynamics._cycle_kernel"}
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)   # the first start may compile what the suite has not (loaded: minutes)
+def test_a_command_on_a_warm_checkout_compiles_nothing_and_says_nothing_of_it():
+    """Every command's parser imports pc_host.soak, whose two histogram loops were compiled
+    at each import (cache=False): every start said "compiling kernels (once per checkout)"
+    and spent 0.3-1.5 s on it. The second of two starts finds everything in the cache."""
+    from tests.processes import finished, spawn_cli
+
+    for _ in range(2):
+        p = spawn_cli("check", "ptp:z=5mm,T=1")
+        code, _, err = finished(p, 600.0)
+        assert code == 0, err
+    assert "compiling kernels" not in err, err
