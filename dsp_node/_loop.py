@@ -75,7 +75,7 @@ from hal import Command as BoardCommand
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
 from shared.dpram import MAGIC, PID_MAX, Command, Refusal, Side, Status, command_word_problem
 from shared.dpram._map import COMMAND, HEARTBEAT_NS, PID, SESSION
-from shared.host_steal import STEAL_RESOLUTION_NS, StealMeter
+from shared.host_steal import STEAL_RESOLUTION_NS, StealMeter, describe_pauses
 from shared.lifeline import launcher_gone
 from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_offset, field_word, record_words
 from shared.servo_states import Fault, ServoState, split_names
@@ -178,7 +178,6 @@ class ServoLoop:
                 and isinstance(self.clock, WallClock)):     # lock-step time has no host
             steal = StealMeter()
         self._steal = steal if steal is not None and steal.available else None
-        self.steal_measured = self._steal is not None
         self.host_pauses = 0
         self.paused_ns = 0              # emulated time behind the wall clock: the pauses' sum
         self.longest_pause_ns = 0
@@ -544,13 +543,15 @@ class ServoLoop:
             lines.append(f"PEER_CORRUPT: {self.corrupt}")
         return "\n".join(lines)
 
+    @property
+    def steal_measured(self) -> bool:
+        """Whether host pauses are looked for (an emulated board, the wall clock, on)."""
+        return self._steal is not None
+
     def pause_line(self) -> str:
         """The host pauses in one line (an emulated board whose steal is measured)."""
-        if not self.host_pauses:
-            return "host pauses: none (the VM's host stole no gap of the DSP's CPU)"
-        return (f"host pauses: {self.host_pauses} ({self.paused_ns / 1e6:.0f} ms in all, the "
-                f"longest {self.longest_pause_ns / 1e6:.0f} ms): the VM's host stole the DSP's "
-                "CPU; the emulated machine paused with it")
+        return "host pauses: " + describe_pauses(self.host_pauses, self.paused_ns,
+                                                 self.longest_pause_ns)
 
     def stop(self, timeout_s: float | None = None) -> bool:
         """A controlled stop: STOP to the supervisor, ticks served until the servo is IDLE

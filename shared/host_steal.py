@@ -43,6 +43,15 @@ def steal_ticks(stat_text: str, cpus: frozenset[int] | None) -> int | None:
     return total
 
 
+def describe_pauses(count: int, paused_ns: int, longest_ns: int) -> str:
+    """The host pauses of a DSP loop (``dsp_node._loop``) in words, one definition for its
+    own summary, ``spm run``'s and the soak's report (each puts "host pauses: " before)."""
+    if not count:
+        return "none (the VM's host stole no gap of the DSP's CPU)"
+    return (f"{count:,} ({paused_ns / 1e6:,.0f} ms in all, the longest {longest_ns / 1e6:.0f} "
+            "ms): the VM's host stole the DSP's CPU and the emulated machine paused with it")
+
+
 class StealMeter:
     """The steal of the CPUs this process may run on, as ns since the last call.
 

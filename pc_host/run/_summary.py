@@ -24,6 +24,7 @@ from rich.console import Group
 from rich.table import Table
 from rich.text import Text
 
+from shared.host_steal import describe_pauses
 from shared.names import POSE_AXES, POSE_ERROR_DISPLAY, leg_names
 from shared.servo_states import Fault
 
@@ -215,10 +216,9 @@ def _timing(report: dict, run: dict) -> list:
             f"{_q(floor.get('lateness_ns'), 'max', 1e-6, 2)} ms)"))
     pauses = dsp.get("host_pauses") or {}
     if pauses.get("count"):
-        parts.append(Text(
-            f"host pauses: {pauses['count']} ({pauses['paused_ns'] / 1e6:.0f} ms in all, the "
-            f"longest {pauses['longest_ns'] / 1e6:.0f} ms): the VM's host stole the DSP's CPU "
-            "and the emulated machine paused with it ([hal] pause_on_steal)", style="yellow"))
+        parts.append(Text("host pauses: " + describe_pauses(
+            pauses["count"], pauses["paused_ns"], pauses["longest_ns"])
+            + " ([hal] pause_on_steal)", style="yellow"))
     refused = (dsp.get("realtime") or {}).get("refused")
     if refused:
         parts.append(Text("the DSP ran without these real-time settings (not permitted "

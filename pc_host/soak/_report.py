@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from shared.host_steal import describe_pauses
 from shared.latency import histogram_of
 
 FIGURES = ("soak_timing.png", "soak_intervals.png", "soak_resources.png",
@@ -163,11 +164,9 @@ def _pauses(t: dict) -> str:
     p = (t.get("dsp") or {}).get("host_pauses") or {}
     if not p.get("measured"):
         return ""
-    if not p.get("count"):
-        return " Host pauses: none (the VM's host stole no gap of the DSP's CPU)."
-    return (f" Host pauses: {p['count']:,} ({p['paused_ns'] / 1e9:.2f} s in all, the longest "
-            f"{p['longest_ns'] / 1e6:.0f} ms): the VM's host stole the DSP's CPU and the "
-            "emulated machine paused with it.")
+    return (" Host pauses: "
+            + describe_pauses(p.get("count", 0), p.get("paused_ns", 0), p.get("longest_ns", 0))
+            + ".")
 
 
 def markdown(summary: dict) -> str:

@@ -61,3 +61,12 @@ def test_the_meter_counts_from_the_last_reading(tmp_path):
     assert meter.stolen_ns() == expect * STEAL_RESOLUTION_NS
     assert meter.stolen_ns() == 0
     meter.close()
+
+
+def test_the_pauses_are_told_in_one_wording():
+    from shared.host_steal import describe_pauses
+
+    assert describe_pauses(0, 0, 0) == "none (the VM's host stole no gap of the DSP's CPU)"
+    assert describe_pauses(1234, 3_368_000_000, 100_000_000) == (
+        "1,234 (3,368 ms in all, the longest 100 ms): the VM's host stole the DSP's CPU and "
+        "the emulated machine paused with it")

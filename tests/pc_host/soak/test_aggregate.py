@@ -173,7 +173,7 @@ def test_the_report_says_the_dsps_host_pauses_and_nothing_where_none_was_measure
     assert "Host pauses" not in markdown(s)                   # no DSP timing: nothing said
     s["timing"]["dsp"] = {"host_pauses": {"count": 3, "paused_ns": 300_000_000,
                                           "longest_ns": 100_000_000, "measured": True}}
-    assert ("Host pauses: 3 (0.30 s in all, the longest 100 ms): the VM's host stole the "
-            "DSP's CPU") in markdown(s)
+    assert ("Host pauses: 3 (300 ms in all, the longest 100 ms): the VM's host stole the "
+            "DSP's CPU and the emulated machine paused with it.") in markdown(s)
     s["timing"]["dsp"]["host_pauses"].update(count=0, paused_ns=0, longest_ns=0)
     assert "Host pauses: none" in markdown(s)
