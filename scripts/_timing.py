@@ -1,15 +1,21 @@
-"""What the benchmarks share: wall time per call, and one line of statistics.
+"""What the benchmarks share: wall time per call, one line of statistics, the load average.
 
 Wall clock on a shared, noisy machine: read medians and compare ratios taken in one run.
 """
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
 
 from shared.clock import now_ns, sleep_until_ns
+
+
+def load_average() -> str:
+    """The machine's 1, 5 and 15 minute load averages, "a/b/c" (a figure's context)."""
+    return "/".join(f"{x:.1f}" for x in os.getloadavg())
 
 
 def per_call_us(fn, args_list, repeat: int = 1) -> np.ndarray:

@@ -18,6 +18,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from _timing import load_average  # noqa: E402 - scripts/_timing.py
+
 from shared.clock import now_ns, sleep_until_ns  # noqa: E402
 from shared.host_steal import STEAL_RESOLUTION_NS, StealMeter  # noqa: E402
 
@@ -59,7 +61,7 @@ def main(argv=None) -> int:
             meter.stolen_ns()            # a fresh baseline: a gap's steal is its own
         if late >= _PERIOD_NS:
             deadline += late // _PERIOD_NS * _PERIOD_NS
-    load = "/".join(f"{x:.1f}" for x in os.getloadavg())
+    load = load_average()
     explained = sum(1 for _, late, st in gaps if st >= late - STEAL_RESOLUTION_NS)
     print(f"{wakes} wake-ups in {args.seconds:g} s at {scheduler}, load {load}: {len(gaps)} "
           f"gaps >= {args.gap_ms:g} ms, {explained} of them with as much steal (the host's)")

@@ -25,6 +25,8 @@ import threading
 import time
 from pathlib import Path
 
+from _timing import load_average  # scripts/_timing.py
+
 REPO = Path(__file__).resolve().parents[1]
 _RUN_TIMEOUT_S = 240.0      # imports, homing, the paper's 13 s and the report, loaded
 
@@ -33,10 +35,6 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def _load() -> str:
-    return "/".join(f"{x:.1f}" for x in os.getloadavg())
 
 
 def one_run(i: int, args, root: Path) -> dict:
@@ -87,7 +85,7 @@ def one_run(i: int, args, root: Path) -> dict:
             "stalls": pc.get("stalls", [])[:5], "priority": pc.get("feeding_priority"),
             "dropped": pc.get("offload_dropped"), "sigstop_s": stalled_s,
             "host_pauses": ((meta.get("timing") or {}).get("dsp") or {}).get("host_pauses"),
-            "wall_s": meta.get("wall_s"), "load": _load()}
+            "wall_s": meta.get("wall_s"), "load": load_average()}
 
 
 def main(argv=None) -> int:
@@ -103,7 +101,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     print(f"{args.runs} x spm run --trajectory {args.trajectory}"
           + (f", SIGSTOP {args.stall_ms:g} ms at {args.stall_at_s:g} s" if args.stall_ms else "")
-          + f"; load average {_load()}", flush=True)
+          + f"; load average {load_average()}", flush=True)
     done = 0
     with tempfile.TemporaryDirectory(prefix="spm-ride-") as tmp:
         root = Path(tmp) if args.keep is None else args.keep
@@ -112,7 +110,7 @@ def main(argv=None) -> int:
             r = one_run(i, args, root)
             done += r["exit"] == 0
             print(json.dumps(r), flush=True)
-    print(f"completed {done} of {args.runs}; load average {_load()}", flush=True)
+    print(f"completed {done} of {args.runs}; load average {load_average()}", flush=True)
     return 0 if done == args.runs else 1
 
 

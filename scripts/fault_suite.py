@@ -57,6 +57,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import load_average  # noqa: E402 - scripts/_timing.py
 from bench_peer_trust import REPO, Segment, spm, stop  # noqa: E402 - the processes' rig
 
 from shared.clock import now_ns  # noqa: E402
@@ -88,10 +89,6 @@ STALLS = {"pc-stall-50": ("pc", 0.05), "pc-stall-200": ("pc", 0.2),
           "dsp-stall-60": ("dsp", 0.06), "dsp-stall-200": ("dsp", 0.2)}
 KILLS = {"pc-killed": ("pc",), "dsp-killed": ("dsp",), "both-killed": ("pc", "dsp")}
 SCENARIOS = [*STALLS, *KILLS, "second-dsp", "segments", "board"]
-
-
-def _load() -> str:
-    return "/".join(f"{x:.1f}" for x in os.getloadavg())
 
 
 def _alive(pid: int) -> bool:
@@ -338,7 +335,7 @@ def live(name: str, args, work: Path) -> Row:
         if _left(instance):
             reap(instance, 0)
             reap_lock(instance)
-        row.load = _load()
+        row.load = load_average()
         keep = getattr(args, "keep", None)
         if keep is not None and chunks:        # the ticks and logs, to look into a run
             stem = Path(keep) / f"{name}-{time.strftime('%H%M%S')}"
@@ -384,7 +381,7 @@ def second_dsp(args, work: Path) -> Row:
         if _left(instance):
             reap(instance, 0)
             reap_lock(instance)
-        row.load = _load()
+        row.load = load_average()
     return row
 
 
@@ -478,7 +475,7 @@ def segments(args, work: Path) -> list[Row]:
                             os.unlink(os.path.join(SHM_DIR, n))
                         except OSError:
                             pass
-                row.load = _load()
+                row.load = load_average()
             out.append(row)
     return out
 
@@ -525,7 +522,7 @@ def board(args, work: Path) -> list[Row]:
         driven = np.flatnonzero(np.isin(fb["state"], _DRIVEN))
         if driven.size:
             row.off_step_n = float(np.abs(fb["u_n"][driven[-1]]).max())
-        row.load = _load()
+        row.load = load_average()
         out.append(row)
     return out
 
@@ -577,7 +574,7 @@ def main(argv=None) -> int:
     if unknown:
         ap.error(f"--only: found {','.join(unknown)}, expected some of {','.join(SCENARIOS)}")
     print(f"fault suite: {','.join(names)}; --trajectory {args.trajectory}, act at "
-          f"{args.at_s:g} s into RUNNING, --set {args.set or 'none'}; load {_load()}",
+          f"{args.at_s:g} s into RUNNING, --set {args.set or 'none'}; load {load_average()}",
           flush=True)
     ok = True
     with tempfile.TemporaryDirectory(prefix="spm-fsuite-") as tmp:
@@ -595,7 +592,7 @@ def main(argv=None) -> int:
                 print(line(r), flush=True)
                 if args.json:
                     print(json.dumps(asdict(r)), flush=True)
-    print(f"load average {_load()}", flush=True)
+    print(f"load average {load_average()}", flush=True)
     return 0 if ok else 1
 
 
