@@ -10,11 +10,13 @@ from __future__ import annotations
 import numpy as np
 
 from pc_host.host._plan import RunPlan
+from shared.clock import seconds_to_ticks
 from shared.dpram import Status
 from shared.kinematics import Kinematics
 from shared.records import SETPOINT
 
 CHUNK = 128     # setpoints computed per batch
+END_TICKS = 25  # a plan without a final hold is done this many ticks before its last one
 
 
 def setpoints(plan: RunPlan, kin: Kinematics, period_ns: int, tick0: int, first: int,
@@ -57,6 +59,21 @@ class Feeder:
     @property
     def done(self) -> bool:
         return self.pushed >= self.total
+
+    @property
+    def end_tick(self) -> int:
+        """The DSP tick from which the run is done (its STOP sent): inside the plan's final
+        hold at rest, the look-ahead before its last tick or the hold's first, whichever is
+        later. From there the FIFO holds the rest of the hold - up to the look-ahead, what
+        the PC is sized to lose its CPU for - so a STOP that comes late still finds
+        setpoints, never a FIFO run dry (FIFO_UNDERFLOW, HOLD: at the end of 3 of 16
+        repetitions of two soaks at load 3-6 when the margin was END_TICKS). A plan that
+        ends without a hold: END_TICKS before its end (at most half the look-ahead)."""
+        hold = self.plan.final_hold_s()
+        if hold is None:
+            return self.last_tick - min(self.lookahead // 2, END_TICKS)
+        first = self.tick0 + seconds_to_ticks(hold, self.period_ns)
+        return min(self.last_tick, max(first, self.last_tick - self.lookahead + 1))
 
     def _entry(self, k: int) -> np.ndarray:
         i = k - self._chunk_first

@@ -73,9 +73,6 @@ _LIVENESS_S = 0.1
 # A PC loop gap (one wake to the next) longer than this is a stall, listed in the report (at
 # most _STALLS_KEPT of them; all counted). The loop wakes every tick, 10 ms at the latest.
 _STALL_S = 0.02
-# The run is done (STOP) this many ticks before the DSP takes the plan's last setpoint (at
-# most half the look-ahead): inside the final settle at rest, before the FIFO runs dry.
-_END_TICKS = 25
 _STALLS_KEPT = 50
 # A rejoin after HOLD whose RUN the DSP refuses for starting mid-move (the PC lost its CPU
 # between its reading of the DSP's tick and the RUN) is planned again, up to this many times.
@@ -446,8 +443,7 @@ class PcHost:
             if self._stop:
                 self._ended("stopped on request", 0)
                 break
-            if feeder.done and cycle.latest_tick >= feeder.last_tick - min(
-                    feeder.lookahead // 2, _END_TICKS):
+            if feeder.done and cycle.latest_tick >= feeder.end_tick:
                 self._ended("done", 0)
                 break
         rep.cpu_share = (time.process_time_ns() - cpu0) / max(1, time.perf_counter_ns() - wall0)

@@ -192,6 +192,12 @@ class RunPlan:
                  if s.phase is phase]
         return (spans[0][0], spans[-1][1]) if spans else None
 
+    def final_hold_s(self) -> float | None:
+        """The plan time (s) its last segment, a hold at rest, begins; None if the plan
+        does not end in one."""
+        last = self.segments[-1] if self.segments else None
+        return last.start_s if last is not None and last.kind == "hold" else None
+
     def feature_times(self) -> np.ndarray:
         """The segments' joins (s)."""
         return np.array([s.start_s for s in self.segments] + [self.duration_s])

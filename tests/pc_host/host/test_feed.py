@@ -66,3 +66,31 @@ def test_the_hosts_lookahead_is_its_configured_time_in_ticks_capped_below_the_ca
         expected = want or seconds_to_ticks(config.host.lookahead_s, config.dsp.period_ns)
         assert feeder.lookahead == expected and feeder.tick0 == 501
         assert feeder.top_up(500) == expected
+
+
+def test_the_run_ends_inside_the_final_hold_with_the_lookahead_left_in_the_fifo(config, kin):
+    """The STOP is sent from ``end_tick``: the final hold's setpoints still in the FIFO, as
+    many as the look-ahead (what a PC may lose its CPU for), so that a late STOP never finds
+    the FIFO dry; never before the hold (the platform still moving)."""
+    settle = seconds_to_ticks(config.host.settle_s, config.dsp.period_ns)
+    for lookahead in (50, settle - 1, settle, 2 * settle):
+        feeder = _feeder(config, kin, ListFifo(), tick0=1000, lookahead=lookahead)
+        hold_first = 1000 + seconds_to_ticks(feeder.plan.final_hold_s(), config.dsp.period_ns)
+        span = feeder.last_tick - hold_first + 1                # both ends' setpoints
+        assert span == settle + 1                               # the hold: settle_s long
+        end = feeder.end_tick
+        assert end >= hold_first                                # never while moving
+        assert feeder.last_tick - end + 1 == min(lookahead, span)   # the margin left
+        # the feeder is done by then: everything up to the end is in the FIFO
+        feeder.top_up(end)
+        assert feeder.done
+
+
+def test_a_plan_without_a_final_hold_ends_a_few_ticks_before_its_last(config, kin):
+    from pc_host.host._feed import END_TICKS
+
+    feeder = _feeder(config, kin, ListFifo(), tick0=0, lookahead=150)
+    feeder.plan = SimpleNamespace(final_hold_s=lambda: None)
+    assert feeder.end_tick == feeder.last_tick - END_TICKS
+    feeder.lookahead = 20
+    assert feeder.end_tick == feeder.last_tick - 10
