@@ -75,7 +75,7 @@ from hal import Command as BoardCommand
 from shared.clock import WallClock, seconds_to_ns, seconds_to_ticks
 from shared.dpram import MAGIC, PID_MAX, Command, Refusal, Side, Status, command_word_problem
 from shared.dpram._map import COMMAND, HEARTBEAT_NS, PID, SESSION
-from shared.host_steal import STEAL_RESOLUTION_NS, StealMeter, describe_pauses
+from shared.host_steal import HOST_GAP_NS, StealMeter, describe_pauses
 from shared.lifeline import launcher_gone
 from shared.records import DYNAMICS, SETPOINT, TELEMETRY, field_offset, field_word, record_words
 from shared.servo_states import Fault, ServoState, split_names
@@ -94,7 +94,7 @@ _T_BSTAT, _T_EXEC, _T_LATE, _T_PAUSE = (field_word(TELEMETRY, "status", f) for f
     "board_status", "exec_ns", "lateness_ns", "host_paused_ns"))
 # A gap shorter than this is not asked about: /proc/stat counts steal in 10 ms ticks, so a
 # shorter one cannot be told from a slow tick, and the watchdog rides through it anyway.
-_PAUSE_MIN_NS = 2 * STEAL_RESOLUTION_NS
+_PAUSE_MIN_NS = HOST_GAP_NS
 _T_TRUTH = field_offset(TELEMETRY, "truth_valid")       # a byte
 _copyto = np.copyto
 

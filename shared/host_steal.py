@@ -19,6 +19,10 @@ import os
 _NS_PER_TICK = 1_000_000_000 // os.sysconf("SC_CLK_TCK")
 STEAL_RESOLUTION_NS = _NS_PER_TICK      # /proc/stat's unit: 10 ms at USER_HZ = 100
 _STEAL_FIELD = 8                        # cpuN user nice system idle iowait irq softirq steal
+# The shortest gap told apart as the host's: two of /proc/stat's units, so that a whole unit
+# of steal fits in it. Every gap this long measured on the VMs carried steal (module
+# docstring); shorter ones are the guest's own (its scheduling, the code).
+HOST_GAP_NS = 2 * STEAL_RESOLUTION_NS
 
 
 def steal_ticks(stat_text: str, cpus: frozenset[int] | None) -> int | None:

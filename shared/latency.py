@@ -36,6 +36,7 @@ from shared._hdr_kernels import (  # noqa: F401  (re-exported: the recorder's la
     record_values_into,
 )
 from shared.clock import WallClock, seconds_to_ticks
+from shared.host_steal import HOST_GAP_NS
 
 QUANTILES = (50.0, 99.0, 99.9)
 _EMPTY_MIN = sys.maxsize                         # hdrh's min of an empty histogram
@@ -137,7 +138,9 @@ class Floor:
     """What a bare paced loop (no work, the servo's pacing) saw: the machine's floor, beside
     which every loop timing is judged. ``overruns``: deadlines missed (a wake-up a whole
     period late or more skips them, as the servo loop does); ``gaps_1ms``/``gaps_10ms``:
-    wake-ups at least 1 ms / 10 ms late."""
+    wake-ups at least 1 ms / 10 ms late; ``host_gaps``: wake-ups at least
+    ``shared.host_steal.HOST_GAP_NS`` late (the host's, on the VMs) and ``host_missed``
+    the deadlines they skipped (of ``overruns``)."""
 
     seconds: float
     ticks: int
@@ -145,11 +148,14 @@ class Floor:
     overruns: int
     gaps_1ms: int
     gaps_10ms: int
+    host_gaps: int = 0
+    host_missed: int = 0
 
     def as_dict(self) -> dict:
         return {"seconds": self.seconds, "ticks": self.ticks,
                 "lateness_ns": self.lateness.as_dict(), "overruns": self.overruns,
-                "gaps_over_1ms": self.gaps_1ms, "gaps_over_10ms": self.gaps_10ms}
+                "gaps_over_1ms": self.gaps_1ms, "gaps_over_10ms": self.gaps_10ms,
+                "host_gaps": self.host_gaps, "host_missed": self.host_missed}
 
     def line(self) -> str:
         return (f"floor: a bare loop of {self.ticks} ticks ({self.seconds:g} s): "
@@ -163,7 +169,7 @@ def measure_floor(seconds: float, period_ns: int, clock=None) -> Floor:
     absolute deadline (then spin its last part, as the servo does), record the lateness,
     skip missed deadlines. Bounded: ``seconds / period`` wake-ups at most."""
     clock = clock or WallClock()
-    hist, overruns, gaps_1ms, gaps_10ms = Recorder(), 0, 0, 0
+    hist, overruns, gaps_1ms, gaps_10ms, host_gaps, host_missed = Recorder(), 0, 0, 0, 0, 0
     record = hist.record
     n = max(0, seconds_to_ticks(seconds, period_ns))
     deadline = clock.now_ns()
@@ -174,10 +180,14 @@ def measure_floor(seconds: float, period_ns: int, clock=None) -> Floor:
             missed = late // period_ns
             overruns += missed
             deadline += missed * period_ns
+            if late >= HOST_GAP_NS:
+                host_gaps += 1
+                host_missed += missed
         gaps_1ms += late >= 1_000_000
         gaps_10ms += late >= 10_000_000
         record(late)
-    return Floor(seconds, n, Quantiles.of(hist), overruns, gaps_1ms, gaps_10ms)
+    return Floor(seconds, n, Quantiles.of(hist), overruns, gaps_1ms, gaps_10ms, host_gaps,
+                 host_missed)
 
 
 def rate_ratio(k_a: int, k_b: int, confidence: float = 0.95,

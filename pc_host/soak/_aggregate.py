@@ -30,6 +30,7 @@ import numpy as np
 
 from pc_host.soak._hist import as_int64, empty_row
 from pc_host.soak._series import IntervalSeries, empty_interval
+from shared.host_steal import HOST_GAP_NS
 from shared.latency import COUNTS, MAX, MIN, TOTAL, record_lateness_into, record_values_into
 from shared.records import TELEMETRY
 from shared.servo_states import ServoState, pc_model_rows
@@ -99,7 +100,17 @@ class SoakAggregate:
         self.overruns = 0
         self.stalls = 0
         self.ticks = 0
-        self.repetitions: list[dict] = []
+        # Wake-ups shared.host_steal.HOST_GAP_NS late or more (the host's, on the VMs: the
+        # floor's are counted by the same rule), the deadlines they skipped, and how many
+        # of them the DSP measured steal in (its status' host_paused_ns).
+        self.host_gaps = 0
+        self.host_missed = 0
+        self.host_gaps_stolen = 0
+        # Each repetition's record goes to the caller (the runner spills it to disk): only
+        # these tallies stay, a fixed footprint for any number of repetitions.
+        self.repetitions_ended = 0
+        self.repetitions_held = 0           # ended with a non-zero exit code
+        self.repetition_lateness_max_ns = 0
         self._rep = None
         self._last_overruns: int | None = None
         self.closed_intervals = 0
@@ -117,7 +128,8 @@ class SoakAggregate:
         self._last_overruns = None
 
     def end_repetition(self, outcome: dict) -> dict:
-        """The repetition's figures with the caller's ``outcome`` facts merged in."""
+        """The repetition's figures with the caller's ``outcome`` facts merged in (not kept:
+        the caller keeps the record)."""
         self._finish_pending(force=True)
         r, self._rep = self._rep, None
         n = r["n"]
@@ -128,8 +140,19 @@ class SoakAggregate:
                "tracking_enc_max_m": r["enc_max"] if n else None,
                "overruns": r["overruns"], "stalls": r["stalls"],
                "lateness_max_ns": r["lateness_max_ns"], **outcome}
-        self.repetitions.append(out)
+        self.repetitions_ended += 1
+        self.repetitions_held += 1 if out.get("exit_code") else 0
+        self.repetition_lateness_max_ns = max(self.repetition_lateness_max_ns,
+                                              int(r["lateness_max_ns"]))
         return out
+
+    def sample_at_rest(self, now_ns: int) -> dict:
+        """The resources (``sample()``) between two repetitions, when neither process holds
+        a repetition's buffers: ``{"t_s", dsp_rss_b, pc_rss_b, ...}`` ({} without a
+        sampler). The growth verdicts read these: samples at one phase, not at any."""
+        if self.sample is None:
+            return {}
+        return {"t_s": (now_ns - self.t0_ns) * 1e-9, **(self.sample() or {})}
 
     # ---- the sink --------------------------------------------------------------------------
     def telemetry(self, rows: np.ndarray) -> None:
@@ -209,6 +232,11 @@ class SoakAggregate:
         self.ticks += n
         self.overruns += missed
         self.stalls += int(stall.sum())
+        host = late >= HOST_GAP_NS
+        if host.any():
+            self.host_gaps += int(host.sum())
+            self.host_missed += int((late[host] // self.period_ns).sum())
+            self.host_gaps_stolen += int((st["host_paused_ns"][host] > 0).sum())
         self._track(rows, running)
         seq0 = self.rows_seen
         cap = len(self._ring)

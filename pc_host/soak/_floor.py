@@ -25,6 +25,7 @@ import numpy as np
 
 from pc_host.soak._hist import as_int64, empty_row, quantiles_of
 from shared import realtime
+from shared.host_steal import HOST_GAP_NS
 from shared.latency import record_values_into
 from shared.realtime import RealtimeOptions
 
@@ -39,7 +40,9 @@ class FloorBlock:
     """One block of the floor: ``tool`` (cyclictest / bare loop), ``seconds`` asked,
     ``ticks`` (wake-ups), ``missed`` (deadlines a wake-up a whole period late or more
     skipped), ``stalls`` (wake-ups >= 1 ms late), ``over_10ms``, ``max_ns``, ``p99_ns``;
-    ``row``: the lateness histogram (a recorder row) where the tool gives one."""
+    ``host_gaps``: wake-ups ``shared.host_steal.HOST_GAP_NS`` late or more (the host's on
+    the VMs), ``host_missed``: the deadlines they skipped (of ``missed``); ``row``: the
+    lateness histogram (a recorder row) where the tool gives one."""
 
     tool: str
     seconds: float
@@ -49,6 +52,8 @@ class FloorBlock:
     over_10ms: int
     max_ns: int
     p99_ns: int
+    host_gaps: int = 0
+    host_missed: int = 0
     row: np.ndarray | None = None
 
     def as_dict(self) -> dict:
@@ -105,11 +110,17 @@ def parse_cyclictest(doc: dict, seconds: float, period_ns: int) -> FloorBlock:
     record_values_into(row, as_int64(np.repeat(np.maximum(us * 1000, 1), counts)))
     record_values_into(row, as_int64(np.full(over, max_ns)))
     ns = us * 1000
-    missed = int((counts * (ns // period_ns)).sum()) + over * (max_ns // period_ns)
+    per_bin = counts * (ns // period_ns)
+    over_missed = over * (max_ns // period_ns)
+    missed = int(per_bin.sum()) + over_missed
     stalls = int(counts[ns >= 1_000_000].sum()) + over
     over_10 = int(counts[ns >= 10_000_000].sum()) + over
+    host = ns >= HOST_GAP_NS
+    host_gaps = int(counts[host].sum()) + over
+    host_missed = int(per_bin[host].sum()) + over_missed
     p99 = quantiles_of(row)["p99"] or 0
-    return FloorBlock("cyclictest", seconds, cycles, missed, stalls, over_10, max_ns, p99, row)
+    return FloorBlock("cyclictest", seconds, cycles, missed, stalls, over_10, max_ns, p99,
+                      host_gaps, host_missed, row)
 
 
 def run_block(seconds: float, period_ns: int, options: RealtimeOptions,
@@ -138,4 +149,5 @@ def run_block(seconds: float, period_ns: int, options: RealtimeOptions,
                            f"{done.stderr.strip()[-300:]}") from None
     lat = f["lateness_ns"]
     return FloorBlock("bare loop", seconds, f["ticks"], f["overruns"], f["gaps_over_1ms"],
-                      f["gaps_over_10ms"], lat["max"], lat["p99"])
+                      f["gaps_over_10ms"], lat["max"], lat["p99"], f["host_gaps"],
+                      f["host_missed"])

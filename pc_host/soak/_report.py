@@ -106,14 +106,20 @@ def _intervals_figure(series: dict):
     return fig
 
 
-def _resources_figure(series: dict):
+def _resources_figure(series: dict, reps: list[dict]):
     t = np.asarray(series["end_s"]) / 60.0
+    rest = [r["rest"] for r in reps if r.get("rest")]
+    rest_t = np.array([x["t_s"] for x in rest], dtype=float) / 60.0
     fig, axes = _figure(2, height=2.0)
     for who in ("dsp", "pc"):
         rss = np.asarray(series[f"{who}_rss_b"], dtype=float)
         fds = np.asarray(series[f"{who}_fds"], dtype=float)
-        axes[0, 0].plot(t, np.where(rss < 0, np.nan, rss / 2**20), lw=0.8,
-                        label=f"{who.upper()} process")
+        line, = axes[0, 0].plot(t, np.where(rss < 0, np.nan, rss / 2**20), lw=0.8,
+                                label=f"{who.upper()} process")
+        if len(rest):
+            at_rest = np.array([x.get(f"{who}_rss_b") or np.nan for x in rest], dtype=float)
+            axes[0, 0].plot(rest_t, at_rest / 2**20, "o", ms=2.5, color=line.get_color(),
+                            label=f"{who.upper()} at rest (judged)")
         axes[1, 0].plot(t, np.where(fds < 0, np.nan, fds), lw=0.8, label=who.upper())
     axes[0, 0].set_ylabel("RSS (MiB)")
     axes[1, 0].set_ylabel("open descriptors")
@@ -230,14 +236,20 @@ def markdown(summary: dict) -> str:
               f"{_num(res['dsp']['cpu_share'], '{:.1%}')}, PC "
               f"{_num(res['pc']['cpu_share'], '{:.1%}')}.",
               "", "## Resources", "",
-              "| process | RSS | rise of the lows after 1 min (MB) | slope (MB/h) | descriptors |",
-              "|---|---|---|---|---|"]
+              "| process | RSS | rise of the lows after 1 min (MB) | slope (MB/h) | descriptors "
+              "| sampled |",
+              "|---|---|---|---|---|---|"]
     for who in ("dsp", "pc"):
         r, d = res[who]["rss"], res[who]["fds"]
         lines.append(f"| {who.upper()} | {r['verdict']} | {_num(r.get('rise_mb'), '{:.2f}')} "
                      f"| {_num(r.get('slope_mb_per_hour'), '{:.2f}')} | {d['verdict']} "
                      f"(lows {d.get('low_early', '-')} -> {d.get('low_late', '-')}, max "
-                     f"{d.get('max', '-')}) |")
+                     f"{d.get('max', '-')}) | {res[who].get('sampled', 'interval ends')} |")
+    heap = res["pc"].get("heap_in_use")
+    if heap and "rise_mb" in heap:
+        lines += ["", f"The PC's C heap in use (glibc malloc, at rest): {heap['verdict']}, "
+                  f"rise {heap['rise_mb']:.2f} MB. An RSS that rises while this does not is "
+                  "memory the allocator keeps for reuse, not a leak."]
     lines += ["", "![resources](soak_resources.png)", "", "## Tracking", "",
               f"Verdict: {tr['verdict']}"]
     if "first_rms_m" in tr:
@@ -256,9 +268,9 @@ def write_markdown(folder: Path, summary: dict, aggregate, floor_row=None) -> li
     (folder / REPORT_FILE).write_text(markdown(summary), encoding="utf-8")
     if aggregate is None:
         return names
-    figs = (_timing_figure(aggregate, floor_row),
-            _intervals_figure(summary["series"]), _resources_figure(summary["series"]),
-            _tracking_figure(summary["repetitions"]["list"]))
+    reps = summary["repetitions"]["list"]
+    figs = (_timing_figure(aggregate, floor_row), _intervals_figure(summary["series"]),
+            _resources_figure(summary["series"], reps), _tracking_figure(reps))
     for name, fig in zip(FIGURES, figs):
         fig.savefig(folder / name, dpi=_DPI)
         names.append(name)

@@ -3,6 +3,8 @@ the verdict on their growth."""
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 
 import numpy as np
@@ -13,9 +15,41 @@ SETTLE_S = 60.0
 RSS_MB_PER_HOUR = 2.0
 
 
+class _MallInfo2(ctypes.Structure):
+    # glibc's struct mallinfo2 (2.33+): size_t fields, in bytes (malloc.h).
+    _fields_ = [(name, ctypes.c_size_t) for name in (
+        "arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks",
+        "fordblks", "keepcost")]
+
+
+def _mallinfo2():
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        fn = libc.mallinfo2
+    except (OSError, AttributeError):     # not glibc, or older than 2.33
+        return None
+    fn.restype, fn.argtypes = _MallInfo2, []
+    return fn
+
+
+_MALLINFO2 = _mallinfo2()
+
+
+def heap_in_use_b() -> int:
+    """Bytes this process's C allocator (glibc malloc, all arenas) has handed out and not
+    had back: chunks in use (``uordblks``) plus mmapped ones (``hblkhd``); -1 where glibc's
+    mallinfo2 is absent. Against the RSS it tells a leak (this rises too) from memory the
+    allocator keeps for reuse after a free (only the RSS rises: its arenas, fragmentation)."""
+    if _MALLINFO2 is None:
+        return -1
+    m = _MALLINFO2()
+    return int(m.uordblks + m.hblkhd)
+
+
 class Sampler:
-    """``sample()`` -> {dsp_rss_b, pc_rss_b, dsp_fds, pc_fds, dsp_cpu_s, pc_cpu_s} of the DSP
-    process ``dsp_pid`` (its fields -1 once it is gone) and this process. About 0.1 ms."""
+    """``sample()`` -> {dsp_rss_b, pc_rss_b, dsp_fds, pc_fds, dsp_cpu_s, pc_cpu_s, pc_heap_b}
+    of the DSP process ``dsp_pid`` (its fields -1 once it is gone) and this process
+    (``pc_heap_b``: :func:`heap_in_use_b`). About 0.1 ms."""
 
     def __init__(self, dsp_pid: int | None):
         import psutil
@@ -36,6 +70,7 @@ class Sampler:
 
     def sample(self) -> dict:
         out = self._one(self._pc, "pc")
+        out["pc_heap_b"] = heap_in_use_b()
         if self._dsp is not None:
             out.update(self._one(self._dsp, "dsp"))
         return out

@@ -8,7 +8,10 @@ loops the trajectory: the hand-over (attach, ARM, RUN, STOP, detach: what every 
 ``spm pc`` does) is soaked too, a HOLD or FAULT ends one repetition and not the soak (a
 FAULT is cleared with STOP before the next, as a PC that finds the DSP in FAULT does), every
 repetition starts from rest exactly as a run does, and the PC's per-run state is released
-each time, so that what grows is what outlives a run.
+each time, so that what grows is what outlives a run. After each one (its PC host released,
+the garbage collected) both processes' resources are sampled "at rest": the growth verdicts
+read these, one phase each time. Each repetition's and floor block's record goes to a
+JSON-lines file of the folder as it ends (``_spill``), not into memory.
 
 Between repetitions a floor block (``pc_host.soak._floor``) runs while the DSP idles: the
 floor and the servo see the machine by turns. A new repetition starts only if the time left
@@ -19,6 +22,7 @@ duration is stopped too.
 
 from __future__ import annotations
 
+import gc
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,9 +32,10 @@ from pc_host.run import DspProcess, Tee
 from pc_host.run._meta import run_meta
 from pc_host.runlog import CONFIG_FILE, RunLog
 from pc_host.soak._aggregate import SoakAggregate
-from pc_host.soak._floor import merge_block, run_block, tool_available
+from pc_host.soak._floor import FloorBlock, merge_block, run_block, tool_available
 from pc_host.soak._hist import IntervalLog, warm_up
 from pc_host.soak._resources import Sampler
+from pc_host.soak._spill import RecordSpill
 from shared.clock import now_ns
 from shared.config import config_to_toml
 from shared.dpram import Command
@@ -42,6 +47,8 @@ from shared.servo_states import ServoState
 LOG_MODES = ("full", "decimated", "none")
 HLOGS = {"lateness_ns": "lateness.hlog", "exec_ns": "compute.hlog"}
 FLOOR_HLOG = "floor.hlog"
+REPETITIONS_FILE = "repetitions.jsonl"
+FLOORS_FILE = "floor_blocks.jsonl"
 _MIN_FLOOR_S, _MAX_FLOOR_S = 1.0, 30.0
 _PROGRESS_S = 1.0
 
@@ -108,8 +115,11 @@ class Soak:
         self._stop = False
         self._host: PcHost | None = None
         self.aggregate: SoakAggregate | None = None
-        self.floors: list = []              # FloorBlocks, their figures only
+        self.reps: RecordSpill | None = None     # each repetition's record, on disk
+        self.floors: RecordSpill | None = None   # each floor block's figures, on disk
+        self.floor_s = 0.0                  # the floor blocks' seconds so far
         self.floor_row = None               # their histograms merged (a recorder row)
+        self._unspilled: dict | None = None  # the last repetition's record, before its rest
         self.t0_ns = self.end_ns = self.hard_end_ns = 0
         self._phase = "start"
         self.faults_between: list[dict] = []   # a FAULT found between repetitions: when
@@ -122,15 +132,13 @@ class Soak:
     # ---- progress ----------------------------------------------------------------------
     def snapshot(self) -> dict:
         a = self.aggregate
-        reps = a.repetitions if a else []
-        worst = max([int(a._row["lateness_max_ns"])] + [r["lateness_max_ns"] for r in reps]
-                    + [0]) if a else 0
+        worst = max(int(a._row["lateness_max_ns"]), a.repetition_lateness_max_ns, 0) if a else 0
         return {"elapsed_s": (now_ns() - self.t0_ns) * 1e-9 if self.t0_ns else 0.0,
                 "duration_s": self.settings.duration_s,
-                "repetitions": len(reps), "missed": a.overruns if a else 0,
+                "repetitions": a.repetitions_ended if a else 0, "missed": a.overruns if a else 0,
                 "stalls": a.stalls if a else 0, "worst_lateness_ns": worst,
-                "held": sum(1 for r in reps if r.get("exit_code")),
-                "floor_s": sum(f.seconds for f in self.floors), "phase": self._phase}
+                "held": a.repetitions_held if a else 0,
+                "floor_s": self.floor_s, "phase": self._phase}
 
     def report_progress(self) -> None:
         if self.progress is not None:
@@ -143,6 +151,8 @@ class Soak:
         s, config = self.settings, self.config
         PcHost(config, self.trajectory).check()      # Infeasible: nothing created or started
         self._create_folder()
+        self.reps = RecordSpill(self.folder / REPETITIONS_FILE)
+        self.floors = RecordSpill(self.folder / FLOORS_FILE)
         warm_up()
         dsp = DspProcess(self.folder / CONFIG_FILE, self.folder / "dsp.log", config.dpram,
                          timing_file=self.folder / "dsp_timing.json", realtime=self.realtime)
@@ -168,13 +178,18 @@ class Soak:
             end = now_ns()
             if self.aggregate is not None:
                 self.aggregate.close(end)       # its last resources sample: the DSP still up
+            self._spill_repetition()            # one ended by an exception: no rest sample
             dsp_code = dsp.stop()
             if dsp_code not in (0, None):
                 outcome += f"; the DSP process exited with code {dsp_code}"
             for lg in (*logs.values(), floor_log):
                 lg.close()
+            reps, floors = self.reps.read(), [FloorBlock(**f) for f in self.floors.read()]
+            self.reps.close()
+            self.floors.close()
             summary = write_soak(self.folder, config=config, trajectory=self.trajectory,
-                                 settings=s, aggregate=self.aggregate, floors=self.floors,
+                                 settings=s, aggregate=self.aggregate, repetitions=reps,
+                                 floors=floors,
                                  dsp_timing=dsp.timing(), outcome=outcome,
                                  faults_between=self.faults_between,
                                  floor_row=self.floor_row,
@@ -212,6 +227,8 @@ class Soak:
             if not dsp.running():
                 return "the DSP process ended during the soak"
             self._clear_fault()
+            gc.collect()                    # the repetition's cycles freed before its sample
+            self._spill_repetition(self.aggregate.sample_at_rest(now_ns()))
             if s.floor_share > 0 and not self._stop:
                 share = s.floor_share / (1.0 - s.floor_share)
                 block = min(_MAX_FLOOR_S, max(_MIN_FLOOR_S, share * last_wall_s))
@@ -244,7 +261,7 @@ class Soak:
                                       plant=s.plant, step=False, duration_s=None,
                                       outcome=outcome, exit_code=code, host=r,
                                       started=started))
-            a.end_repetition({
+            self._unspilled = a.end_repetition({
                 "start_s": (t0 - self.t0_ns) * 1e-9, "wall_s": (now_ns() - t0) * 1e-9,
                 "outcome": outcome, "exit_code": code, "state": r.state,
                 "faults": list(r.faults), "pc_cycle_ns": r.cycle_ns,
@@ -252,6 +269,12 @@ class Soak:
                 "telemetry_read": r.telemetry_read, "telemetry_lost": r.telemetry_lost,
                 "stopped": self._stop or now_ns() >= self.hard_end_ns})
             self.log(f"repetition {index}: {outcome}")
+
+    def _spill_repetition(self, rest: dict | None = None) -> None:
+        """The last repetition's record to its file, with its ``rest`` sample if given."""
+        rec, self._unspilled = self._unspilled, None
+        if rec is not None:
+            self.reps.append({**rec, "rest": rest or None})
 
     def _clear_fault(self, between: bool = False) -> None:
         """A DSP left in FAULT is cleared with STOP (FAULT -> IDLE), as a PC that finds it
@@ -281,10 +304,11 @@ class Soak:
         t0 = now_ns()
         block = run_block(seconds, self.config.dsp.period_ns, self.realtime,
                           self.settings.cyclictest)
-        self.floors.append(block)
         if block.row is not None:
             floor_log.write(block.row, (t0 - self.t0_ns) * 1e-9, (now_ns() - self.t0_ns) * 1e-9)
         self.floor_row = merge_block(block, self.floor_row)    # the fixed footprint
+        self.floors.append(block.as_dict())
+        self.floor_s += block.seconds
         self.aggregate.poll(now_ns())
         self.report_progress()
 

@@ -31,6 +31,7 @@ FIELDS = (
     ("pc_fds", np.int64, "last"),
     ("dsp_cpu_s", np.float64, "last"),         # CPU time so far (user + system), s
     ("pc_cpu_s", np.float64, "last"),
+    ("pc_heap_b", np.int64, "last"),           # the PC's malloc in use (_resources.heap_in_use_b)
 )
 DTYPE = np.dtype([(name, dt) for name, dt, _ in FIELDS])
 _EMPTY = {"max": -1, "min": -1, "sum": 0, "first": 0, "last": -1}

@@ -21,6 +21,7 @@ from pc_host.soak._aggregate import HISTOGRAMS
 from pc_host.soak._hist import at_least, quantiles_of
 from pc_host.soak._resources import fd_verdict, growth, rss_verdict
 from pc_host.soak._series import FIELDS
+from shared.host_steal import HOST_GAP_NS
 from shared.latency import rate_ratio
 from shared.servo_states import ServoState
 
@@ -49,6 +50,8 @@ def _floor_block(floors, cyclictest: str | None, row) -> dict:
         "blocks": len(floors), "seconds": float(sum(f.seconds for f in floors)),
         "ticks": int(sum(f.ticks for f in floors)),
         "missed_deadlines": int(sum(f.missed for f in floors)),
+        "host_gaps": int(sum(f.host_gaps for f in floors)),
+        "missed_in_host_gaps": int(sum(f.host_missed for f in floors)),
         "stalls_over_1ms": int(sum(f.stalls for f in floors)),
         "stalls_over_10ms": int(sum(f.over_10ms for f in floors)),
         "max_ns": int(max([f.max_ns for f in floors], default=0)),
@@ -58,16 +61,30 @@ def _floor_block(floors, cyclictest: str | None, row) -> dict:
     return out
 
 
-def _versus_floor(servo_ticks: int, missed: int, stalls: int, floor: dict) -> dict:
+def _versus_floor(servo_ticks: int, missed: int, stalls: int, floor: dict,
+                  host: dict | None = None) -> dict:
     """The servo's missed deadlines and stalls per tick against the floor's, with the stall
-    rate ratio's exact 95 % interval (shared.latency.rate_ratio) and whose they are."""
+    rate ratio's exact 95 % interval (shared.latency.rate_ratio) and whose they are.
+
+    ``host``: the servo's gaps of HOST_GAP_NS or more (``count``, ``missed``). The target
+    (``missed_target_met``) is judged on the deadlines missed outside such gaps, both sides
+    by the same rule: a gap that long is the VM's host on these machines (each carried
+    steal), and it falls on whichever loop's vCPU the host takes - its count over a soak is
+    a few bursts of ~100 deadlines each, a figure of the hour and not of the code. Those
+    gaps are compared apart, as rates (``host_gaps``)."""
     f_ticks = floor["ticks"]
     if not servo_ticks or not f_ticks:
         return {"verdict": "not measured (no floor or no servo ticks)"}
+    host = host or {"count": 0, "missed": 0}
     exposure = servo_ticks / f_ticks
     ratio, lo, hi = rate_ratio(stalls, floor["stalls_over_1ms"], exposure=exposure)
     m_servo, m_floor = missed / servo_ticks, floor["missed_deadlines"] / f_ticks
     missed_ratio = _ratio(m_servo, m_floor)
+    own_servo = max(0, missed - host["missed"])
+    own_floor = max(0, floor["missed_deadlines"] - floor.get("missed_in_host_gaps", 0))
+    own_ratio = _ratio(own_servo / servo_ticks, own_floor / f_ticks)
+    h_ratio, h_lo, h_hi = rate_ratio(host["count"], floor.get("host_gaps", 0),
+                                     exposure=exposure)
     if hi <= FLOOR_RATIO_TARGET:
         whose = ("the machine's: the servo stalls no more often than the bare loop beside it "
                  f"(95 % interval of the rate ratio {lo:.2f} .. {hi:.2f}, within "
@@ -82,9 +99,19 @@ def _versus_floor(servo_ticks: int, missed: int, stalls: int, floor: dict) -> di
     return {
         "missed_per_1000_ticks": {"servo": 1000 * m_servo, "floor": 1000 * m_floor},
         "missed_ratio": missed_ratio,
+        "outside_host_gaps": {
+            "missed_per_1000_ticks": {"servo": 1000 * own_servo / servo_ticks,
+                                      "floor": 1000 * own_floor / f_ticks},
+            "missed_ratio": own_ratio},
+        "host_gaps": {"gap_ns": HOST_GAP_NS,
+                      "per_minute": {"servo": host["count"] / servo_ticks * 60_000,
+                                     "floor": floor.get("host_gaps", 0) / f_ticks * 60_000},
+                      "rate_ratio": {"ratio": h_ratio, "low": h_lo, "high": h_hi,
+                                     "confidence": 0.95}},
         "missed_ratio_target": FLOOR_RATIO_TARGET,
-        "missed_target_met": (missed_ratio is not None and missed_ratio <= FLOOR_RATIO_TARGET)
-        or (missed == 0),
+        "missed_target_judged": "outside the host's gaps",
+        "missed_target_met": (own_ratio is not None and own_ratio <= FLOOR_RATIO_TARGET)
+        or (own_servo == 0),
         "stalls_per_minute": {"servo": stalls / servo_ticks * 1000 * 60,
                               "floor": floor_noisy},
         "stall_rate_ratio": {"ratio": ratio, "low": lo, "high": hi, "confidence": 0.95},
@@ -110,18 +137,34 @@ def _tracking(reps: list[dict]) -> dict:
     return out
 
 
-def _resources(series: np.ndarray) -> dict:
+def _resources(series: np.ndarray, reps: list[dict]) -> dict:
+    """Both processes' RSS and descriptors (and the PC's malloc in use), judged on the
+    samples at rest (one after each repetition: the same phase each time), else - fewer than
+    two after the first minute - on the interval ends'."""
     t = series["end_s"]
+    rest = [r["rest"] for r in reps if r.get("rest")]
+    rest_t = np.array([x["t_s"] for x in rest], dtype=float)
+
+    def judged(key: str) -> tuple[dict | None, str]:
+        v = np.array([-1 if x.get(key) is None else x[key] for x in rest], dtype=float)
+        g = growth(rest_t, v) if len(rest) else None
+        if g is not None:
+            return g, "at rest"
+        return growth(t, series[key]), "interval ends"
+
     out = {}
     for who in ("dsp", "pc"):
-        rss = growth(t, series[f"{who}_rss_b"])
-        fds = growth(t, series[f"{who}_fds"])
+        rss, basis = judged(f"{who}_rss_b")
+        fds, _ = judged(f"{who}_fds")
         cpu = series[f"{who}_cpu_s"]
         ok = cpu >= 0
         share = (float((cpu[ok][-1] - cpu[ok][0]) / (t[ok][-1] - t[ok][0]))
                  if ok.sum() >= 2 and t[ok][-1] > t[ok][0] else None)
         out[who] = {"rss": rss_verdict(rss), "rss_growth": rss, "fds": fd_verdict(fds),
-                    "cpu_share": share}
+                    "cpu_share": share, "sampled": basis}
+    heap, _ = judged("pc_heap_b")
+    out["pc"]["heap_in_use"] = rss_verdict(heap)
+    out["pc"]["heap_growth"] = heap
     return out
 
 
@@ -153,16 +196,18 @@ def _merged_pc(reps: list[dict]) -> dict:
             "cpu_share_by_repetition": [r.get("pc_cpu_share") for r in reps]}
 
 
-def soak_summary(*, config, trajectory, settings, aggregate, floors, dsp_timing,
-                 outcome: str, started: float, stopped: bool, wall_s: float,
+def soak_summary(*, config, trajectory, settings, aggregate, repetitions, floors,
+                 dsp_timing, outcome: str, started: float, stopped: bool, wall_s: float,
                  faults_between: list | None = None, floor_row=None) -> dict:
     """soak.json's contents (plain values: the caller makes them JSON-safe).
+    ``repetitions``: each repetition's record (``SoakAggregate.end_repetition``'s, with its
+    ``rest`` sample), in order; ``floors``: the FloorBlocks.
     ``faults_between``: [{"after": phase, "at_s"}] each FAULT the DSP was found in between
     repetitions (cleared with STOP; it makes the soak not clean); ``floor_row``: the floor
     blocks' histograms merged (a recorder row, None if the tool gave none)."""
     faults_between = list(faults_between or ())
     a = aggregate
-    reps = a.repetitions if a else []
+    reps = list(repetitions)
     held = [{"index": r["index"], "outcome": r["outcome"], "state": r["state"],
              "faults": r["faults"]} for r in reps if r["exit_code"] != 0 and not r["stopped"]]
     series = a.series.rows if a else np.zeros(0, [(n, d) for n, d, _ in FIELDS])
@@ -171,7 +216,10 @@ def soak_summary(*, config, trajectory, settings, aggregate, floors, dsp_timing,
     timing = {"ticks": ticks, "missed_deadlines": a.overruns if a else 0,
               "stalls_over_1ms": a.stalls if a else 0,
               "stalls_over_10ms": at_least(a.total["lateness_raw_ns"], 10_000_000) if a else 0,
-              "fifo_level_min": a.fifo_min if a else None}
+              "fifo_level_min": a.fifo_min if a else None,
+              "host_gaps": {"gap_ns": HOST_GAP_NS, "count": a.host_gaps if a else 0,
+                            "missed": a.host_missed if a else 0,
+                            "with_steal": a.host_gaps_stolen if a else 0}}
     for name in HISTOGRAMS:
         timing[name] = quantiles_of(a.total[name]) if a else None
     timing["events"] = _events(a) if a else None
@@ -194,9 +242,9 @@ def soak_summary(*, config, trajectory, settings, aggregate, floors, dsp_timing,
         "timing": timing,
         "floor": floor,
         "versus_floor": _versus_floor(ticks, timing["missed_deadlines"],
-                                      timing["stalls_over_1ms"], floor),
+                                      timing["stalls_over_1ms"], floor, timing["host_gaps"]),
         "pc": _merged_pc(reps),
-        "resources": _resources(series),
+        "resources": _resources(series, reps),
         "tracking": _tracking(reps),
         "series": {name: series[name].tolist() for name, _, _ in FIELDS},
         "definitions": {"lateness_ns": "wake-up minus deadline, ns, corrected for coordinated "
@@ -210,7 +258,8 @@ def soak_summary(*, config, trajectory, settings, aggregate, floors, dsp_timing,
                                    "minus the worst in the window before, um",
                         "no growth": "RSS rose by at most 2 MB an hour after the first "
                                      "minute (2 MB allowed for shorter soaks); descriptors "
-                                     "not at all",
+                                     "not at all; judged on the samples at rest (after "
+                                     "each repetition)",
                         "no drift": f"the last complete repetition's tracking RMS within "
                                     f"{DRIFT_PCT:g} % of the first's"},
     }

@@ -54,6 +54,19 @@ def test_a_stall_counts_every_period_it_covered_in_the_corrected_histogram():
     assert quantiles_of(corrected)["max"] == quantiles_of(raw)["max"]
 
 
+def test_gaps_from_the_host_gap_on_are_counted_apart_with_the_steal_the_dsp_measured():
+    from shared.host_steal import HOST_GAP_NS
+
+    a = aggregate()
+    r = rows(range(300), late={50: HOST_GAP_NS - 1, 100: HOST_GAP_NS, 200: 100 * P})
+    r["status"]["host_paused_ns"][r["feedback"]["tick"] == 200] = 99 * P
+    a.telemetry(r)
+    a.close(300 * P)
+    assert a.stalls == 3 and a.host_gaps == 2 and a.host_gaps_stolen == 1
+    assert a.host_missed == HOST_GAP_NS // P + 100
+    assert a.overruns == a.host_missed + (HOST_GAP_NS - 1) // P
+
+
 def test_a_stall_is_an_event_with_its_state_and_its_cost_in_tracking_error():
     a = aggregate()
     a.begin_repetition(1, {"track": [0, 10_000]})
@@ -132,7 +145,7 @@ def test_the_footprint_does_not_grow_with_the_ticks():
     assert a.ticks == 40_000 and a.n_events == 40
 
 
-def _summary(a, **kw):
+def _summary(a, repetitions=(), **kw):
     from types import SimpleNamespace
 
     from pc_host.soak import SoakSettings
@@ -140,7 +153,8 @@ def _summary(a, **kw):
     from shared.config import load_config
 
     return soak_summary(config=load_config(), trajectory=SimpleNamespace(name="ptp"),
-                        settings=SoakSettings(duration_s=1.0), aggregate=a, floors=[],
+                        settings=SoakSettings(duration_s=1.0), aggregate=a,
+                        repetitions=repetitions, floors=[],
                         dsp_timing=None, outcome="done", started=0.0, stopped=False,
                         wall_s=1.0, **kw)
 
@@ -149,12 +163,12 @@ def test_a_fault_found_between_repetitions_is_listed_and_makes_the_soak_not_clea
     a = aggregate()
     a.begin_repetition(1, {"track": [0, 10_000]})
     a.telemetry(rows(range(100)))
-    a.end_repetition({"outcome": "completed", "exit_code": 0, "stopped": False,
-                      "state": "IDLE", "faults": []})
+    rep = a.end_repetition({"outcome": "completed", "exit_code": 0, "stopped": False,
+                            "state": "IDLE", "faults": []})
     a.close(100 * P)
-    assert _summary(a)["soak"]["exit_code"] == 0
+    assert _summary(a, [rep])["soak"]["exit_code"] == 0
     between = [{"after": "floor", "at_s": 12.0}]
-    s = _summary(a, faults_between=between)
+    s = _summary(a, [rep], faults_between=between)
     assert s["soak"]["exit_code"] == 1 and s["repetitions"]["faults_between"] == between
     assert s["repetitions"]["held_or_faulted"] == []     # no repetition is blamed for it
     from pc_host.soak._report import markdown

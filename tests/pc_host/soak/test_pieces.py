@@ -41,6 +41,36 @@ def test_cyclictest_json_gives_ticks_missed_deadlines_and_stalls():
     assert b.max_ns == 250_000_000 and b.row is not None
 
 
+def test_cyclictest_gaps_from_the_host_gap_on_are_counted_apart():
+    from shared.host_steal import HOST_GAP_NS
+
+    at_gap = HOST_GAP_NS // 1000
+    doc = {"thread": {"0": {"histogram": {"10": 900, str(at_gap - 1): 2, str(at_gap): 3},
+                            "cycles": 906, "max": 150_000}}}   # 1 beyond the range
+    b = parse_cyclictest(doc, 1, 1_000_000)
+    per_gap = HOST_GAP_NS // 1_000_000
+    assert b.host_gaps == 3 + 1                            # the bin just short is not one
+    assert b.host_missed == 3 * per_gap + 150
+    assert b.missed == b.host_missed + 2 * (per_gap - 1)
+
+
+def test_the_target_is_judged_outside_the_host_gaps_by_one_rule_on_both_sides():
+    from pc_host.soak._summary import _versus_floor
+
+    floor = {"ticks": 100_000, "missed_deadlines": 12, "stalls_over_1ms": 10, "host_gaps": 0,
+             "missed_in_host_gaps": 0}
+    # 400,000 servo ticks: 4 host gaps of 100 deadlines, and 40 of its own (12 / 100k on
+    # the floor: 48 / 400k would be the same rate)
+    v = _versus_floor(400_000, 440, 40, floor, {"count": 4, "missed": 400})
+    assert v["missed_ratio"] > 9                           # all of them: the host's hour
+    assert v["outside_host_gaps"]["missed_ratio"] == pytest.approx(40 / 48)
+    assert v["missed_target_met"] is True
+    assert v["host_gaps"]["per_minute"]["servo"] == pytest.approx(4 / 400_000 * 60_000)
+    worse = _versus_floor(400_000, 400 + 80, 40, floor, {"count": 4, "missed": 400})
+    assert worse["outside_host_gaps"]["missed_ratio"] == pytest.approx(80 / 48)
+    assert worse["missed_target_met"] is False             # the code's own misses count
+
+
 def test_the_bare_loop_floor_runs_in_a_child_at_the_asked_pacing():
     b = run_block(0.5, 1_000_000, RealtimeOptions(priority=0, mlock=False), None)
     assert b.tool == "bare loop" and b.ticks == 500
@@ -78,6 +108,74 @@ def test_what_one_repetition_holds_is_not_growth_a_leak_is():
     leak = rss + (t - 60).clip(0) * 80e3                  # 0.33 MB a repetition of 4 s
     v = rss_verdict(growth(t, leak))
     assert v["verdict"] == "GROWTH" and v["rise_mb"] > 10
+
+
+def _series(t, **columns):
+    from pc_host.soak._series import DTYPE, empty_interval
+
+    rows = np.repeat(empty_interval()[None], len(t))
+    rows["end_s"] = t
+    for name, values in columns.items():
+        rows[name] = values
+    assert rows.dtype == DTYPE
+    return rows
+
+
+def test_the_growth_verdicts_read_the_samples_at_rest_not_the_phase_of_a_sample():
+    """The interval ends fall at any phase; the samples at rest at one: RSS that rises and
+    falls with each repetition (an early low, later highs) is judged on its samples at
+    rest, and a rise there is growth whatever the interval ends say."""
+    from pc_host.soak._summary import _resources
+
+    t = np.arange(10, 610, 10.0)
+    by_phase = np.where(t < 150, 200e6, 210e6)       # the intervals' lows: 10 MB "rise"
+    series = _series(t, pc_rss_b=by_phase, dsp_rss_b=500e6, pc_fds=12, dsp_fds=8,
+                     pc_heap_b=30e6, pc_cpu_s=t * 0.1, dsp_cpu_s=t * 0.4)
+    assert _resources(series, [])["pc"]["sampled"] == "interval ends"
+    assert _resources(series, [])["pc"]["rss"]["verdict"] == "GROWTH"
+
+    def reps(rss, heap):
+        return [{"index": i, "rest": {"t_s": float(ts), "pc_rss_b": r, "dsp_rss_b": 500e6,
+                                      "pc_fds": 12, "dsp_fds": 8, "pc_heap_b": h}}
+                for i, (ts, r, h) in enumerate(zip(np.arange(15, 600, 15.0), rss, heap))]
+
+    n = len(np.arange(15, 600, 15.0))
+    flat = _resources(series, reps([195e6] * n, [30e6] * n))
+    assert flat["pc"]["sampled"] == "at rest" and flat["pc"]["rss"]["verdict"] == "no growth"
+    assert flat["pc"]["heap_in_use"]["verdict"] == "no growth"
+    rising = 195e6 + np.arange(n) * 200e3                   # 0.2 MB a repetition
+    leak = _resources(series, reps(rising, 30e6 + np.arange(n) * 200e3))
+    assert leak["pc"]["rss"]["verdict"] == "GROWTH"
+    assert leak["pc"]["heap_in_use"]["verdict"] == "GROWTH"  # in use: a leak, not the cache
+    no_rest = _resources(series, [{"index": 1, "rest": None}, {"index": 2, "rest": None}])
+    assert no_rest["pc"]["sampled"] == "interval ends"
+
+
+def test_records_spilled_to_disk_read_back_in_order_and_as_plain_values(tmp_path):
+    from pc_host.soak._spill import RecordSpill
+
+    spill = RecordSpill(tmp_path / "reps.jsonl")
+    assert spill.read() == [] and spill.count == 0
+    spill.append({"index": 1, "rms": np.float64(1e-4), "bad": float("nan")})
+    # flushed as it comes: a soak killed now leaves this record on disk
+    assert (tmp_path / "reps.jsonl").read_text().count("\n") == 1
+    spill.append({"index": 2, "list": np.arange(3)})
+    assert spill.read() == [{"index": 1, "rms": 1e-4, "bad": None},
+                            {"index": 2, "list": [0, 1, 2]}]
+    spill.close()
+    assert spill.count == 2 and len(RecordSpill(tmp_path / "reps.jsonl").read()) == 2
+
+
+def test_the_heap_in_use_follows_what_is_allocated():
+    from pc_host.soak._resources import heap_in_use_b
+
+    before = heap_in_use_b()
+    if before < 0:
+        pytest.skip("no glibc mallinfo2 here")
+    block = np.ones(64 * 2**20 // 8)                        # 64 MiB through malloc
+    assert heap_in_use_b() - before >= 60 * 2**20
+    del block
+    assert heap_in_use_b() - before < 8 * 2**20
 
 
 def test_drift_compares_the_last_complete_repetition_with_the_first():

@@ -53,6 +53,11 @@ def test_a_60_s_soak_repeats_the_trajectory_and_reports_beside_the_floor(tmp_pat
     assert "stall_rate_ratio" in s["versus_floor"]
     series = s["series"]
     assert min(series["dsp_rss_b"]) > 0 and min(series["pc_fds"]) > 0   # both sampled
+    # each repetition on disk as it ended, sampled at rest after it (the growth verdicts')
+    spilled = [json.loads(line) for line in (folder / "repetitions.jsonl").open()]
+    assert [r["index"] for r in spilled] == [r["index"] for r in reps["list"]]
+    assert all(r["rest"]["pc_rss_b"] > 0 and r["rest"]["dsp_rss_b"] > 0 for r in spilled)
+    assert len((folder / "floor_blocks.jsonl").read_text().splitlines()) == s["floor"]["blocks"]
     # the verdict needs two complete repetitions: on a loaded machine they may all hold
     assert s["tracking"]["verdict"] in (("no drift", "DRIFT") if reps["complete"] >= 2 else
                                         ("not measured (fewer than two complete repetitions)",))
