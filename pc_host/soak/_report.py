@@ -206,13 +206,27 @@ def markdown(summary: dict) -> str:
     if "stall_rate_ratio" in v:
         r = v["stall_rate_ratio"]
         m = v["missed_per_1000_ticks"]
+        own, host = v.get("outside_host_gaps"), v.get("host_gaps")
         lines += ["", f"Missed deadlines per 1000 ticks: servo {m['servo']:.3f}, floor "
-                  f"{m['floor']:.3f} (ratio {_num(v['missed_ratio'], '{:.2f}')}, target <= "
-                  f"{v['missed_ratio_target']:g}: {'met' if v['missed_target_met'] else 'NOT met'}"
-                  f"). Stalls per minute: servo {v['stalls_per_minute']['servo']:.2f}, floor "
-                  f"{v['stalls_per_minute']['floor']:.2f}; rate ratio {_num(r['ratio'], '{:.2f}')}"
-                  f" (95 % interval {_num(r['low'], '{:.2f}')} .. {_num(r['high'], '{:.2f}')}).",
-                  "", f"Whose: {v['whose']}."]
+                  f"{m['floor']:.3f} (ratio {_num(v['missed_ratio'], '{:.2f}')})."]
+        if own and host:
+            hr, hm = host["rate_ratio"], host["per_minute"]
+            lines[-1] += (
+                f" Outside the host's gaps (wake-ups >= {host['gap_ns'] / 1e6:g} ms late, "
+                f"both sides): servo {own['missed_per_1000_ticks']['servo']:.3f}, floor "
+                f"{own['missed_per_1000_ticks']['floor']:.3f}, ratio "
+                f"{_num(own['missed_ratio'], '{:.2f}')}, target <= "
+                f"{v['missed_ratio_target']:g}: {'met' if v['missed_target_met'] else 'NOT met'}."
+                f" The host's gaps per minute: servo {hm['servo']:.2f}, floor "
+                f"{hm['floor']:.2f}; rate ratio {_num(hr['ratio'], '{:.2f}')} (95 % interval "
+                f"{_num(hr['low'], '{:.2f}')} .. {_num(hr['high'], '{:.2f}')}); of the "
+                f"servo's, {t['host_gaps']['with_steal']} of {t['host_gaps']['count']} with "
+                "steal the DSP measured.")
+        lines[-1] += (f" Stalls per minute: servo {v['stalls_per_minute']['servo']:.2f}, "
+                      f"floor {v['stalls_per_minute']['floor']:.2f}; rate ratio "
+                      f"{_num(r['ratio'], '{:.2f}')} (95 % interval {_num(r['low'], '{:.2f}')}"
+                      f" .. {_num(r['high'], '{:.2f}')}).")
+        lines += ["", f"Whose: {v['whose']}."]
     ev = t.get("events") or {}
     lines += ["", "## Stalls > 1 ms", "",
               f"{ev.get('count', 0)} events ({ev.get('dropped', 0)} beyond the cap, counted "

@@ -51,6 +51,10 @@ def test_a_60_s_soak_repeats_the_trajectory_and_reports_beside_the_floor(tmp_pat
     assert t["dsp"]["ticks"] >= t["ticks"]           # the DSP's own count of every tick
     assert s["floor"]["blocks"] >= 2 and s["floor"]["ticks"] > 0
     assert "stall_rate_ratio" in s["versus_floor"]
+    # the target judged outside the host's gaps, said in both the summary and the report
+    assert s["versus_floor"]["missed_target_judged"] == "outside the host's gaps"
+    assert "outside the host's gaps" in out
+    assert "Outside the host's gaps" in (folder / "report.md").read_text()
     series = s["series"]
     assert min(series["dsp_rss_b"]) > 0 and min(series["pc_fds"]) > 0   # both sampled
     # each repetition on disk as it ended, sampled at rest after it (the growth verdicts')
