@@ -11,6 +11,7 @@ envelopes of every line, the timing histograms), never from a whole run's rows.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -42,13 +43,41 @@ _X_TICKS, _Y_TICKS = 8, 4
 # zlib level of the PNGs: level 1 encodes the figures (flat colours, thin lines) ~4 x faster
 # than the default 6 for files ~1.3 x larger.
 _PNG = {"compress_level": 1}
+# matplotlib's settings while the figures are built and saved. A title at a fixed height
+# (axes.titley): left free, each axes measured its tick labels at every save to lift its
+# title clear of any at the top (there are none). Glyphs unhinted: FreeType's hinting was
+# 30 % of each label's drawing (~1.6 ms a label, ~150 labels), for outlines a fraction of
+# a pixel softer.
+_RC = {"axes.titley": 1.0, "text.hinting": "no_hinting"}
+# inches: from an axes' lower edge to its x label's top (the tick, its pad, one line of
+# tick labels and the label's pad: where matplotlib's own placement puts it). Fixed, as
+# left free every axes measured its tick labels (and its shared axes') again at each save.
+_XLABEL_IN = 0.30
+
+
+@functools.cache
+def _in_view_locator():
+    """matplotlib's MaxNLocator with the ticks inside the view only (a class made at the
+    first call: matplotlib is imported when figures are drawn). matplotlib builds a tick
+    (three lines, two labels) for every location a locator gives, drawn or not, and
+    MaxNLocator gives one beyond each end: 80 of the figures' 265 ticks."""
+    from matplotlib.ticker import MaxNLocator
+
+    class InView(MaxNLocator):
+        def __call__(self):
+            locs = super().__call__()
+            lo, hi = sorted(self.axis.get_view_interval())
+            tol = (hi - lo) * 1e-9
+            return locs[(locs >= lo - tol) & (locs <= hi + tol)]
+
+    return InView
 
 
 def _figure(rows: int, cols: int = 1, height: float = 2.0, width: float = 9.0,
             sharex: bool = True):
     """(figure, axes (rows, cols)) with fixed margins."""
     from matplotlib.figure import Figure
-    from matplotlib.ticker import MaxNLocator
+    from matplotlib.transforms import ScaledTranslation
 
     h_in = 0.8 + height * rows
     fig = Figure(figsize=(width, h_in))
@@ -60,10 +89,13 @@ def _figure(rows: int, cols: int = 1, height: float = 2.0, width: float = 9.0,
                         hspace=(_GAP_IN["h"] + (0 if sharex else 0.35)) / axes_h,
                         wspace=_GAP_IN["w"] / axes_w)
     axes = fig.subplots(rows, cols, sharex=sharex, squeeze=False)
+    in_view = _in_view_locator()
     for ax in axes.flat:
+        ax.xaxis.set_label_coords(0.5, 0.0, transform=ax.transAxes + ScaledTranslation(
+            0.0, -_XLABEL_IN, fig.dpi_scale_trans))
         ax.grid(True, alpha=0.3)
-        ax.xaxis.set_major_locator(MaxNLocator(_X_TICKS // cols, steps=[1, 2, 2.5, 5, 10]))
-        ax.yaxis.set_major_locator(MaxNLocator(_Y_TICKS, steps=[1, 2, 2.5, 5, 10]))
+        ax.xaxis.set_major_locator(in_view(_X_TICKS // cols, steps=[1, 2, 2.5, 5, 10]))
+        ax.yaxis.set_major_locator(in_view(_Y_TICKS, steps=[1, 2, 2.5, 5, 10]))
     return fig, axes
 
 
@@ -162,10 +194,24 @@ def _fig6(run, report, series):
     return fig
 
 
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _decade(value: float, _pos=None) -> str:
+    """A log axis's label "10" with its exponent in superscript digits (plain text: the
+    default labels are mathtext, whose parser costs ~0.1 s at its first use)."""
+    if not value > 0:
+        return ""
+    exponent = np.log10(value)
+    if abs(exponent - round(exponent)) > 1e-9:
+        return ""
+    return "10" + str(int(round(exponent))).translate(_SUPERSCRIPT)
+
+
 def _timing(run, timing):
     """The histograms of the report's pass (HdrHistogram bins, 3 significant digits, drawn
     in 100 bins between their extremes as a histogram of every tick would be)."""
-    from matplotlib.ticker import MaxNLocator
+    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullLocator
 
     fig, axes = _figure(1, 3, height=3.0, width=FIG_WIDTHS["timing"], sharex=False)
     for ax, key, what in ((axes[0, 0], "lateness_ns", "tick lateness"),
@@ -173,6 +219,14 @@ def _timing(run, timing):
         values, counts = hdr_counts(timing.hist[key])
         # stepfilled: one polygon, where the default bars draw 100 patches
         ax.hist(values * 1e-3, bins=100, weights=counts, log=True, histtype="stepfilled")
+        lo, hi = ax.get_ylim()
+        if np.floor(np.log10(hi)) > np.ceil(np.log10(lo)):
+            # two decades or more in view: those alone, labelled in plain text (the minor
+            # ticks of a log axis, 8 a decade, were a third of the figure's ticks); less
+            # than that keeps matplotlib's labelled minor ticks
+            ax.yaxis.set_major_locator(LogLocator(numticks=_Y_TICKS + 2))
+            ax.yaxis.set_major_formatter(FuncFormatter(_decade))
+            ax.yaxis.set_minor_locator(NullLocator())
         ax.set_xlabel(f"{what} (us)")
         ax.set_ylabel("ticks")
     ages, counts = hdr_counts(timing.hist["model_age_ticks"])
@@ -190,12 +244,15 @@ def _timing(run, timing):
 def draw_figures(run, report: dict, series, timing, folder: str | Path) -> list[Path]:
     """Write ``FIGURES`` into ``folder`` (PNG) from the pass's ``series`` (FigureSeries) and
     ``timing`` (Timing); the paths written, in that order."""
+    import matplotlib
+
     folder = Path(folder)
-    figures = (_fig3(series), _fig4(series), _fig5(run, report, series),
-               _fig6(run, report, series), _timing(run, timing))
     paths = []
-    for name, fig in zip(FIGURES, figures):
-        path = folder / name
-        fig.savefig(path, dpi=_DPI, pil_kwargs=_PNG)
-        paths.append(path)
+    with matplotlib.rc_context(_RC):
+        figures = (_fig3(series), _fig4(series), _fig5(run, report, series),
+                   _fig6(run, report, series), _timing(run, timing))
+        for name, fig in zip(FIGURES, figures):
+            path = folder / name
+            fig.savefig(path, dpi=_DPI, pil_kwargs=_PNG)
+            paths.append(path)
     return paths
