@@ -61,14 +61,14 @@ else:                                          # before: whole-run arrays
     report = R.compute_report(run, offline=off)
     draw = lambda: write_figures(run, report, {folder!r}, offline=off)
 t1, c1 = time.perf_counter(), time.process_time()
-from matplotlib.figure import Figure            # its import apart: a fixed cost of ~0.7 s
-ci = time.process_time()
+from matplotlib.figure import Figure            # its import apart: a fixed cost of ~0.4 s
+ti, ci = time.perf_counter(), time.process_time()
 draw()
 t2, c2 = time.perf_counter(), time.process_time()
 peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({{"report_s": t1 - t0, "figures_s": t2 - t1, "report_cpu_s": c1 - c0,
-                  "import_cpu_s": ci - c1, "figures_cpu_s": c2 - ci, "peak_mib": peak_kib / 1024,
-                  "ticks": len(run.telemetry)}}))
+print(json.dumps({{"report_s": t1 - t0, "figures_s": t2 - ti, "report_cpu_s": c1 - c0,
+                  "import_s": ti - t1, "import_cpu_s": ci - c1, "figures_cpu_s": c2 - ci,
+                  "peak_mib": peak_kib / 1024, "ticks": len(run.telemetry)}}))
 """
 
 
@@ -135,8 +135,9 @@ def old_report(rev: str, root: Path) -> Path:
 
 def _line(label: str, m: dict) -> str:
     return (f"{label}: report {m['report_s']:.2f} s (CPU {m['report_cpu_s']:.2f} s), figures "
-            f"{m['figures_s']:.2f} s (CPU {m['figures_cpu_s']:.2f} s, and matplotlib's import "
-            f"{m['import_cpu_s']:.2f} s), peak RSS {m['peak_mib']:.0f} MiB")
+            f"{m['figures_s']:.2f} s (CPU {m['figures_cpu_s']:.2f} s; matplotlib's import "
+            f"apart, {m['import_s']:.2f} s, CPU {m['import_cpu_s']:.2f} s), peak RSS "
+            f"{m['peak_mib']:.0f} MiB")
 
 
 def main() -> None:
@@ -172,7 +173,8 @@ def main() -> None:
             if args.before:
                 (_, b), (_, a) = rows[versions[0][0]][-1], rows["now"][-1]
                 print(f"   now / before: figures CPU {a['figures_cpu_s'] / b['figures_cpu_s']:.2f}"
-                      f", report CPU {a['report_cpu_s'] / b['report_cpu_s']:.2f}, peak RSS "
+                      f" (wall {a['figures_s'] / b['figures_s']:.2f}), report CPU "
+                      f"{a['report_cpu_s'] / b['report_cpu_s']:.2f}, peak RSS "
                       f"{a['peak_mib'] / b['peak_mib']:.2f}", flush=True)
             if args.keep is None:
                 shutil.rmtree(folder)

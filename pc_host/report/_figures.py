@@ -47,8 +47,9 @@ _PNG = {"compress_level": 1}
 # (axes.titley): left free, each axes measured its tick labels at every save to lift its
 # title clear of any at the top (there are none). Glyphs unhinted: FreeType's hinting was
 # 30 % of each label's drawing (~1.6 ms a label, ~150 labels), for outlines a fraction of
-# a pixel softer.
-_RC = {"axes.titley": 1.0, "text.hinting": "no_hinting"}
+# a pixel softer. Lines simplified to a pixel (1/9 by default): Agg's rasterization of
+# the envelopes -22 %; a turn of a pixel or more stays, so does every peak.
+_RC = {"axes.titley": 1.0, "text.hinting": "no_hinting", "path.simplify_threshold": 1.0}
 # inches: from an axes' lower edge to its x label's top (the tick, its pad, one line of
 # tick labels and the label's pad: where matplotlib's own placement puts it). Fixed, as
 # left free every axes measured its tick labels (and its shared axes') again at each save.

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pc_host.report._figures import _DPI, _MARGINS_IN, _decade
+from pc_host.report._figures import _DPI, _MARGINS_IN, _RC, _decade
 from pc_host.report._figures import _fig6 as _fig6_figure
 from pc_host.report._report import report_pass
 from pc_host.runlog import RunLog, load_run
@@ -21,6 +21,7 @@ _BASE_N = 150.0
 def _fig6(tmp_path, config, spike_n: float, at: int):
     """(Fig. 6's figure, its pixels (rows, cols, RGB)) of a run whose forces are
     ``_BASE_N`` but at track row ``at`` (every leg), where they are ``_BASE_N + spike_n``."""
+    import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     n = N_APPROACH + _TRACK
@@ -32,10 +33,11 @@ def _fig6(tmp_path, config, spike_n: float, at: int):
     log.close(run.meta)
     run = load_run(tmp_path / "run")
     report, series, _ = report_pass(run)
-    fig = _fig6_figure(run, report, series)
-    fig.set_dpi(_DPI)
-    canvas = FigureCanvasAgg(fig)
-    canvas.draw()
+    with matplotlib.rc_context(_RC):               # as draw_figures draws it
+        fig = _fig6_figure(run, report, series)
+        fig.set_dpi(_DPI)
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
     return fig, np.asarray(canvas.buffer_rgba())[..., :3].astype(int)
 
 
