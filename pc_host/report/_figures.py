@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pc_host.report._ticks import plain_ticks
 from pc_host.report._timing import hdr_counts
 from shared.names import POSE_AXES, POSE_DISPLAY, POSE_ERROR_DISPLAY, leg_names
 
@@ -61,7 +62,7 @@ def _in_view_locator():
     """matplotlib's MaxNLocator with the ticks inside the view only (a class made at the
     first call: matplotlib is imported when figures are drawn). matplotlib builds a tick
     (three lines, two labels) for every location a locator gives, drawn or not, and
-    MaxNLocator gives one beyond each end: 80 of the figures' 265 ticks."""
+    MaxNLocator gives one beyond each end (71 of the 265 ticks the figures built)."""
     from matplotlib.ticker import MaxNLocator
 
     class InView(MaxNLocator):
@@ -77,11 +78,15 @@ def _in_view_locator():
 def _figure(rows: int, cols: int = 1, height: float = 2.0, width: float = 9.0,
             sharex: bool = True):
     """(figure, axes (rows, cols)) with fixed margins."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.transforms import ScaledTranslation
 
     h_in = 0.8 + height * rows
-    fig = Figure(figsize=(width, h_in))
+    # at the PNGs' dpi on an Agg canvas: the renderer that measures the tick labels
+    # (plain_ticks) is the one that draws them, and keeps their metrics
+    fig = Figure(figsize=(width, h_in), dpi=_DPI)
+    FigureCanvasAgg(fig)
     m = _MARGINS_IN
     axes_h = (h_in - m["top"] - m["bottom"]) / rows
     axes_w = (width - m["left"] - m["right"]) / cols
@@ -98,6 +103,16 @@ def _figure(rows: int, cols: int = 1, height: float = 2.0, width: float = 9.0,
         ax.xaxis.set_major_locator(in_view(_X_TICKS // cols, steps=[1, 2, 2.5, 5, 10]))
         ax.yaxis.set_major_locator(in_view(_Y_TICKS, steps=[1, 2, 2.5, 5, 10]))
     return fig, axes
+
+
+def _plain_ticks(fig) -> None:
+    """``fig``'s ticks drawn as a few artists an axes (``_ticks.plain_ticks``), once its
+    data is in: ``_figure``'s numbers of ticks, x labels on the last row of shared axes."""
+    for ax in fig.axes:
+        spec = ax.get_subplotspec()
+        shared = len(ax.get_shared_x_axes().get_siblings(ax)) > 1
+        plain_ticks(ax, _X_TICKS // spec.get_gridspec().ncols, _Y_TICKS,
+                    x_labels=spec.is_last_row() or not shared)
 
 
 def axis_pixels(cols: int, width: float) -> int:
@@ -252,6 +267,8 @@ def draw_figures(run, report: dict, series, timing, folder: str | Path) -> list[
     with matplotlib.rc_context(_RC):
         figures = (_fig3(series), _fig4(series), _fig5(run, report, series),
                    _fig6(run, report, series), _timing(run, timing))
+        for fig in figures[:4]:           # linear axes of MaxNLocator's ticks
+            _plain_ticks(fig)
         for name, fig in zip(FIGURES, figures):
             path = folder / name
             fig.savefig(path, dpi=_DPI, pil_kwargs=_PNG)

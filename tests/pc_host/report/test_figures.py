@@ -1,12 +1,12 @@
-"""The figures as drawn: a one-tick peak of a decimated series is in the picture, and the
-log axes' plain-text labels."""
+"""The figures as drawn: a one-tick peak of a decimated series is in the picture, the
+plain ticks are matplotlib's picture, and the log axes' plain-text labels."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from pc_host.report._figures import _DPI, _MARGINS_IN, _RC, _decade
+from pc_host.report._figures import _DPI, _MARGINS_IN, _RC, _decade, _figure, _plain_ticks
 from pc_host.report._figures import _fig6 as _fig6_figure
 from pc_host.report._report import report_pass
 from pc_host.runlog import RunLog, load_run
@@ -75,3 +75,41 @@ def test_log_axes_label_their_decades_in_plain_text():
     assert [_decade(v) for v in (1.0, 10.0, 1e4, 1e12, 0.1, 0.001)] == [
         "10⁰", "10¹", "10⁴", "10¹²", "10⁻¹", "10⁻³"]
     assert [_decade(v) for v in (2e4, 0.0, -10.0, float("nan"))] == ["", "", "", ""]
+
+
+def _render(t, y, plain: bool, cols: int = 1) -> np.ndarray:
+    """Two rows of ``cols`` axes of ``y`` against ``t`` (shared x, as Figs. 3-4), labelled,
+    drawn with matplotlib's ticks or with ``plain_ticks``: (rows, cols, RGB)."""
+    import matplotlib
+
+    with matplotlib.rc_context(_RC):
+        fig, axes = _figure(2, cols, height=1.5, width=9.0)
+        for ax in axes.flat:
+            ax.plot(t, y, lw=0.6)
+            ax.set_ylabel("y (unit)")
+        for ax in axes[-1]:
+            ax.set_xlabel("t (s)")
+        if plain:
+            _plain_ticks(fig)
+        fig.canvas.draw()
+        return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+
+
+_T = np.linspace(0.0, 12.0, 500)
+
+
+@pytest.mark.parametrize("t, y, cols", [
+    (_T, np.sin(_T), 1),
+    (_T, -50.0 - 20.0 * np.sin(_T), 2),                 # two columns, negative labels
+    (_T, 1e-7 * np.sin(_T), 1),                         # y in scientific notation
+    (_T, 1000.001 + 1e-3 * np.sin(_T), 1),              # y offset
+    (_T, 3e7 * np.sin(_T), 1),
+    (1e4 + _T * 1e-3, np.sin(_T), 1),                   # x offset, below the labels
+    (_T * 1e7, np.sin(_T), 1),
+], ids=["sine", "two-columns", "y-sci", "y-offset", "y-large", "x-offset", "x-sci"])
+def test_plain_ticks_draw_what_matplotlibs_ticks_draw_pixel_for_pixel(t, y, cols):
+    """Grid lines, tick marks, labels, offsets and the axis labels' places: the same
+    picture as matplotlib's own ticks (MaxNLocator inside the view), bit for bit."""
+    mpl_px, plain_px = _render(t, y, False, cols), _render(t, y, True, cols)
+    differ = np.abs(mpl_px.astype(int) - plain_px).max(axis=2) > 0
+    assert not differ.any(), f"{int(differ.sum())} pixels differ"
