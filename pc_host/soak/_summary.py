@@ -83,6 +83,9 @@ def _versus_floor(servo_ticks: int, missed: int, stalls: int, floor: dict,
     own_servo = max(0, missed - host["missed"])
     own_floor = max(0, floor["missed_deadlines"] - floor.get("missed_in_host_gaps", 0))
     own_ratio = _ratio(own_servo / servo_ticks, own_floor / f_ticks)
+    # as if each missed deadline were a Poisson event: a lower bound of the spread (they
+    # come a few to a stall), to read a ratio of small counts by
+    _, own_lo, own_hi = rate_ratio(own_servo, own_floor, exposure=exposure)
     h_ratio, h_lo, h_hi = rate_ratio(host["count"], floor.get("host_gaps", 0),
                                      exposure=exposure)
     if hi <= FLOOR_RATIO_TARGET:
@@ -102,7 +105,9 @@ def _versus_floor(servo_ticks: int, missed: int, stalls: int, floor: dict,
         "outside_host_gaps": {
             "missed_per_1000_ticks": {"servo": 1000 * own_servo / servo_ticks,
                                       "floor": 1000 * own_floor / f_ticks},
-            "missed_ratio": own_ratio},
+            "missed_ratio": own_ratio,
+            "interval_95": {"low": own_lo, "high": own_hi, "note": "each deadline a Poisson "
+                            "event: narrower than the truth (they come a few to a stall)"}},
         "host_gaps": {"gap_ns": HOST_GAP_NS,
                       "per_minute": {"servo": host["count"] / servo_ticks * 60_000,
                                      "floor": floor.get("host_gaps", 0) / f_ticks * 60_000},
