@@ -107,72 +107,83 @@ def outside_or_rate(l, l_dot, l_d, check_target, lo, hi, clip_out):    # pragma:
 
 
 # ---- the controlled stop: a jerk-limited ramp to rest -------------------------------------
-# A leg barely moving at the stop still settles its acceleration promptly: its share of the
-# limits is at least this (the legs that stop sooner still stop within the common time).
-RAMP_MIN_SHARE = 0.1
+# The stop is planned once, at its first tick, for all six legs together: three phases of
+# whole ticks common to every leg (the deceleration rising at a constant jerk, held, falling
+# to 0), each leg's peak deceleration solved so that its rate reaches 0 exactly at the end.
+# Common phases, not each leg its own: the law's force couples the legs through M (eq. 9's
+# n_j), and a tick where some legs' jerk reverses while the others' does not adds their
+# couplings instead of cancelling them (real time, a HOLD at 0.07-0.1 m/s: 89-130 N a tick at
+# the legs' staggered switches, against 50-60 N along the ramp; issue 17).
+# The plan (int64 (3,)): the ticks of the rising (and of the falling) phase, of the held
+# one, and the ticks done so far.
+R_N, R_HELD, R_DONE, R_N_PLAN = range(4)
 
 
 @njit(cache=True, nogil=True)
-def ramp_start(v, a, decel, jerk, d_out, j_out):                      # pragma: no cover
-    """The limits of a synchronised stop from the leg rates ``v`` (6,) m/s and accelerations
-    ``a`` (6,) m/s^2: each leg's deceleration and jerk limits ``decel`` (m/s^2) and ``jerk``
-    (m/s^3) scaled by its share of the fastest leg's speed, so that the legs stop together
-    (from a = 0 exactly: every v_j(t) = v_j(0) r(t) with one r, and the platform stops along
-    its path). ``d_out`` gets the signed deceleration (the sign: the direction the leg moves
-    once its acceleration is ramped out), ``j_out`` the jerk limit."""
-    fastest = 0.0
+def ramp_start(v, a, decel, jerk, dt, peak_out, plan_out):            # pragma: no cover
+    """Plan the stop from the leg rates ``v`` (6,) m/s and accelerations ``a`` (6,) m/s^2
+    within the deceleration ``decel`` (m/s^2) and the jerk ``jerk`` (m/s^3), in steps of
+    ``dt`` s: the shortest plan (n rising ticks, h held, n falling) in which every leg's
+    acceleration moves linearly from a_j to its peak p_j in n ticks (|p_j - a_j| <= jerk n
+    dt), holds it h ticks and falls to 0 in n (|p_j| <= min(decel, jerk n dt)), its rate
+    reaching 0 exactly: p_j = -(v_j / dt + n a_j / 2) / (n + h). From a = 0 every p_j is
+    proportional to v_j: the platform stops along its path. ``peak_out`` (6,) gets p,
+    ``plan_out`` (R_N_PLAN,) the plan (``ramp_step`` reads both)."""
+    jd = jerk * dt
+    a_max = v_max = 0.0
     for j in range(6):
-        w = abs(v[j] + a[j] * abs(a[j]) / (2.0 * jerk))
-        d_out[j] = w
-        if w > fastest:
-            fastest = w
+        a_max = max(a_max, abs(a[j]))
+        v_max = max(v_max, abs(v[j]))
+    if a_max == 0.0 and v_max == 0.0:     # at rest already: nothing to plan
+        for j in range(6):
+            peak_out[j] = 0.0
+        plan_out[R_N] = plan_out[R_HELD] = plan_out[R_DONE] = 0
+        return
+    n_lo = max(1, int(np.ceil(a_max / jd - 1e-9)))
+    best_n, best_h, best_t = 0, 0, -1
+    for n in range(n_lo, n_lo + int(np.ceil(decel / jd)) + 2):
+        p_lim = min(decel, jd * n)
+        m_min = 0.0                     # the least n + h that keeps every leg in its limits
+        for j in range(6):
+            c = -(v[j] / dt + 0.5 * n * a[j])
+            m_min = max(m_min, abs(c) / p_lim)
+            room = a[j] + jd * n if c > 0.0 else jd * n - a[j]   # to the jerk's edge
+            if c != 0.0:
+                m_min = max(m_min, abs(c) / room if room > 0.0 else np.inf)
+        if m_min == np.inf:
+            continue
+        h = max(0, int(np.ceil(m_min * (1.0 - 1e-12) - n)))
+        if best_t < 0 or 2 * n + h < best_t:
+            best_n, best_h, best_t = n, h, 2 * n + h
     for j in range(6):
-        share = d_out[j] / fastest if fastest > 0.0 else 1.0
-        share = max(share, RAMP_MIN_SHARE)
-        sign = 1.0 if v[j] + a[j] * abs(a[j]) / (2.0 * jerk) >= 0.0 else -1.0
-        d_out[j] = sign * decel * share
-        j_out[j] = jerk * share
+        peak_out[j] = -(v[j] / dt + 0.5 * best_n * a[j]) / (best_n + best_h)
+    plan_out[R_N], plan_out[R_HELD], plan_out[R_DONE] = best_n, best_h, 0
 
 
 @njit(cache=True, nogil=True)
-def ramp_step(p, v, a, d_lim, j_lim, dt):                             # pragma: no cover
-    """One step ``dt`` s of the stop of ``ramp_start``: positions ``p``, rates ``v`` and
-    accelerations ``a`` (6,) advanced in place, the acceleration changing at most
-    ``j_lim`` dt a step, at most |``d_lim``| against the motion, the rate brought to 0
-    without reversing. Per leg the most deceleration from which the fastest ramp of the
-    acceleration back to 0 (steps of j_lim dt) still ends at rate 0: it rises, holds and
-    falls to 0 as the rate reaches 0. The acceleration is linear within a step: rate and
-    position integrate it exactly. Returns True while a leg still moves (False: every v and
-    a are 0)."""
-    moving = False
+def ramp_step(p, v, a, peak, plan, dt):                               # pragma: no cover
+    """One step ``dt`` s of the stop ``ramp_start`` planned (``peak``, ``plan``): positions
+    ``p``, rates ``v`` and accelerations ``a`` (6,) advanced in place, every leg in the same
+    phase: a linear to its peak, held, linear to 0, the rate 0 at the last step. The
+    acceleration is linear within a step: rate and position integrate it exactly. Returns
+    True while the stop goes on (False: every v and a are 0, or no stop is planned)."""
+    n, held, k = plan[R_N], plan[R_HELD], plan[R_DONE]
+    total = 2 * n + held
+    if k >= total:
+        return False
+    last = k + 1 == total
     for j in range(6):
-        if v[j] == 0.0 and a[j] == 0.0:
-            continue
-        sign = 1.0 if d_lim[j] >= 0.0 else -1.0
-        u, b = sign * v[j], sign * a[j]            # in the leg's own direction: u >= 0
-        jd = j_lim[j] * dt                         # the largest change of a in a step
-        x = max(b - jd, min(-abs(d_lim[j]), b + jd))   # harder, up to the deceleration
-        c = u + 0.5 * b * dt
-        if c > 0.0:
-            # The rate the fastest ramp-out from x loses (x = -y, y in ((n-1) jd, n jd]):
-            # dt (y n - jd n (n - 1) / 2); the y that loses exactly u + (b + x) dt / 2.
-            n = max(1.0, np.ceil(0.5 * (np.sqrt(1.0 + 8.0 * c / (jd * dt)) - 1.0) - 1e-9))
-            x = max(x, -(c / (n * dt) + 0.5 * jd * (n - 1.0)))
-        elif u >= 0.0:                             # the last step: a back to 0
-            x = min(b + jd, 0.0)
-        x = min(x, b + jd)
-        un = u + 0.5 * (b + x) * dt
-        if u >= 0.0 and un <= 1e-9 * jd:           # at rest (reached or overrun: held at 0)
-            p[j] += sign * 0.5 * u * dt
-            v[j] = 0.0
-            a[j] = 0.0 if x >= -jd * 1e-9 else sign * x
-            moving = moving or a[j] != 0.0
-            continue
-        p[j] += sign * (u * dt + (2.0 * b + x) * dt * dt / 6.0)
-        v[j] = sign * un
-        a[j] = sign * x
-        moving = True
-    return moving
+        if k < n:                          # rising: the rest of the way in n - k steps
+            x = a[j] + (peak[j] - a[j]) / (n - k)
+        elif k < n + held:
+            x = peak[j]
+        else:                              # falling: to 0 in total - k steps
+            x = a[j] * (total - k - 1) / (total - k)
+        p[j] += v[j] * dt + (2.0 * a[j] + x) * dt * dt / 6.0
+        v[j] = 0.0 if last else v[j] + 0.5 * (a[j] + x) * dt
+        a[j] = 0.0 if last else x
+    plan[R_DONE] = k + 1
+    return not last
 
 
 # ---- the whole tick in one call ---------------------------------------------------------
@@ -215,14 +226,16 @@ FOLLOW, RETARGET, KEEP = 0, 1, 2
  P_N) = range(21)
 # Rows of the tick's block (ServoCore): M (6 rows), V, G, the target (the hold position, the
 # ramp's), the legs clipped inside the soft limits, a scratch row (the largest rate), the
-# ramp's rate and acceleration, its signed deceleration and jerk limits; the motion
-# supervision's: the last tick's leg lengths and |e|, the ticks a counter has stood still
-# while its setpoint moved, the ticks the force has been at the limit while |e| grew.
-(B_V, B_G, B_HOLD, B_CLIP, B_SCRATCH, B_RV, B_RA, B_RD, B_RJ, B_PREV_L, B_PREV_E, B_FROZEN,
- B_NOMO, B_ROWS) = range(6, 20)
+# ramp's rate, acceleration and planned peak acceleration; the motion supervision's: the
+# last tick's leg lengths and |e|, the ticks a counter has stood still while its setpoint
+# moved, the ticks the force has been at the limit while |e| grew.
+(B_V, B_G, B_HOLD, B_CLIP, B_SCRATCH, B_RV, B_RA, B_RPEAK, B_PREV_L, B_PREV_E, B_FROZEN,
+ B_NOMO, B_ROWS) = range(6, 19)
 # The tick's integers ``ints``: the model's tick; 1 when the last tick tracked a setpoint
-# (the next that does not starts a ramp from it); 1 while the ramp moves.
-I_MTICK, I_TRACKED, I_RAMPING, I_N = range(4)
+# (the next that does not starts a ramp from it); 1 while the ramp moves; the ramp's plan
+# (R_N_PLAN words from I_PLAN: ramp_start's).
+I_MTICK, I_TRACKED, I_RAMPING, I_PLAN = range(4)
+I_N = I_PLAN + R_N_PLAN
 # The tick's answer: bits of what the supervisor has to look at; the motion supervision's
 # findings (MOTION: any of them).
 OUTSIDE, LIMITED, QUIET, FERROR, DAC_BAD, FROZEN, NO_MOTION = 1, 2, 4, 8, 16, 32, 64
@@ -268,8 +281,10 @@ def _prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par):  # pr
         ints[I_MTICK] = dyn[D_TICK]
     hold, rv, ra = block[B_HOLD], block[B_RV], block[B_RA]
     lo, hi = par[P_LO], par[P_HI]
+    plan = ints[I_PLAN:I_PLAN + R_N_PLAN]
     if mode != KEEP:
         ints[I_TRACKED] = 0
+        plan[R_N] = plan[R_HELD] = plan[R_DONE] = 0
         for j in range(6):
             lj = ff[FB_L + j]
             hold[j] = lj if mode == FOLLOW else min(max(lj, lo), hi)
@@ -287,11 +302,11 @@ def _prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par):  # pr
     else:
         # Not tracking with the amplifiers on: the last target decelerates to rest along the
         # jerk-limited ramp (started on the first such tick), then holds.
+        dt = par[P_PERIOD] * 1e-9
         if ints[I_TRACKED]:
             ints[I_TRACKED] = 0
-            ramp_start(rv, ra, par[P_DECEL], par[P_JERK], block[B_RD], block[B_RJ])
-        ints[I_RAMPING] = ramp_step(hold, rv, ra, block[B_RD], block[B_RJ],
-                                    par[P_PERIOD] * 1e-9)
+            ramp_start(rv, ra, par[P_DECEL], par[P_JERK], dt, block[B_RPEAK], plan)
+        ints[I_RAMPING] = ramp_step(hold, rv, ra, block[B_RPEAK], plan, dt)
         tel[T_SP + SP_TICK] = -1
         for j in range(6):
             tf[T_SPL + j] = hold[j]
@@ -577,8 +592,9 @@ def warm() -> None:
     observer_update(z.copy(), z.copy(), z, z, True, 1e-3, 0.5, 0.1)
     sliding_mode(z, z, z, z, z, m, z, z, 1.0, 1.0, 1.0, 1.0, *(np.zeros(6) for _ in range(6)))
     outside_or_rate(z, z, z, True, 0.0, 1.0, np.zeros(6))
-    ramp_start(z, z, 1.0, 1.0, np.zeros(6), np.ones(6))
-    ramp_step(z.copy(), z + 1.0, z.copy(), z + 1.0, z + 1.0, 1e-3)
+    plan = np.zeros(R_N_PLAN, np.int64)
+    ramp_start(z + 1.0, z, 1.0, 1.0, 1e-3, np.zeros(6), plan)
+    ramp_step(z.copy(), z + 1.0, z.copy(), np.zeros(6), plan, 1e-3)
     tel, fb, cmd = (record_words(np.zeros((), d)) for d in (TELEMETRY, BOARD_FEEDBACK,
                                                              BOARD_COMMAND))
     sp, dyn = (record_words(np.zeros((), d)) for d in (SETPOINT, DYNAMICS))

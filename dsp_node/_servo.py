@@ -9,7 +9,8 @@ One tick (``ServoCore.step``):
    first, the start model at the homing pose (``model_tick`` -1 says so);
 3. the leg rates from the tracking observer (fed the acceleration planned);
 4. the target: RUNNING with a setpoint tracks it; every other active state decelerates the
-   last target to rest along the jerk-limited stop ramp (``_kernels.ramp_step``) and holds;
+   last target to rest along the jerk-limited stop ramp (``_kernels.ramp_start`` plans it
+   for the six legs together, ``ramp_step`` steps it) and holds;
 5. the law of eq. (9), the force limit; amplifiers on only in ARMED, RUNNING, HOLD, STOPPING;
 6. the motion supervision (following error, DAC readback, a frozen counter, the peak force
    without motion: ``_kernels.supervise_motion``) and the supervisor's checks (board
@@ -101,7 +102,8 @@ class ServoCore:
         self.estimator = TrackingObserver(observer_bandwidth_hz(config.control, period_ns),
                                           period_ns)
         # The tick's own state in one block (rows: _kernels.B_*: M (6), V, G, the target, the
-        # legs clipped inside the soft limits, a scratch row, the stop ramp's), for one call.
+        # legs clipped inside the soft limits, a scratch row, the stop ramp's, the motion
+        # supervision's), for one call.
         self._block = block = np.zeros((K.B_ROWS, N_LEGS))
         self.m_kg, self.v_n, self.g_n = block[:6], block[K.B_V], block[K.B_G]
         self.hold_l_m, self._clipped = block[K.B_HOLD], block[K.B_CLIP]
@@ -290,6 +292,7 @@ class ServoCore:
             self.hold_l_m[:] = self._clipped
             self.ramp_rate_mps[:] = self.ramp_acc_mps2[:] = 0.0
             ints[K.I_TRACKED] = ints[K.I_RAMPING] = 0
+            ints[K.I_PLAN:K.I_PLAN + K.R_N_PLAN] = 0      # and no plan left to step
         on = sup.state in ACTIVE
         if on != active:             # the check switched the amplifiers (the tick assumed not)
             self._drive(on)

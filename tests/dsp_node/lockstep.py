@@ -40,15 +40,18 @@ def setpoints(config, pose, rate, acc, first_tick: int) -> np.ndarray:
 
 def run(config, n_ticks: int = 400, move_ticks: int = 250, arm_at: int = 2, run_at: int = 20,
         delay_ticks: int = 3, target=(0.0, 0.0, 0.02, 0.0, 0.0, 0.03), pc_alive=None,
-        events=None, core=None) -> np.ndarray:
+        events=None, core=None, trajectory=None) -> np.ndarray:
     """Ticks served, telemetry (n_ticks,). ``pc_alive(tick) -> bool`` (default: always);
-    ``events``: {tick: command} more commands; ``core``: a ServoCore to drive (default new)."""
+    ``events``: {tick: command} more commands; ``core``: a ServoCore to drive (default new);
+    ``trajectory``: (pose, rate, acc) (n, 6) from rest at the neutral pose instead of the
+    min-jerk move to ``target`` in ``move_ticks``."""
     period_ns = config.dsp.period_ns
     board = create_board(config, timing="lockstep")
     clock = VirtualClock()
     core = core or ServoCore(config)
     pc = PcCycle(config.machine, config.kinematics)
-    pose, rate, acc = min_jerk(move_ticks, period_ns * 1e-9, np.asarray(target, float))
+    pose, rate, acc = trajectory or min_jerk(move_ticks, period_ns * 1e-9,
+                                             np.asarray(target, float))
     sps = setpoints(config, pose, rate, acc, run_at)
     commands = {arm_at: Command.ARM, run_at: Command.RUN, **(events or {})}
     models, word, serial, next_sp = {}, 0, 0, 0

@@ -1,6 +1,7 @@
 """The controlled stop's ramp (dsp_node._kernels.ramp_start / ramp_step): against the
 closed-form jerk-limited stop, and its properties on random starts (the rate monotone to 0,
-|a| <= the deceleration, |jerk| <= the limit, the legs stopping together)."""
+|a| <= the deceleration, |jerk| <= the limit, every leg in the same phase on every tick and
+all stopping on the same one); the stop of the servo at speed in lock-step."""
 
 from __future__ import annotations
 
@@ -10,28 +11,30 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dsp_node._kernels import RAMP_MIN_SHARE, ramp_start, ramp_step
+from dsp_node._kernels import R_DONE, R_HELD, R_N, R_N_PLAN, ramp_start, ramp_step
 from shared.dpram import Command
 from shared.servo_states import ServoState
-from tests.dsp_node.lockstep import run
+from tests.dsp_node.lockstep import min_jerk, run
 
 DT = 1e-3
 
 
 def ramp(v0, a0, decel, jerk, max_steps=20_000):
-    """The ramp run to rest: positions, rates, accelerations (n + 1, 6) from the start."""
+    """The ramp run to rest: positions, rates, accelerations (n + 1, 6) from the start, and
+    the plan (ramp_start's)."""
     p, v, a = np.zeros(6), np.array(v0, float), np.array(a0, float)
-    d_lim, j_lim = np.zeros(6), np.zeros(6)
-    ramp_start(v, a, decel, jerk, d_lim, j_lim)
+    peak, plan = np.zeros(6), np.zeros(R_N_PLAN, np.int64)
+    ramp_start(v, a, decel, jerk, DT, peak, plan)
+    planned = plan.copy()
     rows = [(p.copy(), v.copy(), a.copy())]
     for _ in range(max_steps):
-        moving = ramp_step(p, v, a, d_lim, j_lim, DT)
+        moving = ramp_step(p, v, a, peak, plan, DT)
         rows.append((p.copy(), v.copy(), a.copy()))
         if not moving:
             break
     else:
         raise AssertionError(f"no rest after {max_steps} steps")
-    return tuple(np.array(c) for c in zip(*rows, strict=True))
+    return (*(np.array(c) for c in zip(*rows, strict=True)), planned)
 
 
 def reference_rate(v0: float, decel: float, jerk: float, t: float) -> float:
@@ -60,14 +63,30 @@ def reference_distance(v0: float, decel: float, jerk: float) -> float:
 
 def test_the_ramp_follows_the_closed_form_stop():
     for v0, decel, jerk in ((0.1, 20.0, 1000.0), (0.5, 20.0, 1000.0), (1.2, 5.0, 200.0),
-                            (0.01, 20.0, 1000.0)):
-        p, v, _ = ramp([v0, -v0 / 2, 0, 0, 0, 0], np.zeros(6), decel, jerk)
+                            (0.01, 20.0, 1000.0), (0.073, 20.0, 1000.0)):
+        p, v, _, _ = ramp([v0, -v0 / 2, 0, 0, 0, 0], np.zeros(6), decel, jerk)
         t = np.arange(len(v)) * DT
         want = np.array([reference_rate(v0, decel, jerk, x) for x in t])
-        assert np.abs(v[:, 0] - want).max() <= 3 * jerk * DT * DT, (v0, decel, jerk)
+        # The plan's phases are whole ticks: a boundary up to a tick off the closed form's.
+        peak = min(decel, math.sqrt(v0 * jerk))
+        assert np.abs(v[:, 0] - want).max() <= peak * DT, (v0, decel, jerk)
         d = reference_distance(v0, decel, jerk)
         assert abs(p[-1, 0] - d) <= 2 * v0 * DT, (p[-1, 0], d)
         assert abs(p[-1, 1] + d / 2) <= 2 * v0 * DT      # the slower leg: half the way
+        assert np.allclose(v[:, 1], -v[:, 0] / 2)          # along the path, every tick
+
+
+def test_a_stop_at_rest_plans_nothing():
+    _, v, a, plan = ramp(np.zeros(6), np.zeros(6), 20.0, 1000.0)
+    assert len(v) == 2 and not v.any() and not a.any()
+    assert plan[R_N] == plan[R_HELD] == plan[R_DONE] == 0
+
+
+def test_no_step_is_taken_past_the_plan():
+    p, v, a = np.zeros(6), np.full(6, 0.1), np.zeros(6)
+    peak, plan = np.full(6, -5.0), np.array([3, 0, 6], np.int64)     # done: 2 x 3 + 0
+    assert not ramp_step(p, v, a, peak, plan, DT)
+    assert not p.any() and not a.any() and (v == 0.1).all()
 
 
 starts = st.lists(st.floats(-1.25, 1.25), min_size=6, max_size=6)
@@ -78,38 +97,59 @@ accs = st.lists(st.floats(-20.0, 20.0), min_size=6, max_size=6)
 @given(v0=starts, a0=accs, decel=st.floats(1.0, 40.0), jerk=st.floats(50.0, 5000.0))
 def test_the_ramp_stops_within_its_limits(v0, a0, decel, jerk):
     a0 = np.clip(a0, -decel, decel)
-    _, v, a = ramp(v0, a0, decel, jerk)
+    _, v, a, _ = ramp(v0, a0, decel, jerk)
     assert not v[-1].any() and not a[-1].any()
-    d_lim, j_lim = np.zeros(6), np.zeros(6)
-    ramp_start(np.array(v0, float), a0, decel, jerk, d_lim, j_lim)
     for j in range(6):
-        # The jerk within its leg's limit (the last step to rest included), the deceleration
-        # within the limit, and the rate never reversing once the acceleration has settled.
-        assert np.abs(np.diff(a[:, j])).max() <= j_lim[j] * DT * (1 + 1e-9) + 1e-12
-        assert np.abs(a[:, j]).max() <= max(decel, abs(a0[j])) * (1 + 1e-9)
-        sign = np.sign(d_lim[j])
-        u = sign * v[:, j]
-        settled = np.flatnonzero(sign * a[:, j] <= 0)
-        if len(settled):
-            tail = u[settled[0]:]
-            assert (np.diff(tail) <= 1e-12).all(), "the rate must fall monotonically"
-            assert tail.min() >= -1e-12, "the rate must not reverse"
-    assert (j_lim >= RAMP_MIN_SHARE * jerk * (1 - 1e-12)).all()
+        # The jerk within the limit (the last step to rest included), the deceleration
+        # within the limit.
+        assert np.abs(np.diff(a[:, j])).max() <= jerk * DT * (1 + 1e-9) + 1e-12
+        assert np.abs(a[:, j]).max() <= max(decel, abs(a0[j])) * (1 + 1e-9) + 1e-12
+        if v0[j] * a0[j] >= 0.0:
+            # Not braking already: the rate never reverses and, once the acceleration
+            # turned against the motion, falls monotonically to 0.
+            sign = np.sign(v0[j]) or np.sign(a0[j]) or 1.0       # the way it moves
+            u = sign * v[:, j]
+            assert u.min() >= -1e-12, "the rate must not reverse"
+            settled = np.flatnonzero(sign * a[:, j] < 0)
+            if len(settled):
+                assert (np.diff(u[settled[0]:]) <= 1e-12).all(), "monotone to 0"
 
 
-@settings(max_examples=100, deadline=None)
-@given(v0=starts, decel=st.floats(1.0, 40.0), jerk=st.floats(50.0, 5000.0))
-def test_legs_stop_together_along_their_path(v0, decel, jerk):
-    """From rest acceleration every leg's rate is the fastest's scaled (the platform stops
-    along its path): the legs of at least a tenth of the fastest speed end on the same tick."""
-    v0 = np.array(v0)
-    fastest = np.abs(v0).max()
-    _, v, _ = ramp(v0, np.zeros(6), decel, jerk)
-    last = [np.flatnonzero(v[:, j])[-1] if v[:, j].any() else 0 for j in range(6)]
-    together = np.abs(v0) >= RAMP_MIN_SHARE * fastest
-    if fastest > 0:
-        ends = np.array(last)[together]
-        assert ends.max() - ends.min() <= 1
+@settings(max_examples=200, deadline=None)
+@given(v0=starts, a0=accs, decel=st.floats(1.0, 40.0), jerk=st.floats(50.0, 5000.0))
+def test_every_leg_changes_phase_on_the_same_tick(v0, a0, decel, jerk):
+    """The legs' accelerations change their slope (jerk) on the same ticks only, at most
+    the plan's three phase boundaries: the force couples the legs through M, and a tick
+    where some legs' jerk reverses while the others' does not adds their couplings (before:
+    each leg switched on its own tick, 89-130 N a tick in real time against 50-60 N along
+    the ramp). All legs end on the same tick."""
+    a0 = np.clip(a0, -decel, decel)
+    _, v, a, plan = ramp(v0, a0, decel, jerk)
+    jerks = np.diff(a, axis=0)                       # (ticks, 6): the change of a each tick
+    tol = 1e-9 * jerk * DT + 1e-12
+    switch = np.abs(np.diff(jerks, axis=0)) > tol    # where a leg's jerk changed
+    ticks = np.flatnonzero(switch.any(axis=1))
+    assert len(ticks) <= 3, ticks
+    total = 2 * plan[R_N] + plan[R_HELD]
+    assert len(v) == total + 1 or (total == 0 and len(v) == 2)
+    moved = np.abs(v[:-1]) + np.abs(a[:-1])
+    assert (moved.sum(axis=1)[1:] > 0).all() or not np.any(v0) and not np.any(a0)
+
+
+def test_the_recorded_hold_switches_every_leg_together():
+    """The start of a real-time HOLD (scripts/fault_suite.py --only pc-stall-1000 --keep:
+    the tracked setpoint's rates and accelerations at its last RUNNING tick): the legs'
+    jerk changes on the plan's boundaries only (before: three legs switched a tick before
+    the other three, 88.9 N on leg 5 at the ramp's 9th tick)."""
+    v0 = np.array([-32.09, -84.51, -45.9, -65.83, -79.53, -97.13]) * 1e-3
+    a0 = np.array([0.51, 0.59, 0.64, 0.82, 0.71, 0.69])
+    _, v, a, plan = ramp(v0, a0, 20.0, 1000.0)
+    jerks = np.diff(a, axis=0)
+    n, held = plan[R_N], plan[R_HELD]
+    assert np.allclose(jerks[:n], jerks[0]) and not jerks[n:n + held].any()
+    assert np.allclose(jerks[n + held:], jerks[-1])
+    assert np.abs(jerks).max() <= 1000.0 * DT * (1 + 1e-9)
+    assert not v[-1].any()
 
 
 def _stop_at_speed(config, command):
@@ -156,3 +196,31 @@ def test_stop_at_full_speed_ramps_down_then_drives_off(config):
     on = at + np.flatnonzero(states == ServoState.STOPPING)
     assert np.abs(np.diff(fb["u_n"][at - 1:on[-1] + 1], axis=0)).max() <= 100.0
     assert _overshoot_m(trace, at) <= 0.2e-3
+
+
+def _curved(config, n: int = 400):
+    """Two min-jerk moves at once, one in 220 ticks (x, yaw), one in 400 (z, roll): the
+    path curves and the legs' accelerations are not in proportion to their rates (on a
+    straight move they are, and every leg's stop switched together even before)."""
+    dt = config.dsp.period_ns * 1e-9
+    fast = min_jerk(220, dt, np.array([0.02, 0.0, 0.0, 0.0, 0.0, 0.03]))
+    slow = min_jerk(n, dt, np.array([0.0, 0.0, 0.03, 0.04, 0.0, 0.0]))
+    pad = [np.vstack([f, np.repeat(f[-1:] * (i == 0), n - len(f), axis=0)])
+           for i, f in enumerate(fast)]
+    return tuple(p + s for p, s in zip(pad, slow, strict=True))
+
+
+def test_hold_on_a_curved_path_ramps_within_the_bound(config):
+    """HOLD where the legs accelerate out of proportion with their rates (the real-time
+    HOLDs of the paper's trajectory): the force change a tick within 100 N all along the
+    ramp, at several points of the path."""
+    trajectory = _curved(config)
+    for at in (100, 140, 180, 260):
+        trace = run(config, n_ticks=at + 150, trajectory=trajectory,
+                    events={at: Command.HOLD})
+        fb = trace["feedback"]
+        tracking = np.abs(np.diff(fb["u_n"][25:at], axis=0)).max()
+        ramp = np.abs(np.diff(fb["u_n"][at - 1:], axis=0)).max()
+        assert fb["state"][-1] == ServoState.HOLD
+        assert ramp <= 100.0, (at, ramp, tracking)
+
