@@ -120,28 +120,65 @@ R_N, R_HELD, R_DONE, R_N_PLAN = range(4)
 
 
 @njit(cache=True, nogil=True)
-def ramp_start(v, a, decel, jerk, dt, peak_out, plan_out):            # pragma: no cover
+def ramp_peaks(v, a, n, held, dt, peak_out):                        # pragma: no cover
+    """Each leg's peak acceleration p_j (into ``peak_out``) of the plan (``n``, ``held``):
+    the rate v_j reaches 0 at its end, p_j = -(v_j / dt + n a_j / 2) / (n + held)."""
+    for j in range(6):
+        peak_out[j] = -(v[j] / dt + 0.5 * n * a[j]) / (n + held)
+
+
+@njit(cache=True, nogil=True)
+def ramp_force_step(m, a, peak, n):                                 # pragma: no cover
+    """The largest force change a tick (N) the plan's rising and falling phases ask through
+    the model's ``m`` (6, 6): max over the legs of |m (peak - a) / n| and |m peak / n|."""
+    worst = 0.0
+    for j in range(6):
+        rise = fall = 0.0
+        for c in range(6):
+            rise += m[j, c] * (peak[c] - a[c])
+            fall += m[j, c] * peak[c]
+        worst = max(worst, abs(rise) / n, abs(fall) / n)
+    return worst
+
+
+@njit(cache=True, nogil=True)
+def ramp_start(v, a, decel, jerk, m, force_step, dt, peak_out, plan_out):  # pragma: no cover
     """Plan the stop from the leg rates ``v`` (6,) m/s and accelerations ``a`` (6,) m/s^2
     within the deceleration ``decel`` (m/s^2) and the jerk ``jerk`` (m/s^3), in steps of
     ``dt`` s: the shortest plan (n rising ticks, h held, n falling) in which every leg's
     acceleration moves linearly from a_j to its peak p_j in n ticks (|p_j - a_j| <= jerk n
     dt), holds it h ticks and falls to 0 in n (|p_j| <= min(decel, jerk n dt)), its rate
-    reaching 0 exactly: p_j = -(v_j / dt + n a_j / 2) / (n + h). From a = 0 every p_j is
-    proportional to v_j: the platform stops along its path. ``peak_out`` (6,) gets p,
-    ``plan_out`` (R_N_PLAN,) the plan (``ramp_step`` reads both)."""
+    reaching 0 exactly (``ramp_peaks``); and, ``force_step`` > 0, in which the change of the
+    feed-forward force a tick through the model's mass matrix ``m`` (6, 6) is at most
+    ``force_step`` N on every leg (``ramp_force_step``: the jerk alone bounds it only through
+    the mass, which the coupled legs of some directions raise to 100 kg and more). From a = 0
+    every p_j is proportional to v_j: the platform stops along its path. ``peak_out`` (6,)
+    gets p, ``plan_out`` (R_N_PLAN,) the plan (``ramp_step`` reads both)."""
     jd = jerk * dt
     a_max = v_max = 0.0
     for j in range(6):
         a_max = max(a_max, abs(a[j]))
         v_max = max(v_max, abs(v[j]))
+    plan_out[R_N] = plan_out[R_HELD] = plan_out[R_DONE] = 0
     if a_max == 0.0 and v_max == 0.0:     # at rest already: nothing to plan
         for j in range(6):
             peak_out[j] = 0.0
-        plan_out[R_N] = plan_out[R_HELD] = plan_out[R_DONE] = 0
         return
     n_lo = max(1, int(np.ceil(a_max / jd - 1e-9)))
-    best_n, best_h, best_t = 0, 0, -1
-    for n in range(n_lo, n_lo + int(np.ceil(decel / jd)) + 2):
+    n_hi = n_lo + int(np.ceil(decel / jd)) + 2      # the jerk's plans
+    if force_step > 0.0:
+        # A force bound may need longer: the rising phase's step tends to |m a| / n.
+        m_norm = 0.0
+        for j in range(6):
+            row = 0.0
+            for c in range(6):
+                row += abs(m[j, c])
+            m_norm = max(m_norm, row)
+        n_hi += int(min(1e6, np.ceil(2.0 * m_norm * (a_max + jd) / force_step))) + n_hi
+    best_n, best_h, best_t, bounded = 0, 0, -1, False
+    for n in range(n_lo, n_hi):
+        if bounded and 2 * n >= best_t:
+            break                       # no shorter plan left to find
         p_lim = min(decel, jd * n)
         m_min = 0.0                     # the least n + h that keeps every leg in its limits
         for j in range(6):
@@ -152,12 +189,23 @@ def ramp_start(v, a, decel, jerk, dt, peak_out, plan_out):            # pragma: 
                 m_min = max(m_min, abs(c) / room if room > 0.0 else np.inf)
         if m_min == np.inf:
             continue
-        h = max(0, int(np.ceil(m_min * (1.0 - 1e-12) - n)))
-        if best_t < 0 or 2 * n + h < best_t:
-            best_n, best_h, best_t = n, h, 2 * n + h
-    for j in range(6):
-        peak_out[j] = -(v[j] / dt + 0.5 * best_n * a[j]) / (best_n + best_h)
-    plan_out[R_N], plan_out[R_HELD], plan_out[R_DONE] = best_n, best_h, 0
+        h = h_jerk = max(0, int(np.ceil(m_min * (1.0 - 1e-12) - n)))
+        ok = True
+        if force_step > 0.0:
+            # The falling phase's step shrinks as 1 / (n + h): hold longer for it; the
+            # rising one's does not (it tends to -a / n): a longer n, the next candidate.
+            ramp_peaks(v, a, n, h, dt, peak_out)
+            f = ramp_force_step(m, a, peak_out, n)
+            if f > force_step:
+                h = max(h, int(np.ceil((n + h) * f / force_step * (1.0 - 1e-12))) - n)
+                ramp_peaks(v, a, n, h, dt, peak_out)
+                ok = ramp_force_step(m, a, peak_out, n) <= force_step * (1.0 + 1e-9)
+        if ok and (not bounded or 2 * n + h < best_t):
+            best_n, best_h, best_t, bounded = n, h, 2 * n + h, True
+        elif not bounded and (best_t < 0 or 2 * n + h_jerk < best_t):
+            best_n, best_h, best_t = n, h_jerk, 2 * n + h_jerk   # within the jerk at least
+    ramp_peaks(v, a, best_n, best_h, dt, peak_out)
+    plan_out[R_N], plan_out[R_HELD] = best_n, best_h
 
 
 @njit(cache=True, nogil=True)
@@ -218,12 +266,13 @@ BOARD_FAULT_BITS = int(Fault.board())
 # stand inside the soft limits (just armed), keep it.
 FOLLOW, RETARGET, KEEP = 0, 1, 2
 # Parameter vector ``par`` (float64): the law's gains and limit, the soft stroke limits, the
-# supervisor's quiet-tick thresholds, the stop ramp's limits, the motion supervision's
+# supervisor's quiet-tick thresholds, the stop ramp's limits (deceleration, jerk, force
+# change a tick), the motion supervision's
 # (following error at rest and at full speed, the full speed, volts per newton, the DAC's
 # tolerance, the frozen counter's speed and ticks, the no-motion ticks).
 (P_LAM, P_INV_SO, P_K, P_LIMIT, P_LO, P_HI, P_STALE, P_MAX_AGE, P_ALLOW, P_PERIOD, P_DECEL,
- P_JERK, P_FERR, P_MIN_FERR, P_VMAX, P_V_PER_N, P_DAC_TOL, P_FROZEN_V, P_FROZEN_N, P_NOMO_N,
- P_N) = range(21)
+ P_JERK, P_FSTEP, P_FERR, P_MIN_FERR, P_VMAX, P_V_PER_N, P_DAC_TOL, P_FROZEN_V, P_FROZEN_N,
+ P_NOMO_N, P_N) = range(22)
 # Rows of the tick's block (ServoCore): M (6 rows), V, G, the target (the hold position, the
 # ramp's), the legs clipped inside the soft limits, a scratch row (the largest rate), the
 # ramp's rate, acceleration and planned peak acceleration; the motion supervision's: the
@@ -305,7 +354,8 @@ def _prepare(tel, fb, sp, tracking, dyn, has_dyn, block, ints, mode, par):  # pr
         dt = par[P_PERIOD] * 1e-9
         if ints[I_TRACKED]:
             ints[I_TRACKED] = 0
-            ramp_start(rv, ra, par[P_DECEL], par[P_JERK], dt, block[B_RPEAK], plan)
+            ramp_start(rv, ra, par[P_DECEL], par[P_JERK], block[0:6], par[P_FSTEP], dt,
+                       block[B_RPEAK], plan)
         ints[I_RAMPING] = ramp_step(hold, rv, ra, block[B_RPEAK], plan, dt)
         tel[T_SP + SP_TICK] = -1
         for j in range(6):
@@ -593,7 +643,7 @@ def warm() -> None:
     sliding_mode(z, z, z, z, z, m, z, z, 1.0, 1.0, 1.0, 1.0, *(np.zeros(6) for _ in range(6)))
     outside_or_rate(z, z, z, True, 0.0, 1.0, np.zeros(6))
     plan = np.zeros(R_N_PLAN, np.int64)
-    ramp_start(z + 1.0, z, 1.0, 1.0, 1e-3, np.zeros(6), plan)
+    ramp_start(z + 1.0, z, 1.0, 1.0, np.eye(6), 1.0, 1e-3, np.zeros(6), plan)
     ramp_step(z.copy(), z + 1.0, z.copy(), np.zeros(6), plan, 1e-3)
     tel, fb, cmd = (record_words(np.zeros((), d)) for d in (TELEMETRY, BOARD_FEEDBACK,
                                                              BOARD_COMMAND))

@@ -136,6 +136,7 @@ class ServoCore:
         par[K.P_STALE], par[K.P_MAX_AGE] = lim.stale_ticks, lim.max_age_ticks
         par[K.P_ALLOW], par[K.P_PERIOD] = lim.overrun_allowance, period_ns
         par[K.P_DECEL], par[K.P_JERK] = lim.stop_decel_mps2, lim.stop_jerk_mps3
+        par[K.P_FSTEP] = lim.stop_force_step_n
         par[K.P_FERR], par[K.P_MIN_FERR] = lim.ferror_m, lim.min_ferror_m
         par[K.P_VMAX] = config.actuator.speed_max_mps
         par[K.P_V_PER_N] = 1.0 / config.hal.scaling.force_per_volt_n_per_v

@@ -70,6 +70,7 @@ class SupervisorLimits:
         geometry, actuator = machine.geometry, machine.actuator
         self.stop_decel_mps2 = sup.stop_decel_mps2 or actuator.acceleration_max_mps2
         self.stop_jerk_mps3 = sup.stop_jerk_mps3 or self.stop_decel_mps2 / STOP_JERK_RISE_S
+        self.stop_force_step_n = sup.stop_force_step_n
         self.stroke_lo_m = geometry.leg_length_min_m + sup.stroke_margin_m
         self.stroke_hi_m = geometry.leg_length_max_m - sup.stroke_margin_m
         self.saturation_ticks = ticks(sup.saturation_time_s)

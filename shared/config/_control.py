@@ -153,6 +153,12 @@ class SupervisorConfig:
     stop_jerk_mps3: float = param(0.0, "m/s^3", "... with the deceleration changing at most "
                                   "this fast (0: the deceleration reached in 20 ms)", ge=0,
                                   le=1e7)
+    # The jerk bounds the feed-forward's change a tick only through the mass matrix, which the
+    # coupled legs of some directions raise past 100 kg (1000 m/s^3: 100 N a tick and more).
+    stop_force_step_n: float = param(80.0, "N", "... and the ramp's own force change a tick "
+                                     "(the model's M times the change of acceleration) at "
+                                     "most this on every leg: the ramp lengthens for it (0: "
+                                     "no bound but the jerk)", ge=0, le=1e6)
     # LinuxCNC's FERROR and MIN_FERROR: the limit is min_ferror_m at rest and grows linearly
     # with the setpoint speed to ferror_m at the actuator's speed_max_mps.
     ferror_m: float = param(0.01, "m", "following error limit of a leg at the actuator's "

@@ -19,12 +19,13 @@ from tests.dsp_node.lockstep import min_jerk, run
 DT = 1e-3
 
 
-def ramp(v0, a0, decel, jerk, max_steps=20_000):
+def ramp(v0, a0, decel, jerk, m=None, force_step=0.0, max_steps=20_000):
     """The ramp run to rest: positions, rates, accelerations (n + 1, 6) from the start, and
-    the plan (ramp_start's)."""
+    the plan (ramp_start's; ``m`` the mass matrix, ``force_step`` its bound, 0: none)."""
     p, v, a = np.zeros(6), np.array(v0, float), np.array(a0, float)
     peak, plan = np.zeros(6), np.zeros(R_N_PLAN, np.int64)
-    ramp_start(v, a, decel, jerk, DT, peak, plan)
+    m = np.eye(6) if m is None else np.ascontiguousarray(m, float)
+    ramp_start(v, a, decel, jerk, m, force_step, DT, peak, plan)
     planned = plan.copy()
     rows = [(p.copy(), v.copy(), a.copy())]
     for _ in range(max_steps):
@@ -136,6 +137,28 @@ def test_every_leg_changes_phase_on_the_same_tick(v0, a0, decel, jerk):
     assert (moved.sum(axis=1)[1:] > 0).all() or not np.any(v0) and not np.any(a0)
 
 
+masses = st.lists(st.floats(-40.0, 40.0), min_size=36, max_size=36)
+
+
+@settings(max_examples=200, deadline=None)
+@given(v0=starts, a0=accs, decel=st.floats(1.0, 40.0), jerk=st.floats(50.0, 5000.0),
+       off=masses, step=st.floats(5.0, 500.0))
+def test_the_ramps_force_change_a_tick_is_bounded(v0, a0, decel, jerk, off, step):
+    """With a force bound the feed-forward's change a tick (M times the change of the
+    accelerations) stays within it on every leg and every tick, the jerk and the
+    deceleration too; without it the plan is the jerk's alone (never longer)."""
+    a0 = np.clip(a0, -decel, decel)
+    m = np.array(off).reshape(6, 6)
+    m = m @ m.T / 40.0 + np.eye(6) * 20.0                  # symmetric, positive definite
+    _, v, a, plan = ramp(v0, a0, decel, jerk, m, step)
+    _, _, _, free = ramp(v0, a0, decel, jerk, m, 0.0)
+    assert not v[-1].any()
+    assert np.abs(np.diff(a, axis=0)).max() <= jerk * DT * (1 + 1e-9) + 1e-12
+    assert 2 * plan[R_N] + plan[R_HELD] >= 2 * free[R_N] + free[R_HELD]
+    forces = np.abs(np.diff(a, axis=0) @ m.T)          # the first: from the tracking's a0
+    assert forces.max(initial=0.0) <= step * (1 + 1e-6)
+
+
 def test_the_recorded_hold_switches_every_leg_together():
     """The start of a real-time HOLD (scripts/fault_suite.py --only pc-stall-1000 --keep:
     the tracked setpoint's rates and accelerations at its last RUNNING tick): the legs'
@@ -215,7 +238,7 @@ def test_hold_on_a_curved_path_ramps_within_the_bound(config):
     HOLDs of the paper's trajectory): the force change a tick within 100 N all along the
     ramp, at several points of the path."""
     trajectory = _curved(config)
-    for at in (100, 140, 180, 260):
+    for at in (60, 100, 140, 180, 260):
         trace = run(config, n_ticks=at + 150, trajectory=trajectory,
                     events={at: Command.HOLD})
         fb = trace["feedback"]
