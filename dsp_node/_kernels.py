@@ -45,7 +45,9 @@ from shared.servo_states import Fault
 numba_cache.install()  # before the first @njit (see shared.numba_cache)
 
 
-@njit(cache=True, nogil=True)
+# Inlined into servo_tick (which passes has_acc as the literal True: its own compile of
+# the kernel otherwise, beside the Python callers' for a bool).
+@njit(cache=True, nogil=True, inline="always")
 def observer_update(x, v, length, acc, has_acc, dt, alpha, beta):   # pragma: no cover
     """Predict with the acceleration fed forward (if ``has_acc``), correct with the residual."""
     for j in range(6):
@@ -119,7 +121,7 @@ def outside_or_rate(l, l_dot, l_d, check_target, lo, hi, clip_out):    # pragma:
 R_N, R_HELD, R_DONE, R_N_PLAN = range(4)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def ramp_peaks(v, a, n, held, dt, peak_out):                        # pragma: no cover
     """Each leg's peak acceleration p_j (into ``peak_out``) of the plan (``n``, ``held``):
     the rate v_j reaches 0 at its end, p_j = -(v_j / dt + n a_j / 2) / (n + held)."""
@@ -127,7 +129,7 @@ def ramp_peaks(v, a, n, held, dt, peak_out):                        # pragma: no
         peak_out[j] = -(v[j] / dt + 0.5 * n * a[j]) / (n + held)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def ramp_force_step(m, a, peak, n):                                 # pragma: no cover
     """The largest force change a tick (N) the plan's rising and falling phases ask through
     the model's ``m`` (6, 6): max over the legs of |m (peak - a) / n| and |m peak / n|."""
@@ -297,10 +299,11 @@ _W, _F, _F2, _B, _I = (types.int64[::1], types.float64[::1], types.float64[:, ::
 _PREPARE = (_W, _W, _W, _B, _W, _B, _F2, _W, _I, _F)
 # active, running, pc_alive, has_sp, tick, t_ns, late, the board command's words
 _TAIL = (_B, _B, _B, _B, _I, _I, _I, _W)
-_A = types.float64[:]
 SIG_TICK = _I(*_PREPARE, _F2, types.float64, types.float64, types.float64, _F2, *_TAIL)
 SIG_PREPARE = types.none(*_PREPARE)
-SIG_FINISH = _I(_W, _W, _W, _B, _F2, _W, _F, _A, _A, _A, _A, _A, _B, *_TAIL)
+# The law's rows as C arrays, as servo_tick hands them to _finish: one compile of _finish
+# (and of supervise_motion, outside_or_rate) serves both (any layout compiled them twice).
+SIG_FINISH = _I(_W, _W, _W, _B, _F2, _W, _F, _F, _F, _F, _F, _F, _B, *_TAIL)
 
 
 @njit(cache=True, nogil=True)

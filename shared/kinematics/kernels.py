@@ -104,7 +104,9 @@ def euler_rate_dot_into(beta, gamma, beta_d, gamma_d, out):
     out[2, 2] = 0.0
 
 
-@njit(cache=True)
+# Inlined: its callers hand it read-only poses (call_legs, call_lengths_batch) and writable
+# ones (forward_into), two compiles of it otherwise.
+@njit(cache=True, inline="always")
 def legs_into(pose, geo, rot, r, n, lengths):
     """Leg geometry at ``pose`` (6,): rot (3,3), r_i = R a_i (6,3), unit n_i (6,3), l_i (6,)."""
     rotation_into(pose[3], pose[4], pose[5], rot)

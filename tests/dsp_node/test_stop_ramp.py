@@ -105,7 +105,7 @@ def test_the_ramp_stops_within_its_limits(v0, a0, decel, jerk):
         # within the limit.
         assert np.abs(np.diff(a[:, j])).max() <= jerk * DT * (1 + 1e-9) + 1e-12
         assert np.abs(a[:, j]).max() <= max(decel, abs(a0[j])) * (1 + 1e-9) + 1e-12
-        if v0[j] * a0[j] >= 0.0:
+        if np.sign(v0[j]) * np.sign(a0[j]) >= 0.0:
             # Not braking already: the rate never reverses and, once the acceleration
             # turned against the motion, falls monotonically to 0.
             sign = np.sign(v0[j]) or np.sign(a0[j]) or 1.0       # the way it moves
