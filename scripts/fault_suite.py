@@ -138,6 +138,8 @@ class Row:
     dev_mm: float | None = None
     track_dev_mm: float | None = None
     drift_mm: float | None = None
+    ramp_ms: float | None = None         # the first stop's ramp, to its target at rest
+    past_mm: float | None = None         # the true legs past its stop point, beyond their lead
     states: list = field(default_factory=list)   # (ms, state, faults) at each change after
     dsp_rc: int | None = None
     dsp_end_ms: float | None = None
@@ -197,6 +199,7 @@ def figures(row: Row, rows: np.ndarray, t0: int, window_ns: int | None = None) -
     post[off:] = False
     row.track_dev_mm = float(dev[pre].max()) if pre.any() else None
     row.dev_mm = float(dev[post].max()) if post.any() else None
+    _ramp(row, rows, after, ms)
     if off < rows.size and truth[off]:
         p = rows["true_pose_m_rad"][off:, :3][truth[off:]]
         row.drift_mm = float(np.linalg.norm(p - p[0], axis=1).max() * 1e3)
@@ -207,6 +210,33 @@ def figures(row: Row, rows: np.ndarray, t0: int, window_ns: int | None = None) -
             row.states.append((round(float(ms[k]), 1), ServoState(now[0]).name,
                                ",".join(fault_names(now[1]))))
         prev = now
+
+
+def _ramp(row: Row, rows: np.ndarray, after: np.ndarray, ms: np.ndarray) -> None:
+    """The first HOLD or STOPPING entered from RUNNING after the act: ``ramp_ms``, its ramp
+    to the tick where the target is at rest (setpoint rate and acceleration 0), and
+    ``past_mm``, how far a true leg went past that stop point in the way it moved while the
+    stop held, beyond the lead it had over its setpoint at the stop (the tracking's own error
+    is not the ramp's overshoot); None when no ramp reached rest in the rows."""
+    fb, sp = rows["feedback"], rows["setpoint"]
+    stopping = np.isin(fb["state"], (ServoState.HOLD, ServoState.STOPPING))
+    entered = np.flatnonzero(stopping[1:] & (fb["state"][:-1] == ServoState.RUNNING)
+                             & after[1:]) + 1
+    if not entered.size:
+        return
+    a = int(entered[0])
+    span = a + int(np.argmin(stopping[a:])) if not stopping[a:].all() else rows.size
+    moving = sp["l_dot_d_mps"][a:span].any(axis=1) | sp["l_dd_d_mps2"][a:span].any(axis=1)
+    if moving.all():
+        return
+    rest = a + int(np.argmin(moving))
+    row.ramp_ms = float(ms[rest] - ms[a - 1])
+    held = rows["truth_valid"][rest:span] == 1
+    if held.any():
+        way = np.sign(sp["l_dot_d_mps"][a - 1])
+        past = (way * (rows["true_l_m"][rest:span][held] - sp["l_d_m"][rest])).max(axis=0)
+        lead = np.maximum(0.0, way * (rows["true_l_m"][a - 1] - sp["l_d_m"][a - 1]))
+        row.past_mm = float((past - lead).max() * 1e3)
 
 
 def live(name: str, args, work: Path) -> Row:
@@ -549,6 +579,7 @@ def line(r: Row) -> str:
             f"({r.detected or '-'}); hold/stop {_f(r.hold_ms)} ms; drives off {_f(r.off_ms)} ms;"
             f" du {_f(r.du_n)} N a tick at {_f(r.du_at_ms)} ms (track {_f(r.track_du_n)});"
             f" dev {_f(r.dev_mm, '{:.2f}')} mm (track {_f(r.track_dev_mm, '{:.2f}')});"
+            f" ramp {_f(r.ramp_ms)} ms, past its stop {_f(r.past_mm, '{:.3f}')} mm;"
             f" drift after off {_f(r.drift_mm, '{:.3f}')} mm; dsp exit {r.dsp_rc} at "
             f"{_f(r.dsp_end_ms, '{:.0f}')} ms; pc exit {r.pc_rc} at "
             f"{_f(r.pc_end_ms, '{:.0f}')} ms; left {r.left or 'none'};"

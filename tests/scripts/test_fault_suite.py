@@ -82,6 +82,28 @@ def test_the_figures_of_a_known_trace_are_its_own(fs):
     assert [s[:2] for s in row.states] == [(50.0, "RUNNING"), (100.0, "HOLD"), (200.0, "FAULT")]
 
 
+def test_the_stop_ramps_figures_of_a_known_trace(fs):
+    """A HOLD at 600 whose ramp reaches rest at 610 (the setpoint's rate 0 from there), the
+    stop point 1.000 m; leg 0 moving up, 0.1 mm ahead of its setpoint at the stop, goes 0.3
+    mm past the stop point (0.2 beyond its lead); leg 1, moving down, stays short of it."""
+    rows, t0 = _trace()
+    sp = rows["setpoint"]
+    sp["l_d_m"] = 1.0
+    sp["l_dot_d_mps"][:610] = [0.1, -0.1, 0, 0, 0, 0]
+    rows["true_l_m"] = 1.0
+    rows["true_l_m"][599, 0] = 1.0001
+    rows["true_l_m"][640, 0] = 1.0003
+    rows["true_l_m"][640, 1] = 1.0005            # above the stop point: short, moving down
+    row = fs.Row("ramp")
+    fs.figures(row, rows, t0)
+    assert row.ramp_ms == 11.0                   # from the last tracked tick, 599, to 610
+    assert row.past_mm == pytest.approx(0.2)
+    row = fs.Row("running")
+    rows["feedback"]["state"][600:700] = ServoState.RUNNING      # no stop: no ramp figures
+    fs.figures(row, rows, t0)
+    assert row.ramp_ms is None and row.past_mm is None
+
+
 def test_a_window_bounds_the_figures_to_the_act(fs):
     rows, t0 = _trace()
     row = fs.Row("window")
