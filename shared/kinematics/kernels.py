@@ -104,9 +104,9 @@ def euler_rate_dot_into(beta, gamma, beta_d, gamma_d, out):
     out[2, 2] = 0.0
 
 
-# Inlined: its callers hand it read-only poses (call_legs, call_lengths_batch) and writable
-# ones (forward_into), two compiles of it otherwise.
-@njit(cache=True, inline="always")
+# Called with writable poses only (forward_into's own; the entry points copy their read-only
+# inputs): a read-only one is another type, a second compile of it on a cold start.
+@njit(cache=True)
 def legs_into(pose, geo, rot, r, n, lengths):
     """Leg geometry at ``pose`` (6,): rot (3,3), r_i = R a_i (6,3), unit n_i (6,3), l_i (6,)."""
     rotation_into(pose[3], pose[4], pose[5], rot)
@@ -303,7 +303,9 @@ def forward_warm_into(la, last, geo, fk, wk, pose, diag):
 @numba_cache.entry(types.void(IN_VEC, LEG_GEOMETRY_TYPE, MAT, MAT, MAT, VEC))
 def call_legs(pose, geo, rot, r, n, lengths):
     """legs_into for Python callers (``geo`` a plain LegGeometry tuple)."""
-    legs_into(pose, LegGeometry(*geo), rot, r, n, lengths)
+    p = np.empty(6)
+    p[:] = pose                   # writable: legs_into's one signature (above)
+    legs_into(p, LegGeometry(*geo), rot, r, n, lengths)
 
 
 @numba_cache.entry(types.void(IN_VEC, IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, VEC, VEC, VEC,
@@ -326,8 +328,10 @@ def call_leg_motion_batch(poses, rates, accs, geo, work, l, ld, ldd):
 def call_lengths_batch(poses, geo, work, out):
     """Leg lengths (N,6) of poses (N,6)."""
     g, wk = LegGeometry(*geo), kin_work_from(work)
+    p = wk.scratch[0]             # a writable pose: legs_into's one signature (above)
     for s in range(poses.shape[0]):
-        legs_into(poses[s], g, wk.rot, wk.r, wk.n, out[s])
+        p[:] = poses[s]
+        legs_into(p, g, wk.rot, wk.r, wk.n, out[s])
 
 
 @numba_cache.entry(types.int64(IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, VEC, VEC,
