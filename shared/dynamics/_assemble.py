@@ -125,7 +125,10 @@ def legs_state_into(pose, model, wk):
     False (the state unusable) at an exactly singular pose.
     """
     kin = wk.kin
-    legs_into(pose, model.geometry, kin.rot, kin.r, kin.n, kin.l)
+    p = kin.scratch[0]       # a writable copy: legs_into's one signature (the entry points'
+    for k in range(6):       # poses are read-only; the FK's scratch is free here)
+        p[k] = pose[k]
+    legs_into(p, model.geometry, kin.rot, kin.r, kin.n, kin.l)
     joint_frames_into(kin.n, model.frames, wk.a2, wk.w, wk.tan2)
     return twist_jacobian_inverse(kin.r, kin.n, wk.jt, wk.jinv, wk.scratch)
 

@@ -146,7 +146,10 @@ def leg_motion_into(pose, rate, acc, geo, wk, l, ld, ldd):
     l_dd = J X_dd + J_dot X_dot, with J_dot the exact time derivative of J along ``rate``.
     """
     r, n, e, edot, jac, jdot = wk.r, wk.n, wk.e, wk.edot, wk.jac, wk.jdot
-    legs_into(pose, geo, wk.rot, r, n, l)
+    p = wk.scratch[0]            # a writable copy: legs_into's one signature (above)
+    for k in range(6):
+        p[k] = pose[k]
+    legs_into(p, geo, wk.rot, r, n, l)
     euler_rate_into(pose[4], pose[5], e)
     euler_rate_dot_into(pose[4], pose[5], rate[4], rate[5], edot)
     jacobian_from_legs(r, n, e, jac)
@@ -303,8 +306,9 @@ def forward_warm_into(la, last, geo, fk, wk, pose, diag):
 @numba_cache.entry(types.void(IN_VEC, LEG_GEOMETRY_TYPE, MAT, MAT, MAT, VEC))
 def call_legs(pose, geo, rot, r, n, lengths):
     """legs_into for Python callers (``geo`` a plain LegGeometry tuple)."""
-    p = np.empty(6)
-    p[:] = pose                   # writable: legs_into's one signature (above)
+    p = np.empty(6)               # writable: legs_into's one signature (above)
+    for k in range(6):
+        p[k] = pose[k]
     legs_into(p, LegGeometry(*geo), rot, r, n, lengths)
 
 
@@ -330,7 +334,8 @@ def call_lengths_batch(poses, geo, work, out):
     g, wk = LegGeometry(*geo), kin_work_from(work)
     p = wk.scratch[0]             # a writable pose: legs_into's one signature (above)
     for s in range(poses.shape[0]):
-        p[:] = poses[s]
+        for k in range(6):        # a loop: a slice assignment compiles numba's helpers
+            p[k] = poses[s, k]
         legs_into(p, g, wk.rot, wk.r, wk.n, out[s])
 
 
