@@ -119,6 +119,9 @@ def outside_or_rate(l, l_dot, l_d, check_target, lo, hi, clip_out):    # pragma:
 # The plan (int64 (3,)): the ticks of the rising (and of the falling) phase, of the held
 # one, and the ticks done so far.
 R_N, R_HELD, R_DONE, R_N_PLAN = range(4)
+# The plans ramp_start looks at, at most (each a few hundred flops, on the stop's first tick:
+# ~0.1 ms at most; none within the force bound among them: the jerk's shortest is taken).
+RAMP_SEARCH = 1000
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -176,7 +179,8 @@ def ramp_start(v, a, decel, jerk, m, force_step, dt, peak_out, plan_out):  # pra
             for c in range(6):
                 row += abs(m[j, c])
             m_norm = max(m_norm, row)
-        n_hi += int(min(1e6, np.ceil(2.0 * m_norm * (a_max + jd) / force_step))) + n_hi
+        n_hi += int(min(RAMP_SEARCH, np.ceil(2.0 * m_norm * (a_max + jd) / force_step)))
+    n_hi = min(n_hi, n_lo + RAMP_SEARCH)
     best_n, best_h, best_t, bounded = 0, 0, -1, False
     for n in range(n_lo, n_hi):
         if bounded and 2 * n >= best_t:
