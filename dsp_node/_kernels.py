@@ -119,9 +119,11 @@ def outside_or_rate(l, l_dot, l_d, check_target, lo, hi, clip_out):    # pragma:
 # The plan (int64 (3,)): the ticks of the rising (and of the falling) phase, of the held
 # one, and the ticks done so far.
 R_N, R_HELD, R_DONE, R_N_PLAN = range(4)
-# The plans ramp_start looks at, at most (each a few hundred flops, on the stop's first tick:
-# ~0.1 ms at most; none within the force bound among them: the jerk's shortest is taken).
-RAMP_SEARCH = 1000
+# The plans ramp_start looks at, at most, on the stop's first tick (2 us for this machine's
+# model; 126 us when all 200 are looked at, 387 us for 1000: a tick's third; load 5): enough
+# for a bound of 80 N on legs of 10 t m/s^2; none within the bound among them: the jerk's
+# shortest plan is taken.
+RAMP_SEARCH = 200
 
 
 @njit(cache=True, nogil=True, inline="always")
