@@ -90,8 +90,10 @@ def test_no_step_is_taken_past_the_plan():
     assert not p.any() and not a.any() and (v == 0.1).all()
 
 
-starts = st.lists(st.floats(-1.25, 1.25), min_size=6, max_size=6)
-accs = st.lists(st.floats(-20.0, 20.0), min_size=6, max_size=6)
+# No subnormal rates or accelerations: their products underflow to 0 (a plan that moves
+# nothing measurable, a sign lost), which no controller's setpoint holds.
+starts = st.lists(st.floats(-1.25, 1.25, allow_subnormal=False), min_size=6, max_size=6)
+accs = st.lists(st.floats(-20.0, 20.0, allow_subnormal=False), min_size=6, max_size=6)
 
 
 @settings(max_examples=200, deadline=None)
