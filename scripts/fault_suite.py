@@ -23,7 +23,9 @@ Per run scenario: **detect**, from the act to the first fault bit the DSP had no
 from the act on while the drives are on (``track`` the same over the 0.5 s before the act);
 **dev**, the largest |true leg length - the setpoint the DSP tracked| of a leg from the act
 to the drives off or the end (``track``: before), and **drift**, how far the true platform
-moved (translation) after the drives went off; the exit codes of both and when each ended;
+moved (translation) after the drives went off; **ramp**, the first stop's ramp to its target
+at rest, and **past**, how far a true leg then went past that stop point beyond the lead it
+had over its setpoint at the stop; the exit codes of both and when each ended;
 what was left (/dev/shm entries of the instance, a process alive at the end of its bound);
 the load average. Figures are the DSP's ticks' own times (CLOCK_MONOTONIC, as the act's).
 
