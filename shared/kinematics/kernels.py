@@ -104,6 +104,8 @@ def euler_rate_dot_into(beta, gamma, beta_d, gamma_d, out):
     out[2, 2] = 0.0
 
 
+# Called with writable poses only (forward_into's own; the entry points copy their read-only
+# inputs): a read-only one is another type, a second compile of it on a cold start.
 @njit(cache=True)
 def legs_into(pose, geo, rot, r, n, lengths):
     """Leg geometry at ``pose`` (6,): rot (3,3), r_i = R a_i (6,3), unit n_i (6,3), l_i (6,)."""
@@ -144,7 +146,10 @@ def leg_motion_into(pose, rate, acc, geo, wk, l, ld, ldd):
     l_dd = J X_dd + J_dot X_dot, with J_dot the exact time derivative of J along ``rate``.
     """
     r, n, e, edot, jac, jdot = wk.r, wk.n, wk.e, wk.edot, wk.jac, wk.jdot
-    legs_into(pose, geo, wk.rot, r, n, l)
+    p = wk.scratch[0]            # a writable copy: legs_into's one signature (above)
+    for k in range(6):
+        p[k] = pose[k]
+    legs_into(p, geo, wk.rot, r, n, l)
     euler_rate_into(pose[4], pose[5], e)
     euler_rate_dot_into(pose[4], pose[5], rate[4], rate[5], edot)
     jacobian_from_legs(r, n, e, jac)
@@ -301,7 +306,10 @@ def forward_warm_into(la, last, geo, fk, wk, pose, diag):
 @numba_cache.entry(types.void(IN_VEC, LEG_GEOMETRY_TYPE, MAT, MAT, MAT, VEC))
 def call_legs(pose, geo, rot, r, n, lengths):
     """legs_into for Python callers (``geo`` a plain LegGeometry tuple)."""
-    legs_into(pose, LegGeometry(*geo), rot, r, n, lengths)
+    p = np.empty(6)               # writable: legs_into's one signature (above)
+    for k in range(6):
+        p[k] = pose[k]
+    legs_into(p, LegGeometry(*geo), rot, r, n, lengths)
 
 
 @numba_cache.entry(types.void(IN_VEC, IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, VEC, VEC, VEC,
@@ -324,8 +332,11 @@ def call_leg_motion_batch(poses, rates, accs, geo, work, l, ld, ldd):
 def call_lengths_batch(poses, geo, work, out):
     """Leg lengths (N,6) of poses (N,6)."""
     g, wk = LegGeometry(*geo), kin_work_from(work)
+    p = wk.scratch[0]             # a writable pose: legs_into's one signature (above)
     for s in range(poses.shape[0]):
-        legs_into(poses[s], g, wk.rot, wk.r, wk.n, out[s])
+        for k in range(6):        # a loop: a slice assignment compiles numba's helpers
+            p[k] = poses[s, k]
+        legs_into(p, g, wk.rot, wk.r, wk.n, out[s])
 
 
 @numba_cache.entry(types.int64(IN_VEC, IN_VEC, LEG_GEOMETRY_TYPE, FK_SETTINGS_TYPE, VEC, VEC,
