@@ -238,7 +238,15 @@ class PcHost:
                                  f"{self.dpram.peer_refusal()}")
 
     def present_pose(self, pc: PcCycle) -> tuple[np.ndarray, int]:
-        """FK of a fresh feedback: (pose (6,) m and rad, its tick)."""
+        """FK of a fresh feedback: (pose (6,) m and rad, its tick). Once the model cycle
+        runs, it reads each new feedback first (at every wake), so a read of the mailbox
+        here would find it seen (SAME) wake after wake: its latest feedback is the fresh one
+        then (a rejoin planned again after a refusal timed out so: its test failed 2 of 5)."""
+        cycle = self._cycle
+        if cycle is not None:
+            seen = cycle.latest_tick
+            self._wait("publish its feedback", lambda: cycle.latest_tick > seen)
+            return self._pose_of(pc, cycle.feedback)
         fb = np.zeros((), SERVO_FEEDBACK)
         self._wait("publish its feedback", lambda: self.dpram.feedback.read(fb) == Status.OK)
         return self._pose_of(pc, fb)
