@@ -178,7 +178,8 @@ class RunPlan:
             if end <= at_s and s is not self.segments[-1]:
                 continue
             first = max(s.start_s, at_s)     # this segment's remainder, from its plan time
-            segs.append(_Segment(s.phase, T + first - at_s, max(0.0, end - first),
+            # T + (first - at_s): the remainder's first segment begins at T exactly
+            segs.append(_Segment(s.phase, T + (first - at_s), max(0.0, end - first),
                                  "trajectory", (self, first)))
         plan = object.__new__(RunPlan)
         plan.trajectory = self.trajectory
@@ -207,11 +208,15 @@ class RunPlan:
         end, the final hold."""
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         pose, rate, acc = (np.zeros((t.size, 6)) for _ in range(3))
+        # Each time to the last segment begun by then (before the first: the first), so that
+        # no time falls between two segments whatever the rounding of their joins: one that
+        # did came out as the zero pose (a rejoin's remainder began 2e-16 s after the
+        # REJOIN's end, and the tick on the join got every leg at its neutral length: a
+        # 22.9 mm setpoint step, FOLLOWING_ERROR). Past its end, a segment holds its end.
+        starts = np.array([s.start_s for s in self.segments])
+        which = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(starts) - 1)
         for i, s in enumerate(self.segments):
-            last = i == len(self.segments) - 1
-            mask = (t >= s.start_s) & ((t < s.start_s + s.duration_s) | last)
-            if i == 0:
-                mask |= t < s.start_s
+            mask = which == i
             if not mask.any():
                 continue
             local = t[mask] - s.start_s

@@ -153,3 +153,34 @@ def test_a_rejoin_of_a_rejoined_plan_keeps_its_remainder(config, kin):
     T2 = twice.segments[0].duration_s
     t = np.linspace(1.5, plan.duration_s, 300)
     assert np.allclose(plan.sample(t).pose, twice.sample(t - 1.5 + T2).pose, atol=1e-12)
+
+
+@pytest.mark.parametrize("k", [1839, 1500, 2001, 777, 5003])
+def test_a_rejoin_at_a_ticks_plan_time_steps_at_no_tick(config, kin, k):
+    """The plan time of a HOLD is a tick's (``_resume``: taken x period): at 1.839 s the
+    remainder's join, rounded, began after the REJOIN's end, and the tick on it fell in no
+    segment (the zero pose: every leg at its neutral length, a 22.9 mm step)."""
+    period = config.dsp.period_ns
+    plan = RunPlan(load_trajectory("paper"), np.zeros(6), config, kin)
+    at_s = k * period * 1e-9
+    stands = plan.sample(at_s).pose[0] + np.array([0.0, 0.0, -1e-4, 0.0, 0.0, 0.0])
+    again = plan.rejoined(stands, at_s, config, kin)
+    sp = setpoints(again, kin, period, 0, 0, plan_ticks(again, period))
+    step = np.abs(np.diff(sp["l_d_m"], axis=0)).max()
+    assert step <= config.actuator.speed_max_mps * period * 1e-9 * 1.01, step
+
+
+def test_a_time_between_two_segments_is_the_earlier_ones_end_never_the_zero_pose(config,
+                                                                                  kin):
+    from dataclasses import replace
+
+    plan = RunPlan(load_trajectory("ptp:x=20mm,T=2"), np.zeros(6), config, kin)
+    segs = list(plan.segments)
+    i = next(j for j, s in enumerate(segs) if s.phase is Phase.TRACK)     # ends at x = 20 mm
+    join = segs[i + 1].start_s
+    segs[i + 1] = replace(segs[i + 1], start_s=join + 1e-9)     # a gap of 1 ns
+    plan.segments = tuple(segs)
+    inside = plan.sample(join + 0.5e-9)
+    end = plan.sample(join - 1e-12)
+    assert np.allclose(inside.pose, end.pose, atol=1e-9)
+    assert np.abs(inside.pose).max() > 1e-3                      # not the zero pose
