@@ -299,7 +299,10 @@ def test_uniform_grid_always_ends_at_the_duration(duration_s, rate_hz):
     assert abs(t[-1] - duration_s) <= 1e-9 * max(1.0, duration_s * rate_hz) / rate_hz
     # No step longer than the period (the lattice's own steps carry rounding of t's size).
     assert np.all(np.diff(t) > 0.0) and np.all(np.diff(t) <= 1.0 / rate_hz + 4 * EPS * t[-1])
-    chunks = np.concatenate([grid.times(k, k + 7) for k in range(0, grid.count, 7)])
+    # Chunks end to end are the whole: 7 samples each, more on a long grid (at most ~1000
+    # chunks: 1e6 samples in chunks of 7 were 1.4e5 calls, 30 s of the suite's 200 examples).
+    size = 7 + grid.count // 1000
+    chunks = np.concatenate([grid.times(k, k + size) for k in range(0, grid.count, size)])
     assert np.array_equal(chunks, t)
 
 

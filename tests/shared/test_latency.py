@@ -100,12 +100,18 @@ def _reference(values) -> HdrHistogram:
     return h
 
 
-def _same(got: HdrHistogram, want: HdrHistogram) -> None:
-    assert list(got.counts) == list(want.counts)
+def _same(got: HdrHistogram, want: HdrHistogram, percentiles: bool = True) -> None:
+    """``got`` counts as ``want``: counts, total, extremes, and (``percentiles``) hdrh's
+    percentiles of both. The percentiles are hdrh's function of what is compared before (all
+    histogram_of sets); each walks the 27648 counters in Python (~5 ms), so the property
+    test, 200 examples, leaves them to the cases here that check them."""
+    assert np.array_equal(np.ctypeslib.as_array(got.counts), np.ctypeslib.as_array(want.counts))
     assert (got.get_total_count(), got.min_value, got.max_value) == \
         (want.get_total_count(), want.min_value, want.max_value)
     assert (got.get_min_value(), got.get_max_value()) == (want.get_min_value(),
                                                           want.get_max_value())
+    if not percentiles:
+        return
     assert Quantiles.of(got) == Quantiles.of(want)
     for q in (0.0, 1.0, 25.0, 50.0, 90.0, 99.0, 99.9, 99.99, 100.0):
         assert got.get_value_at_percentile(q) == want.get_value_at_percentile(q)
@@ -143,7 +149,7 @@ def test_any_values_count_as_in_hdrh(values):
     r = Recorder()
     for v in values:
         r.record(v)
-    _same(r.histogram(), _reference(np.array(values, np.int64)))
+    _same(r.histogram(), _reference(np.array(values, np.int64)), percentiles=False)
 
 
 def test_a_histogram_of_another_layout_is_refused(monkeypatch):
