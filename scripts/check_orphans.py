@@ -79,10 +79,12 @@ def _cmdline(process) -> list[str]:
 
 
 def kill_once(delay_s: float, folder: Path, instance: str, after: str = "starting the DSP",
-              target: str = "launcher") -> Trial:
+              target: str = "launcher", child_first: bool = False) -> Trial:
     """One trial: ``target`` (the launcher ``spm run``, its DSP, or both) killed ``delay_s``
-    after the run printed ``after``; what was left, and when (``gone_s``: every process of
-    the tree ended, the launcher included)."""
+    after the run printed ``after`` (``child_first``: and then its first child process was
+    seen, so that a kill "as the DSP starts" finds one: the line comes before the spawn,
+    by up to a second on a loaded machine); what was left, and when (``gone_s``: every
+    process of the tree ended, the launcher included)."""
     env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
     p = subprocess.Popen([sys.executable, "-m", "pc_host.cli", "run", "--trajectory",
                           "ptp:z=5mm,T=5", "--no-telemetry", "--out", str(folder),
@@ -97,6 +99,12 @@ def kill_once(delay_s: float, folder: Path, instance: str, after: str = "startin
             trial.ready |= "DSP ready" in line
             if after in line:
                 break
+        while child_first and time.monotonic() < end and p.poll() is None:
+            children = _descendants(p.pid)
+            if children:
+                seen.update(c.pid for c in children)
+                break
+            time.sleep(0.001)
         kill_at = time.monotonic() + delay_s
         while time.monotonic() < kill_at and p.poll() is None:
             for c in _descendants(p.pid):

@@ -26,9 +26,10 @@ def orphans(repo_root):
 
 @pytest.mark.slow
 @pytest.mark.timeout(300)           # the launcher's imports and the DSP's start, loaded machine
-@pytest.mark.parametrize("delay_s", [0.0, 1.5])     # as the DSP starts; while it loads
+@pytest.mark.parametrize("delay_s", [0.0, 1.5])     # as its first child starts; while it loads
 def test_a_launcher_killed_during_the_dsps_start_up_leaves_nothing(orphans, tmp_path, delay_s):
-    trial = orphans.kill_once(delay_s, tmp_path / "run", f"t-orph-{os.getpid()}")
+    trial = orphans.kill_once(delay_s, tmp_path / "run", f"t-orph-{os.getpid()}",
+                              child_first=True)
     assert trial.tree, "no process was started before the kill"
     assert trial.survivors == [], f"left running after the launcher's death: {trial}"
     assert trial.gone_s < _BOUND_S, trial
