@@ -130,6 +130,7 @@ class Row:
     speed_mps: float | None = None       # the fastest leg setpoint at the act
     detect_ms: float | None = None
     detected: str = ""                   # the new fault bits, named
+    latched: str = ""                    # the bits already latched before the act, named
     hold_ms: float | None = None         # HOLD or STOPPING
     off_ms: float | None = None          # IDLE or FAULT
     du_n: float | None = None
@@ -170,6 +171,7 @@ def figures(row: Row, rows: np.ndarray, t0: int, window_ns: int | None = None) -
     if not after.any():
         row.note += " no tick after the act;"
     ms = (t - t0) / 1e6
+    row.latched = ",".join(fault_names(int(faults[last])))
     new = faults & ~faults[last]
     ix = np.flatnonzero(after & (new != 0))
     if ix.size:

@@ -74,6 +74,7 @@ def test_the_figures_of_a_known_trace_are_its_own(fs):
     fs.figures(row, rows, t0)
     assert row.speed_mps == pytest.approx(0.12)
     assert row.detect_ms == 50.0 and row.detected == "FIFO_UNDERFLOW"   # new bits only
+    assert row.latched == "MODEL_STALE"                                # the ones before
     assert row.hold_ms == 100.0 and row.off_ms == 200.0
     assert row.du_n == 51.0 and row.du_at_ms == 120.0     # the drives' off step not counted
     assert row.track_du_n == 1.0
@@ -157,7 +158,11 @@ def test_a_dsp_stalled_20_ms_is_an_overrun_warning_and_the_servo_rides_through(f
     """Below the board's watchdog: OVERRUN latched (a warning) at the first tick after it, the
     servo goes on. The watchdog as long as the heartbeat timeout, as in fault_suite's other
     rows: a loaded VM's own losses of ~100 ms are not this test's."""
-    row = fs.attempts("dsp-stall-20", _args(*fs.WIDE_WATCHDOG, "host.max_resumes=20"), tmp_path)
+    for _ in range(3):      # a run whose OVERRUN the loaded VM latched before the act: again
+        row = fs.attempts("dsp-stall-20", _args(*fs.WIDE_WATCHDOG, "host.max_resumes=20"),
+                          tmp_path)
+        if "OVERRUN" not in row.latched.split(","):
+            break
     _nothing_left(row)
     assert "OVERRUN" in row.detected, row
     assert all(state == "RUNNING" for _, state, _ in row.states[:1]), row   # rode through
