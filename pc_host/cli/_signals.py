@@ -113,6 +113,10 @@ class _Waker:
     def close(self) -> None:
         self.done = True
         signal.set_wakeup_fd(self.previous_fd)
+        try:        # wake the thread's select now (no stop signal's number): no _POLL_S wait
+            os.write(self.write_fd, b"\0")
+        except OSError:            # the pipe is full of signal numbers: it is awake anyway
+            pass
         self.thread.join(2 * _POLL_S + GRACE_S)
         os.close(self.read_fd)
         os.close(self.write_fd)
