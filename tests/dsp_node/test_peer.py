@@ -7,6 +7,7 @@ two processes (slow)."""
 
 from __future__ import annotations
 
+import dataclasses
 import mmap
 import os
 import random
@@ -41,6 +42,9 @@ from tests.processes import kill_dsp, spawn_cli, wait_for_line
 PERIOD_NS = 1_000_000
 DETECT_TICKS = 50           # the target: PEER_CORRUPT within 50 ms
 _runs = iter(range(1_000_000))
+# The rigs' configuration, resolved once (a rig each hypothesis example: load_config was
+# ~0.1 s of a rig's ~0.25 s); each rig takes its own instance.
+_CONFIG = load_config(overrides=["supervisor.stop_timeout_s=0.05", "dpram.fifo_capacity=64"])
 
 
 class Rig:
@@ -48,9 +52,9 @@ class Rig:
     on setpoints at the held position, stamped for the ticks that take them."""
 
     def __init__(self, running: bool = True):
-        self.config = load_config(overrides=[
-            f'dpram.instance="t-peer-{os.getpid()}-{next(_runs)}"',
-            "supervisor.stop_timeout_s=0.05", "dpram.fifo_capacity=64"])
+        instance = f"t-peer-{os.getpid()}-{next(_runs)}"
+        self.config = dataclasses.replace(_CONFIG, dpram=dataclasses.replace(_CONFIG.dpram,
+                                                                             instance=instance))
         self.board = create_board(self.config, "loopback")
         self.dsp = self.pc = None
         try:
