@@ -51,9 +51,9 @@ def _finish(proc: subprocess.Popen, lines: list[str]) -> tuple[int, str]:
 
 def test_the_monitor_reports_the_appearance_the_data_and_the_disappearance():
     port, instance = free_port(), f"mon-{os.getpid()}"
-    # 6 s from the monitor's connection: its retry (at most 1 s), the batches and the
-    # disappearance fit on a loaded machine; the monitor ends by --duration.
-    proc, lines = _start(port, instance, "--duration", "6"), []
+    # 10 s from the monitor's connection: its retry (at most 1 s), the batches one by one
+    # and the disappearance fit on a loaded machine; the monitor ends by --duration.
+    proc, lines = _start(port, instance, "--duration", "10"), []
     try:
         _read_until(proc, "no emulator yet", lines)
         pub = Publisher(instance, port, "listen")
@@ -62,10 +62,15 @@ def test_the_monitor_reports_the_appearance_the_data_and_the_disappearance():
             for k in range(5):
                 state = ServoState.RUNNING if k < 4 else ServoState.HOLD
                 faults = 0 if k < 4 else int(Fault.FIFO_UNDERFLOW)
+                pub.status(_status(100 * k + 99))
                 pub.telemetry(encode_batch(rows(np.arange(100 * k, 100 * k + 100), state=state,
                                                 faults=faults, u_n=700.0), lost=3))
-                pub.status(_status(100 * k + 99))
-            _read_until(proc, "HOLD tick 499 faults FIFO_UNDERFLOW", lines)
+                # Each batch once the monitor has drawn the one before: zenoh drops what a
+                # burst finds the transport busy with (load 4: batches 2-4 never arrived).
+                # The status goes first on the one link: in by the time its batch is drawn
+                # (after it, the last one was still on its way at the close: 4 statuses).
+                _read_until(proc, "HOLD tick 499 faults FIFO_UNDERFLOW" if k == 4 else
+                            f"RUNNING tick {100 * k + 99} ", lines)
         finally:
             pub.close()
         _read_until(proc, "emulator vanished", lines)
