@@ -219,11 +219,15 @@ def test_a_stop_signal_mid_run_is_one_controlled_stop_leaving_nothing(tmp_path, 
 
 
 _NATIVE = """
-import hashlib, sys
+import hashlib, sys, threading, time
 from pc_host.cli import _signals
 _signals.install("spm test")
 _signals._state.compiling = int(sys.argv[1])      # as inside a numba compile, or not
-print("ready", flush=True)
+# "ready" from another thread once the main one is inside the native call (it releases the
+# GIL): printed before the call, a signal could land first, between two bytecodes, and the
+# Python handler ran instead (an uncaught KeyboardInterrupt here: -2, not the thread's 130)
+threading.Thread(target=lambda: (time.sleep(0.3), print("ready", flush=True)),
+                 daemon=True).start()
 hashlib.pbkdf2_hmac("sha256", b"x", b"y", int(sys.argv[2]))   # native: no bytecode for long
 print("the native call returned", flush=True)
 """
@@ -237,7 +241,8 @@ def test_a_signal_inside_a_long_native_compile_ends_the_process_only_while_compi
     from pc_host.cli._signals import GRACE_S
 
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    rounds = 1_000_000 if compiling == 0 else 300_000_000     # the compiling one never ends
+    # the other one lasts seconds: past the 0.3 s before "ready" on a fast machine
+    rounds = 3_000_000 if compiling == 0 else 300_000_000     # the compiling one never ends
     p = subprocess.Popen([sys.executable, "-c", _NATIVE, str(compiling), str(rounds)],
                          cwd=REPO, env=env, text=True, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE)
