@@ -102,10 +102,13 @@ class SoakAggregate:
         self.ticks = 0
         # Wake-ups shared.host_steal.HOST_GAP_NS late or more (the host's, on the VMs: the
         # floor's are counted by the same rule), the deadlines they skipped, and how many
-        # of them the DSP measured steal in (its status' host_paused_ns).
+        # of them the DSP measured steal in (host_paused_ns in its row or the row before:
+        # a steal inside a tick, between its read and its write, is that tick's, and the
+        # next tick's wake-up is the late one).
         self.host_gaps = 0
         self.host_missed = 0
         self.host_gaps_stolen = 0
+        self._last_paused_ns = 0
         # Each repetition's record goes to the caller (the runner spills it to disk): only
         # these tallies stay, a fixed footprint for any number of repetitions.
         self.repetitions_ended = 0
@@ -233,10 +236,13 @@ class SoakAggregate:
         self.overruns += missed
         self.stalls += int(stall.sum())
         host = late >= HOST_GAP_NS
+        paused = np.asarray(st["host_paused_ns"])
         if host.any():
+            before = np.concatenate(([self._last_paused_ns], paused[:-1]))
             self.host_gaps += int(host.sum())
             self.host_missed += int((late[host] // self.period_ns).sum())
-            self.host_gaps_stolen += int((st["host_paused_ns"][host] > 0).sum())
+            self.host_gaps_stolen += int(((paused > 0) | (before > 0))[host].sum())
+        self._last_paused_ns = int(paused[-1])
         self._track(rows, running)
         seq0 = self.rows_seen
         cap = len(self._ring)

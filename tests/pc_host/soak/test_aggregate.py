@@ -58,12 +58,17 @@ def test_gaps_from_the_host_gap_on_are_counted_apart_with_the_steal_the_dsp_meas
     from shared.host_steal import HOST_GAP_NS
 
     a = aggregate()
-    r = rows(range(300), late={50: HOST_GAP_NS - 1, 100: HOST_GAP_NS, 200: 100 * P})
+    r = rows(range(300), late={50: HOST_GAP_NS - 1, 100: HOST_GAP_NS, 200: 100 * P,
+                               250: 100 * P})
     r["status"]["host_paused_ns"][r["feedback"]["tick"] == 200] = 99 * P
-    a.telemetry(r)
+    # a steal inside tick 249 (between its read and its write) makes tick 250's wake-up the
+    # late one: the steal is in the row before it, here the last of a batch
+    r["status"]["host_paused_ns"][r["feedback"]["tick"] == 249] = 99 * P
+    a.telemetry(r[:250])
+    a.telemetry(r[250:])
     a.close(300 * P)
-    assert a.stalls == 3 and a.host_gaps == 2 and a.host_gaps_stolen == 1
-    assert a.host_missed == HOST_GAP_NS // P + 100
+    assert a.stalls == 4 and a.host_gaps == 3 and a.host_gaps_stolen == 2
+    assert a.host_missed == HOST_GAP_NS // P + 200
     assert a.overruns == a.host_missed + (HOST_GAP_NS - 1) // P
 
 
