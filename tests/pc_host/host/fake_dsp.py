@@ -47,6 +47,10 @@ class FakeDsp:
         self.state = ServoState.IDLE
         self.commands: list[Command] = []
         self.popped: list[np.ndarray] = []
+        # len(popped) at each fault_at: the setpoints after it are the resumed run's. Not
+        # the fault's run tick - 1: a tick with the FIFO empty pops none (in CI, on a fresh
+        # clone, the fake had popped 58 fewer by its fault: the PC in-process fell behind).
+        self.popped_at_fault: list[int] = []
         self.models: list[np.ndarray] = []
         self.feedback: dict[int, np.ndarray] = {}
         self.dp = Dpram.create(config.dpram, Side.DSP)
@@ -117,6 +121,7 @@ class FakeDsp:
                     return
                 if self.fault_at and run_ticks >= self.fault_at[0]:
                     self.fault_at.pop(0)
+                    self.popped_at_fault.append(len(self.popped))
                     self.state = self.go_to
                     dp.set_faults(self.fault_word)
                     hold_l = hold_l + self.hold_offset_m

@@ -179,8 +179,8 @@ def test_a_hold_is_resumed_from_where_the_platform_stands_and_the_run_completes(
     (resume,) = report.resumes
     assert resume["cause"] == ["FIFO_UNDERFLOW"] and resume["withdrawn"] > 0
     assert resume["held_s"] > 0 and resume["plan_s"] > 0
-    popped = np.array(dsp.popped)
-    before, after = popped[:299], popped[299:]
+    popped, k = np.array(dsp.popped), dsp.popped_at_fault[0]
+    before, after = popped[:k], popped[k:]
     # Nothing withdrawn was popped: the setpoints after the hold are the new plan's, from
     # the legs where the platform stood (the last setpoint plus the offset), at rest.
     first = after[0]
@@ -229,7 +229,7 @@ def test_a_rejoin_the_dsp_refuses_for_starting_mid_move_is_planned_again(kin, mo
     assert len(runs) == 3 and dsp.commands == [Command.ARM, Command.RUN, Command.RUN,
                                                Command.STOP]
     assert any("planning it again (2 of 3)" in line for line in lines), lines
-    after = np.array(dsp.popped)[299:]
+    after = np.array(dsp.popped)[dsp.popped_at_fault[0]:]
     assert np.abs(after[0]["l_dot_d_mps"]).max() < 1e-6         # from rest
 
 

@@ -48,6 +48,7 @@ def test_a_slow_rejoin_plan_is_stamped_from_the_dsps_tick_at_the_run(monkeypatch
     assert dsp.error is None
     assert report.exit_code == 0 and len(report.resumes) == 1, report.outcome
     assert len(runs) == 2
-    rejoin_first = int(dsp.popped[299]["tick"])        # the fake pops whatever the stamp
+    # the fake pops whatever the stamp
+    rejoin_first = int(dsp.popped[dsp.popped_at_fault[0]]["tick"])
     # Planned PLAN_S (100 ticks) before the RUN, and stamped from then: entered that far in.
     assert runs[1] - SLACK_TICKS <= rejoin_first <= runs[1] + 1, (rejoin_first, runs)
