@@ -164,7 +164,7 @@ def _print(out, s: dict) -> None:
     if "stall_rate_ratio" in v:
         r = v["stall_rate_ratio"]
         ratio = "-" if v["missed_ratio"] is None else f"{v['missed_ratio']:.2f}"
-        own = (v.get("outside_host_gaps") or {}).get("missed_ratio")
+        own = v["outside_host_gaps"]["missed_ratio"]
         own = "-" if own is None else f"{own:.2f}"
         met = "met" if v["missed_target_met"] else "NOT met"
         out.print(f"floor ({s['floor']['tool']}): missed {s['floor']['missed_deadlines']} in "

@@ -206,26 +206,22 @@ def markdown(summary: dict) -> str:
     if "stall_rate_ratio" in v:
         r = v["stall_rate_ratio"]
         m = v["missed_per_1000_ticks"]
-        own, host = v.get("outside_host_gaps"), v.get("host_gaps")
+        own, host = v["outside_host_gaps"], v["host_gaps"]
+        hr, hm, iv = host["rate_ratio"], host["per_minute"], own["interval_95"]
         lines += ["", f"Missed deadlines per 1000 ticks: servo {m['servo']:.3f}, floor "
-                  f"{m['floor']:.3f} (ratio {_num(v['missed_ratio'], '{:.2f}')})."]
-        if own and host:
-            hr, hm = host["rate_ratio"], host["per_minute"]
-            lines[-1] += (
-                f" Outside the host's gaps (wake-ups >= {host['gap_ns'] / 1e6:g} ms late, "
-                f"both sides): servo {own['missed_per_1000_ticks']['servo']:.3f}, floor "
-                f"{own['missed_per_1000_ticks']['floor']:.3f}, ratio "
-                f"{_num(own['missed_ratio'], '{:.2f}')}"
-                + (f" (95 % interval {_num(own['interval_95']['low'], '{:.2f}')} .. "
-                   f"{_num(own['interval_95']['high'], '{:.2f}')} were each deadline "
-                   "independent; wider in truth)"
-                   if own.get("interval_95") else "") + ", target <= "
-                f"{v['missed_ratio_target']:g}: {'met' if v['missed_target_met'] else 'NOT met'}."
-                f" The host's gaps per minute: servo {hm['servo']:.2f}, floor "
-                f"{hm['floor']:.2f}; rate ratio {_num(hr['ratio'], '{:.2f}')} (95 % interval "
-                f"{_num(hr['low'], '{:.2f}')} .. {_num(hr['high'], '{:.2f}')}); of the "
-                f"servo's, {t['host_gaps']['with_steal']} of {t['host_gaps']['count']} with "
-                "steal the DSP measured.")
+                  f"{m['floor']:.3f} (ratio {_num(v['missed_ratio'], '{:.2f}')})."
+                  f" Outside the host's gaps (wake-ups >= {host['gap_ns'] / 1e6:g} ms late, "
+                  f"both sides): servo {own['missed_per_1000_ticks']['servo']:.3f}, floor "
+                  f"{own['missed_per_1000_ticks']['floor']:.3f}, ratio "
+                  f"{_num(own['missed_ratio'], '{:.2f}')} (95 % interval "
+                  f"{_num(iv['low'], '{:.2f}')} .. {_num(iv['high'], '{:.2f}')} were each "
+                  f"deadline independent; wider in truth), target <= "
+                  f"{v['missed_ratio_target']:g}: {'met' if v['missed_target_met'] else 'NOT met'}."
+                  f" The host's gaps per minute: servo {hm['servo']:.2f}, floor "
+                  f"{hm['floor']:.2f}; rate ratio {_num(hr['ratio'], '{:.2f}')} (95 % interval "
+                  f"{_num(hr['low'], '{:.2f}')} .. {_num(hr['high'], '{:.2f}')}); of the "
+                  f"servo's, {t['host_gaps']['with_steal']} of {t['host_gaps']['count']} with "
+                  "steal the DSP measured."]
         lines[-1] += (f" Stalls per minute: servo {v['stalls_per_minute']['servo']:.2f}, "
                       f"floor {v['stalls_per_minute']['floor']:.2f}; rate ratio "
                       f"{_num(r['ratio'], '{:.2f}')} (95 % interval {_num(r['low'], '{:.2f}')}"

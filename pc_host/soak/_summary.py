@@ -62,7 +62,7 @@ def _floor_block(floors, cyclictest: str | None, row) -> dict:
 
 
 def _versus_floor(servo_ticks: int, missed: int, stalls: int, floor: dict,
-                  host: dict | None = None) -> dict:
+                  host: dict) -> dict:
     """The servo's missed deadlines and stalls per tick against the floor's, with the stall
     rate ratio's exact 95 % interval (shared.latency.rate_ratio) and whose they are.
 
@@ -75,18 +75,17 @@ def _versus_floor(servo_ticks: int, missed: int, stalls: int, floor: dict,
     f_ticks = floor["ticks"]
     if not servo_ticks or not f_ticks:
         return {"verdict": "not measured (no floor or no servo ticks)"}
-    host = host or {"count": 0, "missed": 0}
     exposure = servo_ticks / f_ticks
     ratio, lo, hi = rate_ratio(stalls, floor["stalls_over_1ms"], exposure=exposure)
     m_servo, m_floor = missed / servo_ticks, floor["missed_deadlines"] / f_ticks
     missed_ratio = _ratio(m_servo, m_floor)
     own_servo = max(0, missed - host["missed"])
-    own_floor = max(0, floor["missed_deadlines"] - floor.get("missed_in_host_gaps", 0))
+    own_floor = max(0, floor["missed_deadlines"] - floor["missed_in_host_gaps"])
     own_ratio = _ratio(own_servo / servo_ticks, own_floor / f_ticks)
     # as if each missed deadline were a Poisson event: a lower bound of the spread (they
     # come a few to a stall), to read a ratio of small counts by
     _, own_lo, own_hi = rate_ratio(own_servo, own_floor, exposure=exposure)
-    h_ratio, h_lo, h_hi = rate_ratio(host["count"], floor.get("host_gaps", 0),
+    h_ratio, h_lo, h_hi = rate_ratio(host["count"], floor["host_gaps"],
                                      exposure=exposure)
     if hi <= FLOOR_RATIO_TARGET:
         whose = ("the machine's: the servo stalls no more often than the bare loop beside it "
@@ -110,7 +109,7 @@ def _versus_floor(servo_ticks: int, missed: int, stalls: int, floor: dict,
                             "event: narrower than the truth (they come a few to a stall)"}},
         "host_gaps": {"gap_ns": HOST_GAP_NS,
                       "per_minute": {"servo": host["count"] / servo_ticks * 60_000,
-                                     "floor": floor.get("host_gaps", 0) / f_ticks * 60_000},
+                                     "floor": floor["host_gaps"] / f_ticks * 60_000},
                       "rate_ratio": {"ratio": h_ratio, "low": h_lo, "high": h_hi,
                                      "confidence": 0.95}},
         "missed_ratio_target": FLOOR_RATIO_TARGET,
